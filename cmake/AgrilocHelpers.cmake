@@ -1,0 +1,58 @@
+# Small helpers shared by the module CMakeLists files.
+
+# agriloc_add_subdirs(<dir>...): add each sub-folder that has a CMakeLists.txt, so
+# modules can be added without editing the parent.
+function(agriloc_add_subdirs)
+  foreach(d IN LISTS ARGN)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${d}/CMakeLists.txt)
+      add_subdirectory(${d})
+    endif()
+  endforeach()
+endfunction()
+
+# agriloc_add_test(NAME <name> SOURCES <src>... LIBS <lib>... [LABELS <l>...] [TIMEOUT <s>])
+# One GoogleTest executable registered with CTest. Links gtest_main unless
+# NO_GTEST_MAIN is given.
+function(agriloc_add_test)
+  cmake_parse_arguments(T "NO_GTEST_MAIN" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCES})
+  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest agriloc_warnings)
+  if(NOT T_NO_GTEST_MAIN)
+    target_link_libraries(${T_NAME} PRIVATE GTest::gtest_main)
+  endif()
+  target_compile_definitions(${T_NAME} PRIVATE
+    AGRILOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    AGRILOC_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+  add_test(NAME ${T_NAME} COMMAND ${T_NAME})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  set_tests_properties(${T_NAME} PROPERTIES TIMEOUT ${T_TIMEOUT}
+    ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-lo.xml")
+  if(T_LABELS)
+    set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}")
+  endif()
+endfunction()
+
+# agriloc_add_fuzzer(NAME <name> SOURCES <src>... LIBS <lib>... [CORPUS <dir>])
+# A fuzz target defining LLVMFuzzerTestOneInput. With AGRILOC_FUZZ=ON (clang) it is
+# a libFuzzer binary; otherwise it links tests/support/fuzz_driver.cpp, which
+# replays the corpus plus a fixed-seed stream of random and mutated inputs, and
+# is registered with CTest so every parser is fuzzed on every test run.
+function(agriloc_add_fuzzer)
+  cmake_parse_arguments(F "" "NAME;CORPUS" "SOURCES;LIBS" ${ARGN})
+  if(AGRILOC_FUZZ)
+    add_executable(${F_NAME} ${F_SOURCES})
+    target_compile_options(${F_NAME} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(${F_NAME} PRIVATE -fsanitize=fuzzer,address,undefined)
+  else()
+    add_executable(${F_NAME} ${F_SOURCES} ${PROJECT_SOURCE_DIR}/tests/support/fuzz_driver.cpp)
+    set(args --runs 20000)
+    if(F_CORPUS)
+      list(APPEND args ${F_CORPUS})
+    endif()
+    add_test(NAME ${F_NAME} COMMAND ${F_NAME} ${args})
+    set_tests_properties(${F_NAME} PROPERTIES TIMEOUT 300 LABELS fuzz)
+  endif()
+  target_link_libraries(${F_NAME} PRIVATE ${F_LIBS} agriloc_warnings)
+endfunction()

@@ -1,0 +1,2 @@
+# estimator/: pure algorithms. No I/O, no threads, no clocks.
+agriloc_add_subdirs(core amcl ndt localizer)

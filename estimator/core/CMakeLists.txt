@@ -1,0 +1,7 @@
+# agriloc_core: pose math, timestamped message structs, occupancy grid and the
+# parameter protocol. Header-mostly; depends on nothing but Eigen.
+add_library(agriloc_core STATIC
+  src/core.cpp)
+target_include_directories(agriloc_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(agriloc_core PUBLIC Eigen3::Eigen PRIVATE agriloc_warnings)
