@@ -1,0 +1,37 @@
+#pragma once
+// Hokuyo SCIP 2.0 driver parameters. Owner: drivers/scip (issue 5). Keep visit() in sync.
+
+#include <cstdint>
+#include <string>
+
+#include "agriloc/core/params.hpp"
+
+namespace agriloc::scip {
+
+struct ScipParams {
+  std::string transport{"tcp"};        ///< "tty", "tcp", "usb"
+  std::string device{"/dev/ttyACM0"};  ///< tty path
+  std::string host{"192.168.0.10"};    ///< UTM-30LX-EW default
+  std::int64_t port{10940};
+  std::string serial{""};              ///< choose the sensor by VV SERI instead of a path
+  std::int64_t start_step{0};
+  std::int64_t end_step{1080};
+  std::int64_t cluster{1};
+  bool intensity{false};               ///< ME instead of MD
+  double timeout_s{1.0};
+
+  void visit(ParamVisitor& v) {
+    v.choice("transport", transport, {"tty", "tcp", "usb"}, "how the sensor is connected");
+    v.text("device", device, "serial device for transport tty");
+    v.text("host", host, "sensor address for transport tcp");
+    v.integer("port", port, 1, 65535, "sensor TCP port");
+    v.text("serial", serial, "select the sensor by serial number (VV SERI); empty = any");
+    v.integer("start_step", start_step, 0, 1080, "first step of the scan");
+    v.integer("end_step", end_step, 0, 1080, "last step of the scan");
+    v.integer("cluster", cluster, 1, 99, "steps merged per reported beam");
+    v.boolean("intensity", intensity, "request intensities (ME)");
+    v.real("timeout_s", timeout_s, 0.05, 60.0, "reply timeout [s]");
+  }
+};
+
+}  // namespace agriloc::scip

@@ -1,0 +1,85 @@
+#pragma once
+// AMCL parameters. Names follow nav2_amcl so Nav2 settings port directly;
+// defaults are the paper's (§III.E) where it gives them, nav2_amcl's otherwise.
+// Owner: estimator/amcl (issue 3). Keep visit() in sync with the fields.
+
+#include <cstdint>
+#include <string>
+
+#include "agriloc/core/params.hpp"
+
+namespace agriloc::amcl {
+
+struct AmclParams {
+  double alpha1{0.2};  ///< rotation noise from rotation
+  double alpha2{0.2};  ///< rotation noise from translation
+  double alpha3{0.2};  ///< translation noise from translation
+  double alpha4{0.2};  ///< translation noise from rotation
+  double alpha5{0.2};  ///< strafe noise (omni model only)
+  std::string robot_model_type{"differential"};
+  std::int64_t min_particles{500};
+  std::int64_t max_particles{2000};
+  double pf_err{0.05};
+  double pf_z{0.99};
+  double update_min_d{0.2};  ///< [m]
+  double update_min_a{0.5};  ///< [rad]
+  std::int64_t resample_interval{1};
+  std::string laser_model_type{"likelihood_field"};
+  std::int64_t max_beams{60};
+  double z_hit{0.5};
+  double z_short{0.05};
+  double z_max{0.05};
+  double z_rand{0.5};
+  double sigma_hit{0.2};        ///< [m]
+  double lambda_short{0.1};
+  double laser_likelihood_max_dist{2.0};  ///< [m]
+  double laser_max_range{-1.0};  ///< [m], -1 = use the sensor's
+  double laser_min_range{-1.0};  ///< [m], -1 = use the sensor's
+  double recovery_alpha_slow{0.0};
+  double recovery_alpha_fast{0.0};
+  bool do_beamskip{false};
+  double beam_skip_distance{0.5};
+  double beam_skip_threshold{0.3};
+  double beam_skip_error_threshold{0.9};
+  std::int64_t seed{42};
+
+  void visit(ParamVisitor& v) {
+    v.real("alpha1", alpha1, 0.0, 10.0, "rotation noise from rotation");
+    v.real("alpha2", alpha2, 0.0, 10.0, "rotation noise from translation");
+    v.real("alpha3", alpha3, 0.0, 10.0, "translation noise from translation");
+    v.real("alpha4", alpha4, 0.0, 10.0, "translation noise from rotation");
+    v.real("alpha5", alpha5, 0.0, 10.0, "strafe noise (omni model only)");
+    v.choice("robot_model_type", robot_model_type, {"differential", "omnidirectional"},
+             "motion model");
+    v.integer("min_particles", min_particles, 1, 1000000, "minimum particle count");
+    v.integer("max_particles", max_particles, 1, 1000000, "maximum particle count");
+    v.real("pf_err", pf_err, 1e-6, 1.0, "KLD bound: maximum error between true and estimated distribution");
+    v.real("pf_z", pf_z, 0.5, 0.999999, "KLD bound: upper standard-normal quantile");
+    v.real("update_min_d", update_min_d, 0.0, 100.0, "translation before a filter update [m]");
+    v.real("update_min_a", update_min_a, 0.0, 6.2832, "rotation before a filter update [rad]");
+    v.integer("resample_interval", resample_interval, 1, 1000, "filter updates between resamplings");
+    v.choice("laser_model_type", laser_model_type, {"likelihood_field", "beam", "likelihood_field_prob"},
+             "sensor model");
+    v.integer("max_beams", max_beams, 2, 1081, "beams used per scan");
+    v.real("z_hit", z_hit, 0.0, 1.0, "mixture weight of the hit component");
+    v.real("z_short", z_short, 0.0, 1.0, "mixture weight of the short component (beam model)");
+    v.real("z_max", z_max, 0.0, 1.0, "mixture weight of the max-range component (beam model)");
+    v.real("z_rand", z_rand, 0.0, 1.0, "mixture weight of the random component");
+    v.real("sigma_hit", sigma_hit, 1e-4, 10.0, "std dev of the hit component [m]");
+    v.real("lambda_short", lambda_short, 1e-4, 100.0, "exponential rate of the short component");
+    v.real("laser_likelihood_max_dist", laser_likelihood_max_dist, 0.01, 20.0,
+           "distance-map saturation for the likelihood field [m]");
+    v.real("laser_max_range", laser_max_range, -1.0, 200.0, "max range used, -1 = sensor's [m]");
+    v.real("laser_min_range", laser_min_range, -1.0, 200.0, "min range used, -1 = sensor's [m]");
+    v.real("recovery_alpha_slow", recovery_alpha_slow, 0.0, 1.0, "slow average rate, 0 disables recovery");
+    v.real("recovery_alpha_fast", recovery_alpha_fast, 0.0, 1.0, "fast average rate, 0 disables recovery");
+    v.boolean("do_beamskip", do_beamskip, "skip beams most particles cannot explain");
+    v.real("beam_skip_distance", beam_skip_distance, 0.0, 10.0, "beam-skip distance [m]");
+    v.real("beam_skip_threshold", beam_skip_threshold, 0.0, 1.0, "beam-skip particle fraction");
+    v.real("beam_skip_error_threshold", beam_skip_error_threshold, 0.0, 1.0,
+           "beam-skip: fall back to all beams above this fraction skipped");
+    v.integer("seed", seed, 0, INT64_MAX, "random seed (deterministic replay)");
+  }
+};
+
+}  // namespace agriloc::amcl
