@@ -2,7 +2,25 @@
 // Writing wheel speeds as a `candump -l` log of Lynx FEEDBACK frames, as the
 // Husky A300's motor drivers would put them on the bus. Used by `agriloc sim`
 // to write DIR/can.log. Owner: drivers/can (issue 6).
+//
+// What is written, per WheelSpeedSample (one feedback cycle):
+//   - four FEEDBACK index-2 (velocity) frames, one per wheel, id
+//     (0x7000 << 7) | device, DLC 5, float32 LE of wheel_radps * joint_direction
+//     (the raw value the Lynx sends; the decoder multiplies the direction back);
+//     wheel w is stamped at stamp_ns + lynx_wheel_offset_ns(w): the four
+//     drivers do not answer in the same microsecond on a 1 Mbit/s bus.
+//   - every kLynxAuxDecimation-th cycle (from the first), FEEDBACK index 0
+//     (current, A) and index 1 (voltage, V) per wheel, stamped after the
+//     velocity frames of the cycle. The firmware's real rate for these is not
+//     public (spec section 9); a lower rate keeps logs small and exercises the
+//     "velocity alone is enough" rule (spec 8.7). Values are a plausible model
+//     (idle current plus a term in |speed|, bus voltage with sag), not physics.
+// Lines are "(SEC.USEC) IFACE ID#DATA" with the interface name params.iface,
+// microsecond stamps (truncated), in time order if the samples are and the
+// sample spacing is at least 11/160 of the nominal period.
+// Samples with negative stamps are skipped. Not real-time code (allocates via ostream).
 
+#include <cstdint>
 #include <ostream>
 #include <span>
 
@@ -19,9 +37,21 @@ struct WheelSpeedSample {
   double wheel_radps[4]{0.0, 0.0, 0.0, 0.0};
 };
 
-/// Append one `candump -l` line per wheel per sample (FEEDBACK api 0x7000,
-/// index 2 = velocity, plus current/voltage fields at a lower rate), using
-/// `params` for device ids and joint directions and `iface` as interface name.
+/// Wheel w's velocity frame comes w * period / kLynxWheelOffsetDivisor after
+/// the cycle stamp (0.125 ms steps at 50 Hz).
+inline constexpr double kLynxWheelOffsetDivisor = 160.0;
+/// Current and voltage are written every this many cycles (10 Hz at 50 Hz).
+inline constexpr std::uint64_t kLynxAuxDecimation = 5;
+inline constexpr double kLynxIdleCurrentA = 0.4;
+inline constexpr double kLynxCurrentPerRadps = 0.9;
+inline constexpr double kLynxBusVoltageV = 26.4;
+inline constexpr double kLynxSagPerAmp = 0.05;
+
+/// Stamp offset of wheel `wheel` (0..3) relative to the cycle stamp [ns].
+[[nodiscard]] StampNs lynx_wheel_offset_ns(int wheel, const CanParams& params) noexcept;
+
+/// Append the candump lines for `samples` (see above), using `params` for
+/// device ids, joint directions, feedback rate and interface name.
 void write_lynx_candump(std::ostream& out, std::span<const WheelSpeedSample> samples,
                         const CanParams& params);
 

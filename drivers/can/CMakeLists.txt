@@ -1,0 +1,8 @@
+# agriloc_can: Husky A300 Lynx CAN wheel odometry (decoder, odometry, SocketCAN
+# and candump-replay transports, candump writer for the simulator).
+add_library(agriloc_can STATIC
+  src/candump_log.cpp
+  src/lynx_candump_writer.cpp)
+target_include_directories(agriloc_can PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(agriloc_can PUBLIC agriloc_core tl::expected PRIVATE agriloc_warnings)

@@ -1,0 +1,68 @@
+#include "agriloc/can/lynx_candump_writer.hpp"
+
+#include <array>
+#include <cmath>
+
+#include "agriloc/can/candump_log.hpp"
+#include "agriloc/can/lynx_protocol.hpp"
+
+namespace agriloc::can {
+namespace {
+
+CanFrame feedback_frame(StampNs stamp_ns, std::int64_t device, std::uint8_t index, float value) noexcept {
+  CanFrame f;
+  f.stamp_ns = stamp_ns;
+  f.can_id = lynx::make_id(lynx::kApiFeedback, static_cast<std::uint32_t>(device)) | kCanEffFlag;
+  f.len = lynx::kIndexedDlc;
+  f.data[0] = index;
+  lynx::store_le_f32(value, &f.data[1]);
+  return f;
+}
+
+}  // namespace
+
+StampNs lynx_wheel_offset_ns(int wheel, const CanParams& params) noexcept {
+  const double period_s = 1.0 / params.feedback_rate_hz;
+  return seconds_to_ns(period_s * static_cast<double>(wheel) / kLynxWheelOffsetDivisor);
+}
+
+void write_lynx_candump(std::ostream& out, std::span<const WheelSpeedSample> samples,
+                        const CanParams& params) {
+  const double period_s = 1.0 / params.feedback_rate_hz;
+  // Current and voltage frames come after the four velocity frames of a cycle.
+  const StampNs aux_base_ns = seconds_to_ns(period_s * 4.0 / kLynxWheelOffsetDivisor);
+  const StampNs aux_step_ns = seconds_to_ns(period_s / kLynxWheelOffsetDivisor);
+  std::array<char, kMaxCandumpLineChars> line{};
+  const auto emit = [&](const CanFrame& f) {
+    const std::size_t n = format_candump_line(f, params.iface, line);
+    if (n == 0) return;
+    out.write(line.data(), static_cast<std::streamsize>(n));
+    out.put('\n');
+  };
+  std::uint64_t cycle = 0;
+  for (const WheelSpeedSample& s : samples) {
+    if (s.stamp_ns < 0) continue;
+    for (int w = 0; w < 4; ++w) {
+      const auto wi = static_cast<std::size_t>(w);
+      double raw = s.wheel_radps[wi] * static_cast<double>(params.joint_directions[wi]);
+      if (raw == 0.0) raw = 0.0;  // no "-0.0" on the wire for a standing wheel
+      emit(feedback_frame(s.stamp_ns + lynx_wheel_offset_ns(w, params), params.device_ids[wi],
+                          lynx::kFeedbackVelocity, static_cast<float>(raw)));
+    }
+    if (cycle % kLynxAuxDecimation == 0) {
+      for (int w = 0; w < 4; ++w) {
+        const auto wi = static_cast<std::size_t>(w);
+        const double speed = std::isfinite(s.wheel_radps[wi]) ? std::abs(s.wheel_radps[wi]) : 0.0;
+        const double current_a = kLynxIdleCurrentA + kLynxCurrentPerRadps * speed;
+        const double voltage_v = kLynxBusVoltageV - kLynxSagPerAmp * current_a;
+        const StampNs t = s.stamp_ns + aux_base_ns + 2 * w * aux_step_ns;
+        emit(feedback_frame(t, params.device_ids[wi], lynx::kFeedbackCurrent, static_cast<float>(current_a)));
+        emit(feedback_frame(t + aux_step_ns, params.device_ids[wi], lynx::kFeedbackVoltage,
+                            static_cast<float>(voltage_v)));
+      }
+    }
+    ++cycle;
+  }
+}
+
+}  // namespace agriloc::can

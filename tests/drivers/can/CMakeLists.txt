@@ -1,0 +1,2 @@
+agriloc_add_test(NAME can_candump_log_test SOURCES candump_log_test.cpp LIBS agriloc_can)
+agriloc_add_test(NAME can_lynx_candump_writer_test SOURCES lynx_candump_writer_test.cpp LIBS agriloc_can)
