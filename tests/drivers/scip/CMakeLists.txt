@@ -1,0 +1,10 @@
+# Tests for drivers/scip (issue 5).
+agriloc_add_test(NAME scip_parser_test SOURCES parser_test.cpp LIBS agriloc_scip TIMEOUT 120)
+
+agriloc_add_fuzzer(NAME scip_parser_fuzz SOURCES fuzz_scip_parser.cpp LIBS agriloc_scip
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
+
+if(AGRILOC_BUILD_BENCHMARKS)
+  add_executable(bench_scip bench_scip.cpp)
+  target_link_libraries(bench_scip PRIVATE agriloc_scip benchmark::benchmark agriloc_warnings)
+endif()
