@@ -2,7 +2,9 @@
 # and candump-replay transports, candump writer for the simulator).
 add_library(agriloc_can STATIC
   src/candump_log.cpp
-  src/lynx_candump_writer.cpp)
+  src/lynx_candump_writer.cpp
+  src/lynx_decoder.cpp
+  src/wheel_odometry.cpp)
 target_include_directories(agriloc_can PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(agriloc_can PUBLIC agriloc_core tl::expected PRIVATE agriloc_warnings)

@@ -1,2 +1,4 @@
 agriloc_add_test(NAME can_candump_log_test SOURCES candump_log_test.cpp LIBS agriloc_can)
 agriloc_add_test(NAME can_lynx_candump_writer_test SOURCES lynx_candump_writer_test.cpp LIBS agriloc_can)
+agriloc_add_test(NAME can_lynx_decoder_test SOURCES lynx_decoder_test.cpp LIBS agriloc_can)
+agriloc_add_test(NAME can_wheel_odometry_test SOURCES wheel_odometry_test.cpp LIBS agriloc_can)
