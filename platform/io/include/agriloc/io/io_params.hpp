@@ -21,9 +21,14 @@ struct MapParams {
 struct LogParams {
   /// FLASER beam angles: "gmapping" (-0.5*res*n + i*res) or "carmen" (-90 deg + i*res).
   std::string flaser_angles{"gmapping"};
+  /// FLASER lines carry no maximum range; readings at or beyond this are "no
+  /// return" (+inf). SICK LMS units report 81.91 m when nothing is hit.
+  double flaser_max_range_m{80.0};
 
   void visit(ParamVisitor& v) {
     v.choice("flaser_angles", flaser_angles, {"gmapping", "carmen"}, "FLASER beam angle convention");
+    v.real("flaser_max_range_m", flaser_max_range_m, 0.1, 1000.0,
+           "FLASER readings at or beyond this are no-return (+inf) [m]");
   }
 };
 
