@@ -26,6 +26,24 @@ struct RuntimeParams {
   std::int64_t estimator_priority{40};
   std::int64_t driver_priority{50};
   std::int64_t cpu_affinity{-1};         ///< -1 = any CPU
+  // Queues (capacities fixed at start-up; overflow policies in README "daemon").
+  std::int64_t scan_queue_capacity{4};   ///< scip -> estimator, drop oldest
+  std::int64_t odom_queue_capacity{256}; ///< can -> estimator, reject newest
+  std::int64_t pose_queue_capacity{16};  ///< estimator -> publish / supervisor, drop oldest
+  std::int64_t log_queue_capacity{256};  ///< per thread, reject newest
+  // Merger (time ordering of scans and odometry).
+  double max_odom_gap_s{0.2};            ///< wider odometry brackets are a dropout
+  double max_extrapolation_s{0.1};       ///< longest odometry extrapolation to a scan stamp
+  double max_scan_wait_s{0.1};           ///< how long a scan waits for odometry (stamp time)
+  // Health.
+  double thread_stall_timeout_s{2.0};    ///< no heartbeat this long: watchdog ping withheld
+  double status_rate_hz{1.0};            ///< STATUS= updates
+  double scan_timeout_s{0.5};            ///< no scan this long: "scan LOST"
+  double odom_timeout_s{0.5};            ///< no odometry this long: "odom STALE"
+  bool adaptive_degradation{true};       ///< shed beams when the deadline is tight
+  // Outputs / replay.
+  std::string trajectory_tum{""};        ///< write every pose to this TUM file ("" = off)
+  bool exit_at_end_of_input{false};      ///< replay: exit 0 when every source has ended
 
   void visit(ParamVisitor& v) {
     v.choice("scan_source", scan_source, {"scip", "log"}, "where scans come from");
@@ -43,6 +61,20 @@ struct RuntimeParams {
     v.integer("estimator_priority", estimator_priority, 1, 99, "SCHED_FIFO priority of the estimator");
     v.integer("driver_priority", driver_priority, 1, 99, "SCHED_FIFO priority of the drivers");
     v.integer("cpu_affinity", cpu_affinity, -1, 1023, "CPU for the estimator thread, -1 = any");
+    v.integer("scan_queue_capacity", scan_queue_capacity, 1, 1024, "scans queued for the estimator (drop oldest)");
+    v.integer("odom_queue_capacity", odom_queue_capacity, 2, 65536, "odometry samples queued (reject newest)");
+    v.integer("pose_queue_capacity", pose_queue_capacity, 1, 1024, "poses queued for publishing (drop oldest)");
+    v.integer("log_queue_capacity", log_queue_capacity, 8, 65536, "log lines queued per thread (reject newest)");
+    v.real("max_odom_gap_s", max_odom_gap_s, 0.001, 10.0, "odometry gap flagged as a dropout [s]");
+    v.real("max_extrapolation_s", max_extrapolation_s, 0.0, 10.0, "longest odometry extrapolation [s]");
+    v.real("max_scan_wait_s", max_scan_wait_s, 0.0, 10.0, "how long a scan waits for odometry [s]");
+    v.real("thread_stall_timeout_s", thread_stall_timeout_s, 0.05, 600.0, "heartbeat timeout per thread [s]");
+    v.real("status_rate_hz", status_rate_hz, 0.01, 100.0, "STATUS= update rate [Hz]");
+    v.real("scan_timeout_s", scan_timeout_s, 0.01, 600.0, "no scan this long reports the laser lost [s]");
+    v.real("odom_timeout_s", odom_timeout_s, 0.01, 600.0, "no odometry this long reports it stale [s]");
+    v.boolean("adaptive_degradation", adaptive_degradation, "use fewer beams when the scan deadline is tight");
+    v.text("trajectory_tum", trajectory_tum, "write every pose to this TUM file, empty = off");
+    v.boolean("exit_at_end_of_input", exit_at_end_of_input, "replay: exit when every source has ended");
   }
 };
 

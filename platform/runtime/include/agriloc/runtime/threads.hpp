@@ -1,0 +1,76 @@
+#pragma once
+// The daemon's threads: one compile-time table (like PX4's work-queue table)
+// naming every thread, its role and its default SCHED_FIFO priority, plus the
+// helpers that apply name, priority and CPU affinity from inside the thread.
+//
+//   thread      role                                   default prio  queue in -> out
+//   scip        Hokuyo driver: SCIP session, parse     50 (driver)   device -> scans
+//   can         wheel odometry: SocketCAN / candump    50 (driver)   bus    -> odometry
+//   estimator   merge by stamp, AMCL+NDT, deadline     40            scans+odometry -> poses
+//   publish     DDS poses/tf/scan/cloud, /initialpose  20            poses  -> DDS; DDS -> re-init
+//   main        supervisor: watchdog, STATUS, logs,    (normal)      heartbeats, log queues
+//               state file
+//
+// Priorities are only applied when RuntimeParams::realtime is true; the
+// driver and estimator values come from the configuration (driver_priority,
+// estimator_priority), publish always runs one class below the estimator.
+// Drivers are above the estimator so a long estimator step never delays
+// acquisition (their queues then overflow, counted, instead of the device).
+//
+// Failures to apply a priority, affinity or mlockall (missing CAP_SYS_NICE /
+// CAP_IPC_LOCK, RLIMIT_MEMLOCK) are warnings, never errors: the daemon runs
+// with normal scheduling and says so once in the log.
+
+#include <array>
+#include <cstdint>
+#include <string_view>
+
+#include "agriloc/runtime/runtime_params.hpp"
+
+namespace agriloc::runtime {
+
+enum class ThreadId : std::uint8_t { kScip = 0, kCan = 1, kEstimator = 2, kPublish = 3 };
+inline constexpr std::size_t kWorkerThreadCount = 4;
+
+enum class PriorityClass : std::uint8_t { kDriver, kEstimator, kPublish };
+
+struct ThreadSpec {
+  ThreadId id;
+  const char* name;  ///< pthread name (<= 15 chars), what top -H / ps -L show
+  PriorityClass priority_class;
+  int default_priority;  ///< SCHED_FIFO 1..99 when realtime
+  bool pinned;           ///< honours RuntimeParams::cpu_affinity
+};
+
+inline constexpr std::array<ThreadSpec, kWorkerThreadCount> kThreadTable{{
+    {ThreadId::kScip, "scip", PriorityClass::kDriver, 50, false},
+    {ThreadId::kCan, "can", PriorityClass::kDriver, 50, false},
+    {ThreadId::kEstimator, "estimator", PriorityClass::kEstimator, 40, true},
+    {ThreadId::kPublish, "publish", PriorityClass::kPublish, 20, false},
+}};
+
+[[nodiscard]] constexpr const ThreadSpec& thread_spec(ThreadId id) noexcept {
+  return kThreadTable[static_cast<std::size_t>(id)];
+}
+
+/// The SCHED_FIFO priority a thread gets with these parameters.
+[[nodiscard]] int resolve_priority(const ThreadSpec& spec, const RuntimeParams& p) noexcept;
+
+/// Result of applying scheduling settings; `message` explains a failure.
+struct ApplyResult {
+  bool ok{true};
+  char message[160]{};
+};
+
+/// Called first thing inside the new thread: sets its name, and when
+/// p.realtime its SCHED_FIFO priority (and affinity for pinned threads when
+/// p.cpu_affinity >= 0). Never throws; failures are returned as warnings.
+ApplyResult apply_thread_settings(const ThreadSpec& spec, const RuntimeParams& p) noexcept;
+
+/// mlockall(MCL_CURRENT | MCL_FUTURE) when p.realtime; failure is a warning.
+ApplyResult lock_memory(const RuntimeParams& p) noexcept;
+
+/// The calling thread's name as set by pthread_setname_np (for tests / logs).
+void current_thread_name(char (&out)[16]) noexcept;
+
+}  // namespace agriloc::runtime
