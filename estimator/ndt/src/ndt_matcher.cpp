@@ -1,0 +1,312 @@
+#include "agriloc/ndt/ndt_matcher.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cstdint>
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+namespace agriloc::ndt {
+namespace {
+
+constexpr double kArmijo = 1e-4;
+// Points whose Gaussian weight is below exp(-kNegligibleExponent) contribute nothing.
+constexpr double kNegligibleExponent = 30.0;
+
+// exp(x) for x in [-kNegligibleExponent, 0]: 2^n * 2^f, 2^f by a degree-7
+// Taylor polynomial of exp(f ln 2) on f in [-0.5, 0.5] (relative error < 1e-9),
+// about 4x faster than std::exp; deterministic.
+inline double fast_exp_neg(double x) noexcept {
+  const double t = x * std::numbers::log2e;
+  const double n = std::nearbyint(t);
+  const double f = (t - n) * std::numbers::ln2;
+  double p = 1.0 / 5040.0;
+  p = p * f + 1.0 / 720.0;
+  p = p * f + 1.0 / 120.0;
+  p = p * f + 1.0 / 24.0;
+  p = p * f + 1.0 / 6.0;
+  p = p * f + 0.5;
+  p = p * f + 1.0;
+  p = p * f + 1.0;
+  const auto bits = static_cast<std::uint64_t>(static_cast<std::int64_t>(n) + 1023) << 52;
+  return p * std::bit_cast<double>(bits);
+}
+constexpr double kNumericalRatio = 1e-9;  // Hessian directions ignored as numerically zero
+
+struct Eigen3 {
+  Eigen::Matrix3d vectors;
+  Eigen::Vector3d values;  // ascending
+};
+
+Eigen3 scaled_eigen(const std::array<double, 9>& h, double inv_l) {
+  Eigen::Matrix3d m;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) m(r, c) = h[static_cast<std::size_t>(r * 3 + c)];
+  }
+  const Eigen::Vector3d s(1.0, 1.0, inv_l);
+  m = s.asDiagonal() * m * s.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+  es.compute(m);  // iterative: computeDirect loses accuracy on ill-conditioned (degenerate) input
+  return {es.eigenvectors(), es.eigenvalues()};
+}
+
+}  // namespace
+
+NdtMatcher::NdtMatcher(const NdtMap& map, const NdtParams& params) noexcept
+    : map_(&map), params_(params) {}
+
+int NdtMatcher::set_scan(const LaserScan& scan, const Pose2& base_T_laser) noexcept {
+  const std::int32_t n = std::clamp(scan.count, 0, kMaxBeams);
+  if (n != cached_count_ || scan.angle_min_rad != cached_angle_min_ ||
+      scan.angle_increment_rad != cached_increment_) {
+    for (int i = 0; i < n; ++i) {
+      cos_[static_cast<std::size_t>(i)] = std::cos(scan.angle(i));
+      sin_[static_cast<std::size_t>(i)] = std::sin(scan.angle(i));
+    }
+    cached_count_ = n;
+    cached_angle_min_ = scan.angle_min_rad;
+    cached_increment_ = scan.angle_increment_rad;
+  }
+  const double lo = std::max(scan.range_min_m, params_.min_range_m);
+  const double hi = std::min(scan.range_max_m > 0.0 ? scan.range_max_m : params_.max_range_m,
+                             params_.max_range_m);
+  const double spacing2 = params_.min_point_spacing_m * params_.min_point_spacing_m;
+  const double c = std::cos(base_T_laser.yaw);
+  const double s = std::sin(base_T_laser.yaw);
+  count_ = 0;
+  for (int i = 0; i < n; ++i) {
+    const double r = static_cast<double>(scan.ranges_m[static_cast<std::size_t>(i)]);
+    if (!std::isfinite(r) || r < lo || r >= hi) continue;
+    const double lx = r * cos_[static_cast<std::size_t>(i)];
+    const double ly = r * sin_[static_cast<std::size_t>(i)];
+    const Point2 p{base_T_laser.x + c * lx - s * ly, base_T_laser.y + s * lx + c * ly};
+    if (count_ > 0 && spacing2 > 0.0) {
+      const Point2& q = points_[static_cast<std::size_t>(count_ - 1)];
+      const double dx = p.x - q.x;
+      const double dy = p.y - q.y;
+      if (dx * dx + dy * dy < spacing2) continue;
+    }
+    points_[static_cast<std::size_t>(count_++)] = p;
+  }
+  finish_points();
+  return count_;
+}
+
+int NdtMatcher::set_points(std::span<const Point2> base_points) noexcept {
+  count_ = static_cast<int>(std::min<std::size_t>(base_points.size(), kMaxBeams));
+  std::copy_n(base_points.begin(), count_, points_.begin());
+  finish_points();
+  return count_;
+}
+
+void NdtMatcher::finish_points() noexcept {
+  const auto cap = static_cast<int>(params_.max_points);
+  if (count_ > cap) {  // even subsampling, in place (source index >= destination)
+    for (int i = 0; i < cap; ++i) {
+      const auto src = static_cast<std::size_t>(static_cast<std::int64_t>(i) * count_ / cap);
+      points_[static_cast<std::size_t>(i)] = points_[src];
+    }
+    count_ = cap;
+  }
+  double sum = 0.0;
+  for (int i = 0; i < count_; ++i) {
+    const Point2& p = points_[static_cast<std::size_t>(i)];
+    sum += p.x * p.x + p.y * p.y;
+  }
+  scale_length_m_ = count_ > 0 ? std::max(1.0, std::sqrt(sum / count_)) : 1.0;
+}
+
+ScoreDerivatives NdtMatcher::evaluate(const Pose2& pose, int level) const noexcept {
+  return evaluate_strided(pose, level, 1);
+}
+
+ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int stride) const noexcept {
+  const LevelConstants& k = map_->constants(level);
+  const double d1 = k.d1;
+  const double d2 = k.d2;
+  const double c = std::cos(pose.yaw);
+  const double s = std::sin(pose.yaw);
+  const NdtCell* cells = map_->cells();
+  const int grids = map_->grids_per_level();
+  double score = 0.0;
+  double g0 = 0.0, g1 = 0.0, g2 = 0.0;
+  double h00 = 0.0, h01 = 0.0, h02 = 0.0, h11 = 0.0, h12 = 0.0, h22 = 0.0;
+  double i00 = 0.0, i01 = 0.0, i02 = 0.0, i11 = 0.0, i12 = 0.0, i22 = 0.0;
+  for (int i = 0; i < count_; i += stride) {
+    const Point2& p = points_[static_cast<std::size_t>(i)];
+    const double rx = c * p.x - s * p.y;  // R * p
+    const double ry = s * p.x + c * p.y;
+    const double x = pose.x + rx;
+    const double y = pose.y + ry;
+    for (int gi = 0; gi < grids; ++gi) {
+      const NdtCell* cell = map_->grid(level, gi).lookup(x, y, cells);
+      if (cell == nullptr) continue;
+      const double qx = x - cell->mean_x_m;
+      const double qy = y - cell->mean_y_m;
+      const double cqx = cell->inv_xx * qx + cell->inv_xy * qy;  // Sigma^-1 q
+      const double cqy = cell->inv_xy * qx + cell->inv_yy * qy;
+      const double m = qx * cqx + qy * cqy;
+      const double expo = 0.5 * d2 * m;
+      if (expo > kNegligibleExponent) continue;
+      const double e = fast_exp_neg(-expo);
+      score += d1 * e;
+      const double f = -d1 * d2 * e;  // > 0
+      // q^T C J: J columns (1,0), (0,1), (-ry, rx)
+      const double a0 = cqx;
+      const double a1 = cqy;
+      const double a2 = -cqx * ry + cqy * rx;
+      g0 += f * a0;
+      g1 += f * a1;
+      g2 += f * a2;
+      // J^T C J + second-order term q^T C d2x/dyaw2 (= -q^T C R p)
+      const double j02 = -cell->inv_xx * ry + cell->inv_xy * rx;
+      const double j12 = -cell->inv_xy * ry + cell->inv_yy * rx;
+      const double j22 = cell->inv_xx * ry * ry - 2.0 * cell->inv_xy * rx * ry + cell->inv_yy * rx * rx;
+      const double sec = -(cqx * rx + cqy * ry);
+      h00 += f * (cell->inv_xx - d2 * a0 * a0);
+      h01 += f * (cell->inv_xy - d2 * a0 * a1);
+      h02 += f * (j02 - d2 * a0 * a2);
+      h11 += f * (cell->inv_yy - d2 * a1 * a1);
+      h12 += f * (j12 - d2 * a1 * a2);
+      h22 += f * (j22 + sec - d2 * a2 * a2);
+      // geometric information e * J^T G J
+      i00 += e * cell->geo_xx;
+      i01 += e * cell->geo_xy;
+      i11 += e * cell->geo_yy;
+      i02 += e * (-cell->geo_xx * ry + cell->geo_xy * rx);
+      i12 += e * (-cell->geo_xy * ry + cell->geo_yy * rx);
+      i22 += e * (cell->geo_xx * ry * ry - 2.0 * cell->geo_xy * rx * ry + cell->geo_yy * rx * rx);
+    }
+  }
+  ScoreDerivatives out;
+  out.score = score;
+  out.gradient = {g0, g1, g2};
+  out.hessian = {h00, h01, h02, h01, h11, h12, h02, h12, h22};
+  out.information = {i00, i01, i02, i01, i11, i12, i02, i12, i22};
+  return out;
+}
+
+double NdtMatcher::fitness(const Pose2& pose, double* inlier_fraction) const noexcept {
+  const double cap = params_.fitness_max_distance_m;
+  double sum = 0.0;
+  int inliers = 0;
+  for (int i = 0; i < count_; ++i) {
+    const double d = std::min(cap, map_->distance_m(pose * points_[static_cast<std::size_t>(i)]));
+    sum += d * d;
+    if (d < kInlierDistanceM) ++inliers;
+  }
+  if (inlier_fraction != nullptr) {
+    *inlier_fraction = count_ > 0 ? static_cast<double>(inliers) / count_ : 0.0;
+  }
+  return count_ > 0 ? sum / count_ : 0.0;
+}
+
+NdtResult NdtMatcher::align(const Pose2& guess) noexcept {
+  NdtResult res;
+  res.map_T_base = guess;
+  res.points = count_;
+  res.scale_length_m = scale_length_m_;
+  if (count_ < kMinPoints) return res;
+  res.ran = true;
+  const double inv_l = 1.0 / scale_length_m_;
+  const double ratio = params_.degenerate_eigen_ratio;
+  Pose2 pose = guess;
+  ScoreDerivatives cur;
+  const int levels = map_->levels();
+  for (int level = 0; level < levels; ++level) {
+    // Coarse levels use every 2^(levels-1-level)-th point (at least kMinPoints).
+    int stride = 1 << (levels - 1 - level);
+    while (stride > 1 && count_ / stride < kMinPoints) stride /= 2;
+    cur = evaluate_strided(pose, level, stride);
+    bool level_converged = false;
+    for (std::int64_t it = 0; it < params_.max_iterations; ++it) {
+      ++res.iterations;
+      const Eigen3 h = scaled_eigen(cur.hessian, inv_l);
+      const Eigen3 info = scaled_eigen(cur.information, inv_l);
+      const double hmax = h.values.cwiseAbs().maxCoeff();
+      if (!(hmax > 0.0)) break;
+      const Eigen::Vector3d gu(cur.gradient[0], cur.gradient[1], cur.gradient[2] * inv_l);
+      Eigen::Vector3d du = Eigen::Vector3d::Zero();
+      for (int i = 0; i < 3; ++i) {
+        const double li = std::abs(h.values(i));
+        if (li > kNumericalRatio * hmax) du -= (h.vectors.col(i).dot(gu) / li) * h.vectors.col(i);
+      }
+      for (int i = 0; i < 3; ++i) {  // keep the prior along unobservable directions
+        if (!(info.values(i) > ratio * info.values(2))) {
+          du -= info.vectors.col(i).dot(du) * info.vectors.col(i);
+        }
+      }
+      Eigen::Vector3d dp(du(0), du(1), du(2) * inv_l);
+      const double norm = dp.norm();
+      if (norm > params_.step_size) dp *= params_.step_size / norm;
+      const double slope = cur.gradient[0] * dp(0) + cur.gradient[1] * dp(1) + cur.gradient[2] * dp(2);
+      if (!(norm > 0.0) || !(slope < 0.0)) {
+        level_converged = true;
+        break;
+      }
+      // Backtracking line search (Armijo); trial derivatives are reused.
+      double alpha = 1.0;
+      bool moved = false;
+      for (std::int64_t bt = 0; bt <= params_.max_backtracks; ++bt) {
+        const Pose2 trial{pose.x + alpha * dp(0), pose.y + alpha * dp(1),
+                          normalize_angle(pose.yaw + alpha * dp(2))};
+        const ScoreDerivatives next = evaluate_strided(trial, level, stride);
+        if (next.score <= cur.score + kArmijo * alpha * slope) {
+          pose = trial;
+          cur = next;
+          moved = true;
+          break;
+        }
+        alpha *= 0.5;
+      }
+      if (!moved || alpha * dp.norm() < params_.transformation_epsilon) {
+        level_converged = true;
+        break;
+      }
+    }
+    if (level == map_->levels() - 1) res.converged = level_converged;
+  }
+  // Final-level diagnostics at the result, from the information matrix.
+  const Eigen3 eig = scaled_eigen(cur.information, inv_l);
+  const double lmax = eig.values(2);
+  Eigen::Matrix3d cov_u = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < 3; ++i) {
+    const double li = eig.values(i);
+    res.eigenvalues[static_cast<std::size_t>(i)] = li;
+    for (int r = 0; r < 3; ++r) res.eigenvectors[static_cast<std::size_t>(r * 3 + i)] = eig.vectors(r, i);
+    if (!(li > ratio * lmax)) res.weak_mask = static_cast<std::uint8_t>(res.weak_mask | (1U << i));
+    const double floor_l = std::max({li, ratio * lmax, 1e-12});
+    cov_u += eig.vectors.col(i) * eig.vectors.col(i).transpose() / floor_l;
+  }
+  const Eigen::Vector3d sv(1.0, 1.0, inv_l);
+  const Eigen::Matrix3d cov = params_.covariance_scale * (sv.asDiagonal() * cov_u * sv.asDiagonal());
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) res.cov[static_cast<std::size_t>(r * 3 + c)] = cov(r, c);
+  }
+  // Translation-block observability.
+  const double a = cur.information[0];
+  const double b = cur.information[1];
+  const double d = cur.information[4];
+  const double mid = 0.5 * (a + d);
+  const double rad = std::sqrt(std::max(0.0, 0.25 * (a - d) * (a - d) + b * b));
+  res.eig_cross = mid + rad;
+  res.eig_along = mid - rad;
+  // Heading of the eigenvector of the smaller eigenvalue.
+  double axis = 0.5 * std::atan2(2.0 * b, a - d) + 0.5 * std::numbers::pi;
+  if (axis > 0.5 * std::numbers::pi) axis -= std::numbers::pi;
+  res.weak_axis_yaw_rad = axis;
+
+  res.map_T_base = pose;
+  res.score = cur.score;
+  res.score_per_point = cur.score / count_;
+  res.fitness_m2 = fitness(pose, &res.inlier_fraction);
+  const bool finite = std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.yaw) &&
+                      std::isfinite(res.fitness_m2);
+  res.accepted = finite && res.fitness_m2 < params_.fitness_score_threshold;
+  return res;
+}
+
+}  // namespace agriloc::ndt

@@ -1,0 +1,145 @@
+// NDT map construction: cell statistics, regularisation, overlap grids,
+// distance field and start-up errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "agriloc/ndt/ndt_map.hpp"
+#include "synthetic_world.hpp"
+
+namespace agriloc::ndt {
+namespace {
+
+OccupancyGrid empty_grid(int w, int h, double res) {
+  OccupancyGrid g(w, h, res, Pose2{});
+  std::fill(g.data().begin(), g.data().end(), OccupancyGrid::kFree);
+  return g;
+}
+
+NdtParams single_level() {
+  NdtParams p;
+  p.resolution_m = 2.0;
+  p.levels = 1;
+  p.overlap_grids = 1;
+  p.surface_only = false;
+  return p;
+}
+
+TEST(NdtMap, CellMeanAndCovarianceOfASquareBlob) {
+  // A 4x4 block of occupied cells at 0.1 m: mean at its centre, isotropic variance.
+  OccupancyGrid g = empty_grid(100, 100, 0.1);
+  for (int r = 40; r < 44; ++r) {
+    for (int c = 40; c < 44; ++c) g.set(c, r, OccupancyGrid::kOccupied);
+  }
+  const NdtMap map(g, single_level());
+  ASSERT_EQ(map.cell_count(), 1u);
+  EXPECT_EQ(map.point_count(), 16u);
+  const NdtCell& cell = map.cells()[0];
+  EXPECT_NEAR(cell.mean_x_m, 4.2, 1e-9);
+  EXPECT_NEAR(cell.mean_y_m, 4.2, 1e-9);
+  // Sample variance of {0.05, 0.15, 0.25, 0.35} with n-1 over 16 points.
+  const double var = (4.0 * (0.15 * 0.15 + 0.05 * 0.05 + 0.05 * 0.05 + 0.15 * 0.15)) / 15.0;
+  EXPECT_NEAR(cell.inv_xx, 1.0 / var, 1e-6);
+  EXPECT_NEAR(cell.inv_yy, 1.0 / var, 1e-6);
+  EXPECT_NEAR(cell.inv_xy, 0.0, 1e-9);
+}
+
+TEST(NdtMap, CollinearPointsAreRegularised) {
+  // A diagonal line of cells: zero variance across it before regularisation.
+  OccupancyGrid g = empty_grid(100, 100, 0.1);
+  for (int i = 40; i < 52; ++i) g.set(i, i, OccupancyGrid::kOccupied);
+  NdtParams p = single_level();
+  p.resolution_m = 4.0;
+  p.eigen_ratio_min = 0.01;
+  p.min_std_m = 0.001;
+  const NdtMap map(g, p);
+  ASSERT_EQ(map.cell_count(), 1u);
+  const NdtCell& c = map.cells()[0];
+  // Inverse covariance eigenvalues: 1/l_along and 1/l_cross, with l_cross = 0.01 l_along.
+  const double tr = c.inv_xx + c.inv_yy;
+  const double det = c.inv_xx * c.inv_yy - c.inv_xy * c.inv_xy;
+  const double disc = std::sqrt(tr * tr / 4.0 - det);
+  const double big = tr / 2.0 + disc;
+  const double small = tr / 2.0 - disc;
+  EXPECT_TRUE(std::isfinite(big));
+  EXPECT_NEAR(big / small, 100.0, 1e-6);
+  // The weak direction of the inverse (largest covariance) is the diagonal.
+  EXPECT_NEAR(c.inv_xx, c.inv_yy, 1e-6 * big);
+  EXPECT_LT(c.inv_xy, 0.0);
+}
+
+TEST(NdtMap, MinPointsDropsSparseCells) {
+  OccupancyGrid g = empty_grid(100, 100, 0.1);
+  g.set(10, 10, OccupancyGrid::kOccupied);
+  g.set(11, 10, OccupancyGrid::kOccupied);  // 2 points in one 2 m cell
+  for (int c = 60; c < 64; ++c) g.set(c, 60, OccupancyGrid::kOccupied);  // 4 in another
+  NdtParams p = single_level();
+  p.min_points_per_cell = 3;
+  const NdtMap map(g, p);
+  EXPECT_EQ(map.cell_count(), 1u);
+  EXPECT_NEAR(map.cells()[0].mean_x_m, 6.2, 1e-9);
+}
+
+TEST(NdtMap, OverlapGridsAndLevelsCoverEveryPoint) {
+  const testing::World w = testing::plantation(40.0, 30.0);
+  const OccupancyGrid g = testing::rasterize(w, 0.05);
+  NdtParams p;  // defaults: 3 levels x 4 grids
+  const NdtMap map(g, p);
+  ASSERT_EQ(map.levels(), 3);
+  ASSERT_EQ(map.grids_per_level(), 4);
+  EXPECT_EQ(map.constants(2).resolution_m, 0.5);
+  EXPECT_LT(map.constants(0).d1, 0.0);
+  EXPECT_GT(map.constants(0).d2, 0.0);
+  // Every trunk-surface point falls into a cell of each grid of the finest level.
+  for (const testing::Circle& c : w.circles) {
+    const double x = c.x + c.r - 0.03;
+    for (int k = 0; k < 4; ++k) EXPECT_NE(map.grid(2, k).lookup(x, c.y, map.cells()), nullptr);
+  }
+  EXPECT_GT(map.cell_count(2), map.cell_count(0));
+}
+
+TEST(NdtMap, SurfaceOnlyKeepsTheRing) {
+  OccupancyGrid g = empty_grid(100, 100, 0.1);
+  for (int r = 30; r < 50; ++r) {
+    for (int c = 30; c < 50; ++c) g.set(c, r, OccupancyGrid::kOccupied);
+  }
+  NdtParams p = single_level();
+  p.surface_only = true;
+  const NdtMap map(g, p);
+  EXPECT_EQ(map.point_count(), 20u * 4u);  // one edge midpoint per free side
+}
+
+TEST(NdtMap, DistanceFieldIsEuclidean) {
+  OccupancyGrid g = empty_grid(200, 100, 0.05);
+  g.set(100, 50, OccupancyGrid::kOccupied);
+  for (int i = 0; i < 3; ++i) g.set(150 + i, 50, OccupancyGrid::kOccupied);
+  const NdtMap map(g, single_level());
+  const Point2 centre = g.cell_center(100, 50);
+  EXPECT_NEAR(map.distance_m(centre), 0.0, 1e-9);
+  EXPECT_NEAR(map.distance_m({centre.x + 0.30, centre.y + 0.40}), 0.50, 0.006);
+  EXPECT_NEAR(map.distance_m({centre.x - 1.0, centre.y}), 1.0, 0.006);
+  EXPECT_NEAR(map.distance_m({centre.x, centre.y + 4.0}), NdtMap::kDistanceCapM, 1e-9);  // saturated
+  EXPECT_NEAR(map.distance_m({-5.0, 1.0}), NdtMap::kDistanceCapM, 1e-9);  // outside
+}
+
+TEST(NdtMap, StartUpErrors) {
+  EXPECT_THROW(NdtMap(OccupancyGrid{}, NdtParams{}), std::invalid_argument);
+  EXPECT_THROW(NdtMap(empty_grid(10, 10, 0.1), NdtParams{}), std::invalid_argument);
+  NdtParams bad;
+  bad.overlap_grids = 3;
+  OccupancyGrid g = empty_grid(10, 10, 0.1);
+  g.set(1, 1, OccupancyGrid::kOccupied);
+  EXPECT_THROW(NdtMap(g, bad), std::invalid_argument);
+}
+
+TEST(NdtMap, MemoryIsBoundedByTheGrid) {
+  const OccupancyGrid g = testing::rasterize(testing::plantation(126.75, 100.0), 0.05);
+  const NdtMap map(g, NdtParams{});
+  // distance field (1 B per map cell) + index (4 grids x 3 levels) + cells
+  EXPECT_LT(map.memory_bytes(), g.data().size() + 2'000'000u);
+  EXPECT_GT(map.memory_bytes(), g.data().size());
+}
+
+}  // namespace
+}  // namespace agriloc::ndt

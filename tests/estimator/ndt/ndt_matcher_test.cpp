@@ -1,0 +1,210 @@
+// NDT registration: recovery of known offsets from perturbed starts, analytic
+// derivatives against finite differences, degeneracy in a corridor, fitness
+// acceptance, zero allocation and determinism.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+#include "agriloc/ndt/ndt_matcher.hpp"
+#include "alloc_counter.hpp"
+#include "synthetic_world.hpp"
+
+namespace agriloc::ndt {
+namespace {
+
+class PlantationFixture : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    world_ = testing::plantation(60.0, 50.0);
+    grid_ = testing::rasterize(world_, 0.05);
+    map_ = std::make_unique<NdtMap>(grid_, params_);
+    matcher_ = std::make_unique<NdtMatcher>(*map_, params_);
+  }
+  testing::World world_;
+  OccupancyGrid grid_;
+  NdtParams params_{};
+  std::unique_ptr<NdtMap> map_;
+  std::unique_ptr<NdtMatcher> matcher_;
+};
+
+// Between two palm rows (rows are 7.8 m apart, palms start at y = 3).
+constexpr Pose2 kTruth{25.3, 6.9, 0.2};
+
+TEST_F(PlantationFixture, RecoversKnownOffsetsFromPerturbedStarts) {
+  const LaserScan scan = testing::simulate_scan(world_, kTruth, 1081, 1.5 * std::numbers::pi, 30.0, 0.01);
+  ASSERT_GT(matcher_->set_scan(scan, Pose2{}), 100);
+  const Pose2 offsets[] = {{0.3, 0.0, 0.0},  {0.0, -0.3, 0.0},  {0.0, 0.0, 0.08},
+                           {-0.25, 0.2, -0.05}, {0.4, 0.3, 0.1}, {-0.1, -0.35, 0.06}};
+  for (const Pose2& o : offsets) {
+    const Pose2 start{kTruth.x + o.x, kTruth.y + o.y, kTruth.yaw + o.yaw};
+    const NdtResult r = matcher_->align(start);
+    SCOPED_TRACE(::testing::Message() << "offset " << o.x << " " << o.y << " " << o.yaw);
+    EXPECT_TRUE(r.ran);
+    EXPECT_TRUE(r.accepted);
+    EXPECT_TRUE(r.converged);
+    EXPECT_NEAR(r.map_T_base.x, kTruth.x, 0.02);
+    EXPECT_NEAR(r.map_T_base.y, kTruth.y, 0.02);
+    EXPECT_NEAR(angle_diff(r.map_T_base.yaw, kTruth.yaw), 0.0, 0.004);
+    EXPECT_LT(r.fitness_m2, 0.01);
+    EXPECT_GT(r.inlier_fraction, 0.9);
+    EXPECT_LE(r.iterations, 3 * params_.max_iterations);
+    EXPECT_EQ(r.weak_mask, 0);
+    // Covariance is symmetric positive definite.
+    EXPECT_GT(r.cov[0], 0.0);
+    EXPECT_GT(r.cov[4], 0.0);
+    EXPECT_GT(r.cov[8], 0.0);
+    EXPECT_DOUBLE_EQ(r.cov[1], r.cov[3]);
+  }
+}
+
+TEST_F(PlantationFixture, StepIsClippedToStepSize) {
+  const LaserScan scan = testing::simulate_scan(world_, kTruth);
+  NdtParams p = params_;
+  p.max_iterations = 1;
+  p.levels = 1;
+  const NdtMap coarse(grid_, p);
+  NdtMatcher one(coarse, p);
+  one.set_scan(scan, Pose2{});
+  const Pose2 start{kTruth.x + 0.5, kTruth.y, kTruth.yaw};
+  const NdtResult r = one.align(start);
+  EXPECT_EQ(r.iterations, 1);
+  const double moved = std::hypot(r.map_T_base.x - start.x, r.map_T_base.y - start.y,
+                                  r.map_T_base.yaw - start.yaw);
+  EXPECT_GT(moved, 0.0);
+  EXPECT_LE(moved, p.step_size + 1e-12);
+  EXPECT_LT(r.map_T_base.x, start.x);  // towards the truth
+}
+
+TEST_F(PlantationFixture, GradientAndHessianMatchFiniteDifferences) {
+  // The score is piecewise smooth (points jump between cells), so the check
+  // uses only points that stay in the same cell of every grid under all the
+  // perturbations.
+  const LaserScan scan = testing::simulate_scan(world_, kTruth);
+  matcher_->set_scan(scan, Pose2{});
+  const std::vector<Point2> all(matcher_->points().begin(), matcher_->points().end());
+  const Pose2 at{kTruth.x + 0.07, kTruth.y - 0.05, kTruth.yaw + 0.02};
+  constexpr double kH = 1e-6;
+  std::vector<Pose2> probes{at};
+  for (int i = 0; i < 3; ++i) {
+    for (double sign : {-1.0, 1.0}) {
+      Pose2 q = at;
+      (i == 0 ? q.x : (i == 1 ? q.y : q.yaw)) += sign * kH;
+      probes.push_back(q);
+    }
+  }
+  for (int level = 0; level < map_->levels(); ++level) {
+    SCOPED_TRACE(level);
+    std::vector<Point2> stable;
+    for (const Point2& p : all) {
+      bool same = true;
+      for (int k = 0; k < map_->grids_per_level() && same; ++k) {
+        const Point2 w0 = at * p;
+        const NdtCell* c0 = map_->grid(level, k).lookup(w0.x, w0.y, map_->cells());
+        for (const Pose2& q : probes) {
+          const Point2 wq = q * p;
+          same = same && map_->grid(level, k).lookup(wq.x, wq.y, map_->cells()) == c0;
+        }
+      }
+      if (same) stable.push_back(p);
+    }
+    ASSERT_GT(stable.size(), all.size() / 2);
+    matcher_->set_points(stable);
+    const ScoreDerivatives d = matcher_->evaluate(at, level);
+    EXPECT_LT(d.score, 0.0);
+    for (int i = 0; i < 3; ++i) {
+      const ScoreDerivatives dm = matcher_->evaluate(probes[static_cast<std::size_t>(1 + 2 * i)], level);
+      const ScoreDerivatives dp = matcher_->evaluate(probes[static_cast<std::size_t>(2 + 2 * i)], level);
+      const double g_fd = (dp.score - dm.score) / (2.0 * kH);
+      const auto ui = static_cast<std::size_t>(i);
+      EXPECT_NEAR(d.gradient[ui], g_fd, 1e-4 * (1.0 + std::abs(g_fd)));
+      for (int j = 0; j < 3; ++j) {
+        const auto uj = static_cast<std::size_t>(j);
+        const double h_fd = (dp.gradient[uj] - dm.gradient[uj]) / (2.0 * kH);
+        EXPECT_NEAR(d.hessian[ui * 3 + uj], h_fd, 1e-4 * (1.0 + std::abs(h_fd)));
+      }
+    }
+  }
+}
+
+TEST_F(PlantationFixture, RejectsAWrongPlaceByFitness) {
+  const LaserScan scan = testing::simulate_scan(world_, kTruth);
+  NdtParams p = params_;
+  p.fitness_score_threshold = 0.05;
+  NdtMatcher m(*map_, p);
+  m.set_scan(scan, Pose2{});
+  const NdtResult good = m.align({kTruth.x + 0.1, kTruth.y, kTruth.yaw});
+  EXPECT_TRUE(good.accepted);
+  const NdtResult bad = m.align({kTruth.x + 3.0, kTruth.y + 2.0, kTruth.yaw + 0.6});
+  EXPECT_TRUE(bad.ran);
+  EXPECT_FALSE(bad.accepted);
+  EXPECT_GT(bad.fitness_m2, 0.05);
+}
+
+TEST_F(PlantationFixture, TooFewPointsDoesNotRun) {
+  LaserScan scan;
+  scan.count = 100;
+  scan.angle_increment_rad = 0.01;
+  scan.range_max_m = 30.0;
+  for (auto& r : scan.ranges_m) r = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(matcher_->set_scan(scan, Pose2{}), 0);
+  const NdtResult r = matcher_->align(kTruth);
+  EXPECT_FALSE(r.ran);
+  EXPECT_FALSE(r.accepted);
+  EXPECT_EQ(r.map_T_base.x, kTruth.x);
+}
+
+TEST_F(PlantationFixture, ZeroAllocationAndDeterministic) {
+  const LaserScan scan = testing::simulate_scan(world_, kTruth, 1081, 1.5 * std::numbers::pi, 30.0, 0.01);
+  const Pose2 start{kTruth.x + 0.2, kTruth.y - 0.1, kTruth.yaw + 0.03};
+  matcher_->set_scan(scan, Pose2{});
+  const NdtResult first = matcher_->align(start);
+  const test::AllocCounter counter;
+  matcher_->set_scan(scan, Pose2{});
+  const NdtResult second = matcher_->align(start);
+  EXPECT_EQ(counter.thread_allocations(), 0u);
+  EXPECT_EQ(std::memcmp(&first, &second, sizeof(NdtResult)), 0);
+}
+
+TEST_F(PlantationFixture, SubsamplesToMaxPointsAndFiltersRanges) {
+  LaserScan scan = testing::simulate_scan(world_, kTruth);
+  NdtParams p = params_;
+  p.max_points = 50;
+  p.min_point_spacing_m = 0.0;
+  p.max_range_m = 10.0;
+  NdtMatcher m(*map_, p);
+  EXPECT_EQ(m.set_scan(scan, Pose2{}), 50);
+  for (const Point2& q : m.points()) EXPECT_LT(std::hypot(q.x, q.y), 10.0);
+  scan.ranges_m[0] = std::numeric_limits<float>::quiet_NaN();
+  scan.ranges_m[1] = -std::numeric_limits<float>::infinity();
+  EXPECT_EQ(m.set_scan(scan, Pose2{}), 50);
+}
+
+TEST(NdtCorridor, ReportsTheWeakAxisAndDoesNotDriftAlongIt) {
+  // 60 m corridor, 4 m wide, range limited to 10 m: no end wall is visible.
+  const testing::World w = testing::corridor(60.0, 2.0);
+  const OccupancyGrid g = testing::rasterize(w, 0.05);
+  NdtParams p;
+  const NdtMap map(g, p);
+  NdtMatcher m(map, p);
+  const double yc = w.height_m / 2.0;
+  const Pose2 truth{30.0, yc + 0.4, 0.05};
+  const LaserScan scan = testing::simulate_scan(w, truth, 1081, 1.5 * std::numbers::pi, 10.0, 0.005);
+  ASSERT_GT(m.set_scan(scan, Pose2{}), 50);
+  const Pose2 start{truth.x + 0.3, truth.y - 0.15, truth.yaw + 0.03};
+  const NdtResult r = m.align(start);
+  EXPECT_TRUE(r.accepted);
+  EXPECT_NEAR(r.map_T_base.y, truth.y, 0.02);  // cross-corridor corrected
+  EXPECT_NEAR(angle_diff(r.map_T_base.yaw, truth.yaw), 0.0, 0.005);
+  EXPECT_NEAR(r.map_T_base.x, start.x, 0.02);  // along-corridor kept (the prior)
+  EXPECT_NE(r.weak_mask, 0);
+  EXPECT_LT(r.eig_along, 0.01 * r.eig_cross);
+  EXPECT_NEAR(std::abs(r.weak_axis_yaw_rad), 0.0, 0.05);  // weak axis along x
+  // The weak axis gets the floored eigenvalue: a much larger variance.
+  EXPECT_GT(r.cov[0], 20.0 * r.cov[4]);
+}
+
+}  // namespace
+}  // namespace agriloc::ndt
