@@ -1,7 +1,14 @@
 #pragma once
-// ROS 2 over Cyclone DDS publishing parameters. Owner: platform/dds (issue 8). Keep visit() in sync.
+// ROS 2 over Cyclone DDS publishing parameters (section `dds`). Owner: platform/dds (issue 8).
+// Keep visit() in sync. Names follow nav2_amcl where it has one (global_frame_id,
+// odom_frame_id, base_frame_id, transform_tolerance, tf_broadcast); units are in the names.
+//
+// Topic names (with ros_namespace "robot1" -> "rt/robot1/amcl_pose"; empty -> "rt/amcl_pose"):
+//   rt/<ns>/amcl_pose, rt/<ns>/tf, rt/<ns>/particle_cloud, rt/<ns>/scan, rt/<ns>/odom,
+//   rt/<ns>/agriloc/diagnostics (published) and rt/<ns>/initialpose (subscribed).
 
 #include <cstdint>
+#include <numbers>
 #include <string>
 
 #include "agriloc/core/params.hpp"
@@ -16,10 +23,21 @@ struct DdsParams {
   std::string odom_frame_id{"odom"};
   std::string base_frame_id{"base_link"};
   std::string laser_frame_id{"laser"};
-  double transform_tolerance_s{1.0};
+  double transform_tolerance_s{1.0};     ///< map->odom is stamped scan stamp + this (nav2_amcl)
   double particle_cloud_rate_hz{2.0};
+  bool tf_broadcast{true};               ///< publish map->odom on rt/tf (nav2_amcl tf_broadcast)
   bool publish_scan{true};
   bool publish_odom{false};
+  bool publish_diagnostics{true};
+  /// Longest a reliable write may wait for a slow reader's acknowledgements before it is
+  /// dropped and counted (Cyclone's max_blocking_time; rmw uses infinity, which would let a
+  /// stalled subscriber block the publish thread).
+  double max_blocking_time_ms{2.0};
+  // rt/initialpose validation (rviz2 "2D Pose Estimate" sends std 0.5 m, 0.5 m, 0.26 rad).
+  double initial_pose_min_interval_s{0.5};  ///< accept at most one initial pose per interval
+  double initial_pose_max_std_xy_m{50.0};   ///< larger x/y std is "absurd" and rejected
+  double initial_pose_max_std_yaw_rad{std::numbers::pi};
+  double initial_pose_map_margin_m{0.0};    ///< tolerance around the map's bounding box
 
   void visit(ParamVisitor& v) {
     v.boolean("enabled", enabled, "publish over DDS");
@@ -31,8 +49,20 @@ struct DdsParams {
     v.text("laser_frame_id", laser_frame_id, "laser frame of rt/scan");
     v.real("transform_tolerance_s", transform_tolerance_s, 0.0, 10.0, "map->odom post-dating [s]");
     v.real("particle_cloud_rate_hz", particle_cloud_rate_hz, 0.0, 40.0, "particle cloud rate [Hz], 0 = off");
+    v.boolean("tf_broadcast", tf_broadcast, "publish map->odom on rt/tf");
     v.boolean("publish_scan", publish_scan, "republish scans on rt/scan");
     v.boolean("publish_odom", publish_odom, "publish rt/odom and odom->base_link");
+    v.boolean("publish_diagnostics", publish_diagnostics, "publish rt/agriloc/diagnostics");
+    v.real("max_blocking_time_ms", max_blocking_time_ms, 0.0, 100.0,
+           "longest a reliable write waits for slow readers [ms]");
+    v.real("initial_pose_min_interval_s", initial_pose_min_interval_s, 0.0, 60.0,
+           "rt/initialpose rate limit: minimum time between accepted poses [s]");
+    v.real("initial_pose_max_std_xy_m", initial_pose_max_std_xy_m, 0.0, 1e4,
+           "largest accepted initial pose x/y std [m]");
+    v.real("initial_pose_max_std_yaw_rad", initial_pose_max_std_yaw_rad, 0.0, 100.0,
+           "largest accepted initial pose yaw std [rad]");
+    v.real("initial_pose_map_margin_m", initial_pose_map_margin_m, 0.0, 1e3,
+           "accepted distance of an initial pose outside the map bounds [m]");
   }
 };
 
