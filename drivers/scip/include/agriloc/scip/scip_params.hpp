@@ -1,5 +1,7 @@
 #pragma once
 // Hokuyo SCIP 2.0 driver parameters. Owner: drivers/scip (issue 5). Keep visit() in sync.
+// transport tty: `device` (or, with `serial` set, every /dev/ttyACM* is probed with VV);
+// transport tcp: `host`:`port`; transport usb: libusb, first Hokuyo or the one with `serial`.
 
 #include <cstdint>
 #include <string>
@@ -19,6 +21,10 @@ struct ScipParams {
   std::int64_t cluster{1};
   bool intensity{false};               ///< ME instead of MD
   double timeout_s{1.0};
+  std::int64_t skip{0};                ///< MD interval: scans skipped between frames
+  std::int64_t tm_samples{5};          ///< TM1 round trips for the clock offset at connect (0 = none)
+  double reconnect_min_s{0.1};         ///< first reconnect delay, doubled per failure
+  double reconnect_max_s{5.0};         ///< reconnect delay cap
 
   void visit(ParamVisitor& v) {
     v.choice("transport", transport, {"tty", "tcp", "usb"}, "how the sensor is connected");
@@ -30,7 +36,11 @@ struct ScipParams {
     v.integer("end_step", end_step, 0, 1080, "last step of the scan");
     v.integer("cluster", cluster, 1, 99, "steps merged per reported beam");
     v.boolean("intensity", intensity, "request intensities (ME)");
-    v.real("timeout_s", timeout_s, 0.05, 60.0, "reply timeout [s]");
+    v.real("timeout_s", timeout_s, 0.05, 60.0, "reply timeout and no-scan timeout [s]");
+    v.integer("skip", skip, 0, 9, "scans skipped between delivered scans (MD interval)");
+    v.integer("tm_samples", tm_samples, 0, 100, "TM1 round trips to measure the clock offset (0 = none)");
+    v.real("reconnect_min_s", reconnect_min_s, 0.01, 60.0, "first reconnect delay [s], doubled per failure");
+    v.real("reconnect_max_s", reconnect_max_s, 0.01, 600.0, "reconnect delay cap [s]");
   }
 };
 

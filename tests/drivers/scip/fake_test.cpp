@@ -1,0 +1,240 @@
+// FakeHokuyo byte-exactness: the spec's reference exchange (accepted by urg_c
+// and hokuyolx), status codes for malformed commands, the urg_sim imitation,
+// and a recorded fake session re-split at every boundary through the parser.
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "agriloc/scip/encoding.hpp"
+#include "agriloc/scip/fake.hpp"
+#include "agriloc/scip/parser.hpp"
+
+namespace agriloc::scip {
+namespace {
+
+constexpr StampNs kMs = 1'000'000;
+
+/// Scan k: every step reads base + k mm; intensity 1040 + (step - 540).
+class RampScans final : public ScanProvider {
+ public:
+  explicit RampScans(std::uint32_t base) : base_(base) {}
+  bool next(FakeScan& out) noexcept override {
+    for (int i = 0; i < kMaxSteps; ++i) {
+      out.range_mm[static_cast<std::size_t>(i)] = base_ + k_;
+      out.intensity[static_cast<std::size_t>(i)] = static_cast<std::uint32_t>(1040 + i - 540);
+    }
+    ++k_;
+    return true;
+  }
+  void rewind() noexcept override { k_ = 0; }
+
+ private:
+  std::uint32_t base_;
+  std::uint32_t k_{0};
+};
+
+std::string send(FakeHokuyo& f, const std::string& bytes, StampNs now) {
+  f.on_input(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), now);
+  std::string out(f.output());
+  f.consume_output(out.size());
+  return out;
+}
+
+std::string run_until(FakeHokuyo& f, StampNs until, StampNs step = kMs) {
+  std::string out;
+  for (StampNs t = 0; t <= until; t += step) {
+    f.tick(t);
+    out += f.output();
+    f.consume_output(f.output().size());
+  }
+  return out;
+}
+
+TEST(ScipFake, SpecMdSequenceByteExact) {
+  RampScans scans(3003);
+  FakeConfig cfg;
+  cfg.clock_start_ms = static_cast<std::uint32_t>(decode("00LN", 4)) - 25;  // scan 0 starts 25 ms after MD
+  FakeHokuyo f(cfg, scans, 0);
+  EXPECT_EQ(send(f, "MD0540054201002;ab\n", 0), "MD0540054201002;ab\n00P\n\n");
+  EXPECT_EQ(run_until(f, 200 * kMs),
+            "MD0540054201001;ab\n99b\n00LNj\n0^k0^k0^k[\n\n"
+            "MD0540054201000;ab\n99b\n00LgC\n0^l0^l0^l^\n\n");
+  EXPECT_FALSE(f.streaming());  // nn = 02: exactly two frames
+}
+
+TEST(ScipFake, SpecGdGeTmByteExact) {
+  {
+    RampScans scans(3004);
+    FakeConfig cfg;
+    cfg.clock_start_ms = static_cast<std::uint32_t>(decode("00AN", 4));
+    FakeHokuyo f(cfg, scans, 0);
+    EXPECT_EQ(send(f, "GD0540054201\n", 0), "GD0540054201\n10Q\n\n");  // laser off
+    EXPECT_EQ(send(f, "BM\n", 0), "BM\n00P\n\n");
+    EXPECT_EQ(send(f, "GD0540054201\n", 0), "GD0540054201\n00P\n00AN_\n0^l0^l0^l^\n\n");
+  }
+  {
+    RampScans scans(3008);
+    FakeConfig cfg;
+    cfg.clock_start_ms = static_cast<std::uint32_t>(decode("00Fm", 4));
+    FakeHokuyo f(cfg, scans, 0);
+    send(f, "BM\n", 0);
+    EXPECT_EQ(send(f, "GE0540054201\n", 0), "GE0540054201\n00P\n00FmC\n0_00@@0_00@A0_00@B@\n\n");
+  }
+  {
+    RampScans scans(1);
+    FakeConfig cfg;
+    cfg.clock_start_ms = static_cast<std::uint32_t>(decode("00Kh", 4));
+    FakeHokuyo f(cfg, scans, 0);
+    EXPECT_EQ(send(f, "TM1\n", 0), "TM1\n04T\n\n");  // not in adjust mode
+    EXPECT_EQ(send(f, "TM0\n", 0), "TM0\n00P\n\n");
+    EXPECT_EQ(send(f, "QT\n", 0), "QT\n0Ee\n\n");  // refused in adjust mode (urg_c's test)
+    EXPECT_EQ(send(f, "TM1\n", 0), "TM1\n00P\n00KhC\n\n");
+    EXPECT_EQ(send(f, "TM0\n", 0), "TM0\n02R\n\n");
+    EXPECT_EQ(send(f, "TM2\n", 0), "TM2\n00P\n\n");
+    EXPECT_EQ(send(f, "TM2\n", 0), "TM2\n03S\n\n");
+    EXPECT_EQ(send(f, "TM3\n", 0), "TM3\n01Q\n\n");
+  }
+}
+
+TEST(ScipFake, IdentityRepliesMatchRealSensor) {
+  SyntheticScans scans;
+  FakeHokuyo f(FakeConfig{}, scans, 0);
+  EXPECT_EQ(send(f, "PP\n", 0),
+            "PP\n00P\nMODL:UTM-30LX;" + std::string(1, checksum("MODL:UTM-30LX")) +
+                "\nDMIN:23;7\nDMAX:60000;J\nARES:1440;^\nAMIN:0;?\nAMAX:1080;Z\nAFRT:540;0\nSCAN:2400;U\n\n");
+  const std::string vv = send(f, "VV\n", 0);
+  EXPECT_NE(vv.find("\nVEND:Hokuyo Automatic Co.,Ltd.;"), std::string::npos);
+  EXPECT_NE(vv.find("\nPROD:SOKUIKI Sensor TOP-URG UTM-30LX;"), std::string::npos);
+  EXPECT_NE(vv.find("\nPROT:SCIP 2.0;"), std::string::npos);
+  EXPECT_NE(vv.find("\nSERI:H0902680;"), std::string::npos);
+  const std::string ii = send(f, "II\n", 0);
+  EXPECT_NE(ii.find("\nSTAT:Stable 000 no error.;"), std::string::npos);
+  // Echo keeps the string; every terminator (LF, CR, CRLF) works.
+  EXPECT_EQ(send(f, "BM;hello\r\n", 0), "BM;hello\n00P\n\n");
+  EXPECT_EQ(send(f, "BM\r", 0), "BM\n02R\n\n");  // already on
+  EXPECT_EQ(send(f, "QT\n", 0), "QT\n00P\n\n");
+}
+
+TEST(ScipFake, StatusCodesForBadCommands) {
+  SyntheticScans scans;
+  FakeHokuyo f(FakeConfig{}, scans, 0);
+  // The raw probe of the spec (urg_sim and a reference responder agree).
+  EXPECT_EQ(send(f, "SCIP2.0\n", 0), "SCIP2.0\n0Ee\n\n");
+  EXPECT_EQ(send(f, "XX\n", 0), "XX\n0Ee\n\n");
+  EXPECT_EQ(send(f, "VVx\n", 0), "VVx\n0Dd\n\n");
+  EXPECT_EQ(send(f, "MD00001080010\n", 0), "MD00001080010\n0Cc\n\n");
+  EXPECT_EQ(send(f, "MD0000200001001\n", 0), "MD0000200001001\n04T\n\n");
+  EXPECT_EQ(send(f, "MD0100005001001\n", 0), "MD0100005001001\n05U\n\n");
+  EXPECT_EQ(send(f, "MDA000108001000\n", 0), "MDA000108001000\n01Q\n\n");
+  EXPECT_EQ(send(f, "MD0000A08001000\n", 0), "MD0000A08001000\n02R\n\n");
+  EXPECT_EQ(send(f, "MD00001080A1000\n", 0), "MD00001080A1000\n03S\n\n");
+  EXPECT_EQ(send(f, "MD0000108001A00\n", 0), "MD0000108001A00\n06V\n\n");
+  EXPECT_EQ(send(f, "MD00001080010A0\n", 0), "MD00001080010A0\n07W\n\n");
+  EXPECT_EQ(send(f, "BM;12345678901234567\n", 0), "BM;12345678901234567\n0Gg\n\n");
+  EXPECT_EQ(send(f, "BM;a-b\n", 0), "BM;a-b\n0Hh\n\n");
+  EXPECT_EQ(send(f, "CR00\n", 0), "CR00\n04T\n\n");
+  EXPECT_EQ(send(f, "SS115200\n", 0), "SS115200\n03S\n\n");
+  EXPECT_EQ(send(f, "SS123456\n", 0), "SS123456\n02R\n\n");
+  EXPECT_EQ(send(f, "RB\n", 0), "RB\n01Q\n\n");
+  EXPECT_EQ(send(f, "RB\n", 500 * kMs), "RB\n00P\n\n");
+  EXPECT_GE(f.stats().bad_commands, 14u);
+}
+
+TEST(ScipFake, UrgSimModeImitatesThirdPartySimulator) {
+  SyntheticScans scans;
+  FakeConfig cfg;
+  cfg.mode = FakeMode::kUrgSim;
+  FakeHokuyo f(cfg, scans, 0);
+  EXPECT_EQ(send(f, "SCIP2.0\n", 0), "SCIP2.0\n0Ee\n\n");
+  EXPECT_EQ(send(f, "BM\r\n", 0), "BM\r\n0Dd\n\n");  // CR not stripped
+  EXPECT_EQ(send(f, "BM\n", 0), "BM\n00P\n\n");
+  EXPECT_EQ(send(f, "GD0000108001\n", 0), "GD0000108001\n0Ee\n\n");
+  EXPECT_EQ(send(f, "TM0\n", 0), "TM0\n0Ee\n\n");
+}
+
+TEST(ScipFake, FaultSpecParsing) {
+  FakeFaults f;
+  std::string err;
+  ASSERT_TRUE(parse_fault_spec("checksum=10,garbage=7,stall=50,stall_ms=2000,disconnect=100,bm_fail=2", f, err)) << err;
+  EXPECT_EQ(f.checksum_every, 10);
+  EXPECT_EQ(f.garbage_every, 7);
+  EXPECT_EQ(f.stall_every, 50);
+  EXPECT_EQ(f.stall_ms, 2000);
+  EXPECT_EQ(f.disconnect_every, 100);
+  EXPECT_EQ(f.bm_fail_count, 2);
+  EXPECT_FALSE(parse_fault_spec("chksum=1", f, err));
+  EXPECT_NE(err.find("chksum"), std::string::npos);
+  EXPECT_FALSE(parse_fault_spec("checksum=x", f, err));
+  EXPECT_FALSE(parse_fault_spec("checksum", f, err));
+}
+
+// A recorded session of the fake (handshake, TM, ME frames with intensity,
+// clusters, QT while streaming) parsed whole and split at every boundary.
+TEST(ScipFake, RecordedSessionParsesAtEverySplit) {
+  SyntheticScans scans;
+  FakeConfig cfg;
+  cfg.clock_start_ms = 0xFFFFFF - 30;  // the 24-bit timestamp wraps inside the recording
+  FakeHokuyo f(cfg, scans, 0);
+  std::string rec;
+  for (const char* c : {"QT\n", "SCIP2.0\n", "VV\n", "PP\n", "II\n", "TM0\n", "TM1\n", "TM2\n", "BM\n"}) {
+    rec += send(f, c, 0);
+  }
+  rec += send(f, "ME0000108003000\n", 0);
+  rec += run_until(f, 80 * kMs);
+  rec += send(f, "QT\n", 81 * kMs);
+  rec += send(f, "MS0100020002102\n", 82 * kMs);
+  for (StampNs t = 82 * kMs; t < 200 * kMs; t += kMs) {
+    f.tick(t);
+    rec += f.output();
+    f.consume_output(f.output().size());
+  }
+  static ScipScan scan;
+  ScipParser whole(scan);
+  std::vector<std::string> seen;
+  std::vector<std::uint32_t> stamps;
+  for (std::size_t off = 0; off < rec.size();) {
+    const auto r = whole.feed(reinterpret_cast<const std::uint8_t*>(rec.data()) + off, rec.size() - off);
+    off += r.consumed;
+    if (r.event == ParseEvent::kScan) stamps.push_back(scan.timestamp_ms);
+    if (r.event != ParseEvent::kNone) seen.emplace_back(whole.reply().echo_view());
+  }
+  EXPECT_EQ(whole.stats().checksum_errors + whole.stats().malformed + whole.stats().garbage_lines, 0u);
+  EXPECT_EQ(whole.stats().scans, 4u);  // 2 ME frames (at 43.8 and 68.8 ms) + the 2 MS frames asked for
+  ASSERT_GE(stamps.size(), 2u);
+  EXPECT_LT(stamps[1], stamps[0]);  // wrapped
+  // Every split point gives the same events.
+  for (std::size_t k = 0; k <= rec.size(); k += 3) {
+    ScipParser p(scan);
+    std::vector<std::string> got;
+    for (const auto& part : {rec.substr(0, k), rec.substr(k)}) {
+      for (std::size_t off = 0; off < part.size();) {
+        const auto r = p.feed(reinterpret_cast<const std::uint8_t*>(part.data()) + off, part.size() - off);
+        off += r.consumed;
+        if (r.event != ParseEvent::kNone) got.emplace_back(p.reply().echo_view());
+      }
+    }
+    ASSERT_EQ(got, seen) << "split at " << k;
+  }
+}
+
+TEST(ScipFake, ClusterReportsMinimumValidRange) {
+  SyntheticScans scans;
+  FakeHokuyo f(FakeConfig{}, scans, 0);
+  send(f, "BM\n", 0);
+  const std::string r = send(f, "GD0000000505\n", 0);  // steps 0..5, cluster 5: 2 values
+  static ScipScan scan;
+  ScipParser p(scan);
+  ASSERT_EQ(p.feed(r).event, ParseEvent::kScan);
+  ASSERT_EQ(scan.count, 2);
+  std::uint32_t want = 0xFFFFFFFF;
+  for (int i = 0; i < 5; ++i) {
+    const auto v = SyntheticScans::range_at(0, i);
+    if (v >= 23 && v < want) want = v;
+  }
+  EXPECT_EQ(scan.range_mm[0], want);
+  EXPECT_EQ(scan.range_mm[1], SyntheticScans::range_at(0, 5));
+}
+
+}  // namespace
+}  // namespace agriloc::scip
