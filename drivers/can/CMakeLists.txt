@@ -4,7 +4,10 @@ add_library(agriloc_can STATIC
   src/candump_log.cpp
   src/lynx_candump_writer.cpp
   src/lynx_decoder.cpp
-  src/wheel_odometry.cpp)
+  src/wheel_odometry.cpp
+  src/socketcan_source.cpp
+  src/replay_source.cpp
+  src/can_odometry.cpp)
 target_include_directories(agriloc_can PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(agriloc_can PUBLIC agriloc_core tl::expected PRIVATE agriloc_warnings)

@@ -2,3 +2,6 @@ agriloc_add_test(NAME can_candump_log_test SOURCES candump_log_test.cpp LIBS agr
 agriloc_add_test(NAME can_lynx_candump_writer_test SOURCES lynx_candump_writer_test.cpp LIBS agriloc_can)
 agriloc_add_test(NAME can_lynx_decoder_test SOURCES lynx_decoder_test.cpp LIBS agriloc_can)
 agriloc_add_test(NAME can_wheel_odometry_test SOURCES wheel_odometry_test.cpp LIBS agriloc_can)
+agriloc_add_test(NAME can_socketcan_source_test SOURCES socketcan_source_test.cpp LIBS agriloc_can)
+agriloc_add_test(NAME can_replay_source_test SOURCES replay_source_test.cpp LIBS agriloc_can)
+agriloc_add_test(NAME can_odometry_test SOURCES can_odometry_test.cpp LIBS agriloc_can agriloc_test_alloc)

@@ -1,0 +1,84 @@
+#pragma once
+// CanOdometry: the daemon-facing wheel-odometry source of the Husky A300.
+//
+// Owns a FrameSource (SocketCAN or candump replay, chosen by
+// CanParams::source), the Lynx decoder and the wheel odometry, and turns
+// frames into agriloc::OdometrySample, one per feedback cycle:
+//
+//   auto odo = CanOdometry::open(params);           // start-up: may fail with a message
+//   if (!odo) { fprintf(stderr, "%s\n", odo.error().c_str()); return 1; }
+//   OdometrySample s;
+//   while (running) {
+//     if ((*odo)->poll(s, 50)) queue.push(s);       // the daemon's `can` thread
+//     if ((*odo)->finished()) break;                // replay exhausted
+//   }
+//
+// poll() reads and decodes frames until one completes an odometry cycle
+// (returns true with `out` filled) or `timeout_ms` elapses (false). On
+// timeouts and transport faults it advances the staleness clock with the
+// source's now_ns(), so a silent bus marks wheels stale and the next samples
+// degraded. `out.degraded` is also set while any Lynx reports error flags or
+// protection ERROR. Transport faults never escape: they are counted in
+// health() and described by last_diagnostic().
+//
+// Thread rules: one thread calls poll(); health() and the accessors must be
+// called from that same thread (copy health() into your own telemetry).
+// After open(): noexcept, no heap allocation per frame (tested with
+// AllocCounter).
+
+#include <memory>
+#include <string>
+
+#include "agriloc/can/frame_source.hpp"
+#include "agriloc/can/lynx_decoder.hpp"
+#include "agriloc/can/wheel_odometry.hpp"
+
+namespace agriloc::can {
+
+/// Everything a health monitor needs, as plain counters.
+struct CanHealth {
+  TransportHealth transport{};
+  DecoderCounters decoder{};
+  OdometryCounters odometry{};
+  std::uint8_t stale_mask{0x0F};   ///< bit w: wheel w stale
+  bool degraded{true};             ///< the odometry is not trustworthy right now
+  bool estopped{false};            ///< some Lynx reports ESTOPPED
+  bool faulted{false};             ///< some Lynx reports error flags / protection ERROR
+  bool finished{false};            ///< replay exhausted
+  std::uint64_t link_down_reads{0};
+  std::uint64_t no_device_reads{0};
+  std::uint64_t io_error_reads{0};
+  std::uint8_t last_error{0};      ///< last non-timeout CanError (0 = none)
+};
+
+class CanOdometry {
+ public:
+  /// Start-up: build the configured source and wrap it.
+  [[nodiscard]] static tl::expected<std::unique_ptr<CanOdometry>, std::string> open(const CanParams& params);
+
+  /// Wrap an already opened source (tests, tools).
+  CanOdometry(std::unique_ptr<FrameSource> source, const CanParams& params) noexcept;
+
+  /// See the file comment. `timeout_ms` >= 0; 0 = do not wait.
+  [[nodiscard]] bool poll(OdometrySample& out, int timeout_ms) noexcept;
+
+  [[nodiscard]] CanHealth health() const noexcept;
+  [[nodiscard]] bool finished() const noexcept { return finished_; }
+  [[nodiscard]] const LynxDecoder& decoder() const noexcept { return decoder_; }
+  [[nodiscard]] const WheelOdometry& odometry() const noexcept { return odometry_; }
+  [[nodiscard]] const FrameSource& source() const noexcept { return *source_; }
+  [[nodiscard]] const char* last_diagnostic() const noexcept { return source_->last_diagnostic(); }
+
+ private:
+  std::unique_ptr<FrameSource> source_;
+  LynxDecoder decoder_;
+  WheelOdometry odometry_;
+  bool finished_{false};
+  std::uint64_t link_down_reads_{0};
+  std::uint64_t no_device_reads_{0};
+  std::uint64_t io_error_reads_{0};
+  CanError last_error_{CanError::kTimeout};
+  bool had_error_{false};
+};
+
+}  // namespace agriloc::can
