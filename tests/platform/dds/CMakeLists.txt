@@ -4,3 +4,23 @@ agriloc_add_test(NAME dds_publisher_test SOURCES dds_publisher_test.cpp
   LIBS agriloc_dds TIMEOUT 120 LABELS dds)
 agriloc_add_test(NAME dds_wire_test SOURCES dds_wire_test.cpp LIBS agriloc_dds LABELS dds)
 agriloc_add_test(NAME dds_initial_pose_test SOURCES dds_initial_pose_test.cpp LIBS agriloc_dds LABELS dds)
+agriloc_add_test(NAME dds_alloc_test SOURCES dds_alloc_test.cpp
+  LIBS agriloc_dds agriloc_test_alloc TIMEOUT 60 LABELS dds)
+add_executable(dds_test_peer dds_test_peer.cpp)
+target_link_libraries(dds_test_peer PRIVATE agriloc_dds agriloc_warnings)
+agriloc_add_test(NAME dds_process_test SOURCES dds_process_test.cpp LIBS agriloc_dds TIMEOUT 60 LABELS dds)
+target_compile_definitions(dds_process_test PRIVATE DDS_TEST_PEER="$<TARGET_FILE:dds_test_peer>")
+add_dependencies(dds_process_test dds_test_peer)
+agriloc_add_test(NAME dds_echo_test SOURCES dds_echo_test.cpp LIBS agriloc_dds TIMEOUT 60 LABELS dds)
+
+# The `agriloc echo` command line (only when the tool is part of the build).
+if(TARGET agriloc)
+  add_test(NAME dds_echo_cli_demo_test
+    COMMAND agriloc echo amcl_pose --demo --count 3 --timeout 8 --domain 20 --namespace agriloc_cli_echo)
+  set_tests_properties(dds_echo_cli_demo_test PROPERTIES TIMEOUT 30 LABELS dds
+    ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-lo.xml"
+    PASS_REGULAR_EXPRESSION "amcl_pose t=[0-9]+\\.[0-9]+ frame=map x=[-0-9.]+ y=[-0-9.]+ yaw=")
+  add_test(NAME dds_echo_cli_usage_test COMMAND agriloc echo no_such_topic)
+  set_tests_properties(dds_echo_cli_usage_test PROPERTIES TIMEOUT 30 LABELS dds
+    PASS_REGULAR_EXPRESSION "unknown topic 'no_such_topic'")
+endif()
