@@ -1,13 +1,106 @@
-// Placeholder until its issue lands: reports that the command is not built yet.
+// agriloc sim: simulate a palm-oil plantation run (issue 2; scenarios issue 9).
+#include <chrono>
 #include <cstdio>
+#include <stdexcept>
+#include <string>
 
+#include "agriloc/sim/simulator.hpp"
+#include "cli.hpp"
 #include "commands.hpp"
 
 namespace agriloc::tools {
+namespace {
 
-int cmd_sim(int /*argc*/, char** argv) {
-  std::fprintf(stderr, "agriloc %s: not implemented yet\n", argv[0]);
-  return 1;
+constexpr const char* kUsage = R"(usage: agriloc sim --out DIR [options]
+
+Simulates a Clearpath Husky with a Hokuyo UTM-30LX driving through a palm-oil
+plantation (126.75 m x 100.7 m, 1.5 m trunks on a 9 m triangular grid) and writes
+  DIR/map.yaml, DIR/map.pgm   the map (0.05 m cells) rasterised from the surveyed palms
+  DIR/run.clf                 CARMEN log: PARAM, ODOM (50 Hz), ROBOTLASER1 + TRUEPOS (40 Hz)
+  DIR/gt.tum                  ground truth, one pose per logged scan (TUM)
+  DIR/can.log                 the same wheel speeds as Lynx FEEDBACK frames (candump -l)
+Same options and seed, same bytes.
+
+options:
+  --out DIR            output directory (created)
+  --seed N             random seed (default 1)
+  --minutes M          driving time (default 4)
+  --speed V            cruise speed [m/s] (default 1.0)
+scenario options (each reproducible with the seed):
+  --grid irregular|perfect   planting grid: jitter + 5 % missing palms (default), or perfect (aliasing)
+  --clutter F          fraction of beams returning short: fronds, weeds, ground strikes (0..0.2, default 0.02)
+  --dynamic N          N moving people / vehicles not in the map (default 0)
+  --map-change F       fraction of palms felled or replanted since mapping (0..0.5, default 0)
+  --kidnap T           at T seconds the robot is carried elsewhere (odometry sees nothing)
+  --slip-bursts N      N strong odometry slip bursts (default 0)
+  --drop-scans F       fraction of scans dropped, in bursts (0..0.5, default 0)
+)";
+
+}  // namespace
+
+int cmd_sim(int argc, char** argv) {
+  cli::Cli cli("agriloc sim", argc, argv);
+  if (cli.help()) {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  sim::SimOptions o;
+  const std::string out = cli.required("--out", "DIR");
+  const std::int64_t seed = cli.integer("--seed", 1);
+  if (seed < 0) throw cli::CliError("agriloc sim: --seed must be >= 0");
+  o.seed = static_cast<std::uint64_t>(seed);
+  o.minutes = cli.real("--minutes", o.minutes);
+  o.speed_mps = cli.real("--speed", o.speed_mps);
+  const std::string grid = cli.string("--grid", "irregular");
+  if (grid != "irregular" && grid != "perfect") {
+    throw cli::CliError("agriloc sim: --grid must be 'irregular' or 'perfect', got '" + grid + "'");
+  }
+  o.scenario.perfect_grid = grid == "perfect";
+  o.scenario.clutter_fraction = cli.real("--clutter", o.scenario.clutter_fraction);
+  o.scenario.dynamic_objects = cli.integer("--dynamic", o.scenario.dynamic_objects);
+  o.scenario.map_change_fraction = cli.real("--map-change", o.scenario.map_change_fraction);
+  o.scenario.kidnap_time_s = cli.real("--kidnap", o.scenario.kidnap_time_s);
+  o.scenario.slip_bursts = cli.integer("--slip-bursts", o.scenario.slip_bursts);
+  o.scenario.drop_scan_fraction = cli.real("--drop-scans", o.scenario.drop_scan_fraction);
+  cli.finish();
+  try {
+    o.validate();
+  } catch (const std::invalid_argument& e) {
+    throw cli::CliError(std::string("agriloc sim: ") + e.what());
+  }
+
+  const auto t_start = std::chrono::steady_clock::now();
+  const sim::SimRun run = sim::simulate(o);
+  const auto t_sim = std::chrono::steady_clock::now();
+  sim::write_run(run, out);
+  const auto t_end = std::chrono::steady_clock::now();
+  const auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+
+  std::printf("agriloc sim: seed %llu, %.1f min, %.1f m driven, %zu route loops\n",
+              static_cast<unsigned long long>(o.seed), o.minutes, run.distance_m(),
+              static_cast<std::size_t>(run.route.loops));
+  std::printf("  plantation %.2f x %.2f m, %zu palms standing, %zu mapped (%lld felled, %lld replanted), %zu movers\n",
+              run.world.width_m, run.world.height_m, run.world.trunks.size(), run.world.mapped_trunks.size(),
+              static_cast<long long>(run.world.felled), static_cast<long long>(run.world.replanted),
+              run.world.movers.size());
+  std::printf("  map %d x %d cells at %.3f m\n", run.map.width(), run.map.height(), run.map.resolution());
+  std::printf("  %zu scans logged (%lld dropped), %zu odometry samples\n", run.scans.size(),
+              static_cast<long long>(run.dropped_scans), run.odometry.size());
+  const double nb = static_cast<double>(std::max<std::int64_t>(1, run.beam_stats.beams));
+  std::printf("  beams: %.2f %% clutter, %.2f %% dropouts, %.2f %% on movers\n",
+              100.0 * static_cast<double>(run.beam_stats.clutter) / nb,
+              100.0 * static_cast<double>(run.beam_stats.dropouts) / nb,
+              100.0 * static_cast<double>(run.beam_stats.dynamic) / nb);
+  if (run.kidnapped) {
+    std::printf("  kidnapped at %.3f s: (%.2f, %.2f, %.2f) -> (%.2f, %.2f, %.2f)\n", run.kidnap_time_s,
+                run.kidnap_from.x, run.kidnap_from.y, run.kidnap_from.yaw, run.kidnap_to.x, run.kidnap_to.y,
+                run.kidnap_to.yaw);
+  }
+  const Pose2& p0 = run.truth.front().map_T_base;
+  std::printf("  initial pose %.3f,%.3f,%.4f (for agriloc replay --initial-pose)\n", p0.x, p0.y, p0.yaw);
+  std::printf("  simulated in %.2f s, written in %.2f s to %s/\n", secs(t_start, t_sim), secs(t_sim, t_end),
+              out.c_str());
+  return 0;
 }
 
 }  // namespace agriloc::tools
