@@ -42,6 +42,23 @@ struct AmclParams {
   double beam_skip_threshold{0.3};
   double beam_skip_error_threshold{0.9};
   std::int64_t seed{42};
+  // ---- agriloc extensions (no nav2 equivalent) ----
+  /// Resample only when the effective sample size drops below
+  /// resample_ess_fraction * N (on top of resample_interval). nav2 has no
+  /// equivalent (it always resamples), so off by default.
+  bool selective_resampling{false};
+  double resample_ess_fraction{0.5};
+  /// Tempering of the scan log-likelihood: the sum over beams is scaled by
+  /// min(1, likelihood_effective_beams / beams_used), treating the beams as
+  /// that many independent measurements (neighbouring beams are strongly
+  /// correlated). 0 disables tempering (plain product over beams).
+  double likelihood_effective_beams{0.0};
+  /// A cluster holding at least this weight (and the set converged) means kTracking.
+  double tracking_cluster_weight{0.8};
+  /// ... and its position std below this [m] (a uniform set is one big cluster).
+  double tracking_max_std_m{0.5};
+  /// A second cluster holding at least this weight means kAmbiguous.
+  double ambiguous_cluster_weight{0.2};
 
   void visit(ParamVisitor& v) {
     v.real("alpha1", alpha1, 0.0, 10.0, "rotation noise from rotation");
@@ -79,6 +96,18 @@ struct AmclParams {
     v.real("beam_skip_error_threshold", beam_skip_error_threshold, 0.0, 1.0,
            "beam-skip: fall back to all beams above this fraction skipped");
     v.integer("seed", seed, 0, INT64_MAX, "random seed (deterministic replay)");
+    v.boolean("selective_resampling", selective_resampling,
+              "resample only when the effective sample size is low");
+    v.real("resample_ess_fraction", resample_ess_fraction, 0.0, 1.0,
+           "selective resampling: resample below this fraction of N");
+    v.real("likelihood_effective_beams", likelihood_effective_beams, 0.0, 1081.0,
+           "temper the scan log-likelihood to this many independent beams, 0 = off");
+    v.real("tracking_cluster_weight", tracking_cluster_weight, 0.0, 1.0,
+           "heaviest-cluster weight that counts as tracking");
+    v.real("tracking_max_std_m", tracking_max_std_m, 0.0, 100.0,
+           "heaviest-cluster position std below which the filter counts as converged [m]");
+    v.real("ambiguous_cluster_weight", ambiguous_cluster_weight, 0.0, 1.0,
+           "second-cluster weight that counts as ambiguous");
   }
 };
 

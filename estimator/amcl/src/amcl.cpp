@@ -1,0 +1,908 @@
+#include "agriloc/amcl/amcl.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "agriloc/amcl/kld.hpp"
+#include "agriloc/amcl/rng.hpp"
+
+namespace agriloc::amcl {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+constexpr std::int8_t kFreeMax = 25;       // cells in [0, 25) are free (nav2 free_thresh 0.25)
+constexpr double kLostWeightRatio = 0.1;   // w_fast / w_slow below this: the scans are not explained
+constexpr int kKldIterations = 12;         // fixed-point iterations of the KLD particle count
+constexpr double kMinCovVariance = 1e-9;   // regularisation of init / injection covariances
+constexpr double kMinTransForHeadingM = 0.01;
+
+enum class SensorModel : std::uint8_t { kLikelihoodField, kBeam };
+enum class MotionModel : std::uint8_t { kDifferential, kOmni };
+
+/// Wrap an angle that is at most a few turns off (cheaper than fmod).
+double wrap(double a) noexcept {
+  if (a > kPi) a -= kTwoPi;
+  if (a <= -kPi) a += kTwoPi;
+  if (a > kPi || a <= -kPi) a = normalize_angle(a);
+  return a;
+}
+
+bool finite_pose(const Pose2& p) noexcept {
+  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.yaw);
+}
+
+struct Chol3 {
+  std::array<double, 6> l{};  // l00, l10, l11, l20, l21, l22
+};
+
+Chol3 cholesky(const Cov3& c_in) noexcept {
+  Cov3 c = c_in;
+  for (auto& v : c) {
+    if (!std::isfinite(v)) v = 0.0;
+  }
+  const double c00 = c[0];
+  const double c10 = 0.5 * (c[1] + c[3]);
+  const double c11 = c[4];
+  const double c20 = 0.5 * (c[2] + c[6]);
+  const double c21 = 0.5 * (c[5] + c[7]);
+  const double c22 = c[8];
+  Chol3 r;
+  const double l00 = std::sqrt(std::max(c00, kMinCovVariance));
+  const double l10 = c10 / l00;
+  const double l11 = std::sqrt(std::max(c11 - l10 * l10, kMinCovVariance));
+  const double l20 = c20 / l00;
+  const double l21 = (c21 - l20 * l10) / l11;
+  const double l22 = std::sqrt(std::max(c22 - l20 * l20 - l21 * l21, kMinCovVariance));
+  r.l = {l00, l10, l11, l20, l21, l22};
+  return r;
+}
+
+Pose2 sample_gaussian(Rng& rng, const Pose2& mean, const Chol3& ch) noexcept {
+  const double n0 = rng.normal();
+  const double n1 = rng.normal();
+  const double n2 = rng.normal();
+  const auto& l = ch.l;
+  return {mean.x + l[0] * n0, mean.y + l[1] * n0 + l[2] * n1,
+          wrap(mean.yaw + l[3] * n0 + l[4] * n1 + l[5] * n2)};
+}
+
+struct BinStats {
+  KldBin bin{};
+  double w{0.0};
+  double sx{0.0};
+  double sy{0.0};
+  double sc{0.0};
+  double ss{0.0};
+  std::int32_t parent{0};
+  std::int32_t count{0};
+};
+
+struct ClusterAcc {
+  double w{0.0};
+  double sx{0.0};
+  double sy{0.0};
+  double sc{0.0};
+  double ss{0.0};
+};
+
+}  // namespace
+
+class AmclImpl {
+ public:
+  AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserParams& laser);
+
+  void init_gaussian(const Pose2& mean, const Cov3& cov) noexcept;
+  void init_global() noexcept;
+  bool update(const OdometrySample& odom, const LaserScan& scan, bool force) noexcept;
+  void update_odometry(const OdometrySample& odom) noexcept;
+  void recompute_estimate() noexcept;
+  void inject_gaussian(const Pose2& mean, const Cov3& cov, double fraction) noexcept;
+
+  std::span<Particle> particles() noexcept { return {buf_[cur_].data(), n_}; }
+
+  OccupancyGrid map_;
+  AmclParams p_;
+  LaserParams laser_;
+  LikelihoodField field_;
+  AmclEstimate est_{};
+  AmclStats stats_{};
+  bool initialized_{false};
+  bool force_{false};
+  Pose2 odom_ref_{};  ///< odom_T_base at the last filter update (particles' frame)
+
+ private:
+  // Pipeline steps.
+  void propagate(const OdometryDelta& d) noexcept;
+  int prepare_beams(const LaserScan& scan) noexcept;
+  void reweight_likelihood_field(int m) noexcept;
+  void reweight_beam_model(int m) noexcept;
+  void normalize(int beams_for_tempering) noexcept;
+  void compute_estimate() noexcept;
+  void resample() noexcept;
+  [[nodiscard]] std::size_t kld_target() const noexcept;
+  [[nodiscard]] Pose2 random_free_pose() noexcept;
+  [[nodiscard]] double ray_cast(const Pose2& map_T_laser_ray, double range_max) const noexcept;
+  std::int32_t find_root(std::int32_t s) noexcept;
+  void propagate_estimate() noexcept;
+
+  SensorModel sensor_{SensorModel::kLikelihoodField};
+  MotionModel motion_{MotionModel::kDifferential};
+  Rng rng_;
+  double kld_z_{0.0};
+  std::size_t max_n_{0};
+  std::size_t min_n_{0};
+  double range_max_m_{30.0};
+  Pose2 base_T_laser_{};
+
+  std::array<std::vector<Particle>, 2> buf_{};
+  int cur_{0};
+  std::size_t n_{0};
+  bool weights_uniform_{true};
+
+  // SoA scratch for the sensor model (padded-grid frame, cell units).
+  std::vector<float> gx_, gy_, gc_, gs_;
+  std::vector<float> acc_, tmp_, skipped_acc_;
+  std::vector<std::int32_t> bin_of_;
+  std::vector<std::uint32_t> order_;
+
+  // Beams of the current scan (selected subset).
+  std::vector<float> beam_bx_, beam_by_;   // base-frame endpoint / resolution [cells]
+  std::vector<double> beam_range_m_;       // measured range (range_max for no return)
+  std::vector<double> beam_angle_rad_;     // angle in the laser frame
+  std::vector<int> eligible_;
+
+  KldHistogram hist_;
+  std::vector<BinStats> bins_;       // by hist slot
+  std::vector<ClusterAcc> clusters_;  // by root slot
+  std::vector<std::int32_t> free_cells_;
+
+  Pose2 filter_pose_{};  ///< heaviest-cluster mean at odom_ref_
+  Pose2 last_odom_{};
+  bool have_odom_ref_{false};
+  bool global_mode_{false};
+  int updates_since_resample_{0};
+  double w_slow_{0.0};
+  double w_fast_{0.0};
+};
+
+// ---------------------------------------------------------------- construction
+
+namespace {
+LikelihoodFieldParams field_params(const AmclParams& p, const LaserParams& laser) {
+  LikelihoodFieldParams f;
+  f.max_dist_m = p.laser_likelihood_max_dist;
+  f.z_hit = p.z_hit;
+  f.z_rand = p.z_rand;
+  f.sigma_hit_m = p.sigma_hit;
+  f.range_max_m = p.laser_max_range > 0.0 ? p.laser_max_range : laser.range_max_m;
+  return f;
+}
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("amcl: " + what);
+}
+}  // namespace
+
+AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserParams& laser)
+    : map_(map), p_(p), laser_(laser), rng_(static_cast<std::uint64_t>(p.seed)) {
+  require(!map.empty() && map.width() > 0 && map.height() > 0, "map is empty");
+  require(map.resolution() > 0.0, "map resolution must be > 0");
+  require(p.min_particles >= 1, "min_particles must be >= 1");
+  require(p.max_particles >= p.min_particles,
+          "max_particles (" + std::to_string(p.max_particles) + ") must be >= min_particles (" +
+              std::to_string(p.min_particles) + ")");
+  require(p.pf_err > 0.0 && p.pf_z > 0.0 && p.pf_z < 1.0, "pf_err must be > 0 and pf_z in (0, 1)");
+  require(p.resample_interval >= 1, "resample_interval must be >= 1");
+  require(p.max_beams >= 2, "max_beams must be >= 2");
+  require(laser.range_max_m > 0.0, "laser range_max_m must be > 0");
+  if (p.laser_model_type == "beam") {
+    sensor_ = SensorModel::kBeam;
+  } else if (p.laser_model_type == "likelihood_field" || p.laser_model_type == "likelihood_field_prob") {
+    sensor_ = SensorModel::kLikelihoodField;
+  } else {
+    require(false, "laser_model_type '" + p.laser_model_type +
+                       "' is not one of likelihood_field, likelihood_field_prob, beam");
+  }
+  if (p.robot_model_type == "differential") {
+    motion_ = MotionModel::kDifferential;
+  } else if (p.robot_model_type == "omnidirectional") {
+    motion_ = MotionModel::kOmni;
+  } else {
+    require(false, "robot_model_type '" + p.robot_model_type +
+                       "' is not one of differential, omnidirectional");
+  }
+  field_ = LikelihoodField(map_, field_params(p, laser));
+  kld_z_ = normal_quantile(p.pf_z);
+  max_n_ = static_cast<std::size_t>(p.max_particles);
+  min_n_ = static_cast<std::size_t>(p.min_particles);
+  range_max_m_ = field_.params().range_max_m;
+  base_T_laser_ = laser.base_T_laser_pose();
+
+  for (auto& b : buf_) b.assign(max_n_, Particle{});
+  for (auto* v : {&gx_, &gy_, &gc_, &gs_, &acc_, &tmp_, &skipped_acc_}) v->assign(max_n_, 0.0F);
+  bin_of_.assign(max_n_, 0);
+  order_.assign(max_n_, 0);
+  const auto nb = static_cast<std::size_t>(kMaxBeams);
+  beam_bx_.assign(nb, 0.0F);
+  beam_by_.assign(nb, 0.0F);
+  beam_range_m_.assign(nb, 0.0);
+  beam_angle_rad_.assign(nb, 0.0);
+  eligible_.assign(nb, 0);
+  hist_ = KldHistogram(max_n_);
+  bins_.assign(hist_.capacity(), BinStats{});
+  clusters_.assign(hist_.capacity(), ClusterAcc{});
+
+  const auto& data = map_.data();
+  for (std::size_t i = 0; i < data.size(); ++i) {
+    if (data[i] >= 0 && data[i] < kFreeMax) free_cells_.push_back(static_cast<std::int32_t>(i));
+  }
+  require(!free_cells_.empty(), "map has no free cell");
+}
+
+// -------------------------------------------------------------- initialisation
+
+void AmclImpl::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
+  const Chol3 ch = cholesky(cov);
+  n_ = max_n_;
+  auto& set = buf_[cur_];
+  const double w = 1.0 / static_cast<double>(n_);
+  for (std::size_t i = 0; i < n_; ++i) set[i] = {sample_gaussian(rng_, mean, ch), w};
+  weights_uniform_ = true;
+  global_mode_ = false;
+  ++stats_.gaussian_inits;
+  initialized_ = true;
+  force_ = true;
+  w_slow_ = 0.0;
+  w_fast_ = 0.0;
+  updates_since_resample_ = 0;
+  est_ = AmclEstimate{};
+  odom_ref_ = last_odom_;
+  compute_estimate();
+}
+
+Pose2 AmclImpl::random_free_pose() noexcept {
+  const auto cell = static_cast<std::size_t>(
+      free_cells_[static_cast<std::size_t>(rng_.below(free_cells_.size()))]);
+  const auto w = static_cast<std::size_t>(map_.width());
+  const double res = map_.resolution();
+  const Point2 local{(static_cast<double>(cell % w) + rng_.uniform()) * res,
+                     (static_cast<double>(cell / w) + rng_.uniform()) * res};
+  const Point2 pm = map_.origin() * local;
+  return {pm.x, pm.y, rng_.uniform(-kPi, kPi)};
+}
+
+void AmclImpl::init_global() noexcept {
+  n_ = max_n_;
+  auto& set = buf_[cur_];
+  const double w = 1.0 / static_cast<double>(n_);
+  for (std::size_t i = 0; i < n_; ++i) set[i] = {random_free_pose(), w};
+  weights_uniform_ = true;
+  global_mode_ = true;
+  ++stats_.global_inits;
+  initialized_ = true;
+  force_ = true;
+  w_slow_ = 0.0;
+  w_fast_ = 0.0;
+  updates_since_resample_ = 0;
+  est_ = AmclEstimate{};
+  odom_ref_ = last_odom_;
+  compute_estimate();
+}
+
+// ---------------------------------------------------------------------- update
+
+bool AmclImpl::update(const OdometrySample& odom, const LaserScan& scan, bool force) noexcept {
+  if (!initialized_) return false;
+  ++stats_.odometry_samples;
+  last_odom_ = odom.odom_T_base;
+  est_.stamp_ns = odom.stamp_ns;
+  if (!have_odom_ref_) {
+    odom_ref_ = odom.odom_T_base;
+    have_odom_ref_ = true;
+    force_ = true;
+  }
+  const OdometryDelta d = odometry_delta(odom_ref_, odom.odom_T_base);
+  const bool moved = std::hypot(d.dx_m, d.dy_m) >= p_.update_min_d ||
+                     std::abs(d.dyaw_rad) >= p_.update_min_a;
+  if (!(moved || force || force_)) {
+    propagate_estimate();
+    return false;
+  }
+
+  propagate(d);
+  odom_ref_ = odom.odom_T_base;
+  const int m = prepare_beams(scan);
+  if (m < 2) {
+    ++stats_.invalid_scans;
+    force_ = true;  // keep the pending update for the next usable scan
+    compute_estimate();
+    return false;
+  }
+  if (sensor_ == SensorModel::kBeam) {
+    reweight_beam_model(m);
+  } else {
+    reweight_likelihood_field(m);
+  }
+  normalize(est_.beams_used);
+  compute_estimate();
+  est_.last_filter_stamp_ns = scan.stamp_ns;
+  ++est_.filter_updates;
+  ++stats_.filter_updates;
+
+  ++updates_since_resample_;
+  est_.resampled = false;
+  est_.injected = 0;
+  const bool interval_due = updates_since_resample_ >= p_.resample_interval;
+  const bool ess_low = !p_.selective_resampling ||
+                       est_.effective_sample_size < p_.resample_ess_fraction * static_cast<double>(n_);
+  if (interval_due && ess_low) {
+    resample();
+    updates_since_resample_ = 0;
+  }
+  est_.particle_count = static_cast<int>(n_);
+  force_ = false;
+  return true;
+}
+
+void AmclImpl::update_odometry(const OdometrySample& odom) noexcept {
+  ++stats_.odometry_samples;
+  last_odom_ = odom.odom_T_base;
+  if (!have_odom_ref_) {
+    odom_ref_ = odom.odom_T_base;
+    have_odom_ref_ = true;
+  }
+  if (!initialized_) return;
+  est_.stamp_ns = odom.stamp_ns;
+  propagate_estimate();
+}
+
+void AmclImpl::propagate_estimate() noexcept {
+  est_.map_T_base = filter_pose_ * odom_ref_.between(last_odom_);
+}
+
+// ------------------------------------------------------------------ propagate
+
+void AmclImpl::propagate(const OdometryDelta& d) noexcept {
+  auto& set = buf_[cur_];
+  if (motion_ == MotionModel::kDifferential) {
+    const MotionNoise nz = differential_noise(d, p_);
+    for (std::size_t i = 0; i < n_; ++i) {
+      Pose2& q = set[i].pose;
+      const double r1 = d.rot1_rad - rng_.normal(nz.rot1);
+      const double t = d.trans_m - rng_.normal(nz.trans);
+      const double r2 = d.rot2_rad - rng_.normal(nz.rot2);
+      const double h = q.yaw + r1;
+      q.x += t * std::cos(h);
+      q.y += t * std::sin(h);
+      q.yaw = wrap(h + r2);
+    }
+    return;
+  }
+  // Omnidirectional: translate along the bearing of the motion with strafe noise.
+  const double t = std::hypot(d.dx_m, d.dy_m);
+  const double rot = d.dyaw_rad;
+  const double t2 = t * t;
+  const double r2 = rot * rot;
+  const double s_trans = std::sqrt(p_.alpha3 * t2 + p_.alpha1 * r2);
+  const double s_rot = std::sqrt(p_.alpha4 * r2 + p_.alpha2 * t2);
+  const double s_strafe = std::sqrt(p_.alpha1 * r2 + p_.alpha5 * t2);
+  const double bearing = t < kMinTransForHeadingM ? 0.0 : std::atan2(d.dy_m, d.dx_m);
+  for (std::size_t i = 0; i < n_; ++i) {
+    Pose2& q = set[i].pose;
+    const double b = q.yaw + bearing;
+    const double th = t + rng_.normal(s_trans);
+    const double st = rng_.normal(s_strafe);
+    const double cb = std::cos(b);
+    const double sb = std::sin(b);
+    q.x += th * cb - st * sb;
+    q.y += th * sb + st * cb;
+    q.yaw = wrap(q.yaw + rot + rng_.normal(s_rot));
+  }
+}
+
+// ------------------------------------------------------------------- reweight
+
+int AmclImpl::prepare_beams(const LaserScan& scan) noexcept {
+  const double rmin = p_.laser_min_range >= 0.0
+                          ? p_.laser_min_range
+                          : (scan.range_min_m > 0.0 ? scan.range_min_m : laser_.range_min_m);
+  const double rmax = p_.laser_max_range > 0.0
+                          ? p_.laser_max_range
+                          : (scan.range_max_m > 0.0 ? scan.range_max_m : laser_.range_max_m);
+  const int count = std::clamp(scan.count, 0, kMaxBeams);
+  const bool beam_model = sensor_ == SensorModel::kBeam;
+  int ne = 0;
+  for (int i = 0; i < count; ++i) {
+    const float r = scan.ranges_m[static_cast<std::size_t>(i)];
+    const bool valid = std::isfinite(r) && r >= rmin && r < rmax;
+    const bool no_return = beam_model && (r == std::numeric_limits<float>::infinity() ||
+                                          (std::isfinite(r) && r >= rmax));
+    if (valid || no_return) eligible_[static_cast<std::size_t>(ne++)] = i;
+  }
+  const int m = std::min(ne, static_cast<int>(p_.max_beams));
+  est_.beams_used = 0;
+  est_.beams_skipped = 0;
+  if (m < 2) return m;
+  const double inv_res = 1.0 / map_.resolution();
+  for (int j = 0; j < m; ++j) {
+    // Evenly spaced over the eligible beams (first and last included).
+    const int e = m == ne ? j
+                          : static_cast<int>((static_cast<std::int64_t>(j) * (ne - 1)) / (m - 1));
+    const int i = eligible_[static_cast<std::size_t>(e)];
+    const auto ju = static_cast<std::size_t>(j);
+    double r = scan.ranges_m[static_cast<std::size_t>(i)];
+    if (!std::isfinite(r) || r >= rmax) r = rmax;
+    const double a = scan.angle(i);
+    const Point2 pb = base_T_laser_ * Point2{r * std::cos(a), r * std::sin(a)};
+    beam_bx_[ju] = static_cast<float>(pb.x * inv_res);
+    beam_by_[ju] = static_cast<float>(pb.y * inv_res);
+    beam_range_m_[ju] = r;
+    beam_angle_rad_[ju] = a;
+  }
+  est_.beams_used = m;
+  return m;
+}
+
+void AmclImpl::reweight_likelihood_field(int m) noexcept {
+  // Particle poses in the padded grid frame (cell units; +1 for the padding).
+  const Pose2 grid_T_map = map_.origin().inverse();
+  const double inv_res = 1.0 / map_.resolution();
+  const auto& set = buf_[cur_];
+  for (std::size_t i = 0; i < n_; ++i) {
+    const Pose2& q = set[i].pose;
+    if (!finite_pose(q)) {
+      gx_[i] = gy_[i] = gc_[i] = gs_[i] = 0.0F;
+      continue;
+    }
+    const Pose2 g = grid_T_map * q;
+    gx_[i] = static_cast<float>(g.x * inv_res + 1.0);
+    gy_[i] = static_cast<float>(g.y * inv_res + 1.0);
+    gc_[i] = static_cast<float>(std::cos(g.yaw));
+    gs_[i] = static_cast<float>(std::sin(g.yaw));
+    acc_[i] = 0.0F;
+  }
+  for (std::size_t i = 0; i < n_; ++i) acc_[i] = 0.0F;
+
+  const float* __restrict tab = field_.log_likelihood_table().data();
+  const int pw = field_.padded_width();
+  const auto xmax = static_cast<float>(field_.padded_width() - 1);
+  const auto ymax = static_cast<float>(field_.padded_height() - 1);
+  const float* __restrict px = gx_.data();
+  const float* __restrict py = gy_.data();
+  const float* __restrict pc = gc_.data();
+  const float* __restrict ps = gs_.data();
+  const auto n = n_;
+
+  // Beam skipping (nav2's likelihood_field_prob idea) only once converged.
+  const bool skip = p_.do_beamskip && est_.state == LocalizationState::kTracking;
+  if (!skip) {
+    float* __restrict acc = acc_.data();
+    for (int j = 0; j < m; ++j) {
+      const float bx = beam_bx_[static_cast<std::size_t>(j)];
+      const float by = beam_by_[static_cast<std::size_t>(j)];
+      for (std::size_t i = 0; i < n; ++i) {
+        const float x = std::min(std::max(px[i] + pc[i] * bx - ps[i] * by, 0.0F), xmax);
+        const float y = std::min(std::max(py[i] + ps[i] * bx + pc[i] * by, 0.0F), ymax);
+        acc[i] += tab[static_cast<int>(y) * pw + static_cast<int>(x)];
+      }
+    }
+    return;
+  }
+
+  const float hit_ll = field_.log_likelihood_of_distance(p_.beam_skip_distance);
+  const auto min_hits = static_cast<std::size_t>(p_.beam_skip_threshold * static_cast<double>(n));
+  float* __restrict acc = acc_.data();
+  float* __restrict tmp = tmp_.data();
+  float* __restrict sk = skipped_acc_.data();
+  for (std::size_t i = 0; i < n; ++i) sk[i] = 0.0F;
+  int skipped = 0;
+  for (int j = 0; j < m; ++j) {
+    const float bx = beam_bx_[static_cast<std::size_t>(j)];
+    const float by = beam_by_[static_cast<std::size_t>(j)];
+    std::size_t hits = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const float x = std::min(std::max(px[i] + pc[i] * bx - ps[i] * by, 0.0F), xmax);
+      const float y = std::min(std::max(py[i] + ps[i] * bx + pc[i] * by, 0.0F), ymax);
+      const float ll = tab[static_cast<int>(y) * pw + static_cast<int>(x)];
+      tmp[i] = ll;
+      hits += ll >= hit_ll ? 1U : 0U;
+    }
+    float* dst = hits >= min_hits ? acc : sk;
+    if (hits < min_hits) ++skipped;
+    for (std::size_t i = 0; i < n; ++i) dst[i] += tmp[i];
+  }
+  if (static_cast<double>(skipped) > p_.beam_skip_error_threshold * static_cast<double>(m)) {
+    for (std::size_t i = 0; i < n; ++i) acc[i] += sk[i];  // too many unexplained: use every beam
+    skipped = 0;
+  }
+  est_.beams_skipped = skipped;
+  est_.beams_used = m - skipped;
+}
+
+double AmclImpl::ray_cast(const Pose2& ray, double range_max) const noexcept {
+  // Sphere tracing on the distance map: step by the distance to the nearest
+  // obstacle (minus a cell for safety), at least half a cell.
+  const double res = map_.resolution();
+  const double c = std::cos(ray.yaw);
+  const double s = std::sin(ray.yaw);
+  double t = 0.0;
+  while (t < range_max) {
+    int col = 0;
+    int row = 0;
+    map_.world_to_cell({ray.x + c * t, ray.y + s * t}, col, row);
+    if (!map_.in_bounds(col, row)) return range_max;
+    const double dist = field_.distance_m(col, row);
+    if (dist < 0.5 * res) return t;
+    t += std::max(dist - res, 0.5 * res);
+  }
+  return range_max;
+}
+
+void AmclImpl::reweight_beam_model(int m) noexcept {
+  const auto& set = buf_[cur_];
+  const double sigma = p_.sigma_hit;
+  const double gauss_norm = 1.0 / (std::sqrt(2.0 * kPi) * sigma);
+  const double rmax = range_max_m_;
+  for (std::size_t i = 0; i < n_; ++i) {
+    const Pose2& q = set[i].pose;
+    if (!finite_pose(q)) {
+      acc_[i] = -1e30F;
+      continue;
+    }
+    const Pose2 map_T_laser = q * base_T_laser_;
+    double sum = 0.0;
+    for (int j = 0; j < m; ++j) {
+      const auto ju = static_cast<std::size_t>(j);
+      const double z = beam_range_m_[ju];
+      const double zs = ray_cast({map_T_laser.x, map_T_laser.y,
+                                  map_T_laser.yaw + beam_angle_rad_[ju]}, rmax);
+      double pz = 0.0;
+      if (z < rmax) {
+        const double dz = z - zs;
+        pz += p_.z_hit * gauss_norm * std::exp(-0.5 * dz * dz / (sigma * sigma));
+        pz += p_.z_rand / rmax;
+        if (z < zs) {
+          const double eta = 1.0 / (1.0 - std::exp(-p_.lambda_short * zs));
+          pz += p_.z_short * eta * p_.lambda_short * std::exp(-p_.lambda_short * z);
+        }
+      } else {
+        pz += p_.z_max;
+      }
+      sum += std::log(std::max(pz, 1e-300));
+    }
+    acc_[i] = static_cast<float>(sum);
+  }
+}
+
+// ------------------------------------------------------------------ normalize
+
+void AmclImpl::normalize(int beams) noexcept {
+  auto& set = buf_[cur_];
+  const double scale = p_.likelihood_effective_beams > 0.0 && beams > 0
+                           ? std::min(1.0, p_.likelihood_effective_beams / static_cast<double>(beams))
+                           : 1.0;
+  // log w_i = log w_prev_i + scale * L_i, shifted by the maximum before exp.
+  double lmax = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n_; ++i) {
+    double lw = scale * static_cast<double>(acc_[i]);
+    if (!weights_uniform_) {
+      const double w = set[i].weight;
+      lw = w > 0.0 && std::isfinite(w) ? lw + std::log(w) : -std::numeric_limits<double>::infinity();
+    }
+    set[i].weight = lw;  // temporarily the log weight
+    lmax = std::max(lmax, lw);
+  }
+  if (!std::isfinite(lmax)) {  // every particle impossible: restart from uniform weights
+    for (std::size_t i = 0; i < n_; ++i) set[i].weight = 1.0 / static_cast<double>(n_);
+    weights_uniform_ = true;
+    return;
+  }
+  double sum = 0.0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    const double w = std::exp(set[i].weight - lmax);
+    set[i].weight = w;
+    sum += w;
+  }
+  double sum_sq = 0.0;
+  double mean_ll = 0.0;
+  double max_ll = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n_; ++i) {
+    const double w = set[i].weight / sum;
+    set[i].weight = w;
+    sum_sq += w * w;
+    mean_ll += w * static_cast<double>(acc_[i]);
+    max_ll = std::max(max_ll, static_cast<double>(acc_[i]));
+  }
+  // log of the mean (tempered) likelihood under the prior weights.
+  double log_wavg = lmax + std::log(sum);
+  if (weights_uniform_) log_wavg -= std::log(static_cast<double>(n_));
+  const double b = static_cast<double>(std::max(beams, 1));
+  est_.effective_sample_size = 1.0 / sum_sq;
+  est_.mean_log_likelihood_per_beam = mean_ll / b;
+  est_.max_log_likelihood_per_beam = max_ll / b;
+  weights_uniform_ = false;
+
+  // Augmented MCL: averages of the per-beam (geometric mean) likelihood.
+  if (p_.recovery_alpha_slow > 0.0 && p_.recovery_alpha_fast > 0.0) {
+    const double w_avg = std::exp(log_wavg / (scale * b));
+    w_slow_ = w_slow_ == 0.0 ? w_avg : w_slow_ + p_.recovery_alpha_slow * (w_avg - w_slow_);
+    w_fast_ = w_fast_ == 0.0 ? w_avg : w_fast_ + p_.recovery_alpha_fast * (w_avg - w_fast_);
+  }
+  est_.w_slow = w_slow_;
+  est_.w_fast = w_fast_;
+}
+
+// ------------------------------------------------------------------- estimate
+
+std::int32_t AmclImpl::find_root(std::int32_t s) noexcept {
+  std::int32_t r = s;
+  while (bins_[static_cast<std::size_t>(r)].parent != r) r = bins_[static_cast<std::size_t>(r)].parent;
+  while (bins_[static_cast<std::size_t>(s)].parent != r) {  // path compression
+    const std::int32_t next = bins_[static_cast<std::size_t>(s)].parent;
+    bins_[static_cast<std::size_t>(s)].parent = r;
+    s = next;
+  }
+  return r;
+}
+
+void AmclImpl::compute_estimate() noexcept {
+  const auto& set = buf_[cur_];
+  hist_.clear();
+  for (std::size_t i = 0; i < n_; ++i) {
+    const Particle& q = set[i];
+    const KldBin b = kld_bin(q.pose);
+    const std::size_t before = hist_.size();
+    const std::int32_t slot = hist_.insert(kld_key(b));
+    BinStats& bs = bins_[static_cast<std::size_t>(slot)];
+    if (hist_.size() != before) bs = BinStats{b, 0.0, 0.0, 0.0, 0.0, 0.0, slot, 0};
+    bs.w += q.weight;
+    bs.sx += q.weight * q.pose.x;
+    bs.sy += q.weight * q.pose.y;
+    bs.sc += q.weight * std::cos(q.pose.yaw);
+    bs.ss += q.weight * std::sin(q.pose.yaw);
+    ++bs.count;
+    bin_of_[i] = slot;
+  }
+  // Connected bins (26-neighbourhood, yaw wrapped) form clusters: union-find
+  // over half of the neighbour offsets covers every pair once.
+  for (const std::int32_t s : hist_.used_slots()) {
+    const KldBin b = bins_[static_cast<std::size_t>(s)].bin;
+    for (int dx = 0; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dyaw = -1; dyaw <= 1; ++dyaw) {
+          if (dx == 0 && (dy < 0 || (dy == 0 && dyaw <= 0))) continue;
+          const KldBin nb{b.ix + dx, b.iy + dy, (b.iyaw + dyaw + kKldYawBins) % kKldYawBins};
+          const std::int32_t t = hist_.find(kld_key(nb));
+          if (t == KldHistogram::kNone) continue;
+          const std::int32_t ra = find_root(s);
+          const std::int32_t rb = find_root(t);
+          if (ra != rb) bins_[static_cast<std::size_t>(std::max(ra, rb))].parent = std::min(ra, rb);
+        }
+      }
+    }
+  }
+  for (const std::int32_t s : hist_.used_slots()) clusters_[static_cast<std::size_t>(s)] = ClusterAcc{};
+  int cluster_count = 0;
+  for (const std::int32_t s : hist_.used_slots()) {
+    const std::int32_t r = find_root(s);
+    if (r == s) ++cluster_count;
+    const BinStats& bs = bins_[static_cast<std::size_t>(s)];
+    ClusterAcc& c = clusters_[static_cast<std::size_t>(r)];
+    c.w += bs.w;
+    c.sx += bs.sx;
+    c.sy += bs.sy;
+    c.sc += bs.sc;
+    c.ss += bs.ss;
+  }
+  std::int32_t best = KldHistogram::kNone;
+  double best_w = -1.0;
+  double second_w = 0.0;
+  for (const std::int32_t s : hist_.used_slots()) {
+    if (bins_[static_cast<std::size_t>(s)].parent != s) continue;
+    const double w = clusters_[static_cast<std::size_t>(s)].w;
+    if (w > best_w) {
+      second_w = std::max(second_w, best_w);
+      best_w = w;
+      best = s;
+    } else {
+      second_w = std::max(second_w, w);
+    }
+  }
+  if (best == KldHistogram::kNone) return;
+  const ClusterAcc& c = clusters_[static_cast<std::size_t>(best)];
+  Pose2 mean{};
+  if (c.w > 0.0) {
+    mean = {c.sx / c.w, c.sy / c.w, std::atan2(c.ss, c.sc)};
+  } else {
+    mean = set[0].pose;
+  }
+  // Covariance of the heaviest cluster only (yaw deviations wrapped about the circular mean).
+  std::array<double, 6> m2{};  // xx xy xt yy yt tt
+  for (std::size_t i = 0; i < n_; ++i) {
+    if (find_root(bin_of_[i]) != best) continue;
+    const Particle& q = set[i];
+    const double dx = q.pose.x - mean.x;
+    const double dy = q.pose.y - mean.y;
+    const double dt = angle_diff(q.pose.yaw, mean.yaw);
+    m2[0] += q.weight * dx * dx;
+    m2[1] += q.weight * dx * dy;
+    m2[2] += q.weight * dx * dt;
+    m2[3] += q.weight * dy * dy;
+    m2[4] += q.weight * dy * dt;
+    m2[5] += q.weight * dt * dt;
+  }
+  const double inv_w = c.w > 0.0 ? 1.0 / c.w : 0.0;
+  for (auto& v : m2) v *= inv_w;
+  est_.cov = {m2[0], m2[1], m2[2], m2[1], m2[3], m2[4], m2[2], m2[4], m2[5]};
+  est_.std_dev = {std::sqrt(m2[0]), std::sqrt(m2[3]), std::sqrt(m2[5])};
+  est_.cluster_weight = std::max(best_w, 0.0);
+  est_.second_cluster_weight = second_w;
+  est_.cluster_count = cluster_count;
+  est_.particle_count = static_cast<int>(n_);
+  filter_pose_ = mean;
+  propagate_estimate();
+
+  // State.
+  const bool recovery = p_.recovery_alpha_slow > 0.0 && p_.recovery_alpha_fast > 0.0;
+  if (recovery && w_slow_ > 0.0 && w_fast_ < kLostWeightRatio * w_slow_) {
+    est_.state = LocalizationState::kLost;
+  } else if (global_mode_ && (est_.cluster_weight < p_.tracking_cluster_weight ||
+                               std::max(est_.std_dev[0], est_.std_dev[1]) > p_.tracking_max_std_m)) {
+    est_.state = LocalizationState::kGlobal;
+  } else if (second_w >= p_.ambiguous_cluster_weight) {
+    est_.state = LocalizationState::kAmbiguous;
+  } else {
+    est_.state = LocalizationState::kTracking;
+    global_mode_ = false;
+  }
+}
+
+// ------------------------------------------------------------------- resample
+
+std::size_t AmclImpl::kld_target() const noexcept {
+  // Expected number of occupied bins after drawing N particles systematically
+  // from the current weights, k(N) = sum_b min(1, N w_b); iterate N <- kld(k(N))
+  // from max_particles down to the largest fixed point.
+  std::size_t n = max_n_;
+  for (int it = 0; it < kKldIterations; ++it) {
+    double k = 0.0;
+    const auto nd = static_cast<double>(n);
+    for (const std::int32_t s : hist_.used_slots()) {
+      k += std::min(1.0, nd * bins_[static_cast<std::size_t>(s)].w);
+    }
+    const auto ki = static_cast<std::int64_t>(std::ceil(k - 1e-9));
+    const auto want = static_cast<std::size_t>(std::max<std::int64_t>(kld_sample_count(ki, p_.pf_err, kld_z_), 0));
+    const std::size_t next = std::clamp(want, min_n_, max_n_);
+    if (next >= n) break;
+    n = next;
+  }
+  return n;
+}
+
+void AmclImpl::resample() noexcept {
+  const std::size_t target = kld_target();
+  const bool recovery = p_.recovery_alpha_slow > 0.0 && p_.recovery_alpha_fast > 0.0;
+  const double p_inject = recovery && w_slow_ > 0.0 ? std::max(0.0, 1.0 - w_fast_ / w_slow_) : 0.0;
+  std::size_t n_inject = 0;
+  if (p_inject > 0.0) {
+    for (std::size_t j = 0; j < target; ++j) n_inject += rng_.uniform() < p_inject ? 1U : 0U;
+  }
+  const std::size_t n_sys = target - n_inject;
+  const auto& src = buf_[cur_];
+  auto& dst = buf_[1 - cur_];
+  const double w_new = 1.0 / static_cast<double>(target);
+  if (n_sys > 0) {
+    // Systematic (low-variance) resampling: one uniform, a comb of n_sys teeth.
+    const double step = 1.0 / static_cast<double>(n_sys);
+    double u = rng_.uniform() * step;
+    double c = src[0].weight;
+    std::size_t i = 0;
+    for (std::size_t j = 0; j < n_sys; ++j) {
+      while (u > c && i + 1 < n_) c += src[++i].weight;
+      dst[j] = {src[i].pose, w_new};
+      u += step;
+    }
+  }
+  for (std::size_t j = n_sys; j < target; ++j) dst[j] = {random_free_pose(), w_new};
+  cur_ = 1 - cur_;
+  n_ = target;
+  weights_uniform_ = true;
+  est_.resampled = true;
+  est_.injected = static_cast<int>(n_inject);
+  est_.particle_count = static_cast<int>(n_);
+  ++stats_.resamples;
+  stats_.injected_particles += n_inject;
+}
+
+// --------------------------------------------------------- external particle edits
+
+void AmclImpl::recompute_estimate() noexcept {
+  if (!initialized_) return;
+  auto& set = buf_[cur_];
+  double sum = 0.0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    Particle& q = set[i];
+    if (!finite_pose(q.pose)) {
+      q.pose = filter_pose_;
+      q.weight = 0.0;
+    }
+    q.pose.yaw = normalize_angle(q.pose.yaw);
+    if (!(q.weight > 0.0) || !std::isfinite(q.weight)) q.weight = 0.0;
+    sum += q.weight;
+  }
+  const double inv = sum > 0.0 ? 1.0 / sum : 0.0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    set[i].weight = sum > 0.0 ? set[i].weight * inv : 1.0 / static_cast<double>(n_);
+  }
+  weights_uniform_ = false;
+  compute_estimate();
+}
+
+void AmclImpl::inject_gaussian(const Pose2& mean, const Cov3& cov, double fraction) noexcept {
+  if (!initialized_ || n_ == 0) return;
+  const double f = std::isfinite(fraction) ? std::clamp(fraction, 0.0, 1.0) : 0.0;
+  const auto k = static_cast<std::size_t>(std::llround(f * static_cast<double>(n_)));
+  if (k == 0) return;
+  auto& set = buf_[cur_];
+  for (std::size_t i = 0; i < n_; ++i) order_[i] = static_cast<std::uint32_t>(i);
+  const auto first = order_.begin();
+  const auto nth = first + static_cast<std::ptrdiff_t>(k);
+  const auto last = first + static_cast<std::ptrdiff_t>(n_);
+  if (k < n_) {
+    std::nth_element(first, nth, last, [&set](std::uint32_t a, std::uint32_t b) {
+      return set[a].weight < set[b].weight;
+    });
+  }
+  double survivors = 0.0;
+  for (auto it = nth; it != last; ++it) survivors += set[*it].weight;
+  const Chol3 ch = cholesky(cov);
+  const double w_inj = (k < n_ ? f : 1.0) / static_cast<double>(k);
+  for (auto it = first; it != nth; ++it) set[*it] = {sample_gaussian(rng_, mean, ch), w_inj};
+  if (k < n_) {
+    const double scale = survivors > 0.0 ? (1.0 - f) / survivors : 0.0;
+    const double flat = (1.0 - f) / static_cast<double>(n_ - k);
+    for (auto it = nth; it != last; ++it) {
+      set[*it].weight = survivors > 0.0 ? set[*it].weight * scale : flat;
+    }
+  }
+  weights_uniform_ = false;
+  compute_estimate();
+}
+
+// ------------------------------------------------------------------ Amcl facade
+
+Amcl::Amcl(const OccupancyGrid& map, const AmclParams& p, const LaserParams& laser)
+    : impl_(std::make_unique<AmclImpl>(map, p, laser)) {}
+Amcl::~Amcl() = default;
+Amcl::Amcl(Amcl&&) noexcept = default;
+Amcl& Amcl::operator=(Amcl&&) noexcept = default;
+
+void Amcl::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept { impl_->init_gaussian(mean, cov); }
+void Amcl::init_global() noexcept { impl_->init_global(); }
+bool Amcl::initialized() const noexcept { return impl_->initialized_; }
+bool Amcl::update(const OdometrySample& odom, const LaserScan& scan, bool force) noexcept {
+  return impl_->update(odom, scan, force);
+}
+void Amcl::update_odometry(const OdometrySample& odom) noexcept { impl_->update_odometry(odom); }
+void Amcl::request_update() noexcept { impl_->force_ = true; }
+const AmclEstimate& Amcl::estimate() const noexcept { return impl_->est_; }
+const AmclStats& Amcl::stats() const noexcept { return impl_->stats_; }
+std::span<Particle> Amcl::particles() noexcept { return impl_->particles(); }
+std::span<const Particle> Amcl::particles() const noexcept { return impl_->particles(); }
+Pose2 Amcl::particles_odom_T_base() const noexcept { return impl_->odom_ref_; }
+void Amcl::recompute_estimate() noexcept { impl_->recompute_estimate(); }
+void Amcl::inject_gaussian(const Pose2& mean, const Cov3& cov, double fraction) noexcept {
+  impl_->inject_gaussian(mean, cov, fraction);
+}
+const LikelihoodField& Amcl::likelihood_field() const noexcept { return impl_->field_; }
+const OccupancyGrid& Amcl::map() const noexcept { return impl_->map_; }
+const AmclParams& Amcl::params() const noexcept { return impl_->p_; }
+const LaserParams& Amcl::laser_params() const noexcept { return impl_->laser_; }
+
+}  // namespace agriloc::amcl
