@@ -24,3 +24,4 @@ if(TARGET agriloc)
   set_tests_properties(dds_echo_cli_usage_test PROPERTIES TIMEOUT 30 LABELS dds
     PASS_REGULAR_EXPRESSION "unknown topic 'no_such_topic'")
 endif()
+agriloc_add_test(NAME dds_config_test SOURCES dds_config_test.cpp LIBS agriloc_dds TIMEOUT 30 LABELS dds)
