@@ -7,6 +7,7 @@ namespace agriloc::scip {
 namespace {
 constexpr std::int64_t kWrapMs = std::int64_t{1} << 24;
 constexpr std::int64_t kNsPerMs = 1'000'000;
+constexpr std::int64_t kPlausibleGapMs = 10'000;  // sensor time between frames that is not a jump
 }  // namespace
 
 void ClockFilter::reset() noexcept {
@@ -14,7 +15,6 @@ void ClockFilter::reset() noexcept {
   suspects_ = 0;
   tm_valid_ = false;
   bias_n_ = 0;
-  bias_sum_ = 0.0;
   bias_ns_ = cfg_.default_latency_ns;
   offset_ = 0.0;
   drift_ = 0.0;
@@ -25,7 +25,6 @@ void ClockFilter::seed_from_tm(std::uint32_t sensor_ms, StampNs host_mid_ns) noe
   tm_raw_ = sensor_ms & 0xFFFFFFu;
   tm_host_ns_ = host_mid_ns;
   bias_n_ = 0;
-  bias_sum_ = 0.0;
 }
 
 StampNs ClockFilter::update(std::uint32_t raw_ms, StampNs host_rx_ns) noexcept {
@@ -72,21 +71,24 @@ StampNs ClockFilter::update(std::uint32_t raw_ms, StampNs host_rx_ns) noexcept {
       drift_ = 0.0;
       return host_rx_ns - bias_ns_;
     }
+    // A suspect: a frame that arrived late (the sensor time advanced normally:
+    // trust the model) or a jumped sensor clock (fall back to the host clock).
+    if (suspects_ == 1) suspect_jump_ = delta > kPlausibleGapMs;
     sensor_ms_ = new_sensor_ms;
     offset_ = predicted;
-    return host_rx_ns - bias_ns_;
+    return suspect_jump_ ? host_rx_ns - bias_ns_ : sensor_ms_ * kNsPerMs + static_cast<StampNs>(predicted) - bias_ns_;
   }
   suspects_ = 0;
   sensor_ms_ = new_sensor_ms;
   offset_ = predicted + cfg_.alpha * residual;
   if (dt_ns > 0.0) drift_ += cfg_.beta * residual / dt_ns;
   if (tm_valid_ && bias_n_ < cfg_.bias_scans) {
-    // d - (TM offset carried forward by the drift) is the latency of this scan.
+    // Learning: stamps follow the TM offset (carried forward by the drift) exactly,
+    // and the bias is whatever the filtered d exceeds it by; frozen afterwards.
     const double tm_offset = static_cast<double>(tm_host_ns_ - tm_sensor_ms_ * kNsPerMs) +
                              drift_ * static_cast<double>((sensor_ms_ - tm_sensor_ms_) * kNsPerMs);
-    bias_sum_ += d - tm_offset;
+    bias_ns_ = static_cast<StampNs>(offset_ - tm_offset);
     ++bias_n_;
-    bias_ns_ = static_cast<StampNs>(bias_sum_ / bias_n_);
   }
   return sensor_ms_ * kNsPerMs + static_cast<StampNs>(offset_) - bias_ns_;
 }

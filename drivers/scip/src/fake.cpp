@@ -297,6 +297,7 @@ void FakeHokuyo::handle(std::string_view line, StampNs now_ns) noexcept {
       reply_status(echo, "02");
     } else if (bm_failures_left_ > 0) {
       --bm_failures_left_;
+      ++stats_.faults_injected;
       reply_status(echo, "01");
     } else {
       laser_on_ = true;

@@ -9,12 +9,15 @@
 //   * unwraps the 24-bit timestamp (every 2^24 ms = 4 h 39.6 min), using the
 //     host clock to count wraps missed across long gaps;
 //   * runs an alpha-beta filter on d = host_rx - sensor_time (offset and drift);
-//   * removes the mean latency: with a TM1 sample (seed_from_tm) the bias is
-//     learnt as d - tm_offset over the first kBiasScans scans; without TM it
-//     is the configured default (set_default_latency);
+//   * removes the mean latency: with a TM1 sample (seed_from_tm) stamps follow
+//     the TM offset for the first bias_scans scans while the bias (filtered d
+//     minus the TM offset) is learnt, then it is frozen; without TM it is the
+//     configured default (set_default_latency);
 //   * resets on a clock warp: kWarpScans consecutive residuals above
 //     warp_threshold (sensor reset by RS or a reboot, host clock step). While
-//     a warp is suspected, stamps fall back to host_rx - bias, never to a
+//     a warp is suspected, a frame whose sensor time advanced plausibly
+//     (< 10 s) is stamped by the model (it merely arrived late); after a
+//     jump of the sensor clock stamps fall back to host_rx - bias, never to a
 //     model that just broke.
 // stamp(step 0) = sensor_time + offset_estimate - bias.
 // Pure arithmetic: no clocks read, no allocation; one thread.
@@ -30,7 +33,7 @@ struct ClockFilterConfig {
   double beta{0.0005};                         ///< drift gain per scan
   StampNs warp_threshold_ns{100'000'000};      ///< |residual| that suspects a warp (urg_node: 0.1 s)
   int warp_scans{3};                           ///< consecutive suspects that reset the filter
-  int bias_scans{40};                          ///< scans averaged to learn the latency bias after TM
+  int bias_scans{80};                          ///< scans to learn the latency bias after TM (then frozen)
   StampNs default_latency_ns{20'000'000};      ///< bias without TM (UTM: ~18.8 ms rotation + transfer)
 };
 
@@ -67,13 +70,13 @@ class ClockFilter {
   double offset_{0.0};         ///< filtered d at sensor_ms_ [ns]
   double drift_{0.0};          ///< d(d)/d(sensor time), dimensionless
   int suspects_{0};
+  bool suspect_jump_{false};
   bool tm_valid_{false};
   std::int64_t tm_sensor_ms_{0};  ///< TM sample, unwrapped on the first scan
   std::uint32_t tm_raw_{0};
   StampNs tm_host_ns_{0};
   StampNs bias_ns_{0};
   int bias_n_{0};
-  double bias_sum_{0.0};
   std::uint64_t warps_{0};
   std::uint64_t wraps_{0};
 };

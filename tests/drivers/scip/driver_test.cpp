@@ -1,0 +1,337 @@
+// ScipDriver end to end against the in-process fake: round trips over TCP
+// loopback and a pty, the urg_sim imitation, every injected fault, port busy,
+// unplug/replug, selection by serial, and no heap allocation per scan.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "agriloc/scip/driver.hpp"
+#include "agriloc/scip/fake.hpp"
+#include "alloc_counter.hpp"
+
+namespace agriloc::scip {
+namespace {
+
+constexpr double kSpeed = 4.0;  // 160 Hz: fast tests, same code paths
+
+/// A fake sensor serving SyntheticScans on its own thread.
+struct Rig {
+  SyntheticScans scans;
+  std::unique_ptr<FakeHokuyo> fake;
+  std::unique_ptr<FakeServer> server;
+  StampNs clock_base_ns{0};  ///< monotonic time at which the fake's sensor clock read clock_start_ms
+
+  explicit Rig(FakeConfig cfg = {}, FakeServerConfig scfg = {}) {
+    if (cfg.speed == 1.0) cfg.speed = kSpeed;
+    clock_base_ns = monotonic_now_ns();
+    fake = std::make_unique<FakeHokuyo>(cfg, scans, clock_base_ns);
+    server = std::make_unique<FakeServer>(*fake, scfg);
+    std::string err;
+    const auto ok = server->start(err);
+    EXPECT_TRUE(ok) << err;
+  }
+  ~Rig() { server->stop(); }
+};
+
+ScipParams tcp_params(const Rig& r) {
+  ScipParams p;
+  p.transport = "tcp";
+  p.host = "127.0.0.1";
+  p.port = r.server->port();
+  p.timeout_s = 0.3;
+  p.reconnect_min_s = 0.05;
+  p.reconnect_max_s = 0.2;
+  p.tm_samples = 3;
+  return p;
+}
+
+std::string temp_dir() {
+  char tmpl[] = "/tmp/scip_test_XXXXXX";
+  const char* d = ::mkdtemp(tmpl);
+  EXPECT_NE(d, nullptr);
+  return d == nullptr ? std::string("/tmp") : std::string(d);
+}
+
+struct Sink final : LogSink {
+  std::vector<std::string> lines;
+  void log(LogLevel, const char* m) noexcept override { lines.emplace_back(m); }
+};
+
+/// The synthetic scan index whose pattern `s` shows, or -1 if none does
+/// (a corrupt scan would match no index).
+long match_synthetic(const DriverScan& s, bool check_all = true) {
+  for (long k = 0; k < 20000; ++k) {
+    bool ok = true;
+    for (int i = 0; i < s.scan.count && ok; ++i) {
+      if (!check_all && i > 20) break;
+      const std::uint32_t want = SyntheticScans::range_at(static_cast<std::uint64_t>(k), i);
+      const float r = s.scan.ranges_m[static_cast<std::size_t>(i)];
+      if (want == 1) {
+        ok = std::isinf(r) && r > 0 && s.codes[static_cast<std::size_t>(i)] == StepCode::kNoObject;
+      } else if (want == 2) {
+        ok = std::isinf(r) && r < 0 && s.codes[static_cast<std::size_t>(i)] == StepCode::kTooNear;
+      } else {
+        ok = std::fabs(r - static_cast<float>(want) * 1e-3f) < 1e-6f;
+      }
+    }
+    if (ok) return k;
+  }
+  return -1;
+}
+
+/// Poll until `n` scans arrived or `budget_s` passed; every scan must be intact.
+int collect(ScipDriver& d, int n, double budget_s, std::vector<long>* indices = nullptr) {
+  static DriverScan out;
+  int got = 0;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(budget_s);
+  while (got < n && std::chrono::steady_clock::now() < end) {
+    if (!d.poll(out, 50)) continue;
+    ++got;
+    EXPECT_EQ(out.scan.count, 1081);
+    const long k = match_synthetic(out);
+    EXPECT_GE(k, 0) << "corrupt scan delivered";
+    if (indices != nullptr) indices->push_back(k);
+  }
+  return got;
+}
+
+TEST(ScipDriver, TcpRoundTripIdentityGeometryAndStamps) {
+  Rig rig;
+  Sink sink;
+  ScipDriver d(tcp_params(rig), &sink);
+  static DriverScan out;
+  std::vector<DriverScan> kept;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (kept.size() < 20 && std::chrono::steady_clock::now() < end) {
+    if (d.poll(out, 50)) kept.push_back(out);
+  }
+  ASSERT_EQ(kept.size(), 20u);
+  const SensorIdentity& id = d.identity();
+  EXPECT_EQ(id.serial.view(), "H0902680");
+  EXPECT_EQ(id.vendor.view(), "Hokuyo Automatic Co.,Ltd.");
+  EXPECT_EQ(id.firmware.view(), "1.20.02(16/Jul./2013)");
+  EXPECT_EQ(id.model.view(), "UTM-30LX");
+  EXPECT_EQ(id.sensor_state.view(), "Stable 000 no error.");
+  EXPECT_EQ(id.dmin_mm, 23u);
+  EXPECT_EQ(id.dmax_mm, 60000u);
+  EXPECT_NEAR(id.step_time_s(), 60.0 / (2400.0 * 1440.0), 1e-12);
+  const LaserScan& s = kept.back().scan;
+  EXPECT_NEAR(s.angle_min_rad, -135.0 * M_PI / 180.0, 1e-12);
+  EXPECT_NEAR(s.angle(1080), 135.0 * M_PI / 180.0, 1e-12);
+  EXPECT_NEAR(s.angle_increment_rad, 0.25 * M_PI / 180.0, 1e-12);
+  EXPECT_DOUBLE_EQ(s.range_max_m, 60.0);
+  EXPECT_DOUBLE_EQ(s.range_min_m, 0.023);
+  // Consecutive synthetic scans, consecutive sequence numbers.
+  long k0 = match_synthetic(kept[0]);
+  ASSERT_GE(k0, 0);
+  for (std::size_t j = 1; j < kept.size(); ++j) {
+    EXPECT_EQ(match_synthetic(kept[j]), k0 + static_cast<long>(j));
+    EXPECT_EQ(kept[j].scan.sequence, kept[j - 1].scan.sequence + 1);
+    // Stamps 25 ms / speed apart (the fake's sensor clock has 1 ms resolution).
+    const double dt_ms = static_cast<double>(kept[j].scan.stamp_ns - kept[j - 1].scan.stamp_ns) / 1e6;
+    EXPECT_NEAR(dt_ms, 25.0 / kSpeed, 1.6);
+  }
+  // The truth: the fake's sensor clock is monotonic time since clock_base_ns, so
+  // the host (realtime) time of step 0 of each scan is known to 1 ms.
+  const StampNs mono_to_real = realtime_now_ns() - monotonic_now_ns();
+  for (std::size_t j = 5; j < kept.size(); ++j) {
+    const StampNs truth = rig.clock_base_ns + static_cast<StampNs>(kept[j].sensor_time_ms) * 1'000'000 + mono_to_real;
+    EXPECT_NEAR(static_cast<double>(kept[j].scan.stamp_ns - truth) / 1e6, 0.5, 2.5) << "scan " << j;
+  }
+  const ScipHealth h = d.health();
+  EXPECT_EQ(h.connects, 1u);
+  EXPECT_EQ(h.faults(), 0u);
+  EXPECT_TRUE(h.streaming);
+  EXPECT_FALSE(sink.lines.empty());  // "connected to ..."
+  d.shutdown();
+  EXPECT_FALSE(d.connected());
+}
+
+TEST(ScipDriver, PtyRoundTripWithIntensityAndClusters) {
+  const std::string dir = temp_dir();
+  FakeServerConfig scfg;
+  scfg.transport = FakeTransport::kPty;
+  scfg.pty_link = dir + "/hokuyo";
+  Rig rig({}, scfg);
+  ScipParams p;
+  p.transport = "tty";
+  p.device = scfg.pty_link;
+  p.intensity = true;
+  p.start_step = 100;
+  p.end_step = 980;
+  p.cluster = 4;
+  p.timeout_s = 0.3;
+  ScipDriver d(p, nullptr);
+  static DriverScan out;
+  int got = 0;
+  for (int i = 0; i < 100 && got < 10; ++i) got += d.poll(out, 50) ? 1 : 0;
+  ASSERT_EQ(got, 10);
+  EXPECT_EQ(out.scan.count, (980 - 100 + 4) / 4);
+  EXPECT_TRUE(out.scan.has_intensities);
+  // The cluster centre angle and width.
+  EXPECT_NEAR(out.scan.angle_min_rad, (100 + 1.5 - 540) * 0.25 * M_PI / 180.0, 1e-12);
+  EXPECT_NEAR(out.scan.angle_increment_rad, 1.0 * M_PI / 180.0, 1e-12);
+  EXPECT_GT(out.scan.intensities[0], 999.0f);
+  EXPECT_EQ(d.health().faults(), 0u);
+  d.shutdown();
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ScipDriver, WorksAgainstThirdPartySimulatorImitation) {
+  FakeConfig cfg;
+  cfg.mode = FakeMode::kUrgSim;  // 0E to SCIP2.0, no GD, no TM, CR not stripped
+  Rig rig(cfg);
+  ScipDriver d(tcp_params(rig), nullptr);
+  EXPECT_EQ(collect(d, 10, 5.0), 10);
+  EXPECT_EQ(d.health().faults(), 0u);
+}
+
+TEST(ScipDriver, InfoChecksumsIncludingSemicolonAccepted) {
+  FakeConfig cfg;
+  cfg.info_sum_with_semicolon = true;
+  Rig rig(cfg);
+  ScipDriver d(tcp_params(rig), nullptr);
+  EXPECT_EQ(collect(d, 5, 5.0), 5);
+  EXPECT_EQ(d.identity().dmax_mm, 60000u);
+}
+
+struct FaultCase {
+  const char* name;
+  const char* spec;
+  std::uint64_t ScipHealth::*counter;
+};
+
+TEST(ScipDriver, EveryInjectedFaultIsCountedAndRecovered) {
+  const FaultCase cases[] = {
+      {"checksum", "checksum=5", &ScipHealth::checksum_errors},
+      {"garbage", "garbage=5", &ScipHealth::garbage_lines},
+      {"truncated", "truncate=5", &ScipHealth::checksum_errors},  // the cut frame merges into the next echo
+      {"overlong", "overlong=5", &ScipHealth::overlong_lines},
+      {"stall (timeout)", "stall=10,stall_ms=700", &ScipHealth::timeouts},
+      {"disconnect", "disconnect=10", &ScipHealth::disconnects},
+      {"error status", "status=10", &ScipHealth::status_errors},
+      {"laser off", "laser_off=10", &ScipHealth::laser_off},
+      {"BM malfunction", "bm_fail=2", &ScipHealth::connect_failures},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    FakeConfig cfg;
+    std::string err;
+    ASSERT_TRUE(parse_fault_spec(c.spec, cfg.faults, err)) << err;
+    Rig rig(cfg);
+    Sink sink;
+    ScipDriver d(tcp_params(rig), &sink);
+    EXPECT_EQ(collect(d, 30, 10.0), 30);  // and every one intact (checked in collect)
+    const ScipHealth h = d.health();
+    EXPECT_GT(h.*(c.counter), 0u);
+    EXPECT_GT(rig.fake->stats().faults_injected, 0u);
+    EXPECT_FALSE(sink.lines.empty());
+  }
+}
+
+TEST(ScipDriver, PortBusyIsDetectedAndRetried) {
+  const std::string dir = temp_dir();
+  FakeServerConfig scfg;
+  scfg.transport = FakeTransport::kPty;
+  scfg.pty_link = dir + "/hokuyo";
+  Rig rig({}, scfg);
+  ScipParams p;
+  p.transport = "tty";
+  p.device = scfg.pty_link;
+  p.timeout_s = 0.3;
+  p.reconnect_min_s = 0.05;
+  p.reconnect_max_s = 0.1;
+  auto a = std::make_unique<ScipDriver>(p, nullptr);
+  EXPECT_EQ(collect(*a, 3, 5.0), 3);
+  ScipDriver b(p, nullptr);
+  static DriverScan out;
+  for (int i = 0; i < 5; ++i) EXPECT_FALSE(b.poll(out, 40));
+  EXPECT_GT(b.health().port_busy, 0u);
+  EXPECT_EQ(b.health().connects, 0u);
+  a.reset();  // the first process goes away: the second one gets the port
+  EXPECT_EQ(collect(b, 3, 5.0), 3);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ScipDriver, PtyUnplugReplugReconnects) {
+  const std::string dir = temp_dir();
+  FakeConfig cfg;
+  cfg.faults.disconnect_every = 15;  // the pty vanishes and a new one appears at the same link
+  FakeServerConfig scfg;
+  scfg.transport = FakeTransport::kPty;
+  scfg.pty_link = dir + "/hokuyo";
+  Rig rig(cfg, scfg);
+  ScipParams p;
+  p.transport = "tty";
+  p.device = scfg.pty_link;
+  p.timeout_s = 0.3;
+  p.reconnect_min_s = 0.05;
+  p.reconnect_max_s = 0.2;
+  ScipDriver d(p, nullptr);
+  EXPECT_EQ(collect(d, 40, 10.0), 40);
+  EXPECT_GE(d.health().connects, 2u);
+  EXPECT_GT(d.health().disconnects, 0u);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ScipDriver, SelectsSensorBySerial) {
+  const std::string dir = temp_dir();
+  FakeConfig ca;
+  ca.serial = "H0000001";
+  FakeConfig cb;
+  cb.serial = "H0000002";
+  FakeServerConfig sa;
+  sa.transport = FakeTransport::kPty;
+  sa.pty_link = dir + "/ttyACM0";
+  FakeServerConfig sb = sa;
+  sb.pty_link = dir + "/ttyACM1";
+  Rig a(ca, sa);
+  Rig b(cb, sb);
+  ScipParams p;
+  p.transport = "tty";
+  p.serial = "H0000002";
+  p.timeout_s = 0.3;
+  DriverOptions o;
+  o.tty_dir = dir;
+  {
+    ScipDriver d(p, nullptr, o);
+    EXPECT_EQ(collect(d, 3, 5.0), 3);
+    EXPECT_EQ(d.identity().serial.view(), "H0000002");
+  }
+  p.serial = "H9999999";
+  ScipDriver none(p, nullptr, o);
+  static DriverScan out;
+  EXPECT_FALSE(none.poll(out, 300));
+  EXPECT_GT(none.health().connect_failures, 0u);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ScipDriver, SequentialClientSessions) {
+  Rig rig;
+  for (int i = 0; i < 3; ++i) {
+    ScipDriver d(tcp_params(rig), nullptr);
+    EXPECT_EQ(collect(d, 3, 5.0), 3) << "session " << i;
+  }
+  EXPECT_GE(rig.fake->stats().sessions, 3u);
+}
+
+TEST(ScipDriver, NoHeapAllocationPerScan) {
+  Rig rig;
+  ScipDriver d(tcp_params(rig), nullptr);
+  ASSERT_EQ(collect(d, 5, 5.0), 5);
+  static DriverScan out;
+  test::AllocCounter counter;
+  int got = 0;
+  for (int i = 0; i < 200 && got < 40; ++i) got += d.poll(out, 50) ? 1 : 0;
+  EXPECT_EQ(got, 40);
+  EXPECT_EQ(counter.thread_allocations(), 0u);
+}
+
+}  // namespace
+}  // namespace agriloc::scip
