@@ -127,7 +127,7 @@ tl::expected<std::unique_ptr<SocketCanSource>, std::string> SocketCanSource::ope
 CanError SocketCanSource::fail(const char* call, int err) noexcept {
   char buf[96];
   const char* text = ::strerror_r(err, buf, sizeof buf);
-  std::snprintf(diag_.data(), diag_.size(), "%s(%s): %s", call, iface_.data(), text);
+  std::snprintf(diag_.data(), diag_.size(), "%s: %s: %s", iface_.data(), call, text);
   return classify_errno(err);
 }
 
@@ -250,7 +250,7 @@ tl::expected<void, CanError> SocketCanSource::read(CanFrame& out, int timeout_ms
   }
   if (n != static_cast<ssize_t>(CAN_MTU) && n != static_cast<ssize_t>(CANFD_MTU)) {
     ++health_.io_errors;
-    std::snprintf(diag_.data(), diag_.size(), "recvmsg(%s): %zd bytes is neither CAN_MTU nor CANFD_MTU",
+    std::snprintf(diag_.data(), diag_.size(), "%s: recvmsg: %zd bytes is neither CAN_MTU nor CANFD_MTU",
                   iface_.data(), n);
     return tl::unexpected(CanError::kBadFrame);
   }

@@ -221,7 +221,7 @@ TEST(SocketCanSource, LinkDownKeepsTheSocketAndResumes) {
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error(), CanError::kLinkDown);
   EXPECT_FALSE(src->health().link_up);
-  EXPECT_NE(std::strstr(src->last_diagnostic(), "recvmsg(vcan0)"), nullptr) << src->last_diagnostic();
+  EXPECT_NE(std::strstr(src->last_diagnostic(), "vcan0: recvmsg: "), nullptr) << src->last_diagnostic();
   r = src->read(f, 10);
   EXPECT_EQ(r.error(), CanError::kLinkDown);
   EXPECT_EQ(src->health().link_down_events, 1U);  // one outage, two reads
@@ -254,7 +254,7 @@ TEST(SocketCanSource, NoDeviceReResolvesAndRebindsWithBackoff) {
   // 100+200+400+800+1600 = 3100 ms: 5 failed attempts, not one per read.
   EXPECT_EQ(src->health().reopen_attempts, 5U);
   EXPECT_EQ(src->health().reopens, 0U);
-  EXPECT_NE(std::strstr(src->last_diagnostic(), "if_nametoindex(vcan0)"), nullptr) << src->last_diagnostic();
+  EXPECT_NE(std::strstr(src->last_diagnostic(), "vcan0: if_nametoindex: "), nullptr) << src->last_diagnostic();
 
   // slcand re-created it with a new index.
   ops.iface_present = true;
@@ -290,14 +290,14 @@ TEST(SocketCanSource, StartUpErrorsNameTheCallAndInterface) {
   no_af.socket_errno = EAFNOSUPPORT;
   auto s = SocketCanSource::open(CanParams{}, no_af);
   ASSERT_FALSE(s);
-  EXPECT_NE(s.error().find("socket(PF_CAN)(vcan0)"), std::string::npos) << s.error();
+  EXPECT_NE(s.error().find("vcan0: socket(PF_CAN): "), std::string::npos) << s.error();
   EXPECT_NE(s.error().find("no AF_CAN"), std::string::npos) << s.error();
 
   FakeOps missing;
   missing.iface_present = false;
   s = SocketCanSource::open(CanParams{}, missing);
   ASSERT_FALSE(s);
-  EXPECT_NE(s.error().find("if_nametoindex(vcan0)"), std::string::npos) << s.error();
+  EXPECT_NE(s.error().find("vcan0: if_nametoindex: "), std::string::npos) << s.error();
   EXPECT_EQ(missing.closes, 1);
 
   CanParams long_name;

@@ -69,7 +69,7 @@ class FrameSource {
   [[nodiscard]] virtual TransportHealth health() const noexcept = 0;
 
   /// A human-readable description of the last problem, e.g.
-  /// "run.log:17: bad CAN id ..." or "recvmsg(vcan0): Network is down";
+  /// "run.log:17: bad CAN id ..." or "vcan0: recvmsg: Network is down";
   /// empty if none. Points into the source's fixed buffer.
   [[nodiscard]] virtual const char* last_diagnostic() const noexcept = 0;
 };
