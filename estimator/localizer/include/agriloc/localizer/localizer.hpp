@@ -1,0 +1,120 @@
+#pragma once
+// The AMCL+NDT localisation loop (the paper's Fig. 1, Algorithm 2).
+//
+// process(odom, scan), once per scan:
+//   1. AMCL: Amcl::update(odom, scan) (the sensor update runs when the robot
+//      moved update_min_d / update_min_a; otherwise the estimate is propagated
+//      by odometry).
+//   2. mode "amcl": publish AMCL's estimate. Done.
+//   3. mode "amcl-ndt": the NDT guess is the previous published pose propagated
+//      by the odometry delta (tracking), or AMCL's estimate if tracking is not
+//      valid or has drifted from AMCL by more than the reseed gate (AMCL keeps
+//      the global picture, NDT the local accuracy). NDT runs on filter updates
+//      and, with ndt_every_scan, on every scan.
+//   4. Accepted (fitness below threshold, correction within max_correction_*):
+//      the refined pose is published with the NDT covariance; on a filter
+//      update it is fed back into the particles by the `fusion` strategy
+//      (LocalizerParams). Particles outside the estimate's cluster are never
+//      moved, so other hypotheses and AMCL's recovery survive.
+//      Rejected: AMCL's estimate is published, the filter is untouched and
+//      tracking restarts from AMCL on the next scan.
+//
+// Contract: the constructor allocates everything (AMCL, NDT map, matcher) and
+// throws std::invalid_argument on a bad configuration. process() and the init
+// calls are noexcept and allocation-free; deterministic for a given AmclParams
+// seed. Not thread-safe: one estimator thread owns a Localizer.
+
+#include <cstdint>
+#include <memory>
+#include <type_traits>
+
+#include "agriloc/amcl/amcl.hpp"
+#include "agriloc/core/laser_params.hpp"
+#include "agriloc/core/occupancy_grid.hpp"
+#include "agriloc/core/types.hpp"
+#include "agriloc/localizer/localizer_params.hpp"
+#include "agriloc/ndt/ndt_matcher.hpp"
+#include "agriloc/ndt/ndt_params.hpp"
+
+namespace agriloc::localizer {
+
+enum class Fusion : std::uint8_t { kPaper = 0, kObservable = 1, kInject = 2, kNone = 3 };
+
+/// One processed scan: the pose to publish plus diagnostics. Trivially
+/// copyable (the daemon queues it to the publisher thread).
+struct LocalizerOutput {
+  PoseEstimate estimate{};          ///< stamped with the scan's stamp
+  std::array<double, 3> std_dev{};  ///< sqrt of estimate.cov's diagonal [m, m, rad]
+  Pose2 amcl_map_T_base{};          ///< AMCL's own estimate for this scan (after feedback)
+  std::array<double, 3> amcl_std_dev{};
+  double amcl_cluster_weight{0.0};
+  std::int32_t particle_count{0};
+  bool filter_updated{false};  ///< AMCL ran its sensor update on this scan
+  // NDT (zero / false in mode "amcl")
+  bool ndt_ran{false};
+  bool ndt_accepted{false};
+  bool ndt_converged{false};
+  bool ndt_reseeded{false};     ///< the guess came from AMCL, not from tracking
+  bool feedback_applied{false}; ///< particles were moved / injected
+  double ndt_score{0.0};
+  double ndt_fitness_m2{0.0};
+  double ndt_inlier_fraction{0.0};
+  std::int32_t ndt_iterations{0};
+  std::int32_t ndt_points{0};
+  std::uint8_t ndt_weak_mask{0};
+  double eig_along{0.0};          ///< translation information, weak axis
+  double eig_cross{0.0};          ///< translation information, strong axis
+  double weak_axis_yaw_rad{0.0};  ///< map heading of the weak axis
+  Pose2 ndt_correction{};         ///< refined pose relative to the guess (guess^-1 * refined)
+  std::int32_t shifted_particles{0};
+  // counters since construction
+  std::uint64_t scans{0};
+  std::uint64_t filter_updates{0};
+  std::uint64_t ndt_accepted_total{0};
+  std::uint64_t ndt_rejected_total{0};
+  std::uint64_t reseeds_total{0};
+};
+static_assert(std::is_trivially_copyable_v<LocalizerOutput>);
+
+class Localizer {
+ public:
+  /// Throws std::invalid_argument naming the parameter on a bad configuration.
+  Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_params,
+            const ndt::NdtParams& ndt_params, const LocalizerParams& params,
+            const LaserParams& laser);
+  ~Localizer();
+  Localizer(const Localizer&) = delete;
+  Localizer& operator=(const Localizer&) = delete;
+
+  /// Start from a Gaussian around `mean` (tracking starts from AMCL).
+  void init_gaussian(const Pose2& mean, const Cov3& cov) noexcept;
+  /// Global localisation over the free space.
+  void init_global() noexcept;
+
+  /// One scan with the odometry sample at (or interpolated to) its stamp.
+  const LocalizerOutput& process(const OdometrySample& odom, const LaserScan& scan) noexcept;
+
+  [[nodiscard]] const LocalizerOutput& output() const noexcept { return out_; }
+  [[nodiscard]] const amcl::Amcl& amcl() const noexcept { return amcl_; }
+  [[nodiscard]] amcl::Amcl& amcl() noexcept { return amcl_; }
+  [[nodiscard]] Fusion fusion() const noexcept { return fusion_; }
+  [[nodiscard]] bool ndt_enabled() const noexcept { return ndt_enabled_; }
+
+ private:
+  void feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcept;
+
+  LocalizerParams params_;
+  ndt::NdtParams ndt_params_;
+  LaserParams laser_;
+  Fusion fusion_{Fusion::kObservable};
+  bool ndt_enabled_{true};
+  amcl::Amcl amcl_;
+  std::unique_ptr<ndt::NdtMap> ndt_map_;
+  std::unique_ptr<ndt::NdtMatcher> matcher_;
+  LocalizerOutput out_{};
+  bool tracking_{false};
+  Pose2 tracked_map_T_base_{};
+  Pose2 tracked_odom_T_base_{};
+};
+
+}  // namespace agriloc::localizer

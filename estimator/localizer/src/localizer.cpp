@@ -1,0 +1,192 @@
+#include "agriloc/localizer/localizer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace agriloc::localizer {
+namespace {
+
+Fusion parse_fusion(const std::string& s) {
+  if (s == "paper") return Fusion::kPaper;
+  if (s == "observable") return Fusion::kObservable;
+  if (s == "inject") return Fusion::kInject;
+  if (s == "none") return Fusion::kNone;
+  throw std::invalid_argument("localizer.fusion: '" + s + "' is not one of paper, observable, inject, none");
+}
+
+std::array<double, 3> std_of(const Cov3& c) noexcept {
+  return {std::sqrt(std::max(0.0, c[0])), std::sqrt(std::max(0.0, c[4])), std::sqrt(std::max(0.0, c[8]))};
+}
+
+}  // namespace
+
+Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_params,
+                     const ndt::NdtParams& ndt_params, const LocalizerParams& params,
+                     const LaserParams& laser)
+    : params_(params), ndt_params_(ndt_params), laser_(laser), fusion_(parse_fusion(params.fusion)),
+      amcl_(map, amcl_params, laser) {
+  if (params.mode == "amcl") {
+    ndt_enabled_ = false;
+  } else if (params.mode != "amcl-ndt") {
+    throw std::invalid_argument("localizer.mode: '" + params.mode + "' is not one of amcl, amcl-ndt");
+  }
+  if (ndt_enabled_) {
+    ndt_map_ = std::make_unique<ndt::NdtMap>(map, ndt_params);
+    matcher_ = std::make_unique<ndt::NdtMatcher>(*ndt_map_, ndt_params);
+  }
+}
+
+Localizer::~Localizer() = default;
+
+void Localizer::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
+  amcl_.init_gaussian(mean, cov);
+  tracking_ = false;
+}
+
+void Localizer::init_global() noexcept {
+  amcl_.init_global();
+  tracking_ = false;
+}
+
+const LocalizerOutput& Localizer::process(const OdometrySample& odom, const LaserScan& scan) noexcept {
+  LocalizerOutput& o = out_;
+  const bool updated = amcl_.update(odom, scan);
+  ++o.scans;
+  if (updated) ++o.filter_updates;
+  o.filter_updated = updated;
+  o.ndt_ran = o.ndt_accepted = o.ndt_converged = o.ndt_reseeded = o.feedback_applied = false;
+  o.ndt_score = o.ndt_fitness_m2 = o.ndt_inlier_fraction = 0.0;
+  o.ndt_iterations = o.ndt_points = o.shifted_particles = 0;
+  o.ndt_weak_mask = 0;
+  o.ndt_correction = Pose2{};
+
+  const amcl::AmclEstimate& e = amcl_.estimate();
+  PoseEstimate pub = e.to_pose_estimate();
+  pub.stamp_ns = scan.stamp_ns;
+
+  if (ndt_enabled_ && amcl_.initialized()) {
+    // Guess: tracking (previous output + odometry delta) unless it left AMCL's belief.
+    Pose2 guess = e.map_T_base;
+    bool reseed = !tracking_;
+    if (tracking_) {
+      const Pose2 tracked = tracked_map_T_base_ * tracked_odom_T_base_.between(odom.odom_T_base);
+      const double gate_m = std::max(params_.reseed_min_m,
+                                     params_.reseed_sigmas * std::max(e.std_dev[0], e.std_dev[1]));
+      const double gate_rad = std::max(params_.reseed_min_rad, params_.reseed_sigmas * e.std_dev[2]);
+      const bool far = std::hypot(tracked.x - e.map_T_base.x, tracked.y - e.map_T_base.y) > gate_m ||
+                       std::abs(angle_diff(tracked.yaw, e.map_T_base.yaw)) > gate_rad;
+      if (far) {
+        reseed = true;
+      } else {
+        guess = tracked;
+      }
+    }
+    if (reseed) ++o.reseeds_total;
+    o.ndt_reseeded = reseed;
+    pub.map_T_base = guess;
+
+    if (updated || params_.ndt_every_scan) {
+      matcher_->set_scan(scan, laser_.base_T_laser_pose());
+      const ndt::NdtResult r = matcher_->align(guess);
+      const Pose2 corr = guess.between(r.map_T_base);
+      const bool accepted = r.accepted && std::hypot(corr.x, corr.y) <= params_.max_correction_m &&
+                            std::abs(corr.yaw) <= params_.max_correction_rad;
+      o.ndt_ran = r.ran;
+      o.ndt_accepted = accepted;
+      o.ndt_converged = r.converged;
+      o.ndt_score = r.score;
+      o.ndt_fitness_m2 = r.fitness_m2;
+      o.ndt_inlier_fraction = r.inlier_fraction;
+      o.ndt_iterations = r.iterations;
+      o.ndt_points = r.points;
+      o.ndt_weak_mask = r.weak_mask;
+      o.eig_along = r.eig_along;
+      o.eig_cross = r.eig_cross;
+      o.weak_axis_yaw_rad = r.weak_axis_yaw_rad;
+      o.ndt_correction = corr;
+      if (accepted) {
+        ++o.ndt_accepted_total;
+        pub.map_T_base = r.map_T_base;
+        pub.cov = r.cov;
+        tracking_ = true;
+        tracked_map_T_base_ = r.map_T_base;
+        tracked_odom_T_base_ = odom.odom_T_base;
+        if (updated && fusion_ != Fusion::kNone) feed_back(r.map_T_base, r);
+      } else {
+        ++o.ndt_rejected_total;
+        pub.map_T_base = e.map_T_base;  // AMCL untouched; tracking restarts from it
+        tracking_ = false;
+      }
+    } else if (tracking_ && !reseed) {
+      tracked_map_T_base_ = guess;
+      tracked_odom_T_base_ = odom.odom_T_base;
+    } else {
+      tracking_ = false;
+    }
+  }
+
+  // Published covariance floors.
+  const double fm = params_.min_std_m * params_.min_std_m;
+  const double fr = params_.min_std_rad * params_.min_std_rad;
+  pub.cov[0] = std::max(pub.cov[0], fm);
+  pub.cov[4] = std::max(pub.cov[4], fm);
+  pub.cov[8] = std::max(pub.cov[8], fr);
+  o.estimate = pub;
+  o.std_dev = std_of(pub.cov);
+  const amcl::AmclEstimate& after = amcl_.estimate();
+  o.amcl_map_T_base = after.map_T_base;
+  o.amcl_std_dev = after.std_dev;
+  o.amcl_cluster_weight = after.cluster_weight;
+  o.particle_count = after.particle_count;
+  return o;
+}
+
+void Localizer::feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcept {
+  const amcl::AmclEstimate& e = amcl_.estimate();
+  const Pose2 est = e.map_T_base;
+  if (fusion_ == Fusion::kInject) {
+    Cov3 cov = r.cov;
+    for (double& c : cov) c *= params_.inject_cov_scale;
+    const double fm = params_.min_std_m * params_.min_std_m;
+    const double fr = params_.min_std_rad * params_.min_std_rad;
+    cov[0] = std::max(cov[0], fm);
+    cov[4] = std::max(cov[4], fm);
+    cov[8] = std::max(cov[8], fr);
+    amcl_.inject_gaussian(refined, cov, params_.inject_fraction);
+    out_.feedback_applied = true;
+    return;
+  }
+  Pose2 target = refined;
+  if (fusion_ == Fusion::kObservable) {
+    // Project the correction (scaled coordinates x, y, L*yaw) onto the
+    // well-observed eigen-directions of the NDT information matrix.
+    const double l = r.scale_length_m;
+    std::array<double, 3> d{refined.x - est.x, refined.y - est.y, l * angle_diff(refined.yaw, est.yaw)};
+    for (int i = 0; i < 3; ++i) {
+      if ((r.weak_mask & (1U << i)) == 0U) continue;
+      double dot = 0.0;
+      for (int k = 0; k < 3; ++k) dot += r.eigenvectors[static_cast<std::size_t>(k * 3 + i)] * d[static_cast<std::size_t>(k)];
+      for (int k = 0; k < 3; ++k) d[static_cast<std::size_t>(k)] -= dot * r.eigenvectors[static_cast<std::size_t>(k * 3 + i)];
+    }
+    target = {est.x + d[0], est.y + d[1], normalize_angle(est.yaw + d[2] / l)};
+  }
+  const Pose2 shift = target * est.inverse();
+  const double radius = std::max(params_.cluster_min_radius_m,
+                                 params_.cluster_sigmas * std::max(e.std_dev[0], e.std_dev[1]));
+  const double yaw_gate = std::max(params_.max_correction_rad, params_.cluster_sigmas * e.std_dev[2]);
+  std::int32_t moved = 0;
+  for (amcl::Particle& p : amcl_.particles()) {
+    if (std::hypot(p.pose.x - est.x, p.pose.y - est.y) > radius ||
+        std::abs(angle_diff(p.pose.yaw, est.yaw)) > yaw_gate) {
+      continue;  // another hypothesis: left alone so AMCL can still recover
+    }
+    p.pose = shift * p.pose;
+    ++moved;
+  }
+  if (moved > 0) amcl_.recompute_estimate();
+  out_.shifted_particles = moved;
+  out_.feedback_applied = moved > 0;
+}
+
+}  // namespace agriloc::localizer

@@ -1,0 +1,164 @@
+// The AMCL+NDT loop on a synthetic plantation drive: accuracy against AMCL
+// alone, every fusion strategy, rejection leaves AMCL untouched, recovery from
+// a large initial error, zero allocation per scan and determinism.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+#include "agriloc/localizer/localizer.hpp"
+#include "alloc_counter.hpp"
+#include "drive.hpp"
+
+namespace agriloc::localizer {
+namespace {
+
+struct Fixture {
+  testing::World world = testing::plantation(60.0, 40.0);
+  OccupancyGrid grid = testing::rasterize(world, 0.05);
+  // Between the palm rows at y = 10.8 and 18.6.
+  Pose2 start{5.0, 14.7, 0.0};
+  std::vector<testing::DriveStep> steps = testing::drive(world, start, 300);
+};
+
+const Fixture& fixture() {
+  static const Fixture f;
+  return f;
+}
+
+Cov3 diag(double sx, double sy, double syaw) { return {sx * sx, 0, 0, 0, sy * sy, 0, 0, 0, syaw * syaw}; }
+
+struct RunResult {
+  double rmse_m{0.0};
+  double max_m{0.0};
+  double final_err_m{0.0};
+  std::vector<LocalizerOutput> outputs;
+};
+
+RunResult run(const std::string& mode, const std::string& fusion, Pose2 init, Cov3 cov,
+              ndt::NdtParams np = {}, int skip_eval = 20) {
+  const Fixture& f = fixture();
+  amcl::AmclParams ap;
+  LocalizerParams lp;
+  lp.mode = mode;
+  lp.fusion = fusion;
+  Localizer loc(f.grid, ap, np, lp, LaserParams{});
+  loc.init_gaussian(init, cov);
+  RunResult r;
+  double sse = 0.0;
+  int n = 0;
+  for (std::size_t i = 0; i < f.steps.size(); ++i) {
+    const LocalizerOutput& o = loc.process(f.steps[i].odom, f.steps[i].scan);
+    r.outputs.push_back(o);
+    const double e = std::hypot(o.estimate.map_T_base.x - f.steps[i].truth.x,
+                                o.estimate.map_T_base.y - f.steps[i].truth.y);
+    r.final_err_m = e;
+    if (static_cast<int>(i) < skip_eval) continue;
+    sse += e * e;
+    r.max_m = std::max(r.max_m, e);
+    ++n;
+  }
+  r.rmse_m = std::sqrt(sse / n);
+  return r;
+}
+
+TEST(Localizer, AmclNdtIsMoreAccurateThanAmcl) {
+  const Pose2 init = fixture().start;
+  const RunResult amcl = run("amcl", "observable", init, diag(0.1, 0.1, 0.05));
+  const RunResult fused = run("amcl-ndt", "observable", init, diag(0.1, 0.1, 0.05));
+  RecordProperty("amcl_rmse_m", std::to_string(amcl.rmse_m));
+  RecordProperty("amcl_ndt_rmse_m", std::to_string(fused.rmse_m));
+  EXPECT_LT(fused.rmse_m, 0.03);
+  EXPECT_LT(fused.max_m, 0.15);
+  EXPECT_LT(fused.rmse_m, amcl.rmse_m);
+  int accepted = 0;
+  for (const LocalizerOutput& o : fused.outputs) accepted += o.ndt_accepted ? 1 : 0;
+  EXPECT_GT(accepted, 280);
+  const LocalizerOutput& last = fused.outputs.back();
+  EXPECT_EQ(last.scans, 300u);
+  EXPECT_GT(last.filter_updates, 50u);
+  EXPECT_LT(last.filter_updates, 300u);
+  EXPECT_EQ(last.estimate.stamp_ns, fixture().steps.back().scan.stamp_ns);
+  EXPECT_GT(last.eig_cross, 0.0);
+  EXPECT_LE(last.eig_along, last.eig_cross);
+}
+
+TEST(Localizer, EveryFusionStrategyTracks) {
+  const Pose2 init = fixture().start;
+  for (const char* fusion : {"paper", "observable", "inject", "none"}) {
+    SCOPED_TRACE(fusion);
+    const RunResult r = run("amcl-ndt", fusion, init, diag(0.1, 0.1, 0.05));
+    EXPECT_LT(r.rmse_m, 0.05);
+    bool fed_back = false;
+    for (const LocalizerOutput& o : r.outputs) fed_back = fed_back || o.feedback_applied;
+    EXPECT_EQ(fed_back, std::string(fusion) != "none");
+  }
+}
+
+TEST(Localizer, RejectedNdtLeavesAmclUntouched) {
+  // A fitness threshold of 0 rejects every registration: the AMCL estimates
+  // must be bit-identical to mode "amcl" with the same seed.
+  ndt::NdtParams np;
+  np.fitness_score_threshold = 0.0;
+  const Pose2 init = fixture().start;
+  const RunResult amcl = run("amcl", "observable", init, diag(0.1, 0.1, 0.05));
+  const RunResult rejected = run("amcl-ndt", "observable", init, diag(0.1, 0.1, 0.05), np);
+  ASSERT_EQ(amcl.outputs.size(), rejected.outputs.size());
+  for (std::size_t i = 0; i < amcl.outputs.size(); ++i) {
+    EXPECT_TRUE(rejected.outputs[i].ndt_ran);
+    EXPECT_FALSE(rejected.outputs[i].ndt_accepted);
+    EXPECT_FALSE(rejected.outputs[i].feedback_applied);
+    EXPECT_EQ(std::memcmp(&amcl.outputs[i].estimate.map_T_base, &rejected.outputs[i].estimate.map_T_base,
+                          sizeof(Pose2)), 0);
+  }
+  EXPECT_EQ(rejected.outputs.back().ndt_rejected_total, 300u);
+}
+
+TEST(Localizer, ConvergesFromThreeMetresElevenDegreesOff) {
+  const Pose2 truth = fixture().start;
+  const Pose2 init{truth.x + 3.0 * std::cos(0.6), truth.y + 3.0 * std::sin(0.6), truth.yaw + 0.192};
+  const RunResult r = run("amcl-ndt", "observable", init, diag(2.0, 2.0, 0.3), {}, 150);
+  EXPECT_LT(r.final_err_m, 0.05);
+  EXPECT_LT(r.rmse_m, 0.05);
+}
+
+TEST(Localizer, ZeroAllocationPerScanAndDeterministic) {
+  const Fixture& f = fixture();
+  for (const char* fusion : {"paper", "observable", "inject"}) {
+    SCOPED_TRACE(fusion);
+    LocalizerParams lp;
+    lp.fusion = fusion;
+    Localizer a(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{});
+    Localizer b(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{});
+    a.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+    b.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+    for (int i = 0; i < 10; ++i) {
+      a.process(f.steps[static_cast<std::size_t>(i)].odom, f.steps[static_cast<std::size_t>(i)].scan);
+      b.process(f.steps[static_cast<std::size_t>(i)].odom, f.steps[static_cast<std::size_t>(i)].scan);
+    }
+    std::uint64_t allocations = 0;
+    for (std::size_t i = 10; i < 120; ++i) {
+      const test::AllocCounter c;
+      const LocalizerOutput oa = a.process(f.steps[i].odom, f.steps[i].scan);
+      allocations += c.thread_allocations();
+      const LocalizerOutput ob = b.process(f.steps[i].odom, f.steps[i].scan);
+      EXPECT_EQ(std::memcmp(&oa, &ob, sizeof(LocalizerOutput)), 0);
+    }
+    EXPECT_EQ(allocations, 0u);
+  }
+}
+
+TEST(Localizer, BadConfigurationThrows) {
+  const Fixture& f = fixture();
+  LocalizerParams lp;
+  lp.fusion = "magic";
+  EXPECT_THROW(Localizer(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{}), std::invalid_argument);
+  lp.fusion = "paper";
+  lp.mode = "ndt";
+  EXPECT_THROW(Localizer(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace agriloc::localizer
