@@ -5,3 +5,7 @@ agriloc_add_test(NAME can_wheel_odometry_test SOURCES wheel_odometry_test.cpp LI
 agriloc_add_test(NAME can_socketcan_source_test SOURCES socketcan_source_test.cpp LIBS agriloc_can)
 agriloc_add_test(NAME can_replay_source_test SOURCES replay_source_test.cpp LIBS agriloc_can)
 agriloc_add_test(NAME can_odometry_test SOURCES can_odometry_test.cpp LIBS agriloc_can agriloc_test_alloc)
+agriloc_add_fuzzer(NAME can_fuzz_candump_log SOURCES fuzz_candump_log.cpp LIBS agriloc_can
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/candump)
+agriloc_add_fuzzer(NAME can_fuzz_lynx_decoder SOURCES fuzz_lynx_decoder.cpp LIBS agriloc_can
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/frames)
