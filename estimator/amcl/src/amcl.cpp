@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "agriloc/amcl/fast_math.hpp"
 #include "agriloc/amcl/kld.hpp"
 #include "agriloc/amcl/rng.hpp"
 
@@ -130,6 +131,7 @@ class AmclImpl {
   [[nodiscard]] double ray_cast(const Pose2& map_T_laser_ray, double range_max) const noexcept;
   std::int32_t find_root(std::int32_t s) noexcept;
   void propagate_estimate() noexcept;
+  void ensure_trig() noexcept;  ///< fill cos_yaw_/sin_yaw_ for the current set if stale
 
   SensorModel sensor_{SensorModel::kLikelihoodField};
   MotionModel motion_{MotionModel::kDifferential};
@@ -149,10 +151,13 @@ class AmclImpl {
   std::vector<float> gx_, gy_, gc_, gs_;
   std::vector<float> acc_, tmp_, skipped_acc_;
   std::vector<std::int32_t> bin_of_;
+  std::vector<double> cos_yaw_, sin_yaw_;  // per particle of the current set
+  bool trig_valid_{false};
   std::vector<std::uint32_t> order_;
 
   // Beams of the current scan (selected subset).
   std::vector<float> beam_bx_, beam_by_;   // base-frame endpoint / resolution [cells]
+  std::vector<std::int32_t> beam_idx_;     // endpoint cell indices of one particle
   std::vector<double> beam_range_m_;       // measured range (range_max for no return)
   std::vector<double> beam_angle_rad_;     // angle in the laser frame
   std::vector<int> eligible_;
@@ -227,10 +232,13 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
   for (auto& b : buf_) b.assign(max_n_, Particle{});
   for (auto* v : {&gx_, &gy_, &gc_, &gs_, &acc_, &tmp_, &skipped_acc_}) v->assign(max_n_, 0.0F);
   bin_of_.assign(max_n_, 0);
+  cos_yaw_.assign(max_n_, 1.0);
+  sin_yaw_.assign(max_n_, 0.0);
   order_.assign(max_n_, 0);
   const auto nb = static_cast<std::size_t>(kMaxBeams);
   beam_bx_.assign(nb, 0.0F);
   beam_by_.assign(nb, 0.0F);
+  beam_idx_.assign(nb, 0);
   beam_range_m_.assign(nb, 0.0);
   beam_angle_rad_.assign(nb, 0.0);
   eligible_.assign(nb, 0);
@@ -254,6 +262,7 @@ void AmclImpl::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
   const double w = 1.0 / static_cast<double>(n_);
   for (std::size_t i = 0; i < n_; ++i) set[i] = {sample_gaussian(rng_, mean, ch), w};
   weights_uniform_ = true;
+  trig_valid_ = false;
   global_mode_ = false;
   ++stats_.gaussian_inits;
   initialized_ = true;
@@ -283,6 +292,7 @@ void AmclImpl::init_global() noexcept {
   const double w = 1.0 / static_cast<double>(n_);
   for (std::size_t i = 0; i < n_; ++i) set[i] = {random_free_pose(), w};
   weights_uniform_ = true;
+  trig_valid_ = false;
   global_mode_ = true;
   ++stats_.global_inits;
   initialized_ = true;
@@ -378,10 +388,15 @@ void AmclImpl::propagate(const OdometryDelta& d) noexcept {
       const double t = d.trans_m - rng_.normal(nz.trans);
       const double r2 = d.rot2_rad - rng_.normal(nz.rot2);
       const double h = q.yaw + r1;
-      q.x += t * std::cos(h);
-      q.y += t * std::sin(h);
+      double sh = 0.0;
+      double ch = 0.0;
+      fast_sincos(h, sh, ch);
+      q.x += t * ch;
+      q.y += t * sh;
       q.yaw = wrap(h + r2);
+      fast_sincos(q.yaw, sin_yaw_[i], cos_yaw_[i]);
     }
+    trig_valid_ = true;
     return;
   }
   // Omnidirectional: translate along the bearing of the motion with strafe noise.
@@ -398,12 +413,22 @@ void AmclImpl::propagate(const OdometryDelta& d) noexcept {
     const double b = q.yaw + bearing;
     const double th = t + rng_.normal(s_trans);
     const double st = rng_.normal(s_strafe);
-    const double cb = std::cos(b);
-    const double sb = std::sin(b);
+    double sb = 0.0;
+    double cb = 0.0;
+    fast_sincos(b, sb, cb);
     q.x += th * cb - st * sb;
     q.y += th * sb + st * cb;
     q.yaw = wrap(q.yaw + rot + rng_.normal(s_rot));
+    fast_sincos(q.yaw, sin_yaw_[i], cos_yaw_[i]);
   }
+  trig_valid_ = true;
+}
+
+void AmclImpl::ensure_trig() noexcept {
+  if (trig_valid_) return;
+  const auto& set = buf_[cur_];
+  for (std::size_t i = 0; i < n_; ++i) fast_sincos(set[i].pose.yaw, sin_yaw_[i], cos_yaw_[i]);
+  trig_valid_ = true;
 }
 
 // ------------------------------------------------------------------- reweight
@@ -450,24 +475,28 @@ int AmclImpl::prepare_beams(const LaserScan& scan) noexcept {
 }
 
 void AmclImpl::reweight_likelihood_field(int m) noexcept {
-  // Particle poses in the padded grid frame (cell units; +1 for the padding).
-  const Pose2 grid_T_map = map_.origin().inverse();
+  // Particle poses in the padded grid frame (cell units; +1 for the padding):
+  // rotate by -origin.yaw about the origin, using the cached particle trig.
+  ensure_trig();
+  const Pose2& o = map_.origin();
+  const double co = std::cos(o.yaw);
+  const double so = std::sin(o.yaw);
   const double inv_res = 1.0 / map_.resolution();
   const auto& set = buf_[cur_];
   for (std::size_t i = 0; i < n_; ++i) {
     const Pose2& q = set[i].pose;
+    acc_[i] = 0.0F;
     if (!finite_pose(q)) {
       gx_[i] = gy_[i] = gc_[i] = gs_[i] = 0.0F;
       continue;
     }
-    const Pose2 g = grid_T_map * q;
-    gx_[i] = static_cast<float>(g.x * inv_res + 1.0);
-    gy_[i] = static_cast<float>(g.y * inv_res + 1.0);
-    gc_[i] = static_cast<float>(std::cos(g.yaw));
-    gs_[i] = static_cast<float>(std::sin(g.yaw));
-    acc_[i] = 0.0F;
+    const double dx = q.x - o.x;
+    const double dy = q.y - o.y;
+    gx_[i] = static_cast<float>((co * dx + so * dy) * inv_res + 1.0);
+    gy_[i] = static_cast<float>((-so * dx + co * dy) * inv_res + 1.0);
+    gc_[i] = static_cast<float>(cos_yaw_[i] * co + sin_yaw_[i] * so);
+    gs_[i] = static_cast<float>(sin_yaw_[i] * co - cos_yaw_[i] * so);
   }
-  for (std::size_t i = 0; i < n_; ++i) acc_[i] = 0.0F;
 
   const float* __restrict tab = field_.log_likelihood_table().data();
   const int pw = field_.padded_width();
@@ -482,15 +511,40 @@ void AmclImpl::reweight_likelihood_field(int m) noexcept {
   // Beam skipping (nav2's likelihood_field_prob idea) only once converged.
   const bool skip = p_.do_beamskip && est_.state == LocalizationState::kTracking;
   if (!skip) {
-    float* __restrict acc = acc_.data();
-    for (int j = 0; j < m; ++j) {
-      const float bx = beam_bx_[static_cast<std::size_t>(j)];
-      const float by = beam_by_[static_cast<std::size_t>(j)];
-      for (std::size_t i = 0; i < n; ++i) {
-        const float x = std::min(std::max(px[i] + pc[i] * bx - ps[i] * by, 0.0F), xmax);
-        const float y = std::min(std::max(py[i] + ps[i] * bx + pc[i] * by, 0.0F), ymax);
-        acc[i] += tab[static_cast<int>(y) * pw + static_cast<int>(x)];
+    // Particle-outer: the endpoint cell indices of all beams of one particle
+    // are computed in a branch-free, vectorisable loop (floor in float is
+    // exact: indices < 2^24), then gathered and summed.
+    const float* __restrict bxs = beam_bx_.data();
+    const float* __restrict bys = beam_by_.data();
+    std::int32_t* __restrict idx = beam_idx_.data();
+    const auto pwf = static_cast<float>(pw);
+    const auto mu = static_cast<std::size_t>(m);
+    for (std::size_t i = 0; i < n; ++i) {
+      const float x0 = px[i];
+      const float y0 = py[i];
+      const float c = pc[i];
+      const float s = ps[i];
+      for (std::size_t j = 0; j < mu; ++j) {
+        const float x = std::min(std::max(x0 + c * bxs[j] - s * bys[j], 0.0F), xmax);
+        const float y = std::min(std::max(y0 + s * bxs[j] + c * bys[j], 0.0F), ymax);
+        const auto fx = static_cast<float>(static_cast<std::int32_t>(x));
+        const auto fy = static_cast<float>(static_cast<std::int32_t>(y));
+        idx[j] = static_cast<std::int32_t>(fy * pwf + fx);
       }
+      // Four partial sums break the add-latency chain (no -ffast-math needed).
+      float s0 = 0.0F;
+      float s1 = 0.0F;
+      float s2 = 0.0F;
+      float s3 = 0.0F;
+      std::size_t j = 0;
+      for (; j + 4 <= mu; j += 4) {
+        s0 += tab[idx[j]];
+        s1 += tab[idx[j + 1]];
+        s2 += tab[idx[j + 2]];
+        s3 += tab[idx[j + 3]];
+      }
+      for (; j < mu; ++j) s0 += tab[idx[j]];
+      acc_[i] = (s0 + s1) + (s2 + s3);
     }
     return;
   }
@@ -652,6 +706,7 @@ std::int32_t AmclImpl::find_root(std::int32_t s) noexcept {
 }
 
 void AmclImpl::compute_estimate() noexcept {
+  ensure_trig();
   const auto& set = buf_[cur_];
   hist_.clear();
   for (std::size_t i = 0; i < n_; ++i) {
@@ -664,8 +719,8 @@ void AmclImpl::compute_estimate() noexcept {
     bs.w += q.weight;
     bs.sx += q.weight * q.pose.x;
     bs.sy += q.weight * q.pose.y;
-    bs.sc += q.weight * std::cos(q.pose.yaw);
-    bs.ss += q.weight * std::sin(q.pose.yaw);
+    bs.sc += q.weight * cos_yaw_[i];
+    bs.ss += q.weight * sin_yaw_[i];
     ++bs.count;
     bin_of_[i] = slot;
   }
@@ -813,6 +868,7 @@ void AmclImpl::resample() noexcept {
   cur_ = 1 - cur_;
   n_ = target;
   weights_uniform_ = true;
+  trig_valid_ = false;
   est_.resampled = true;
   est_.injected = static_cast<int>(n_inject);
   est_.particle_count = static_cast<int>(n_);
@@ -824,6 +880,7 @@ void AmclImpl::resample() noexcept {
 
 void AmclImpl::recompute_estimate() noexcept {
   if (!initialized_) return;
+  trig_valid_ = false;  // poses may have been edited
   auto& set = buf_[cur_];
   double sum = 0.0;
   for (std::size_t i = 0; i < n_; ++i) {
@@ -849,6 +906,7 @@ void AmclImpl::inject_gaussian(const Pose2& mean, const Cov3& cov, double fracti
   const double f = std::isfinite(fraction) ? std::clamp(fraction, 0.0, 1.0) : 0.0;
   const auto k = static_cast<std::size_t>(std::llround(f * static_cast<double>(n_)));
   if (k == 0) return;
+  trig_valid_ = false;
   auto& set = buf_[cur_];
   for (std::size_t i = 0; i < n_; ++i) order_[i] = static_cast<std::uint32_t>(i);
   const auto first = order_.begin();

@@ -1,5 +1,7 @@
 #include "agriloc/amcl/kld.hpp"
 
+#include "agriloc/amcl/fast_math.hpp"
+
 #include <cmath>
 #include <limits>
 
@@ -31,9 +33,9 @@ std::int64_t kld_sample_count(std::int64_t k, double pf_err, double z) noexcept 
 
 KldBin kld_bin(const Pose2& p) noexcept {
   KldBin b;
-  b.ix = static_cast<std::int32_t>(std::floor(p.x / kKldBinXyM));
-  b.iy = static_cast<std::int32_t>(std::floor(p.y / kKldBinXyM));
-  auto iyaw = static_cast<std::int32_t>(std::floor((p.yaw + std::numbers::pi) / kKldBinYawRad));
+  b.ix = fast_floor(p.x * (1.0 / kKldBinXyM));
+  b.iy = fast_floor(p.y * (1.0 / kKldBinXyM));
+  std::int32_t iyaw = fast_floor((p.yaw + std::numbers::pi) * (1.0 / kKldBinYawRad));
   iyaw %= kKldYawBins;
   if (iyaw < 0) iyaw += kKldYawBins;
   b.iyaw = iyaw;

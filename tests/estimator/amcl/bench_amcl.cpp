@@ -53,8 +53,8 @@ const LaserParams& laser() {
   return l;
 }
 
-// Between two trunk rows, heading along the row.
-const Pose2 kTruth{58.5, 50.0 + 9.0 * std::sqrt(3.0) / 4.0, 0.1};
+// On the mid-line between trunk rows 6 and 7, heading (almost) along the row.
+const Pose2 kTruth{58.5, 6.5 * 9.0 * std::sqrt(3.0) / 2.0, 0.1};
 
 void BM_LikelihoodFieldBuild(benchmark::State& state) {
   const OccupancyGrid& g = plantation();
@@ -81,6 +81,11 @@ void BM_FullUpdate(benchmark::State& state) {
   const LaserScan scan = test::simulate_scan(g, kTruth, laser());
   f.update_odometry(test::odom_at({}));
   f.init_gaussian(kTruth, test::diag_cov(0.3, 0.3, 0.1));
+  f.update(test::odom_at({}), scan, true);
+  if (f.estimate().beams_used != beams) {
+    state.SkipWithError("the simulated scan has too few valid beams");
+    return;
+  }
   // Alternate the odometry between two poses 0.25 m apart so every update
   // runs the motion model on a real delta.
   const OdometrySample o0 = test::odom_at({0.0, 0.0, 0.0});

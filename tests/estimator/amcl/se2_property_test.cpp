@@ -1,9 +1,11 @@
 // Property tests of the core pose math the filter relies on.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
+#include "agriloc/amcl/fast_math.hpp"
 #include "agriloc/amcl/rng.hpp"
 #include "agriloc/core/se2.hpp"
 
@@ -80,3 +82,45 @@ TEST(AmclSe2Property, AngleNormalisation) {
 
 }  // namespace
 }  // namespace agriloc
+
+namespace agriloc::amcl {
+namespace {
+
+TEST(AmclFastMath, SinCosMatchesLibm) {
+  Rng r(8);
+  double worst = 0.0;
+  for (int i = 0; i < 200000; ++i) {
+    const double a = i < 100000 ? r.uniform(-7.0, 7.0) : r.uniform(-1e4, 1e4);
+    double s = 0.0;
+    double c = 0.0;
+    fast_sincos(a, s, c);
+    worst = std::max({worst, std::abs(s - std::sin(a)), std::abs(c - std::cos(a))});
+  }
+  EXPECT_LT(worst, 2e-15 * 1e4);  // reduction error grows with |a|
+  for (const double a : {0.0, std::numbers::pi / 4, std::numbers::pi / 2, std::numbers::pi, -std::numbers::pi}) {
+    double s = 0.0;
+    double c = 0.0;
+    fast_sincos(a, s, c);
+    EXPECT_NEAR(s, std::sin(a), 1e-15);
+    EXPECT_NEAR(c, std::cos(a), 1e-15);
+  }
+  EXPECT_EQ(fast_floor(-0.5), -1);
+  EXPECT_EQ(fast_floor(-1.0), -1);
+  EXPECT_EQ(fast_floor(2.9), 2);
+  EXPECT_EQ(fast_floor(0.0), 0);
+}
+
+TEST(AmclFastMath, SinCosSmallRangeIsNearlyExact) {
+  Rng r(9);
+  for (int i = 0; i < 100000; ++i) {
+    const double a = r.uniform(-4.0, 4.0);
+    double s = 0.0;
+    double c = 0.0;
+    fast_sincos(a, s, c);
+    ASSERT_NEAR(s, std::sin(a), 3e-15);
+    ASSERT_NEAR(c, std::cos(a), 3e-15);
+  }
+}
+
+}  // namespace
+}  // namespace agriloc::amcl
