@@ -44,6 +44,9 @@ struct RuntimeParams {
   // Outputs / replay.
   std::string trajectory_tum{""};        ///< write every pose to this TUM file ("" = off)
   bool exit_at_end_of_input{false};      ///< replay: exit 0 when every source has ended
+  double end_of_input_timeout_s{2.0};    ///< replay: sources silent this long = ended
+  std::string replay_log{""};            ///< replay: the CARMEN log the fake serves (scan stamps -> log time)
+  double replay_speed{1.0};              ///< replay: speed the fake and the candump replay run at
 
   void visit(ParamVisitor& v) {
     v.choice("scan_source", scan_source, {"scip", "log"}, "where scans come from");
@@ -75,6 +78,9 @@ struct RuntimeParams {
     v.boolean("adaptive_degradation", adaptive_degradation, "use fewer beams when the scan deadline is tight");
     v.text("trajectory_tum", trajectory_tum, "write every pose to this TUM file, empty = off");
     v.boolean("exit_at_end_of_input", exit_at_end_of_input, "replay: exit when every source has ended");
+    v.real("end_of_input_timeout_s", end_of_input_timeout_s, 0.1, 600.0, "replay: silence that ends the input [s]");
+    v.text("replay_log", replay_log, "replay: CARMEN log served by the fake; scan stamps become its log time");
+    v.real("replay_speed", replay_speed, 0.01, 100.0, "replay: speed factor of the fake and the candump replay");
   }
 };
 

@@ -1,0 +1,49 @@
+#pragma once
+// CarmenScanProvider: a CARMEN log's laser records as UTM-30LX scans for the
+// SCIP fake (scip::FakeHokuyo's ScanProvider), so `agriloc replay-daemon`
+// serves `agriloc sim`'s run.clf through the real SCIP driver.
+//
+// Each of the fake's 1081 steps (step i at (i - 540) * 0.25 deg) takes the
+// log beam nearest in angle (within half a log beam spacing); steps outside
+// the log's fan read SCIP code 1 (no object). Ranges become millimetres:
+// +inf -> code 1 (no return), -inf -> code 2 (too close), NaN -> code 3.
+// For a 1081-beam log over the same fan the mapping is the identity, so the
+// driver delivers the logged ranges to the millimetre.
+//
+// Thread rules: used by the fake's thread only. next() reads the file
+// sequentially (the reader reuses its buffers); a read error ends the log.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "agriloc/core/time.hpp"
+#include "agriloc/io/carmen.hpp"
+#include "agriloc/scip/fake.hpp"
+
+namespace agriloc::daemon {
+
+class CarmenScanProvider final : public scip::ScanProvider {
+ public:
+  /// Start-up: opens the log (throws std::runtime_error naming the file).
+  CarmenScanProvider(const std::string& path, const io::LogParams& params);
+  ~CarmenScanProvider() override;
+  bool next(scip::FakeScan& out) noexcept override;
+  void rewind() noexcept override;
+  [[nodiscard]] std::uint64_t served() const noexcept { return served_; }
+
+  /// Convert one scan (metres, any fan) to the UTM-30LX's 1081 steps.
+  static void to_fake_scan(const LaserScan& in, scip::FakeScan& out) noexcept;
+
+ private:
+  std::string path_;
+  io::LogParams params_;
+  std::unique_ptr<io::CarmenReader> reader_;
+  std::unique_ptr<io::CarmenRecord> record_;
+  std::uint64_t served_{0};
+};
+
+/// Stamp of the first laser record of a CARMEN log (throws if it has none).
+StampNs first_laser_stamp(const std::string& path, const io::LogParams& params);
+
+}  // namespace agriloc::daemon

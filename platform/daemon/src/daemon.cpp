@@ -1,0 +1,749 @@
+#include "agriloc/daemon/daemon.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "agriloc/can/can_odometry.hpp"
+#include "agriloc/can/replay_source.hpp"
+#include "agriloc/daemon/carmen_provider.hpp"
+#include "agriloc/dds/publisher.hpp"
+#include "agriloc/io/map_loader.hpp"
+#include "agriloc/io/tum.hpp"
+#include "agriloc/localizer/localizer.hpp"
+#include "agriloc/runtime/clock.hpp"
+#include "agriloc/runtime/doorbell.hpp"
+#include "agriloc/runtime/heartbeat.hpp"
+#include "agriloc/runtime/log.hpp"
+#include "agriloc/runtime/merger.hpp"
+#include "agriloc/runtime/spsc_queue.hpp"
+#include "agriloc/runtime/state_file.hpp"
+#include "agriloc/runtime/threads.hpp"
+#include "agriloc/scip/driver.hpp"
+
+namespace agriloc::daemon {
+namespace {
+
+using runtime::LogLevel;
+using runtime::ThreadId;
+
+constexpr std::int64_t kMs = 1'000'000;
+constexpr std::int64_t kSupervisorTickNs = 50 * kMs;     ///< main loop period
+constexpr std::int64_t kEstimatorIdleWaitNs = 20 * kMs;  ///< doorbell wait when idle
+constexpr int kScipPollMs = 50;                          ///< driver poll timeout
+constexpr int kCanPollMs = 20;
+constexpr int kPublishPollMs = 10;
+constexpr std::int64_t kDefaultPingPeriodNs = 250 * kMs;
+constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate limit
+constexpr std::size_t kReinitQueueCapacity = 4;
+constexpr std::size_t kRecordQueueCapacity = 4096;      ///< estimator -> supervisor (TUM, state)
+constexpr std::size_t kArrivalRing = 64;                ///< scan arrival times by sequence
+// Degradation: level L feeds every (1 << L)-th beam.
+constexpr int kMaxDegradeLevel = 2;
+constexpr double kDegradeUpFraction = 0.6;    ///< compute EWMA above this share of the budget: shed
+constexpr double kDegradeDownFraction = 0.25; ///< below this (at the lower level's cost): restore
+constexpr int kDegradeHoldScans = 40;
+// Latency histogram: 10 us bins up to 200 ms.
+constexpr std::int64_t kHistBinNs = 10'000;
+constexpr std::size_t kHistBins = 20'000;
+
+std::atomic<bool> g_signal_stop{false};
+void on_signal(int) { g_signal_stop.store(true); }
+
+/// Scan as queued by the scip thread: the scan plus its arrival (monotonic).
+struct ScanMsg {
+  LaserScan scan;
+  std::int64_t arrival_ns{0};
+};
+static_assert(std::is_trivially_copyable_v<ScanMsg>);
+
+/// What the estimator hands to the publisher and the supervisor.
+struct PoseMsg {
+  PoseEstimate estimate{};
+  Pose2 odom_T_base{};
+  std::array<double, 3> std_dev{};
+  double ndt_score{0.0};
+  bool ndt_ran{false};
+  std::int32_t particles{0};
+};
+static_assert(std::is_trivially_copyable_v<PoseMsg>);
+
+struct Histogram {
+  std::unique_ptr<std::uint32_t[]> bins = std::make_unique<std::uint32_t[]>(kHistBins);
+  std::uint64_t count{0};
+  std::int64_t max_ns{0};
+  void add(std::int64_t ns) noexcept {
+    const auto b = static_cast<std::size_t>(std::clamp<std::int64_t>(ns / kHistBinNs, 0, static_cast<std::int64_t>(kHistBins) - 1));
+    ++bins[b];
+    ++count;
+    max_ns = std::max(max_ns, ns);
+  }
+  [[nodiscard]] double percentile_ms(double q) const noexcept {
+    if (count == 0) return 0.0;
+    const auto want = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count)));
+    std::uint64_t acc = 0;
+    for (std::size_t i = 0; i < kHistBins; ++i) {
+      acc += bins[i];
+      if (acc >= want) return static_cast<double>((static_cast<std::int64_t>(i) + 1) * kHistBinNs) * 1e-6;
+    }
+    return static_cast<double>(max_ns) * 1e-6;
+  }
+  [[nodiscard]] LatencyReport report() const noexcept {
+    LatencyReport r;
+    r.count = count;
+    r.p50_ms = percentile_ms(0.5);
+    r.p99_ms = percentile_ms(0.99);
+    r.p999_ms = percentile_ms(0.999);
+    r.max_ms = static_cast<double>(max_ns) * 1e-6;
+    return r;
+  }
+};
+
+LogLevel map_level(scip::LogLevel l) {
+  switch (l) {
+    case scip::LogLevel::kDebug: return LogLevel::kDebug;
+    case scip::LogLevel::kInfo: return LogLevel::kInfo;
+    case scip::LogLevel::kWarning: return LogLevel::kWarning;
+    case scip::LogLevel::kError: return LogLevel::kErr;
+  }
+  return LogLevel::kInfo;
+}
+
+class ScipLog final : public scip::LogSink {
+ public:
+  void log(scip::LogLevel level, const char* message) noexcept override {
+    runtime::log(map_level(level), "%s", message);
+  }
+};
+
+class DdsLog final : public dds::LogSink {
+ public:
+  void log(dds::LogLevel level, const char* message) noexcept override {
+    const LogLevel l = level == dds::LogLevel::kError ? LogLevel::kErr
+                       : level == dds::LogLevel::kWarn ? LogLevel::kWarning
+                                                       : LogLevel::kInfo;
+    runtime::log(l, "dds: %s", message);
+  }
+};
+
+std::int64_t read_vm_hwm_kib() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::strtoll(line.c_str() + 6, nullptr, 10);
+  return 0;
+}
+
+runtime::MergerConfig merger_config(const runtime::RuntimeParams& p) {
+  runtime::MergerConfig m;
+  m.max_odom_gap_ns = seconds_to_ns(p.max_odom_gap_s);
+  m.max_extrapolation_ns = seconds_to_ns(p.max_extrapolation_s);
+  m.max_scan_wait_ns = seconds_to_ns(p.max_scan_wait_s);
+  m.scan_capacity = 8;
+  m.odom_capacity = 512;
+  return m;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+struct Daemon::Impl {
+  config::Config cfg;
+  DaemonHooks hooks;
+  runtime::SdNotifySink sd_sink;
+  runtime::NotifySink* sink{nullptr};
+
+  // Estimator.
+  OccupancyGrid map;
+  std::unique_ptr<localizer::Localizer> loc;
+  runtime::StartPose start;
+  std::unique_ptr<runtime::Merger> merger;
+  std::unique_ptr<LaserScan> degraded_scan = std::make_unique<LaserScan>();
+  std::unique_ptr<ScanMsg> scan_in = std::make_unique<ScanMsg>();
+  std::array<std::int64_t, kArrivalRing> arrival{};
+  Histogram latency;
+  Histogram compute;
+  double compute_ewma_ns{0.0};
+  int degrade_level{0};
+  int degrade_hold{0};
+
+  // Sources.
+  ScipLog scip_log;
+  DdsLog dds_log;
+  std::unique_ptr<scip::ScipDriver> scip;
+  std::unique_ptr<scip::DriverScan> driver_scan = std::make_unique<scip::DriverScan>();
+  std::unique_ptr<ScanMsg> scan_out = std::make_unique<ScanMsg>();
+  std::unique_ptr<can::CanOdometry> can;
+  bool replay_stamps{false};
+  StampNs replay_log0{0};
+  StampNs replay_host0{0};
+  bool replay_anchored{false};
+
+  // Publishing.
+  std::unique_ptr<dds::Publisher> pub;
+
+  // Queues.
+  std::unique_ptr<runtime::SpscQueue<ScanMsg>> scan_q;
+  std::unique_ptr<runtime::SpscQueue<OdometrySample>> odom_q;
+  std::unique_ptr<runtime::SpscQueue<PoseMsg>> pose_q;      // estimator -> publish
+  std::unique_ptr<runtime::SpscQueue<PoseMsg>> record_q;    // estimator -> supervisor
+  std::unique_ptr<runtime::SpscQueue<LaserScan>> pubscan_q; // scip -> publish (dds.publish_scan)
+  std::unique_ptr<runtime::SpscQueue<dds::InitialPoseRequest>> reinit_q;  // publish -> estimator
+  runtime::Doorbell bell;
+
+  // Threads and health.
+  std::array<runtime::Heartbeat, runtime::kWorkerThreadCount> hb{};
+  std::array<std::thread, runtime::kWorkerThreadCount> threads{};
+  std::atomic<bool> stop{false};
+  std::atomic<bool> input_ended{false};
+  std::atomic<bool> estimator_drained{false};
+  std::atomic<bool> is_ready{false};
+  std::atomic<std::uint64_t> scans_received{0};
+  std::atomic<std::uint64_t> scans_processed{0};
+  std::atomic<std::uint64_t> odom_received{0};
+  std::atomic<std::uint64_t> deadline_misses{0};
+  std::atomic<std::uint64_t> degraded_scans{0};
+  std::atomic<std::int64_t> last_scan_ns{0};   // monotonic
+  std::atomic<std::int64_t> last_odom_ns{0};
+  std::atomic<bool> last_odom_degraded{false};
+  std::atomic<bool> can_finished{false};
+  std::atomic<int> degrade_level_shared{0};
+  std::atomic<std::uint8_t> loc_state{0};
+  DaemonReport report;
+
+  // Supervisor-side outputs.
+  std::unique_ptr<io::TumWriter> tum;
+  std::unique_ptr<runtime::StateFileWriter> state_writer;
+  PoseMsg last_pose{};
+  bool have_good_pose{false};
+
+  Impl(const config::Config& c, DaemonHooks h) : cfg(c), hooks(h) {}
+
+  void build();
+  void scip_thread() noexcept;
+  void can_thread() noexcept;
+  void estimator_thread() noexcept;
+  void publish_thread() noexcept;
+  void process(const runtime::MergedInput& in) noexcept;
+  DaemonReport supervise();
+};
+
+void Daemon::Impl::build() {
+  const runtime::RuntimeParams& d = cfg.daemon;
+  runtime::log_init(static_cast<std::size_t>(d.log_queue_capacity));
+  runtime::log_set_max_level(hooks.quiet ? LogLevel::kWarning : LogLevel::kInfo);
+  sink = hooks.notify != nullptr ? hooks.notify : &sd_sink;
+  try {
+    config::validate(cfg);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(e.what());
+  }
+  if (d.scan_source != "scip")
+    throw std::runtime_error("daemon.scan_source '" + d.scan_source +
+                             "' is not supported by agrilocd (use 'scip'; replay goes through the SCIP fake)");
+
+  // Map and estimator (every particle buffer is allocated here).
+  map = io::load_map(cfg.map);
+  loc = std::make_unique<localizer::Localizer>(map, cfg.amcl, cfg.ndt, cfg.localizer, cfg.laser);
+  start = runtime::resolve_start_pose(d, runtime::wall_ns());
+  if (start.source == runtime::StartPoseSource::kGlobal) loc->init_global();
+  else loc->init_gaussian(start.map_T_base, start.cov);
+  merger = std::make_unique<runtime::Merger>(merger_config(d));
+
+  // Queues.
+  scan_q = std::make_unique<runtime::SpscQueue<ScanMsg>>(static_cast<std::size_t>(d.scan_queue_capacity));
+  odom_q = std::make_unique<runtime::SpscQueue<OdometrySample>>(static_cast<std::size_t>(d.odom_queue_capacity));
+  pose_q = std::make_unique<runtime::SpscQueue<PoseMsg>>(static_cast<std::size_t>(d.pose_queue_capacity));
+  record_q = std::make_unique<runtime::SpscQueue<PoseMsg>>(kRecordQueueCapacity);
+  pubscan_q = std::make_unique<runtime::SpscQueue<LaserScan>>(2);
+  reinit_q = std::make_unique<runtime::SpscQueue<dds::InitialPoseRequest>>(kReinitQueueCapacity);
+
+  // Sources.
+  if (!d.replay_log.empty()) {
+    replay_stamps = true;
+    replay_log0 = first_laser_stamp(d.replay_log, cfg.log);
+  }
+  scip = std::make_unique<scip::ScipDriver>(cfg.scip, &scip_log);
+  can::CanParams cp = cfg.can;
+  if (d.odom_source == "candump") {
+    cp.source = "replay";
+    if (!d.candump_log.empty()) cp.replay_file = d.candump_log;
+  }
+  if (cp.source == "replay") {
+    can::ReplayOptions ro;
+    ro.path = cp.replay_file;
+    ro.realtime = cp.replay_realtime;
+    ro.speed = d.replay_speed;
+    auto src = can::ReplaySource::open(ro);
+    if (!src) throw std::runtime_error("can: " + src.error());
+    can = std::make_unique<can::CanOdometry>(std::move(*src), cp);
+  } else {
+    auto o = can::CanOdometry::open(cp);
+    if (!o) throw std::runtime_error("can: " + o.error());
+    can = std::move(*o);
+  }
+
+  // Publisher.
+  if (cfg.dds.enabled) {
+    auto p = dds::Publisher::create(cfg.dds, dds::MapBounds::from_grid(map),
+                                    static_cast<std::size_t>(cfg.amcl.max_particles), &dds_log);
+    if (!p) throw std::runtime_error("dds: " + p.error());
+    pub = std::move(*p);
+  }
+
+  // Supervisor outputs.
+  if (!d.trajectory_tum.empty()) tum = std::make_unique<io::TumWriter>(d.trajectory_tum, "agrilocd trajectory (map_T_base)");
+  if (d.save_pose_rate_hz > 0.0 && !d.state_file.empty())
+    state_writer = std::make_unique<runtime::StateFileWriter>(d.state_file);
+}
+
+// ---- scip thread -------------------------------------------------------------
+void Daemon::Impl::scip_thread() noexcept {
+  runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kScip)];
+  const runtime::RuntimeParams& d = cfg.daemon;
+  const bool pub_scan = pub != nullptr && cfg.dds.publish_scan;
+  h.mark_started();
+  while (!stop.load(std::memory_order_relaxed)) {
+    if (scip->poll(*driver_scan, kScipPollMs)) {
+      ScanMsg& m = *scan_out;
+      m.scan = driver_scan->scan;
+      m.arrival_ns = runtime::monotonic_ns();
+      if (replay_stamps) {
+        if (!replay_anchored) {
+          replay_host0 = m.scan.stamp_ns;
+          replay_anchored = true;
+        }
+        const double dt = static_cast<double>(m.scan.stamp_ns - replay_host0) * d.replay_speed;
+        m.scan.stamp_ns = replay_log0 + static_cast<StampNs>(std::llround(dt));
+      }
+      scan_q->push_drop_oldest(m);
+      if (pub_scan) pubscan_q->push_drop_oldest(m.scan);
+      scans_received.fetch_add(1, std::memory_order_relaxed);
+      last_scan_ns.store(m.arrival_ns, std::memory_order_relaxed);
+      bell.ring();
+    }
+    h.beat();
+  }
+  scip->shutdown();
+  h.mark_finished();
+}
+
+// ---- can thread --------------------------------------------------------------
+void Daemon::Impl::can_thread() noexcept {
+  runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kCan)];
+  OdometrySample s;
+  h.mark_started();
+  while (!stop.load(std::memory_order_relaxed)) {
+    if (can->poll(s, kCanPollMs)) {
+      odom_q->try_push(s);  // full: rejected and counted (the estimator stalled)
+      odom_received.fetch_add(1, std::memory_order_relaxed);
+      last_odom_ns.store(runtime::monotonic_ns(), std::memory_order_relaxed);
+      last_odom_degraded.store(s.degraded, std::memory_order_relaxed);
+      bell.ring();
+    } else if (can->finished()) {
+      can_finished.store(true, std::memory_order_release);
+      runtime::sleep_ns(kCanPollMs * kMs);  // keep beating; nothing more will come
+    }
+    h.beat();
+  }
+  h.mark_finished();
+}
+
+// ---- estimator thread --------------------------------------------------------
+void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
+  const runtime::RuntimeParams& d = cfg.daemon;
+  const std::int64_t budget_ns = static_cast<std::int64_t>(d.deadline_ms * 1e6);
+  const LaserScan* scan = in.scan;
+  if (degrade_level > 0) {
+    const int stride = 1 << degrade_level;
+    LaserScan& ds = *degraded_scan;
+    ds.stamp_ns = scan->stamp_ns;
+    ds.angle_min_rad = scan->angle_min_rad;
+    ds.angle_increment_rad = scan->angle_increment_rad * stride;
+    ds.time_increment_s = scan->time_increment_s * stride;
+    ds.scan_time_s = scan->scan_time_s;
+    ds.range_min_m = scan->range_min_m;
+    ds.range_max_m = scan->range_max_m;
+    ds.has_intensities = false;
+    ds.sequence = scan->sequence;
+    std::int32_t n = 0;
+    for (std::int32_t i = 0; i < scan->count; i += stride) ds.ranges_m[static_cast<std::size_t>(n++)] = scan->ranges_m[static_cast<std::size_t>(i)];
+    ds.count = n;
+    scan = &ds;
+    degraded_scans.fetch_add(1, std::memory_order_relaxed);
+  }
+  const std::int64_t t0 = runtime::monotonic_ns();
+  const localizer::LocalizerOutput& out = loc->process(in.odom, *scan);
+  const std::int64_t t1 = runtime::monotonic_ns();
+
+  PoseMsg pm;
+  pm.estimate = out.estimate;
+  pm.odom_T_base = in.odom.odom_T_base;
+  pm.std_dev = out.std_dev;
+  pm.ndt_score = out.ndt_score;
+  pm.ndt_ran = out.ndt_ran;
+  pm.particles = out.particle_count;
+  pose_q->push_drop_oldest(pm);
+  record_q->try_push(pm);
+  loc_state.store(static_cast<std::uint8_t>(out.estimate.state), std::memory_order_relaxed);
+  scans_processed.fetch_add(1, std::memory_order_relaxed);
+
+  const std::int64_t arrived = arrival[in.scan->sequence % kArrivalRing];
+  const std::int64_t lat = arrived > 0 ? t1 - arrived : t1 - t0;
+  latency.add(lat);
+  compute.add(t1 - t0);
+  if (lat > budget_ns) deadline_misses.fetch_add(1, std::memory_order_relaxed);
+
+  // Adaptive degradation on the compute time (the part the estimator controls).
+  const auto c = static_cast<double>(t1 - t0);
+  compute_ewma_ns = compute_ewma_ns == 0.0 ? c : 0.9 * compute_ewma_ns + 0.1 * c;
+  if (d.adaptive_degradation) {
+    if (degrade_hold > 0) --degrade_hold;
+    const double b = static_cast<double>(budget_ns);
+    if (compute_ewma_ns > kDegradeUpFraction * b && degrade_level < kMaxDegradeLevel && degrade_hold == 0) {
+      ++degrade_level;
+      degrade_hold = kDegradeHoldScans;
+      compute_ewma_ns = 0.0;
+    } else if (degrade_level > 0 && degrade_hold == 0 && compute_ewma_ns * 2.0 < kDegradeDownFraction * b) {
+      --degrade_level;
+      degrade_hold = kDegradeHoldScans;
+      compute_ewma_ns = 0.0;
+    }
+    degrade_level_shared.store(degrade_level, std::memory_order_relaxed);
+  }
+}
+
+void Daemon::Impl::estimator_thread() noexcept {
+  runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kEstimator)];
+  OdometrySample s;
+  dds::InitialPoseRequest req;
+  runtime::MergedInput in;
+  runtime::RateLimit reinit_log(kLogBurstNs);
+  h.mark_started();
+  while (!stop.load(std::memory_order_relaxed)) {
+    const std::uint32_t seen = bell.value();
+    bool work = false;
+    while (reinit_q->try_pop(req)) {
+      loc->init_gaussian(req.map_T_base, req.cov);
+      if (reinit_log.allow(runtime::monotonic_ns()))
+        runtime::log(LogLevel::kNotice, "re-initialised at (%.3f, %.3f, %.3f) from /initialpose", req.map_T_base.x,
+                     req.map_T_base.y, req.map_T_base.yaw);
+      work = true;
+    }
+    while (odom_q->try_pop(s)) {
+      merger->add_odometry(s);
+      work = true;
+    }
+    while (scan_q->try_pop(*scan_in)) {
+      arrival[scan_in->scan.sequence % kArrivalRing] = scan_in->arrival_ns;
+      merger->add_scan(scan_in->scan);
+      work = true;
+    }
+    const bool ended = input_ended.load(std::memory_order_acquire);
+    if (ended) merger->flush();
+    while (merger->next(in)) {
+      process(in);
+      work = true;
+    }
+    if (ended && !work && scan_q->empty()) estimator_drained.store(true, std::memory_order_release);
+    h.beat();
+    if (!work) bell.wait(seen, kEstimatorIdleWaitNs);
+  }
+  h.mark_finished();
+}
+
+// ---- publish thread ----------------------------------------------------------
+void Daemon::Impl::publish_thread() noexcept {
+  runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kPublish)];
+  PoseMsg pm;
+  std::unique_ptr<LaserScan> sc = std::make_unique<LaserScan>();
+  dds::InitialPoseRequest req;
+  h.mark_started();
+  while (!stop.load(std::memory_order_relaxed)) {
+    bool work = false;
+    while (pose_q->try_pop(pm)) {
+      if (pub) pub->publish_pose(pm.estimate, pm.odom_T_base);
+      work = true;
+    }
+    while (pubscan_q->try_pop(*sc)) {
+      if (pub) pub->publish_scan(*sc);
+      work = true;
+    }
+    if (pub) {
+      while (pub->poll_initial_pose(req)) {
+        if (!reinit_q->try_push(req)) runtime::log(LogLevel::kWarning, "initial pose dropped: re-init queue full");
+        bell.ring();
+      }
+    }
+    h.beat();
+    if (!work) runtime::sleep_ns(kPublishPollMs * kMs);
+  }
+  h.mark_finished();
+}
+
+// ---- supervisor (main thread) ------------------------------------------------
+DaemonReport Daemon::Impl::supervise() {
+  const runtime::RuntimeParams& d = cfg.daemon;
+  runtime::Supervisor sup(*sink, runtime::SupervisorConfig{seconds_to_ns(d.thread_stall_timeout_s),
+                                                           seconds_to_ns(1.0 / d.status_rate_hz)});
+  const std::int64_t wd = runtime::SdNotifySink::watchdog_interval_ns();
+  const std::int64_t ping_period = wd > 0 ? wd / 4 : kDefaultPingPeriodNs;
+  const std::int64_t save_period = d.save_pose_rate_hz > 0.0 ? seconds_to_ns(1.0 / d.save_pose_rate_hz) : 0;
+
+  const runtime::ApplyResult lm = runtime::lock_memory(d);
+  if (!lm.ok) runtime::log(LogLevel::kWarning, "%s", lm.message);
+
+  auto start_thread = [&](ThreadId id, void (Impl::*fn)() noexcept) {
+    const runtime::ThreadSpec& spec = runtime::thread_spec(id);
+    threads[static_cast<std::size_t>(id)] = std::thread([this, &spec, id, fn, &d] {
+      const runtime::ApplyResult r = runtime::apply_thread_settings(spec, d);
+      runtime::log_attach(id);
+      if (!r.ok) runtime::log(LogLevel::kWarning, "%s", r.message);
+      (this->*fn)();
+      runtime::log_detach();
+    });
+  };
+  std::int64_t now = runtime::monotonic_ns();
+  last_scan_ns.store(now);
+  last_odom_ns.store(now);
+  start_thread(ThreadId::kEstimator, &Impl::estimator_thread);
+  start_thread(ThreadId::kPublish, &Impl::publish_thread);
+  start_thread(ThreadId::kCan, &Impl::can_thread);
+  start_thread(ThreadId::kScip, &Impl::scip_thread);
+  for (const auto& spec : runtime::kThreadTable) {
+    while (!hb[static_cast<std::size_t>(spec.id)].started()) runtime::sleep_ns(kMs);
+    sup.watch(spec.name, hb[static_cast<std::size_t>(spec.id)], runtime::monotonic_ns());
+  }
+  runtime::log(LogLevel::kNotice, "%s", start.reason.c_str());
+  sup.ready("starting | scan 0.0 Hz | odom 0.0 Hz");
+  is_ready.store(true);
+  runtime::log(LogLevel::kNotice, "agrilocd ready: threads scip, can, estimator, publish running");
+
+  std::int64_t next_ping = 0;
+  std::int64_t next_save = save_period > 0 ? runtime::monotonic_ns() + save_period : INT64_MAX;
+  std::int64_t rate_t0 = runtime::monotonic_ns();
+  std::uint64_t rate_scans0 = 0;
+  std::uint64_t rate_odom0 = 0;
+  double scan_hz = 0.0;
+  double odom_hz = 0.0;
+  bool scan_lost = false;
+  bool odom_stale = false;
+  auto last_state = LocalizationState::kUninitialized;
+  std::int64_t ended_since = 0;
+  PoseMsg pm;
+  std::uint64_t poses = 0;
+  std::uint64_t state_writes = 0;
+
+  for (;;) {
+    now = runtime::monotonic_ns();
+    // Poses: trajectory and the last good pose.
+    while (record_q->try_pop(pm)) {
+      if (tum) {
+        try {
+          tum->write(pm.estimate.stamp_ns, pm.estimate.map_T_base);
+          ++poses;
+        } catch (const std::exception& e) {
+          runtime::log(LogLevel::kErr, "trajectory: %s", e.what());
+          tum.reset();
+        }
+      }
+      last_pose = pm;
+      if (pm.estimate.state == LocalizationState::kTracking) have_good_pose = true;
+    }
+    if (state_writer && have_good_pose && now >= next_save) {
+      runtime::SavedPose sp;
+      sp.stamp_ns = last_pose.estimate.stamp_ns;
+      sp.written_wall_ns = runtime::wall_ns();
+      sp.map_T_base = last_pose.estimate.map_T_base;
+      sp.cov = last_pose.estimate.cov;
+      if (const int e = state_writer->write(sp); e != 0)
+        runtime::log(LogLevel::kWarning, "state file %s not written: %s", state_writer->path().c_str(), std::strerror(e));
+      else ++state_writes;
+      next_save = now + save_period;
+    }
+
+    // Health.
+    const bool sl = now - last_scan_ns.load() > seconds_to_ns(d.scan_timeout_s);
+    const bool os = now - last_odom_ns.load() > seconds_to_ns(d.odom_timeout_s) || last_odom_degraded.load();
+    if (sl != scan_lost) {
+      if (sl) {
+        ++report.scan_lost_events;
+        runtime::log(LogLevel::kErr, "laser scans lost: none for %.1f s (driver keeps reconnecting)", d.scan_timeout_s);
+      } else {
+        ++report.scan_recovered_events;
+        runtime::log(LogLevel::kNotice, "laser scans are back");
+      }
+      scan_lost = sl;
+    }
+    if (os != odom_stale) {
+      if (os) {
+        ++report.odom_stale_events;
+        runtime::log(LogLevel::kWarning, "wheel odometry stale or degraded");
+      } else {
+        runtime::log(LogLevel::kNotice, "wheel odometry is back");
+      }
+      odom_stale = os;
+    }
+    const auto st = static_cast<LocalizationState>(loc_state.load());
+    if (st != last_state) {
+      runtime::log(st == LocalizationState::kLost ? LogLevel::kErr : LogLevel::kNotice, "localisation: %s -> %s",
+                   runtime::state_name(last_state), runtime::state_name(st));
+      last_state = st;
+    }
+    if (now - rate_t0 >= kNsPerSecond) {
+      const std::uint64_t sc = scans_received.load();
+      const std::uint64_t od = odom_received.load();
+      const double dt = static_cast<double>(now - rate_t0) * 1e-9;
+      scan_hz = static_cast<double>(sc - rate_scans0) / dt;
+      odom_hz = static_cast<double>(od - rate_odom0) / dt;
+      rate_t0 = now;
+      rate_scans0 = sc;
+      rate_odom0 = od;
+    }
+    runtime::StatusSummary ss;
+    ss.state = st;
+    ss.scan_rate_hz = scan_hz;
+    ss.odom_rate_hz = odom_hz;
+    ss.std_xy_m = std::max(last_pose.std_dev[0], last_pose.std_dev[1]);
+    ss.std_yaw_rad = last_pose.std_dev[2];
+    ss.deadline_misses = deadline_misses.load();
+    ss.scans_dropped = scan_q->dropped() + scan_q->rejected();
+    ss.scan_lost = scan_lost;
+    ss.odom_stale = odom_stale;
+    ss.degrade_level = degrade_level_shared.load();
+    char line[256];
+    runtime::format_status(ss, line);
+    sup.status(line, now);
+    if (now >= next_ping) {
+      sup.tick(now);
+      next_ping = now + ping_period;
+    }
+    runtime::log_drain();
+
+    // Stop conditions.
+    if (stop.load() || (hooks.handle_signals && g_signal_stop.load())) break;
+    if (d.exit_at_end_of_input && !input_ended.load()) {
+      const bool silent = now - last_scan_ns.load() > seconds_to_ns(d.end_of_input_timeout_s);
+      if (can_finished.load() && silent) {
+        runtime::log(LogLevel::kNotice, "end of replayed input");
+        input_ended.store(true);
+        bell.ring();
+      }
+    }
+    if (input_ended.load()) {
+      if (ended_since == 0) ended_since = now;
+      if ((estimator_drained.load() && record_q->empty()) || now - ended_since > 10 * kNsPerSecond) break;
+    }
+    runtime::sleep_ns(kSupervisorTickNs);
+  }
+
+  sup.stopping();
+  stop.store(true);
+  bell.ring();
+  for (auto& t : threads)
+    if (t.joinable()) t.join();
+  while (record_q->try_pop(pm)) {
+    if (tum) {
+      tum->write(pm.estimate.stamp_ns, pm.estimate.map_T_base);
+      ++poses;
+    }
+  }
+  if (tum) tum->close();
+  runtime::log_drain();
+
+  DaemonReport& r = report;
+  r.scans_received = scans_received.load();
+  r.scans_processed = scans_processed.load();
+  r.scan_queue_dropped = scan_q->dropped() + scan_q->rejected();
+  r.odom_received = odom_received.load();
+  r.odom_queue_rejected = odom_q->rejected();
+  const auto& mc = merger->counters();
+  r.merger_late_scans = mc.scans_late + mc.scans_overflow;
+  r.merger_out_of_order_odom = mc.odom_out_of_order;
+  r.odom_extrapolated = mc.odom_extrapolated;
+  r.odom_stale = mc.odom_stale;
+  r.odom_interpolated = mc.scans_released - mc.odom_extrapolated - mc.odom_stale;
+  r.deadline_misses = deadline_misses.load();
+  r.degraded_scans = degraded_scans.load();
+  r.poses_written = poses;
+  r.watchdog_pings = sup.pings();
+  r.state_file_writes = state_writes;
+  for (std::size_t i = 0; i < hb.size(); ++i) r.allocations_after_start[i] = hb[i].allocations_after_start();
+  r.latency = latency.report();
+  r.compute = compute.report();
+  r.vm_hwm_kib = read_vm_hwm_kib();
+  r.final_state = static_cast<LocalizationState>(loc_state.load());
+  r.exit_code = 0;
+  return r;
+}
+
+// ---------------------------------------------------------------------------
+Daemon::Daemon(const config::Config& cfg, DaemonHooks hooks) : impl_(std::make_unique<Impl>(cfg, hooks)) {
+  impl_->build();
+}
+Daemon::~Daemon() {
+  if (impl_) {
+    impl_->stop.store(true);
+    impl_->bell.ring();
+    for (auto& t : impl_->threads)
+      if (t.joinable()) t.join();
+  }
+}
+
+DaemonReport Daemon::run() {
+  if (impl_->hooks.handle_signals) {
+    g_signal_stop.store(false);
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGTERM, &sa, nullptr);
+    sigaction(SIGINT, &sa, nullptr);
+  }
+  return impl_->supervise();
+}
+
+void Daemon::request_stop() noexcept { impl_->stop.store(true); }
+void Daemon::notify_end_of_input() noexcept {
+  impl_->input_ended.store(true);
+  impl_->bell.ring();
+}
+bool Daemon::ready() const noexcept { return impl_->is_ready.load(); }
+
+std::string format_report(const DaemonReport& r) {
+  char buf[1600];
+  std::snprintf(
+      buf, sizeof(buf),
+      "scans: received %llu, processed %llu, queue dropped %llu, merger dropped %llu, degraded %llu\n"
+      "odometry: received %llu, queue rejected %llu, out of order %llu; per scan: interpolated %llu, "
+      "extrapolated %llu, stale %llu\n"
+      "scan-to-pose latency [ms]: p50 %.3f  p99 %.3f  p99.9 %.3f  max %.3f  (n=%llu)\n"
+      "estimator compute [ms]:   p50 %.3f  p99 %.3f  p99.9 %.3f  max %.3f\n"
+      "deadline misses %llu; scan lost events %llu, recovered %llu; odom stale events %llu\n"
+      "watchdog pings %llu; state file writes %llu; poses written %llu; final state %s\n"
+      "allocations after start-up: scip %llu, can %llu, estimator %llu, publish %llu\n"
+      "peak RSS (VmHWM) %.1f MiB\n",
+      static_cast<unsigned long long>(r.scans_received), static_cast<unsigned long long>(r.scans_processed),
+      static_cast<unsigned long long>(r.scan_queue_dropped), static_cast<unsigned long long>(r.merger_late_scans),
+      static_cast<unsigned long long>(r.degraded_scans), static_cast<unsigned long long>(r.odom_received),
+      static_cast<unsigned long long>(r.odom_queue_rejected), static_cast<unsigned long long>(r.merger_out_of_order_odom),
+      static_cast<unsigned long long>(r.odom_interpolated), static_cast<unsigned long long>(r.odom_extrapolated),
+      static_cast<unsigned long long>(r.odom_stale), r.latency.p50_ms, r.latency.p99_ms, r.latency.p999_ms,
+      r.latency.max_ms, static_cast<unsigned long long>(r.latency.count), r.compute.p50_ms, r.compute.p99_ms,
+      r.compute.p999_ms, r.compute.max_ms, static_cast<unsigned long long>(r.deadline_misses),
+      static_cast<unsigned long long>(r.scan_lost_events), static_cast<unsigned long long>(r.scan_recovered_events),
+      static_cast<unsigned long long>(r.odom_stale_events), static_cast<unsigned long long>(r.watchdog_pings),
+      static_cast<unsigned long long>(r.state_file_writes), static_cast<unsigned long long>(r.poses_written),
+      runtime::state_name(r.final_state), static_cast<unsigned long long>(r.allocations_after_start[0]),
+      static_cast<unsigned long long>(r.allocations_after_start[1]),
+      static_cast<unsigned long long>(r.allocations_after_start[2]),
+      static_cast<unsigned long long>(r.allocations_after_start[3]), static_cast<double>(r.vm_hwm_kib) / 1024.0);
+  return buf;
+}
+
+}  // namespace agriloc::daemon

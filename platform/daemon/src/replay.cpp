@@ -1,0 +1,83 @@
+#include "agriloc/daemon/replay.hpp"
+
+#include <filesystem>
+#include <stdexcept>
+
+#include "agriloc/daemon/carmen_provider.hpp"
+#include "agriloc/io/tum.hpp"
+#include "agriloc/runtime/clock.hpp"
+#include "agriloc/runtime/log.hpp"
+
+namespace agriloc::daemon {
+
+namespace fs = std::filesystem;
+
+config::Config replay_config(const ReplayOptions& o, const std::string& scip_host, int scip_port,
+                             const std::string& tty_device) {
+  config::Config c = o.config ? *o.config : config::Config{};
+  const fs::path dir(o.dir);
+  for (const char* f : {"map.yaml", "run.clf", "can.log"})
+    if (!fs::exists(dir / f)) throw std::runtime_error((dir / f).string() + ": missing (expected agriloc sim output)");
+  c.map.yaml = (dir / "map.yaml").string();
+  c.daemon.scan_source = "scip";
+  c.daemon.odom_source = "candump";
+  c.daemon.candump_log = (dir / "can.log").string();
+  c.can.replay_realtime = true;
+  c.daemon.replay_log = (dir / "run.clf").string();
+  c.daemon.replay_speed = o.speed;
+  c.daemon.trajectory_tum = o.out_tum;
+  c.daemon.exit_at_end_of_input = true;
+  c.daemon.end_of_input_timeout_s = 1.0;
+  c.daemon.initialize_at_saved_pose = false;
+  c.daemon.save_pose_rate_hz = 0.0;
+  c.daemon.global_localization = false;
+  if (o.initial_pose) {
+    c.daemon.initial_pose = *o.initial_pose;
+  } else if (fs::exists(dir / "gt.tum")) {
+    const auto gt = io::read_tum((dir / "gt.tum").string());
+    if (!gt.empty()) {
+      const Pose2 p = gt.front().pose();
+      c.daemon.initial_pose = {p.x, p.y, p.yaw};
+    }
+  }
+  c.dds.enabled = o.dds;
+  if (tty_device.empty()) {
+    c.scip.transport = "tcp";
+    c.scip.host = scip_host;
+    c.scip.port = scip_port;
+  } else {
+    c.scip.transport = "tty";
+    c.scip.device = tty_device;
+  }
+  c.scip.serial = "";
+  return c;
+}
+
+DaemonReport run_replay(const ReplayOptions& o) {
+  // Validate the directory before starting anything.
+  (void)replay_config(o, "127.0.0.1", 1, "");
+  CarmenScanProvider provider((fs::path(o.dir) / "run.clf").string(),
+                              o.config ? o.config->log : io::LogParams{});
+  scip::FakeConfig fc;
+  fc.speed = o.speed;
+  fc.faults = o.faults;
+  scip::FakeHokuyo fake(fc, provider, runtime::monotonic_ns());
+  scip::FakeServerConfig sc;
+  sc.transport = o.use_pty ? scip::FakeTransport::kPty : scip::FakeTransport::kTcp;
+  sc.host = "127.0.0.1";
+  sc.port = 0;
+  scip::FakeServer server(fake, sc);
+  std::string err;
+  if (!server.start(err)) throw std::runtime_error("fake Hokuyo: " + err);
+  const config::Config cfg =
+      replay_config(o, "127.0.0.1", server.port(), o.use_pty ? server.device_path() : std::string());
+  DaemonReport r;
+  {
+    Daemon d(cfg, o.hooks);
+    r = d.run();
+  }
+  server.stop();
+  return r;
+}
+
+}  // namespace agriloc::daemon
