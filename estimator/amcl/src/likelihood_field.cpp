@@ -44,24 +44,47 @@ void dt_1d(float* f, std::size_t n, std::size_t stride, std::vector<std::size_t>
   for (std::size_t q = 0; q < n; ++q) f[q * stride] = d[q];
 }
 
+// In-place exact squared EDT of a w x h image stored with row stride `stride`:
+// on entry 0 at sites and `big` elsewhere.
+void sdt_inplace(float* g, std::size_t w, std::size_t h, std::size_t stride, float big) {
+  // Phase 1 (columns): distance in cells to the nearest site in the same
+  // column, by a top-down and a bottom-up sweep done row by row (contiguous,
+  // vectorisable), then squared.
+  const float far = static_cast<float>(w + h);
+  for (std::size_t c = 0; c < w; ++c) g[c] = g[c] == 0.0F ? 0.0F : far;
+  for (std::size_t r = 1; r < h; ++r) {
+    const float* up = g + (r - 1) * stride;
+    float* row = g + r * stride;
+    for (std::size_t c = 0; c < w; ++c) row[c] = row[c] == 0.0F ? 0.0F : std::min(up[c] + 1.0F, far);
+  }
+  for (std::size_t r = h - 1; r-- > 0;) {
+    const float* down = g + (r + 1) * stride;
+    float* row = g + r * stride;
+    for (std::size_t c = 0; c < w; ++c) row[c] = std::min(row[c], down[c] + 1.0F);
+  }
+  // Phase 2 (rows): lower envelope of parabolas.
+  std::vector<std::size_t> v(w + 1);
+  std::vector<double> z(w + 2);
+  std::vector<float> d(w);
+  for (std::size_t r = 0; r < h; ++r) {
+    float* row = g + r * stride;
+    for (std::size_t c = 0; c < w; ++c) row[c] = row[c] >= far ? big : row[c] * row[c];
+    dt_1d(row, w, 1, v, z, d);
+    for (std::size_t c = 0; c < w; ++c) row[c] = std::min(row[c], big);
+  }
+}
+
 }  // namespace
 
 std::vector<float> squared_distance_transform(std::span<const std::uint8_t> occupied, int width,
                                               int height) {
   const auto w = static_cast<std::size_t>(width);
   const auto h = static_cast<std::size_t>(height);
-  // "No site" value: larger than any real squared distance, small enough that
-  // sums in the envelope stay exact in float.
+  // "No site" value: larger than any real squared distance, exact in float.
   const float big = static_cast<float>(w * w + h * h) + 1.0F;
   std::vector<float> g(w * h);
   for (std::size_t i = 0; i < w * h; ++i) g[i] = occupied[i] != 0 ? 0.0F : big;
-  const std::size_t n = std::max(w, h);
-  std::vector<std::size_t> v(n + 1);
-  std::vector<double> z(n + 2);
-  std::vector<float> d(n);
-  for (std::size_t c = 0; c < w; ++c) dt_1d(g.data() + c, h, w, v, z, d);  // columns
-  for (std::size_t r = 0; r < h; ++r) dt_1d(g.data() + r * w, w, 1, v, z, d);  // rows
-  for (auto& x : g) x = std::min(x, big);
+  sdt_inplace(g.data(), w, h, w, big);
   return g;
 }
 
@@ -87,38 +110,42 @@ LikelihoodField::LikelihoodField(const OccupancyGrid& map, const LikelihoodField
   }
   const auto w = static_cast<std::size_t>(width_);
   const auto h = static_cast<std::size_t>(height_);
-  std::vector<std::uint8_t> occ(w * h);
-  const auto& data = map.data();
-  for (std::size_t i = 0; i < w * h; ++i) occ[i] = data[i] >= kOccupiedThreshold ? 1 : 0;
-  const std::vector<float> sq = squared_distance_transform(occ, width_, height_);
-
-  saturated_ll_ = log_likelihood_of_distance(p.max_dist_m);
   const auto pw = w + 2;
   const auto ph = h + 2;
+  saturated_ll_ = log_likelihood_of_distance(p.max_dist_m);
+  // The distance table doubles as the transform's work buffer (interior at
+  // offset pw + 1, row stride pw): one allocation less, fewer page faults.
+  const float big = static_cast<float>(w * w + h * h) + 1.0F;
   distance_m_.assign(pw * ph, static_cast<float>(p.max_dist_m));
-  log_likelihood_.assign(pw * ph, saturated_ll_);
+  const auto& data = map.data();
+  float* interior = distance_m_.data() + pw + 1;
+  for (std::size_t r = 0; r < h; ++r) {
+    const std::int8_t* src = data.data() + r * w;
+    float* dst = interior + r * pw;
+    for (std::size_t c = 0; c < w; ++c) dst[c] = src[c] >= kOccupiedThreshold ? 0.0F : big;
+  }
+  sdt_inplace(interior, w, h, pw, big);
+
   // log p is a function of the integer squared distance in cells: tabulate it
   // once per distinct value up to saturation instead of calling exp/log per cell.
   const double res = map.resolution();
-  const auto max_sq_cells = static_cast<std::size_t>(std::ceil(p.max_dist_m * p.max_dist_m / (res * res)));
-  std::vector<float> ll_of_sq(max_sq_cells + 1);
-  std::vector<float> d_of_sq(max_sq_cells + 1);
-  for (std::size_t s = 0; s <= max_sq_cells; ++s) {
-    const double d = std::min(std::sqrt(static_cast<double>(s)) * res, p.max_dist_m);
-    d_of_sq[s] = static_cast<float>(d);
-    ll_of_sq[s] = log_likelihood_of_distance(d);
+  const auto max_sq = static_cast<std::int32_t>(std::ceil(p.max_dist_m * p.max_dist_m / (res * res)));
+  std::vector<float> ll_of_sq(static_cast<std::size_t>(max_sq) + 2, saturated_ll_);
+  std::vector<float> d_of_sq(static_cast<std::size_t>(max_sq) + 2, static_cast<float>(p.max_dist_m));
+  for (std::int32_t sq = 0; sq <= max_sq; ++sq) {
+    const double d = std::min(std::sqrt(static_cast<double>(sq)) * res, p.max_dist_m);
+    d_of_sq[static_cast<std::size_t>(sq)] = static_cast<float>(d);
+    ll_of_sq[static_cast<std::size_t>(sq)] = log_likelihood_of_distance(d);
   }
+  log_likelihood_.assign(pw * ph, saturated_ll_);
+  const auto sat_index = static_cast<float>(max_sq + 1);
   for (std::size_t r = 0; r < h; ++r) {
-    float* drow = distance_m_.data() + (r + 1) * pw + 1;
+    float* drow = interior + r * pw;
     float* lrow = log_likelihood_.data() + (r + 1) * pw + 1;
-    const float* srow = sq.data() + r * w;
     for (std::size_t c = 0; c < w; ++c) {
-      const float s = srow[c];
-      if (s <= static_cast<float>(max_sq_cells)) {
-        const auto si = static_cast<std::size_t>(s + 0.5F);
-        drow[c] = d_of_sq[si];
-        lrow[c] = ll_of_sq[si];
-      }
+      const auto si = static_cast<std::size_t>(static_cast<std::int32_t>(std::min(drow[c], sat_index) + 0.5F));
+      drow[c] = d_of_sq[si];
+      lrow[c] = ll_of_sq[si];
     }
   }
 }
