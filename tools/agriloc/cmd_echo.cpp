@@ -13,6 +13,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <numbers>
 #include <thread>
 #include <vector>
 
@@ -56,8 +57,8 @@ void run_demo(const dds::DdsParams& params) {
   std::vector<dds::WeightedPose> cloud(kDemoParticles);
   LaserScan scan;
   scan.count = kDemoBeams;
-  scan.angle_min_rad = -0.75 * M_PI;
-  scan.angle_increment_rad = 1.5 * M_PI / (kDemoBeams - 1);
+  scan.angle_min_rad = -0.75 * std::numbers::pi;
+  scan.angle_increment_rad = 1.5 * std::numbers::pi / (kDemoBeams - 1);
   scan.range_min_m = 0.1;
   scan.range_max_m = 30.0;
   scan.scan_time_s = 0.025;
@@ -69,7 +70,7 @@ void run_demo(const dds::DdsParams& params) {
     const double a = kDemoSpeedMps / kDemoRadiusM * static_cast<double>(k) * 1e-9 * static_cast<double>(kDemoPeriodNs);
     PoseEstimate e;
     e.stamp_ns = stamp;
-    e.map_T_base = {10.0 + kDemoRadiusM * std::cos(a), 10.0 + kDemoRadiusM * std::sin(a), normalize_angle(a + M_PI_2)};
+    e.map_T_base = {10.0 + kDemoRadiusM * std::cos(a), 10.0 + kDemoRadiusM * std::sin(a), normalize_angle(a + 0.5 * std::numbers::pi)};
     e.cov = {0.01, 0.0, 0.0, 0.0, 0.04, 0.0, 0.0, 0.0, 0.0025};
     e.state = LocalizationState::kTracking;
     const Pose2 odom_T_base{0.9 * e.map_T_base.x, 0.9 * e.map_T_base.y, e.map_T_base.yaw};

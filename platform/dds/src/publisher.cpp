@@ -23,6 +23,8 @@ bool finite_cov(const Cov3& c) noexcept {
 char* c_str(const std::string& s) noexcept { return const_cast<char*>(s.c_str()); }
 bool is_power_of_two(std::uint64_t n) noexcept { return n != 0 && (n & (n - 1)) == 0; }
 
+constexpr int kMaxInitialPoseTakesPerPoll = 10;  // = the initialpose reader's history depth
+
 }  // namespace
 
 struct Publisher::Impl {
@@ -309,7 +311,8 @@ void Publisher::publish_diagnostics(const LocalizationDiagnostics& d) noexcept {
 
 bool Publisher::poll_initial_pose(InitialPoseRequest& out) noexcept {
   Impl& m = *impl_;
-  for (;;) {
+  // Bounded: a sender flooding faster than we poll cannot keep the publish thread here.
+  for (int taken = 0; taken < kMaxInitialPoseTakesPerPoll; ++taken) {
     void* samples[1] = {nullptr};
     dds_sample_info_t info{};
     const dds_return_t n = dds_take(m.r_initial, samples, &info, 1, 1);
@@ -349,6 +352,7 @@ bool Publisher::poll_initial_pose(InitialPoseRequest& out) noexcept {
     dds_return_loan(m.r_initial, samples, n);
     if (accepted) return true;
   }
+  return false;
 }
 
 PublisherStats Publisher::stats() const noexcept {

@@ -116,7 +116,8 @@ class Publisher {
   /// Takes the samples waiting on rt/initialpose, validates them (InitialPoseFilter, rate
   /// limit on the steady clock) and returns true with the first accepted one. Each rejection
   /// is logged (LogLevel::kWarn, naming the reason and the offending value) and counted.
-  /// Call it every publish-loop iteration; it does not wait.
+  /// Call it every publish-loop iteration; it does not wait and takes at most 10 samples per
+  /// call (the reader's depth), so a flood cannot hold the publish thread.
   bool poll_initial_pose(InitialPoseRequest& out) noexcept;
 
   [[nodiscard]] PublisherStats stats() const noexcept;
