@@ -1,0 +1,369 @@
+# agriloc configuration: every parameter, grouped by component, with its default.
+# Installed as /etc/agriloc/agriloc.yaml. Keys left out keep these defaults; unknown keys,
+# wrong types and out-of-range values are rejected with FILE:LINE and the allowed range.
+# Check a file:        agriloc config --check FILE
+# Regenerate this one: agriloc config --print-defaults > config/agriloc.yaml
+# Units are in the key names (_m, _s, _hz, _rad) or in the comment.
+
+# Laser scanner geometry. Defaults: Hokuyo UTM-30LX (1081 steps over 270 deg, 0.1..30 m, 40 Hz),
+# mounted at the base origin facing forward.
+laser:
+  # laser pose on the robot [x m, y m, yaw rad]; each in [-100, 100]
+  base_T_laser: [0.0, 0.0, 0.0]
+  # minimum valid range [m]; range [0, 10]
+  range_min_m: 0.1
+  # maximum valid range [m]; range [0.5, 200]
+  range_max_m: 30.0
+  # angle of the first beam [rad]; range [-3.1416, 3.1416]
+  angle_min_rad: -2.356194490192345
+  # angle of the last beam [rad]; range [-3.1416, 3.1416]
+  angle_max_rad: 2.356194490192345
+  # beams per scan; range [2, 1081]
+  beams: 1081
+  # scan rate [Hz]; range [1, 100]
+  scan_rate_hz: 40.0
+
+# AMCL particle filter. Names follow nav2_amcl, so Nav2 settings port directly. Defaults: the
+# paper's (section III.E: alpha1..alpha4 = 0.2, update_min_d = 0.2 m, update_min_a = 0.5 rad),
+# nav2_amcl's otherwise.
+amcl:
+  # rotation noise from rotation; range [0, 10]
+  alpha1: 0.2
+  # rotation noise from translation; range [0, 10]
+  alpha2: 0.2
+  # translation noise from translation; range [0, 10]
+  alpha3: 0.2
+  # translation noise from rotation; range [0, 10]
+  alpha4: 0.2
+  # strafe noise (omni model only); range [0, 10]
+  alpha5: 0.2
+  # motion model; one of differential, omnidirectional
+  robot_model_type: "differential"
+  # minimum particle count; range [1, 1000000]
+  min_particles: 500
+  # maximum particle count; range [1, 1000000]
+  max_particles: 2000
+  # KLD bound: maximum error between true and estimated distribution; range [1e-06, 1]
+  pf_err: 0.05
+  # KLD bound: upper standard-normal quantile; range [0.5, 0.999999]
+  pf_z: 0.99
+  # translation before a filter update [m]; range [0, 100]
+  update_min_d: 0.2
+  # rotation before a filter update [rad]; range [0, 6.2832]
+  update_min_a: 0.5
+  # filter updates between resamplings; range [1, 1000]
+  resample_interval: 1
+  # sensor model; one of likelihood_field, beam, likelihood_field_prob
+  laser_model_type: "likelihood_field"
+  # beams used per scan; range [2, 1081]
+  max_beams: 60
+  # mixture weight of the hit component; range [0, 1]
+  z_hit: 0.5
+  # mixture weight of the short component (beam model); range [0, 1]
+  z_short: 0.05
+  # mixture weight of the max-range component (beam model); range [0, 1]
+  z_max: 0.05
+  # mixture weight of the random component; range [0, 1]
+  z_rand: 0.5
+  # std dev of the hit component [m]; range [1e-04, 10]
+  sigma_hit: 0.2
+  # exponential rate of the short component; range [1e-04, 100]
+  lambda_short: 0.1
+  # distance-map saturation for the likelihood field [m]; range [0.01, 20]
+  laser_likelihood_max_dist: 2.0
+  # max range used, -1 = sensor's [m]; range [-1, 200]
+  laser_max_range: -1.0
+  # min range used, -1 = sensor's [m]; range [-1, 200]
+  laser_min_range: -1.0
+  # slow average rate, 0 disables recovery; range [0, 1]
+  recovery_alpha_slow: 0.0
+  # fast average rate, 0 disables recovery; range [0, 1]
+  recovery_alpha_fast: 0.0
+  # skip beams most particles cannot explain; true or false
+  do_beamskip: false
+  # beam-skip distance [m]; range [0, 10]
+  beam_skip_distance: 0.5
+  # beam-skip particle fraction; range [0, 1]
+  beam_skip_threshold: 0.3
+  # beam-skip: fall back to all beams above this fraction skipped; range [0, 1]
+  beam_skip_error_threshold: 0.9
+  # random seed (deterministic replay); range [0, 9223372036854775807]
+  seed: 42
+  # resample only when the effective sample size is low; true or false
+  selective_resampling: false
+  # selective resampling: resample below this fraction of N; range [0, 1]
+  resample_ess_fraction: 0.5
+  # temper the scan log-likelihood to this many independent beams, 0 = off; range [0, 1081]
+  likelihood_effective_beams: 0.0
+  # heaviest-cluster weight that counts as tracking; range [0, 1]
+  tracking_cluster_weight: 0.8
+  # heaviest-cluster position std below which the filter counts as converged [m]; range [0, 100]
+  tracking_max_std_m: 0.5
+  # second-cluster weight that counts as ambiguous; range [0, 1]
+  ambiguous_cluster_weight: 0.2
+
+# 2D NDT scan-to-map registration. Defaults: the paper's (section III.E: resolution 2.0 m,
+# step size 0.1, transformation epsilon 0.01, fitness-score threshold 2.0).
+ndt:
+  # NDT cell size of the coarsest level [m]; range [0.1, 20]
+  resolution_m: 2.0
+  # resolution levels, each half the cell size of the previous; range [1, 4]
+  levels: 3
+  # overlapping grids per level (1, 2 or 4); range [1, 4]
+  overlap_grids: 4
+  # occupied map cells needed for an NDT cell; range [2, 100000]
+  min_points_per_cell: 3
+  # covariance eigenvalue floor relative to the largest; range [0, 1]
+  eigen_ratio_min: 0.01
+  # covariance standard-deviation floor [m]; range [1e-04, 10]
+  min_std_m: 0.02
+  # build cells from obstacle surfaces only; true or false
+  surface_only: true
+  # uniform outlier fraction of the score mixture; range [0, 0.99]
+  outlier_ratio: 0.55
+  # maximum step per Newton iteration [m, rad]; range [1e-04, 10]
+  step_size: 0.1
+  # stop when the step is smaller than this; range [1e-09, 1]
+  transformation_epsilon: 0.01
+  # accept the registration when the fitness score is below this [m^2]; range [0, 1000]
+  fitness_score_threshold: 2.0
+  # Newton iteration cap per level; range [1, 1000]
+  max_iterations: 10
+  # line-search halvings per iteration; range [0, 30]
+  max_backtracks: 4
+  # scan points used per registration; range [10, 1081]
+  max_points: 500
+  # minimum range of a used scan point [m]; range [0, 100]
+  min_range_m: 0.3
+  # maximum range of a used scan point [m]; range [0.1, 200]
+  max_range_m: 30.0
+  # minimum distance between consecutive used points [m]; range [0, 10]
+  min_point_spacing_m: 0.1
+  # Hessian eigenvalue ratio below which a direction is not updated; range [0, 1]
+  degenerate_eigen_ratio: 0.01
+  # distance cap of the fitness score [m]; range [0.05, 2.5]
+  fitness_max_distance_m: 2.0
+  # scale of the Hessian covariance; range [1e-06, 1e+06]
+  covariance_scale: 1.0
+
+# The AMCL+NDT loop.
+localizer:
+  # estimator pipeline; one of amcl, amcl-ndt
+  mode: "amcl-ndt"
+  # how an accepted NDT pose is fed back into the particle filter; one of paper, observable, inject, none
+  fusion: "observable"
+  # refine every scan, not only on filter updates; true or false
+  ndt_every_scan: true
+  # largest accepted NDT correction [m]; range [0, 10]
+  max_correction_m: 0.5
+  # largest accepted NDT correction [rad]; range [0, 3.1416]
+  max_correction_rad: 0.2
+  # tracking vs AMCL distance that re-seeds NDT [m]; range [0, 100]
+  reseed_min_m: 0.5
+  # tracking vs AMCL yaw that re-seeds NDT [rad]; range [0, 3.1416]
+  reseed_min_rad: 0.15
+  # tracking vs AMCL gate in AMCL standard deviations; range [0, 100]
+  reseed_sigmas: 4.0
+  # cluster radius for the feedback shift [std]; range [0.1, 100]
+  cluster_sigmas: 3.0
+  # minimum cluster radius [m]; range [0, 100]
+  cluster_min_radius_m: 0.5
+  # fusion inject: fraction of particles replaced; range [0, 1]
+  inject_fraction: 0.2
+  # fusion inject: NDT covariance inflation; range [1, 1e+06]
+  inject_cov_scale: 4.0
+  # published standard-deviation floor [m]; range [0, 10]
+  min_std_m: 0.005
+  # published standard-deviation floor [rad]; range [0, 3.1416]
+  min_std_rad: 0.002
+
+# Hokuyo driver (SCIP 2.0 over tty, TCP or USB).
+scip:
+  # how the sensor is connected; one of tty, tcp, usb
+  transport: "tcp"
+  # serial device for transport tty
+  device: "/dev/ttyACM0"
+  # sensor address for transport tcp
+  host: "192.168.0.10"
+  # sensor TCP port; range [1, 65535]
+  port: 10940
+  # select the sensor by serial number (VV SERI); empty = any
+  serial: ""
+  # first step of the scan; range [0, 1080]
+  start_step: 0
+  # last step of the scan; range [0, 1080]
+  end_step: 1080
+  # steps merged per reported beam; range [1, 99]
+  cluster: 1
+  # request intensities (ME); true or false
+  intensity: false
+  # reply timeout and no-scan timeout [s]; range [0.05, 60]
+  timeout_s: 1.0
+  # scans skipped between delivered scans (MD interval); range [0, 9]
+  skip: 0
+  # TM1 round trips to measure the clock offset (0 = none); range [0, 100]
+  tm_samples: 5
+  # first reconnect delay [s], doubled per failure; range [0.01, 60]
+  reconnect_min_s: 0.1
+  # reconnect delay cap [s]; range [0.01, 600]
+  reconnect_max_s: 5.0
+
+# Husky A300 wheel odometry over SocketCAN (Lynx motor drivers).
+can:
+  # frame source: live SocketCAN or a candump log; one of socket, replay
+  source: "socket"
+  # SocketCAN interface of the motor bus
+  iface: "vcan0"
+  # candump -l log for source replay
+  replay_file: ""
+  # pace replay by the log's stamps; true or false
+  replay_realtime: true
+  # Lynx ids of [rear-left, front-left, front-right, rear-right]; each in [0, 127]
+  device_ids: [101, 102, 103, 104]
+  # sign of each wheel's joint; each in [-1, 1]
+  joint_directions: [1, 1, -1, -1]
+  # wheel radius [m]; range [0.01, 2]
+  wheel_radius_m: 0.1625
+  # track width [m]; range [0.05, 5]
+  wheel_separation_m: 0.562
+  # skid-steer effective-track multiplier; range [0.1, 10]
+  wheel_separation_multiplier: 1.75
+  # Lynx feedback rate [Hz]; range [1, 1000]
+  feedback_rate_hz: 50.0
+  # feedback periods without a frame before a wheel is stale; range [1.5, 50]
+  stale_periods: 3.5
+  # longest integrated frame interval [s]; range [0.001, 0.5]
+  max_integration_dt_s: 0.1
+  # reject faster wheel speeds [rad/s]; range [1, 500]
+  max_wheel_speed_radps: 40.0
+  # forward variance growth [m^2/m]; range [0, 1]
+  var_forward_per_m: 0.0025
+  # lateral variance growth [m^2/m]; range [0, 1]
+  var_lateral_per_m: 5e-04
+  # yaw variance growth per turn [rad^2/rad]; range [0, 1]
+  var_yaw_per_rad: 0.01
+  # yaw variance growth per distance [rad^2/m]; range [0, 1]
+  var_yaw_per_m: 5e-04
+
+# agrilocd runtime: input sources, deadlines, pose persistence, initial pose, threads.
+daemon:
+  # where scans come from; one of scip, log
+  scan_source: "scip"
+  # where wheel odometry comes from; one of can, candump
+  odom_source: "can"
+  # candump -l log for odom_source candump
+  candump_log: ""
+  # processing budget per scan [ms]; range [0.1, 1000]
+  deadline_ms: 10.0
+  # where the last good pose is persisted
+  state_file: "/var/lib/agriloc/pose.yaml"
+  # pose persistence rate [Hz], 0 = off; range [0, 100]
+  save_pose_rate_hz: 0.5
+  # resume from the state file; true or false
+  initialize_at_saved_pose: true
+  # oldest saved pose resumed [s]; range [0, 1e+09]
+  saved_pose_max_age_s: 3600.0
+  # initial pose [x m, y m, yaw rad]; each in [-1e+06, 1e+06]
+  initial_pose: [0.0, 0.0, 0.0]
+  # initial pose std dev [m, m, rad]; each in [0, 1000]
+  initial_pose_std: [0.5, 0.5, 0.25]
+  # start with global localisation; true or false
+  global_localization: false
+  # SCHED_FIFO priorities and mlockall (needs CAP_SYS_NICE, CAP_IPC_LOCK); true or false
+  realtime: false
+  # SCHED_FIFO priority of the estimator; range [1, 99]
+  estimator_priority: 40
+  # SCHED_FIFO priority of the drivers; range [1, 99]
+  driver_priority: 50
+  # CPU for the estimator thread, -1 = any; range [-1, 1023]
+  cpu_affinity: -1
+  # scans queued for the estimator (drop oldest); range [1, 1024]
+  scan_queue_capacity: 4
+  # odometry samples queued (reject newest); range [2, 65536]
+  odom_queue_capacity: 256
+  # poses queued for publishing (drop oldest); range [1, 1024]
+  pose_queue_capacity: 16
+  # log lines queued per thread (reject newest); range [8, 65536]
+  log_queue_capacity: 256
+  # odometry gap flagged as a dropout [s]; range [0.001, 10]
+  max_odom_gap_s: 0.2
+  # longest odometry extrapolation [s]; range [0, 10]
+  max_extrapolation_s: 0.1
+  # how long a scan waits for odometry [s]; range [0, 10]
+  max_scan_wait_s: 0.1
+  # heartbeat timeout per thread [s]; range [0.05, 600]
+  thread_stall_timeout_s: 2.0
+  # STATUS= update rate [Hz]; range [0.01, 100]
+  status_rate_hz: 1.0
+  # no scan this long reports the laser lost [s]; range [0.01, 600]
+  scan_timeout_s: 0.5
+  # no odometry this long reports it stale [s]; range [0.01, 600]
+  odom_timeout_s: 0.5
+  # use fewer beams when the scan deadline is tight; true or false
+  adaptive_degradation: true
+  # write every pose to this TUM file, empty = off
+  trajectory_tum: ""
+  # replay: exit when every source has ended; true or false
+  exit_at_end_of_input: false
+  # replay: silence that ends the input [s]; range [0.1, 600]
+  end_of_input_timeout_s: 2.0
+  # replay: CARMEN log served by the fake; scan stamps become its log time
+  replay_log: ""
+  # replay: speed factor of the fake and the candump replay; range [0.01, 100]
+  replay_speed: 1.0
+
+# ROS 2 publishing over Cyclone DDS. Cyclone itself is configured through CYCLONEDDS_URI:
+# config/cyclonedds-lo.xml (loopback only; development and tests) or
+# config/cyclonedds-robot.xml (the robot's network; installed with the package).
+dds:
+  # publish over DDS; true or false
+  enabled: true
+  # DDS domain (ROS_DOMAIN_ID); range [0, 232]
+  domain_id: 0
+  # ROS namespace prefix for every topic
+  ros_namespace: ""
+  # map frame
+  global_frame_id: "map"
+  # odometry frame
+  odom_frame_id: "odom"
+  # robot base frame
+  base_frame_id: "base_link"
+  # laser frame of rt/scan
+  laser_frame_id: "laser"
+  # map->odom post-dating [s]; range [0, 10]
+  transform_tolerance_s: 1.0
+  # particle cloud rate [Hz], 0 = off; range [0, 40]
+  particle_cloud_rate_hz: 2.0
+  # publish map->odom on rt/tf; true or false
+  tf_broadcast: true
+  # republish scans on rt/scan; true or false
+  publish_scan: true
+  # publish rt/odom and odom->base_link; true or false
+  publish_odom: false
+  # publish rt/agriloc/diagnostics; true or false
+  publish_diagnostics: true
+  # longest a reliable write waits for slow readers [ms]; range [0, 100]
+  max_blocking_time_ms: 2.0
+  # rt/initialpose rate limit: minimum time between accepted poses [s]; range [0, 60]
+  initial_pose_min_interval_s: 0.5
+  # largest accepted initial pose x/y std [m]; range [0, 10000]
+  initial_pose_max_std_xy_m: 50.0
+  # largest accepted initial pose yaw std [rad]; range [0, 100]
+  initial_pose_max_std_yaw_rad: 3.141592653589793
+  # accepted distance of an initial pose outside the map bounds [m]; range [0, 1000]
+  initial_pose_map_margin_m: 0.0
+
+# The map_server map (YAML + PGM, ROS conventions). On a robot the map lives at
+# /etc/agriloc/map.yaml with its image next to it.
+map:
+  # map_server map YAML file
+  yaml: "/etc/agriloc/map.yaml"
+  # largest map accepted [cells]; range [1, 2000000000]
+  max_cells: 100000000
+
+# Replay of CARMEN logs (.clf).
+log:
+  # FLASER beam angle convention; one of gmapping, carmen
+  flaser_angles: "gmapping"
+  # FLASER readings at or beyond this are no-return (+inf) [m]; range [0.1, 1000]
+  flaser_max_range_m: 80.0

@@ -1,0 +1,2 @@
+amlc:
+  alpah1: x
