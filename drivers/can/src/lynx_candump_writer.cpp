@@ -19,11 +19,21 @@ CanFrame feedback_frame(StampNs stamp_ns, std::int64_t device, std::uint8_t inde
   return f;
 }
 
+/// Wheels in the order of their slots, so the log stays in time order.
+constexpr int kVelocityOrder[4] = {0, 2, 3, 1};
+static_assert(kLynxWheelSlot[kVelocityOrder[0]] == 0 && kLynxWheelSlot[kVelocityOrder[1]] == 1 &&
+              kLynxWheelSlot[kVelocityOrder[2]] == 2 && kLynxWheelSlot[kVelocityOrder[3]] == 3);
+
 }  // namespace
 
 StampNs lynx_wheel_offset_ns(int wheel, const CanParams& params) noexcept {
   const double period_s = 1.0 / params.feedback_rate_hz;
-  return seconds_to_ns(period_s * static_cast<double>(wheel) / kLynxWheelOffsetDivisor);
+  const int slot = kLynxWheelSlot[static_cast<std::size_t>(wheel & 3)];
+  return seconds_to_ns(period_s * static_cast<double>(slot) / kLynxWheelOffsetDivisor);
+}
+
+StampNs lynx_mean_wheel_offset_ns(const CanParams& params) noexcept {
+  return seconds_to_ns(1.5 / params.feedback_rate_hz / kLynxWheelOffsetDivisor);
 }
 
 void write_lynx_candump(std::ostream& out, std::span<const WheelSpeedSample> samples,
@@ -42,7 +52,7 @@ void write_lynx_candump(std::ostream& out, std::span<const WheelSpeedSample> sam
   std::uint64_t cycle = 0;
   for (const WheelSpeedSample& s : samples) {
     if (s.stamp_ns < 0) continue;
-    for (int w = 0; w < 4; ++w) {
+    for (const int w : kVelocityOrder) {
       const auto wi = static_cast<std::size_t>(w);
       double raw = s.wheel_radps[wi] * static_cast<double>(params.joint_directions[wi]);
       if (raw == 0.0) raw = 0.0;  // no "-0.0" on the wire for a standing wheel

@@ -9,3 +9,6 @@ agriloc_add_fuzzer(NAME can_fuzz_candump_log SOURCES fuzz_candump_log.cpp LIBS a
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/candump)
 agriloc_add_fuzzer(NAME can_fuzz_lynx_decoder SOURCES fuzz_lynx_decoder.cpp LIBS agriloc_can
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/frames)
+if(TARGET agriloc_sim AND TARGET agriloc_io)
+  agriloc_add_test(NAME can_sim_test SOURCES can_sim_test.cpp LIBS agriloc_can agriloc_sim agriloc_io)
+endif()

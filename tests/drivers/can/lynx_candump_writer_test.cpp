@@ -59,7 +59,8 @@ TEST(LynxCandumpWriter, VelocityFramesCarryJointDirectionsAndOffsets) {
     last = d.stamp_ns;
     if (d.index != lynx::kFeedbackVelocity) continue;
     const int k = velocity / 4;
-    const int w = velocity % 4;
+    constexpr int kOrder[4] = {0, 2, 3, 1};  // rear-left, front-right, rear-right, front-left
+    const int w = kOrder[velocity % 4];
     ++velocity;
     EXPECT_EQ(d.device, static_cast<std::uint32_t>(params.device_ids[static_cast<std::size_t>(w)]));
     const double expected = (1.0 + 0.25 * w + 0.01 * k) * static_cast<double>(params.joint_directions[static_cast<std::size_t>(w)]);
@@ -68,7 +69,14 @@ TEST(LynxCandumpWriter, VelocityFramesCarryJointDirectionsAndOffsets) {
     EXPECT_EQ(d.stamp_ns, want / 1000 * 1000);  // candump -l keeps microseconds
   }
   EXPECT_EQ(velocity, 40);
-  EXPECT_EQ(lynx_wheel_offset_ns(1, params), 125'000);  // 20 ms / 160
+  EXPECT_EQ(lynx_wheel_offset_ns(0, params), 0);
+  EXPECT_EQ(lynx_wheel_offset_ns(2, params), 125'000);  // 20 ms / 160
+  EXPECT_EQ(lynx_wheel_offset_ns(3, params), 250'000);
+  EXPECT_EQ(lynx_wheel_offset_ns(1, params), 375'000);
+  // Same mean offset on both sides: no left/right skew.
+  EXPECT_EQ(lynx_wheel_offset_ns(0, params) + lynx_wheel_offset_ns(1, params),
+            lynx_wheel_offset_ns(2, params) + lynx_wheel_offset_ns(3, params));
+  EXPECT_EQ(lynx_mean_wheel_offset_ns(params), 187'500);
 }
 
 TEST(LynxCandumpWriter, CurrentAndVoltageArePlausible) {
@@ -108,8 +116,8 @@ TEST(LynxCandumpWriter, CustomDevicesAndNegativeStampsSkipped) {
   write_lynx_candump(out, s, params);
   const auto frames = read_back(out.str());
   ASSERT_EQ(frames.size(), 12U);
-  EXPECT_EQ(frames[2].device, 3U);
-  EXPECT_FLOAT_EQ(frames[2].value, 0.5F);
+  EXPECT_EQ(frames[1].device, 3U);  // front-right has the second slot
+  EXPECT_FLOAT_EQ(frames[1].value, 0.5F);
   EXPECT_EQ(out.str().substr(0, out.str().find('\n')), "(0000000001.000000) vcan0 00380001#0200000000");
 }
 

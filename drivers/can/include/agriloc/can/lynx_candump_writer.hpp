@@ -8,7 +8,12 @@
 //     (0x7000 << 7) | device, DLC 5, float32 LE of wheel_radps * joint_direction
 //     (the raw value the Lynx sends; the decoder multiplies the direction back);
 //     wheel w is stamped at stamp_ns + lynx_wheel_offset_ns(w): the four
-//     drivers do not answer in the same microsecond on a 1 Mbit/s bus.
+//     drivers do not answer in the same microsecond on a 1 Mbit/s bus. The
+//     slots are interleaved (rear-left, front-right, rear-right, front-left)
+//     so both sides have the same mean offset (1.5 slots): side-averaged
+//     odometry then has no left/right time skew (which would show as a yaw
+//     offset of v * skew / track while driving), only a common lag of
+//     lynx_mean_wheel_offset_ns() behind the sample stamps.
 //   - every kLynxAuxDecimation-th cycle (from the first), FEEDBACK index 0
 //     (current, A) and index 1 (voltage, V) per wheel, stamped after the
 //     velocity frames of the cycle. The firmware's real rate for these is not
@@ -37,9 +42,10 @@ struct WheelSpeedSample {
   double wheel_radps[4]{0.0, 0.0, 0.0, 0.0};
 };
 
-/// Wheel w's velocity frame comes w * period / kLynxWheelOffsetDivisor after
-/// the cycle stamp (0.125 ms steps at 50 Hz).
+/// Wheel w's velocity frame comes kLynxWheelSlot[w] * period / kLynxWheelOffsetDivisor
+/// after the cycle stamp (0.125 ms slots at 50 Hz).
 inline constexpr double kLynxWheelOffsetDivisor = 160.0;
+inline constexpr int kLynxWheelSlot[4] = {0, 3, 1, 2};
 /// Current and voltage are written every this many cycles (10 Hz at 50 Hz).
 inline constexpr std::uint64_t kLynxAuxDecimation = 5;
 inline constexpr double kLynxIdleCurrentA = 0.4;
@@ -49,6 +55,8 @@ inline constexpr double kLynxSagPerAmp = 0.05;
 
 /// Stamp offset of wheel `wheel` (0..3) relative to the cycle stamp [ns].
 [[nodiscard]] StampNs lynx_wheel_offset_ns(int wheel, const CanParams& params) noexcept;
+/// Mean of the four offsets (= per-side mean): 187.5 us at 50 Hz.
+[[nodiscard]] StampNs lynx_mean_wheel_offset_ns(const CanParams& params) noexcept;
 
 /// Append the candump lines for `samples` (see above), using `params` for
 /// device ids, joint directions, feedback rate and interface name.
