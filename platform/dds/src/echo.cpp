@@ -159,6 +159,7 @@ tl::expected<std::int64_t, std::string> run_echo(const EchoOptions& o, std::FILE
   if (!topic) return tl::make_unexpected(topic.error());
   Qos qos;
   fill_ros_qos(qos.get(), echo_reader_profile(o.topic), DDS_INFINITY);
+  set_ros_endpoint_userdata(qos.get(), o.topic);
   const dds_entity_t reader = dds_create_reader(pp->get(), *topic, qos.get(), nullptr);
   if (reader < 0) return tl::make_unexpected(std::string("dds_create_reader failed: ") + dds_strretcode(reader));
   dds_set_status_mask(reader, DDS_DATA_AVAILABLE_STATUS);

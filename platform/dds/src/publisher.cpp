@@ -123,6 +123,7 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
     if (!topic) return tl::make_unexpected(topic.error());
     Qos qos;
     fill_ros_qos(qos.get(), topic_spec(t).qos, max_blocking);
+    set_ros_endpoint_userdata(qos.get(), t);
     out = dds_create_writer(participant, *topic, qos.get(), nullptr);
     if (out < 0) {
       return tl::make_unexpected(std::string("dds_create_writer(") + topic_spec(t).ros_name +
@@ -143,6 +144,7 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
     if (!topic) return tl::make_unexpected(topic.error());
     Qos qos;
     fill_ros_qos(qos.get(), topic_spec(Topic::kInitialPose).qos, 0);
+    set_ros_endpoint_userdata(qos.get(), Topic::kInitialPose);
     impl->r_initial = dds_create_reader(participant, *topic, qos.get(), nullptr);
     if (impl->r_initial < 0) {
       return tl::make_unexpected(std::string("dds_create_reader(initialpose) failed: ") +

@@ -12,19 +12,26 @@ constexpr QosProfile kSensorData{false, false, 5};
 constexpr QosProfile kDefault{true, false, 10};
 constexpr QosProfile kInitialPoseReader{true, false, 10};
 
+// Jazzy type hashes (REP-2016), from ../shared/specs/ros2-dds.md section 2.
+constexpr const char* kHashPwcs = "RIHS01_26432f9803e43727d3c8f668d1fdb3c630f548af631e2f4e31382371bfea3b6e";
+constexpr const char* kHashTf = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087";
+constexpr const char* kHashParticleCloud = "RIHS01_193d8cb88ca2b98cd81ece15342744f054bb398ebfa8f6369914432303f42b11";
+constexpr const char* kHashLaserScan = "RIHS01_64c191398013af96509d518dac71d5164f9382553fce5c1f8cca5be7924bd828";
+constexpr const char* kHashOdometry = "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0";
+
 const TopicSpec kSpecs[kTopicCount] = {
     {Topic::kAmclPose, "amcl_pose", "geometry_msgs::msg::dds_::PoseWithCovarianceStamped_",
-     &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc, kLatched},
-    {Topic::kTf, "tf", "tf2_msgs::msg::dds_::TFMessage_", &tf2_msgs_msg_dds__TFMessage__desc, kTfQos},
+     &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc, kLatched, kHashPwcs},
+    {Topic::kTf, "tf", "tf2_msgs::msg::dds_::TFMessage_", &tf2_msgs_msg_dds__TFMessage__desc, kTfQos, kHashTf},
     {Topic::kParticleCloud, "particle_cloud", "nav2_msgs::msg::dds_::ParticleCloud_",
-     &nav2_msgs_msg_dds__ParticleCloud__desc, kSensorData},
+     &nav2_msgs_msg_dds__ParticleCloud__desc, kSensorData, kHashParticleCloud},
     {Topic::kScan, "scan", "sensor_msgs::msg::dds_::LaserScan_", &sensor_msgs_msg_dds__LaserScan__desc,
-     kSensorData},
-    {Topic::kOdom, "odom", "nav_msgs::msg::dds_::Odometry_", &nav_msgs_msg_dds__Odometry__desc, kDefault},
+     kSensorData, kHashLaserScan},
+    {Topic::kOdom, "odom", "nav_msgs::msg::dds_::Odometry_", &nav_msgs_msg_dds__Odometry__desc, kDefault, kHashOdometry},
     {Topic::kDiagnostics, "agriloc/diagnostics", "agriloc_msgs::msg::dds_::LocalizationDiagnostics_",
-     &agriloc_msgs_msg_dds__LocalizationDiagnostics__desc, kDefault},
+     &agriloc_msgs_msg_dds__LocalizationDiagnostics__desc, kDefault, nullptr},
     {Topic::kInitialPose, "initialpose", "geometry_msgs::msg::dds_::PoseWithCovarianceStamped_",
-     &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc, kInitialPoseReader},
+     &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc, kInitialPoseReader, kHashPwcs},
 };
 
 bool is_token_char(char c) {
@@ -112,6 +119,14 @@ void fill_ros_qos(dds_qos_t* qos, const QosProfile& p, dds_duration_t max_blocki
   dds_qset_writer_data_lifecycle(qos, false);
   const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
   dds_qset_data_representation(qos, 1, &xcdr1);
+}
+
+void set_ros_endpoint_userdata(dds_qos_t* qos, Topic t) noexcept {
+  const char* hash = topic_spec(t).type_hash;
+  if (hash == nullptr) return;
+  char buf[96];
+  const int n = std::snprintf(buf, sizeof buf, "typehash=%s;", hash);
+  if (n > 0 && static_cast<std::size_t>(n) < sizeof buf) dds_qset_userdata(qos, buf, static_cast<std::size_t>(n));
 }
 
 tl::expected<Entity, std::string> create_ros_participant(std::int64_t domain_id) {

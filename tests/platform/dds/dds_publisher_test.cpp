@@ -74,6 +74,7 @@ struct Discovered {
   dds_reliability_kind_t reliability{};
   dds_durability_kind_t durability{};
   std::vector<dds_data_representation_id_t> representations;
+  std::string user_data;
 };
 Discovered discovered_writer(dds_entity_t reader) {
   Discovered d;
@@ -93,6 +94,12 @@ Discovered discovered_writer(dds_entity_t reader) {
   if (dds_qget_data_representation(ep->qos, &nrep, &reps)) {
     d.representations.assign(reps, reps + nrep);
     dds_free(reps);
+  }
+  void* ud = nullptr;
+  size_t ud_size = 0;
+  if (dds_qget_userdata(ep->qos, &ud, &ud_size) && ud != nullptr) {
+    d.user_data.assign(static_cast<const char*>(ud), ud_size);
+    dds_free(ud);
   }
   dds_builtintopic_free_endpoint(ep);
   return d;
@@ -122,6 +129,7 @@ TEST(DdsPublisher, AmclPoseNameTypeQosAndValues) {
   EXPECT_EQ(d.reliability, DDS_RELIABILITY_RELIABLE);
   EXPECT_EQ(d.durability, DDS_DURABILITY_TRANSIENT_LOCAL);
   EXPECT_EQ(d.representations, std::vector<dds_data_representation_id_t>{DDS_DATA_REPRESENTATION_XCDR1});
+  EXPECT_EQ(d.user_data, "typehash=RIHS01_26432f9803e43727d3c8f668d1fdb3c630f548af631e2f4e31382371bfea3b6e;");
 
   const StampNs stamp = 1'700'000'123'456'789'012;
   const PoseEstimate e = estimate(stamp, {3.5, -1.25, 2.0});
@@ -161,6 +169,7 @@ TEST(DdsPublisher, TfIsMapToOdomPostDatedByTransformTolerance) {
   EXPECT_EQ(d.type_name, "tf2_msgs::msg::dds_::TFMessage_");
   EXPECT_EQ(d.reliability, DDS_RELIABILITY_RELIABLE);
   EXPECT_EQ(d.durability, DDS_DURABILITY_VOLATILE);
+  EXPECT_EQ(d.user_data, "typehash=RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087;");
 
   const Pose2 map_T_base{10.0, 5.0, 0.5};
   const Pose2 odom_T_base{2.0, -1.0, -0.3};
@@ -554,6 +563,7 @@ TEST(DdsPublisher, DiagnosticsCarryValuesAndInitialPoseCounters) {
   const Discovered d = discovered_writer(r.reader);
   EXPECT_EQ(d.topic_name, "rt/" + ns + "/agriloc/diagnostics");
   EXPECT_EQ(d.type_name, "agriloc_msgs::msg::dds_::LocalizationDiagnostics_");
+  EXPECT_EQ(d.user_data, "");  // no ROS package, no type hash
   LocalizationDiagnostics diag;
   diag.stamp_ns = 9 * kNsPerSecond;
   diag.state = LocalizationState::kAmbiguous;

@@ -40,6 +40,30 @@ TEST(DdsWire, TopicNamesAndRmwTypeNames) {
   EXPECT_EQ(dds_topic_name("robot1", "amcl_pose"), "rt/robot1/amcl_pose");
 }
 
+TEST(DdsWire, JazzyTypeHashUserData) {
+  for (int i = 0; i < kTopicCount; ++i) {
+    const Topic t = static_cast<Topic>(i);
+    const char* h = topic_spec(t).type_hash;
+    if (t == Topic::kDiagnostics) {
+      EXPECT_EQ(h, nullptr);
+      continue;
+    }
+    ASSERT_NE(h, nullptr);
+    const std::string hash(h);
+    ASSERT_EQ(hash.size(), 7U + 64U);
+    EXPECT_EQ(hash.substr(0, 7), "RIHS01_");
+    EXPECT_EQ(hash.find_first_not_of("0123456789abcdef", 7), std::string::npos);
+    Qos q;
+    set_ros_endpoint_userdata(q.get(), t);
+    void* ud = nullptr;
+    size_t n = 0;
+    ASSERT_TRUE(dds_qget_userdata(q.get(), &ud, &n));
+    EXPECT_EQ(std::string(static_cast<const char*>(ud), n), "typehash=" + hash + ";");
+    dds_free(ud);
+  }
+  EXPECT_STREQ(topic_spec(Topic::kAmclPose).type_hash, topic_spec(Topic::kInitialPose).type_hash);
+}
+
 TEST(DdsWire, NamespaceNormalisation) {
   EXPECT_EQ(*normalize_ros_namespace(""), "");
   EXPECT_EQ(*normalize_ros_namespace("/"), "");

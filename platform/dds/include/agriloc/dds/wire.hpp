@@ -57,6 +57,9 @@ struct TopicSpec {
   const char* type_name;              ///< the rmw type name
   const dds_topic_descriptor_t* desc; ///< idlc's descriptor (with type information)
   QosProfile qos;                     ///< what agriloc offers (writers) or requests (initialpose)
+  /// REP-2016 type hash ("RIHS01_<64 hex>") a ROS 2 Jazzy endpoint advertises in its USER_DATA,
+  /// or nullptr (our own diagnostics type has no ROS package to hash).
+  const char* type_hash;
 };
 
 /// Name, type and QoS of each topic, following nav2_amcl:
@@ -117,6 +120,11 @@ class Qos {
 /// durability_service(KEEP_LAST depth); writer_data_lifecycle(autodispose = false);
 /// data_representation {XCDR1}.
 void fill_ros_qos(dds_qos_t* qos, const QosProfile& p, dds_duration_t max_blocking) noexcept;
+
+/// Endpoint USER_DATA "typehash=<hash>;" as rmw_cyclonedds (Jazzy) sets it, if `t` has a
+/// hash. Not needed for matching (Cyclone ignores USER_DATA); it lets Jazzy's graph cache and
+/// `ros2 topic info -v` show the right type hash instead of the zero hash. Humble ignores it.
+void set_ros_endpoint_userdata(dds_qos_t* qos, Topic t) noexcept;
 
 /// Owns a dds_entity_t (deleting a participant deletes everything it created).
 class Entity {
