@@ -1,2 +1,6 @@
 agriloc_add_test(NAME sim_world_test SOURCES world_test.cpp LIBS agriloc_sim)
 agriloc_add_test(NAME sim_simulator_test SOURCES simulator_test.cpp LIBS agriloc_sim agriloc_io agriloc_can)
+if(AGRILOC_BUILD_BENCHMARKS)
+  add_executable(bench_sim bench_sim.cpp)
+  target_link_libraries(bench_sim PRIVATE agriloc_sim benchmark::benchmark agriloc_warnings)
+endif()
