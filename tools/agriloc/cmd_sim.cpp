@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "agriloc/config/config.hpp"
 #include "agriloc/sim/simulator.hpp"
 #include "cli.hpp"
 #include "commands.hpp"
@@ -26,6 +27,8 @@ options:
   --seed N             random seed (default 1)
   --minutes M          driving time (default 4)
   --speed V            cruise speed [m/s] (default 1.0)
+  --config FILE        take the laser (base_T_laser, beams, angles, ranges, rate) and wheel (can)
+                       parameters from an agriloc.yaml (default: built-in defaults)
 scenario options (each reproducible with the seed):
   --grid irregular|perfect   planting grid: jitter + 5 % missing palms (default), or perfect (aliasing)
   --clutter F          fraction of beams returning short: fronds, weeds, ground strikes (0..0.2, default 0.02)
@@ -49,6 +52,11 @@ int cmd_sim(int argc, char** argv) {
   const std::int64_t seed = cli.integer("--seed", 1);
   if (seed < 0) throw cli::CliError("agriloc sim: --seed must be >= 0");
   o.seed = static_cast<std::uint64_t>(seed);
+  if (const auto cfg = cli.optional("--config")) {
+    const config::Config c = config::load_config(*cfg);
+    o.laser = c.laser;
+    o.can = c.can;
+  }
   o.minutes = cli.real("--minutes", o.minutes);
   o.speed_mps = cli.real("--speed", o.speed_mps);
   const std::string grid = cli.string("--grid", "irregular");

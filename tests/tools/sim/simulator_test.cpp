@@ -51,6 +51,9 @@ TEST(SimRun, SameSeedSameBytesDifferentSeedDifferentBytes) {
   o.scenario.dynamic_objects = 2;
   o.scenario.slip_bursts = 1;
   o.scenario.kidnap_time_s = 8.0;
+  o.scenario.clutter_fraction = 0.1;
+  o.scenario.map_change_fraction = 0.05;
+  o.scenario.drop_scan_fraction = 0.05;
   const fs::path a = temp_dir("a");
   const fs::path b = temp_dir("b");
   const fs::path c = temp_dir("c");

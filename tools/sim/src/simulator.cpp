@@ -82,7 +82,7 @@ int random_side(Rng& rng) { return static_cast<int>(rng.below(3)) - 1; }
 }  // namespace
 
 void SimOptions::validate() const {
-  check("minutes", minutes, 0.01, 120.0);
+  check("minutes", minutes, 0.01, 60.0);
   check("speed_mps", speed_mps, 0.1, 2.0);
   check("start_epoch_s", start_epoch_s, 0.0, 4e9);
   const PlantationOptions& p = plantation;
