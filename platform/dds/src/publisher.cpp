@@ -183,6 +183,10 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
 
 void Publisher::publish_pose(const PoseEstimate& e, const Pose2& odom_T_base) noexcept {
   Impl& m = *impl_;
+  if (e.state == LocalizationState::kUninitialized) {
+    ++m.stats.skipped_uninitialized;
+    return;
+  }
   if (!finite_pose(e.map_T_base) || !finite_pose(odom_T_base) || !finite_cov(e.cov)) {
     ++m.stats.invalid_inputs;
     return;

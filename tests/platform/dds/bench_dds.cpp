@@ -49,6 +49,7 @@ void BM_PublishPose(benchmark::State& state) {
   Bench b("bench_pose", state.range(0) != 0);
   PoseEstimate e;
   e.map_T_base = {10.0, 20.0, 0.5};
+  e.state = LocalizationState::kTracking;
   for (auto _ : state) {
     e.stamp_ns += 25'000'000;
     b.pub->publish_pose(e, Pose2{1.0, 1.0, 0.0});  // amcl_pose + tf

@@ -69,6 +69,7 @@ struct Fixture {
     PoseEstimate e;
     e.stamp_ns = stamp;
     e.map_T_base = {10.0, 20.0, 0.5};
+    e.state = LocalizationState::kTracking;
     e.cov = {0.01, 0, 0, 0, 0.01, 0, 0, 0, 0.001};
     pub->publish_pose(e, Pose2{1.0, 1.0, 0.0});
     scan.stamp_ns = stamp;

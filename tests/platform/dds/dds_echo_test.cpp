@@ -151,6 +151,7 @@ TEST(DdsEcho, RunEchoPrintsWhatThePublisherSends) {
     PoseEstimate e;
     e.stamp_ns = i * kNsPerSecond;
     e.map_T_base = {2.0, 1.0, 0.0};
+    e.state = LocalizationState::kTracking;
     (*pub)->publish_pose(e, Pose2{0.5, 0.5, 0.0});
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }

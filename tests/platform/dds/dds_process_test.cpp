@@ -94,6 +94,7 @@ TEST(DdsProcess, StalledReliableSubscriberDoesNotBlockThePublisher) {
     PoseEstimate e;
     e.stamp_ns = (i + 1) * 25'000'000LL;
     e.map_T_base = {1.0, 2.0, 0.0};
+    e.state = LocalizationState::kTracking;
     const auto t0 = std::chrono::steady_clock::now();
     (*pub)->publish_pose(e, Pose2{});
     worst_s = std::max(worst_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
@@ -116,6 +117,7 @@ TEST(DdsProcess, EchoInAnotherProcessPrintsTheLatchedPose) {
   PoseEstimate e;
   e.stamp_ns = 12 * kNsPerSecond + 500'000'000;
   e.map_T_base = {4.25, -3.5, 0.75};
+  e.state = LocalizationState::kTracking;
   e.cov = {0.04, 0, 0, 0, 0.09, 0, 0, 0, 0.01};
   (*pub)->publish_pose(e, Pose2{});  // before the peer exists: it must get the latched sample
   Peer peer({"echo", "amcl_pose", std::to_string(kDomain), ns, "1", "8"});

@@ -598,6 +598,23 @@ TEST(DdsPublisher, NonFiniteInputsAreNotWritten) {
   EXPECT_EQ(pub->stats().invalid_inputs, 2U);
 }
 
+TEST(DdsPublisher, NothingIsPublishedBeforeTheFilterIsInitialised) {
+  const std::string ns = unique_ns("uninit");
+  auto pub = make_publisher(params_for(ns));
+  ASSERT_TRUE(pub);
+  auto r = make_reader(kDomain, ns, Topic::kAmclPose, {true, true, 1});
+  ASSERT_TRUE(wait_until([&] { return reader_matches(r.reader) == 1; }));
+  PoseEstimate e = estimate(kNsPerSecond, {1.0, 1.0, 0.0});
+  e.state = LocalizationState::kUninitialized;
+  pub->publish_pose(e, Pose2{});
+  EXPECT_EQ(pub->stats().skipped_uninitialized, 1U);
+  EXPECT_EQ(pub->stats().amcl_pose_written + pub->stats().tf_written, 0U);
+  EXPECT_FALSE(take_one<geometry_msgs_msg_dds__PoseWithCovarianceStamped_>(r.reader, [](const auto&) {}, 0.2));
+  e.state = LocalizationState::kGlobal;  // global localisation running: published, as nav2_amcl does
+  pub->publish_pose(e, Pose2{});
+  EXPECT_TRUE(take_one<geometry_msgs_msg_dds__PoseWithCovarianceStamped_>(r.reader, [](const auto&) {}));
+}
+
 TEST(DdsPublisher, CreateRejectsBadParameters) {
   DdsParams p = params_for("x");
   p.global_frame_id = "";

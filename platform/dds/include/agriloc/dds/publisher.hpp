@@ -67,6 +67,7 @@ struct PublisherStats {
   std::uint64_t write_timeouts{0};      ///< reliable writes dropped after max_blocking_time
   std::uint64_t write_errors{0};        ///< any other dds_write failure
   std::uint64_t invalid_inputs{0};      ///< non-finite pose / odometry, scan with bad count
+  std::uint64_t skipped_uninitialized{0};  ///< publish_pose calls with state kUninitialized
   std::uint64_t particles_truncated{0}; ///< clouds larger than max_particles (tail dropped)
   InitialPoseStats initial_pose{};
 };
@@ -86,6 +87,8 @@ class Publisher {
 
   /// rt/amcl_pose and (tf_broadcast) map->odom on rt/tf for one processed scan.
   /// `odom_T_base` is the odometry pose at the scan stamp (the one the estimator used).
+  /// Nothing is written while estimate.state is kUninitialized (like nav2_amcl before its
+  /// first initial pose), so Nav2 never sees a map->odom from a filter that has no belief.
   void publish_pose(const PoseEstimate& estimate, const Pose2& odom_T_base) noexcept;
 
   /// rt/scan (publish_scan): frame laser_frame_id, ranges[0..count), intensities if present,
