@@ -84,9 +84,8 @@ int cmd_sim(int argc, char** argv) {
   const auto t_end = std::chrono::steady_clock::now();
   const auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
 
-  std::printf("agriloc sim: seed %llu, %.1f min, %.1f m driven, %zu route loops\n",
-              static_cast<unsigned long long>(o.seed), o.minutes, run.distance_m(),
-              static_cast<std::size_t>(run.route.loops));
+  std::printf("agriloc sim: seed %llu, %.1f min, %.1f m driven\n", static_cast<unsigned long long>(o.seed),
+              o.minutes, run.distance_m());
   std::printf("  plantation %.2f x %.2f m, %zu palms standing, %zu mapped (%lld felled, %lld replanted), %zu movers\n",
               run.world.width_m, run.world.height_m, run.world.trunks.size(), run.world.mapped_trunks.size(),
               static_cast<long long>(run.world.felled), static_cast<long long>(run.world.replanted),
