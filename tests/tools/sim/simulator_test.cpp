@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <numbers>
 #include <sstream>
 #include <unistd.h>
 #include <string>
@@ -107,6 +108,14 @@ TEST(SimTrajectory, StaysInsideAndNeverTouchesATrunk) {
   EXPECT_GT(v_mean, 0.85);  // about 1 m/s, slower in turns
   EXPECT_LT(v_mean, 1.0);
   EXPECT_GE(run.route.loops, 1);
+  // The truth drives a full loop: some 25 s window turns through almost 2 pi.
+  std::vector<double> yaw_sum(run.truth.size() + 1, 0.0);
+  for (std::size_t i = 0; i < run.truth.size(); ++i) yaw_sum[i + 1] = yaw_sum[i] + run.truth[i].w_radps * 0.005;
+  double max_turn = 0.0;
+  for (std::size_t i = 0; i + 5000 < yaw_sum.size(); i += 20) {
+    max_turn = std::max(max_turn, std::abs(yaw_sum[i + 5000] - yaw_sum[i]));
+  }
+  EXPECT_GT(max_turn, 0.9 * 2.0 * std::numbers::pi);
   // Smooth: acceleration and yaw acceleration bounded by the controller limits.
   for (std::size_t i = 1; i < run.truth.size(); ++i) {
     ASSERT_LE(std::abs(run.truth[i].v_mps - run.truth[i - 1].v_mps), 1.0 * 0.005 + 1e-12);
