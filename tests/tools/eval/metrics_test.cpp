@@ -77,6 +77,41 @@ TEST(EvalAssociate, EqualLengthsIterateTheEstimateAndLongerEstimateIteratesTheRe
   EXPECT_THROW((void)associate(stamps({0.0}), stamps({5.0})), std::invalid_argument);
 }
 
+TEST(EvalAssociate, SortedFastPathEqualsLinearArgmin) {
+  // Random 40 Hz-ish stamps with duplicates and gaps; the association must be
+  // exactly numpy's argmin rule, computed here by brute force.
+  std::uint64_t x = 12345;
+  const auto next = [&x]() {
+    x = x * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(x >> 11) * 0x1.0p-53;
+  };
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<io::TumPose> ref;
+    std::vector<io::TumPose> est;
+    double t = 1700000000.0;
+    for (int i = 0; i < 300; ++i) {
+      t += next() < 0.1 ? 0.0 : 0.025 * (next() < 0.05 ? 3.0 : 1.0);  // duplicates and gaps
+      ref.push_back(pose(t, 0, 0));
+      if (next() < 0.8) est.push_back(pose(t + (next() - 0.5) * 0.03, 0, 0));
+    }
+    const Association a = associate(ref, est);
+    std::vector<std::size_t> want_ref;
+    std::vector<std::size_t> want_est;
+    for (std::size_t i = 0; i < est.size(); ++i) {  // est is shorter: iterate it
+      std::size_t best = 0;
+      for (std::size_t j = 1; j < ref.size(); ++j) {
+        if (std::abs(ref[j].t_s - est[i].t_s) < std::abs(ref[best].t_s - est[i].t_s)) best = j;
+      }
+      if (std::abs(ref[best].t_s - est[i].t_s) <= 0.01) {
+        want_est.push_back(i);
+        want_ref.push_back(best);
+      }
+    }
+    ASSERT_EQ(a.ref, want_ref) << trial;
+    ASSERT_EQ(a.est, want_est) << trial;
+  }
+}
+
 TEST(EvalStatistics, HandComputed) {
   // errors 0.3 0.4 0 1.2: max 1.2, min 0, mean 1.9/4 = 0.475,
   // median (0.3 + 0.4)/2 = 0.35, sse 0.09+0.16+0+1.44 = 1.69,
