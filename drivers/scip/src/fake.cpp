@@ -60,6 +60,38 @@ bool SyntheticScans::next(FakeScan& out) noexcept {
   return true;
 }
 
+void laser_scan_to_fake(const LaserScan& in, FakeScan& out) noexcept {
+  constexpr double kStepRad = 2.0 * 3.14159265358979323846 / kAres;
+  const double inc = in.angle_increment_rad;
+  for (int s = 0; s < kMaxSteps; ++s) {
+    const auto si = static_cast<std::size_t>(s);
+    out.range_mm[si] = 1;
+    out.intensity[si] = 0;
+    if (in.count <= 0 || !(std::fabs(inc) > 0.0)) continue;
+    const double a = (s - 540) * kStepRad;
+    const double jf = std::round((a - in.angle_min_rad) / inc);
+    if (jf < 0.0 || jf >= in.count) continue;
+    const auto j = static_cast<std::size_t>(jf);
+    if (std::fabs(a - in.angle(static_cast<int>(j))) > std::fabs(inc) * 0.5 + 1e-9) continue;
+    const float r = in.ranges_m[j];
+    std::uint32_t v = 1;
+    if (std::isnan(r)) {
+      v = 3;
+    } else if (std::isinf(r)) {
+      v = r < 0 ? 2 : 1;
+    } else if (r < 0.023f) {
+      v = 2;
+    } else if (r <= 60.0f) {
+      v = static_cast<std::uint32_t>(std::lround(static_cast<double>(r) * 1000.0));
+    }
+    out.range_mm[si] = v;
+    if (in.has_intensities && in.intensities[j] > 0.0f) {
+      const double x = std::round(static_cast<double>(in.intensities[j]));
+      out.intensity[si] = x > 262143.0 ? 262143u : static_cast<std::uint32_t>(x);
+    }
+  }
+}
+
 bool parse_fault_spec(std::string_view spec, FakeFaults& out, std::string& error) {
   struct Key {
     const char* name;

@@ -56,9 +56,11 @@ TEST(ScipClockFilter, TracksDriftAndWrapWithTmSeed) {
   const SimSensor s{80.0, 0xFFFFFF - 3000, host0};  // wraps after 3 s
   ClockFilter f;
   f.seed_from_tm(s.raw_at(host0 + 10 * kMs), host0 + 10 * kMs);
-  const SimResult r = simulate(f, s, host0 + 50 * kMs, 4000, 200, rng);  // 100 s
+  const SimResult r = simulate(f, s, host0 + 50 * kMs, 12000, 200, rng);  // 300 s
   EXPECT_LT(r.max_err_ms, 2.5);
-  EXPECT_NEAR(r.drift_ppm, -80.0, 15.0);  // host - sensor shrinks as the sensor runs fast
+  // host - sensor shrinks as the sensor runs fast. The 1 ms timestamp
+  // quantization limits the drift estimate to a few ppm.
+  EXPECT_NEAR(r.drift_ppm, -80.0, 12.0);
   EXPECT_EQ(r.wraps, 1u);
   EXPECT_EQ(r.warps, 0u);
   EXPECT_TRUE(f.has_tm());
@@ -72,9 +74,9 @@ TEST(ScipClockFilter, WithoutTmUsesDefaultLatency) {
   cfg.default_latency_ns = 20 * kMs;
   ClockFilter f(cfg);
   f.reset();
-  const SimResult r = simulate(f, s, 100 * kMs, 2000, 200, rng);
+  const SimResult r = simulate(f, s, 100 * kMs, 8000, 200, rng);
   EXPECT_LT(r.max_err_ms, 3.0);  // bounded by |mean latency - default| + jitter
-  EXPECT_NEAR(r.drift_ppm, 30.0, 15.0);
+  EXPECT_NEAR(r.drift_ppm, 30.0, 12.0);
 }
 
 TEST(ScipClockFilter, UnwrapsAcrossLongGapsWithHostClock) {

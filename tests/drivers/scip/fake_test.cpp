@@ -3,6 +3,8 @@
 // and a recorded fake session re-split at every boundary through the parser.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -234,6 +236,40 @@ TEST(ScipFake, ClusterReportsMinimumValidRange) {
   }
   EXPECT_EQ(scan.range_mm[0], want);
   EXPECT_EQ(scan.range_mm[1], SyntheticScans::range_at(0, 5));
+}
+
+}  // namespace
+}  // namespace agriloc::scip
+
+namespace agriloc::scip {
+namespace {
+
+TEST(ScipFake, LaserScanResampledOntoUtmSteps) {
+  // A SICK-style FLASER scan: 361 beams, -90..90 deg at 0.5 deg.
+  static LaserScan in;
+  in.count = 361;
+  in.angle_min_rad = -M_PI / 2;
+  in.angle_increment_rad = M_PI / 360;
+  for (int i = 0; i < 361; ++i) in.ranges_m[static_cast<std::size_t>(i)] = 1.0f + 0.01f * static_cast<float>(i);
+  in.ranges_m[10] = std::numeric_limits<float>::infinity();
+  in.ranges_m[11] = -std::numeric_limits<float>::infinity();
+  in.ranges_m[12] = std::numeric_limits<float>::quiet_NaN();
+  in.ranges_m[13] = 0.01f;
+  static FakeScan out;
+  laser_scan_to_fake(in, out);
+  // Step 540 (0 deg) is beam 180; step 180 (-90 deg) beam 0; step 900 (+90 deg) beam 360.
+  EXPECT_EQ(out.range_mm[540], 2800u);
+  EXPECT_EQ(out.range_mm[180], 1000u);
+  EXPECT_EQ(out.range_mm[900], 4600u);
+  EXPECT_EQ(out.range_mm[179], 1000u);  // half a beam spacing off: still beam 0
+  EXPECT_EQ(out.range_mm[178], 1u);     // outside the fan: no object
+  EXPECT_EQ(out.range_mm[902], 1u);
+  EXPECT_EQ(out.range_mm[0], 1u);
+  EXPECT_EQ(out.range_mm[180 + 20], 1u);  // +inf
+  EXPECT_EQ(out.range_mm[180 + 22], 2u);  // -inf
+  EXPECT_EQ(out.range_mm[180 + 24], 3u);  // NaN
+  EXPECT_EQ(out.range_mm[180 + 26], 2u);  // 1 cm: too near
+  EXPECT_EQ(out.intensity[540], 0u);
 }
 
 }  // namespace

@@ -29,8 +29,9 @@
 namespace agriloc::scip {
 
 struct ClockFilterConfig {
-  double alpha{0.05};                          ///< offset gain per scan
-  double beta{0.0005};                         ///< drift gain per scan
+  double alpha{0.02};                          ///< offset gain per scan (time constant 50 scans)
+  double beta{1e-5};                           ///< drift gain per scan (time constant alpha/beta = 2000 scans, 50 s:
+                                               ///< long enough to average the 1 ms timestamp quantization)
   StampNs warp_threshold_ns{100'000'000};      ///< |residual| that suspects a warp (urg_node: 0.1 s)
   int warp_scans{3};                           ///< consecutive suspects that reset the filter
   int bias_scans{80};                          ///< scans to learn the latency bias after TM (then frozen)

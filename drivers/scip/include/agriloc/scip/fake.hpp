@@ -28,11 +28,13 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
 #include <thread>
 
 #include "agriloc/core/time.hpp"
+#include "agriloc/core/types.hpp"
 #include "agriloc/scip/types.hpp"
 
 namespace agriloc::scip {
@@ -67,6 +69,30 @@ class SyntheticScans final : public ScanProvider {
  private:
   std::uint64_t limit_;
   std::uint64_t k_{0};
+};
+
+/// Resample any agriloc::LaserScan (e.g. a CARMEN FLASER / ROBOTLASER1 record)
+/// onto the UTM-30LX's 1081 steps: step s (angle (s - 540) * 0.25 deg) takes
+/// the nearest beam within half a beam spacing. Steps outside the scan's fan
+/// and +inf / > 60 m readings become code 1 (no object), -inf and readings
+/// below 23 mm code 2 (too near), NaN code 3 (measurement error). Intensities
+/// are copied (clipped to 18 bits) or 0.
+void laser_scan_to_fake(const LaserScan& in, FakeScan& out) noexcept;
+
+/// Serves LaserScans from a caller-filled, fixed list (tests, small logs).
+class ScanListProvider final : public ScanProvider {
+ public:
+  explicit ScanListProvider(std::span<const LaserScan> scans) noexcept : scans_(scans) {}
+  bool next(FakeScan& out) noexcept override {
+    if (i_ >= scans_.size()) return false;
+    laser_scan_to_fake(scans_[i_++], out);
+    return true;
+  }
+  void rewind() noexcept override { i_ = 0; }
+
+ private:
+  std::span<const LaserScan> scans_;
+  std::size_t i_{0};
 };
 
 enum class FakeMode : std::uint8_t { kUtm30lx, kUrgSim };
