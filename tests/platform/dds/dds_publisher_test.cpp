@@ -398,6 +398,33 @@ TEST(DdsPublisher, InitialPoseAcceptsRvizPosesAndRejectsEachBadClass) {
   EXPECT_TRUE(saw_frame);
 }
 
+TEST(DdsPublisher, InitialPoseBurstIsRateLimited) {
+  const std::string ns = unique_ns("burst");
+  DdsParams p = params_for(ns);
+  p.initial_pose_min_interval_s = 5.0;
+  auto pub = make_publisher(p);
+  ASSERT_TRUE(pub);
+  auto pp = create_ros_participant(kDomain);
+  ASSERT_TRUE(pp);
+  const dds_entity_t w = make_writer(pp->get(), &ros_descriptor(Topic::kInitialPose), "rt/" + ns + "/initialpose",
+                                     {true, false, 5});
+  ASSERT_TRUE(wait_until([&] { return test::writer_matches(w) == 1; }));
+  for (int i = 0; i < 6; ++i) {
+    auto m = rviz_pose(10.0 + i, 7.0, 0.0, "map");
+    ASSERT_EQ(dds_write(w, &m), DDS_RETCODE_OK);
+  }
+  int accepted = 0;
+  InitialPoseRequest req;
+  ASSERT_TRUE(wait_until([&] {
+    accepted += pub->poll_initial_pose(req) ? 1 : 0;
+    const auto s = pub->stats().initial_pose;
+    return s.accepted() + s.rejected() == 6;
+  }));
+  EXPECT_EQ(accepted, 1);
+  EXPECT_NEAR(req.map_T_base.x, 10.0, kEps);  // the first of the burst
+  EXPECT_EQ(pub->stats().initial_pose.count(InitialPoseVerdict::kFlood), 5U);
+}
+
 // -------- wire bytes -------------------------------------------------------------------
 
 /// Hand-written XCDR1 little-endian encoder: alignment relative to the byte after the
