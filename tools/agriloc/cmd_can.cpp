@@ -2,6 +2,7 @@
 // candump -l log) into wheel speeds and odometry, print them with the health
 // counters, optionally write the integrated pose as a TUM trajectory.
 #include <atomic>
+#include <chrono>
 #include <cinttypes>
 #include <cmath>
 #include <csignal>
@@ -45,7 +46,7 @@ exit status: 0 ok, 1 open/runtime failure, 2 usage error
 )";
 
 std::atomic<bool> g_stop{false};
-extern "C" void on_signal(int) { g_stop.store(true); }
+void on_can_signal(int) { g_stop.store(true); }
 
 void print_status(const can::CanOdometry& odo, const OdometrySample& s) {
   const can::CanHealth h = odo.health();
@@ -160,8 +161,8 @@ int cmd_can(int argc, char** argv) {
   std::optional<io::TumWriter> tum;
   if (tum_path) tum.emplace(*tum_path, "agriloc can odometry odom_T_base");
 
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  std::signal(SIGINT, on_can_signal);
+  std::signal(SIGTERM, on_can_signal);
   constexpr int kPollTimeoutMs = 100;
   const bool live = iface.has_value() || realtime;
   const StampNs print_period_ns = seconds_to_ns(print_period_s);
@@ -170,6 +171,8 @@ int cmd_can(int argc, char** argv) {
   std::uint64_t reported_malformed = 0;
   constexpr std::uint64_t kMaxReportedLines = 20;
   std::uint8_t last_error = 0;
+  constexpr double kSilentReportS = 2.0;
+  auto last_line = std::chrono::steady_clock::now();
   OdometrySample s;
   while (!g_stop.load() && !odo.finished()) {
     const bool got = odo.poll(s, live ? kPollTimeoutMs : 0);
@@ -183,11 +186,24 @@ int cmd_can(int argc, char** argv) {
                    odo.last_diagnostic());
     }
     last_error = h.last_error;
-    if (!got) continue;
+    if (!got) {
+      // Live and silent: say so once per kSilentReportS instead of going quiet.
+      const auto now = std::chrono::steady_clock::now();
+      if (live && !quiet && now - last_line >= std::chrono::duration<double>(kSilentReportS)) {
+        std::printf("no odometry for %.0f s: %" PRIu64 " frames, stale mask 0x%X%s%s\n", kSilentReportS,
+                    h.transport.frames, h.stale_mask, odo.last_diagnostic()[0] != '\0' ? ", last problem: " : "",
+                    odo.last_diagnostic());
+        std::fflush(stdout);
+        last_line = now;
+      }
+      continue;
+    }
+    last_line = std::chrono::steady_clock::now();
     if (!first_ns) first_ns = s.stamp_ns;
     if (tum) tum->write(s.stamp_ns, s.odom_T_base);
     if (!quiet && (!next_print_ns || s.stamp_ns >= *next_print_ns)) {
       print_status(odo, s);
+      if (live) std::fflush(stdout);
       next_print_ns = s.stamp_ns + print_period_ns;
     }
     if (duration_s > 0.0 && s.stamp_ns - *first_ns >= seconds_to_ns(duration_s)) break;

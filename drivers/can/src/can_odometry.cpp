@@ -55,6 +55,7 @@ bool CanOdometry::poll(OdometrySample& out, int timeout_ms) noexcept {
       finished_ = true;
       return false;
     }
+    if (e == CanError::kMalformedLine) return false;  // counted by the source; let the caller report it
     (void)odometry_.update_time(source_->now_ns());
     if (e != CanError::kTimeout) {
       had_error_ = true;

@@ -45,7 +45,7 @@ void ReplaySource::report(std::string_view reason) noexcept {
                 static_cast<int>(reason.size()), reason.data());
 }
 
-bool ReplaySource::next_frame(CanFrame& out) noexcept {
+ReplaySource::Next ReplaySource::next_frame(CanFrame& out) noexcept {
   while (std::fgets(line_.data(), static_cast<int>(line_.size()), file_) != nullptr) {
     ++line_no_;
     std::size_t len = std::strlen(line_.data());
@@ -55,28 +55,30 @@ bool ReplaySource::next_frame(CanFrame& out) noexcept {
       while ((c = std::fgetc(file_)) != EOF && c != '\n') {
       }
       report("line too long");
-      continue;
+      return Next::kMalformed;
     }
     const LogLine l = parse_candump_line(std::string_view(line_.data(), len));
     if (l.kind == LogLineKind::kComment) continue;
     if (l.kind == LogLineKind::kError) {
       report(to_string(l.error));
-      continue;
+      return Next::kMalformed;
     }
     if (!options_.iface_filter.empty() && l.iface != options_.iface_filter) {
       ++health_.skipped_lines;
       continue;
     }
     out = l.frame;
-    return true;
+    return Next::kFrame;
   }
-  return false;
+  return Next::kEnd;
 }
 
 tl::expected<void, CanError> ReplaySource::read(CanFrame& out, int timeout_ms) noexcept {
   if (finished_) return tl::unexpected(CanError::kEndOfLog);
   if (!have_pending_) {
-    if (!next_frame(pending_)) {
+    const Next n = next_frame(pending_);
+    if (n == Next::kMalformed) return tl::unexpected(CanError::kMalformedLine);
+    if (n == Next::kEnd) {
       finished_ = true;
       health_.link_up = false;
       return tl::unexpected(CanError::kEndOfLog);

@@ -95,6 +95,7 @@ const char* to_string(CanError e) noexcept {
     case CanError::kPermission: return "permission denied";
     case CanError::kBadFrame: return "bad frame size";
     case CanError::kFileOpen: return "cannot open log";
+    case CanError::kMalformedLine: return "malformed log line";
     case CanError::kIo: return "I/O error";
   }
   return "unknown";

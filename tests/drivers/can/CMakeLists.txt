@@ -12,3 +12,15 @@ agriloc_add_fuzzer(NAME can_fuzz_lynx_decoder SOURCES fuzz_lynx_decoder.cpp LIBS
 if(TARGET agriloc_sim AND TARGET agriloc_io)
   agriloc_add_test(NAME can_sim_test SOURCES can_sim_test.cpp LIBS agriloc_can agriloc_sim agriloc_io)
 endif()
+# The CLI on a recorded-style log (data/a300_sample.log: 3 s arc with status,
+# protection, request and PC command frames) and on every log line form.
+if(TARGET agriloc)
+  add_test(NAME can_cli_log COMMAND agriloc can --log ${CMAKE_CURRENT_SOURCE_DIR}/data/a300_sample.log --quiet)
+  set_tests_properties(can_cli_log PROPERTIES
+    PASS_REGULAR_EXPRESSION "summary: 849 frames, 149 odometry samples \\(0 degraded\\), 2.480 m travelled")
+  add_test(NAME can_cli_malformed COMMAND agriloc can --log ${CMAKE_CURRENT_SOURCE_DIR}/corpus/candump/line_forms.log)
+  set_tests_properties(can_cli_malformed PROPERTIES
+    PASS_REGULAR_EXPRESSION "line_forms.log:12: malformed timestamp")
+  add_test(NAME can_cli_usage COMMAND agriloc can --log x.log --iface vcan0)
+  set_tests_properties(can_cli_usage PROPERTIES PASS_REGULAR_EXPRESSION "give exactly one of --iface or --log")
+endif()

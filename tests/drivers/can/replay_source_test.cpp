@@ -35,8 +35,21 @@ TEST(ReplaySource, DeliversEveryLineFormAndReportsMalformedWithFileLine) {
   auto src = ReplaySource::open({path, "", false, 1.0});
   ASSERT_TRUE(src) << src.error();
   std::vector<CanFrame> frames;
+  std::vector<std::string> problems;
   CanFrame f;
-  while ((*src)->read(f, 0)) frames.push_back(f);
+  for (;;) {
+    const auto r = (*src)->read(f, 0);
+    if (r) {
+      frames.push_back(f);
+    } else if (r.error() == CanError::kMalformedLine) {
+      problems.emplace_back((*src)->last_diagnostic());
+    } else {
+      break;
+    }
+  }
+  ASSERT_EQ(problems.size(), 2U);
+  EXPECT_EQ(problems[0].rfind(path + ":9: malformed timestamp", 0), 0U) << problems[0];
+  EXPECT_EQ(problems[1].rfind(path + ":11: bad frame data", 0), 0U) << problems[1];
   ASSERT_EQ(frames.size(), 8U);
   EXPECT_EQ(frames[0].id(), 0x00380065U);
   EXPECT_EQ(frames[1].id(), 0x123U);
@@ -68,6 +81,9 @@ TEST(ReplaySource, InterfaceFilterAndLongLines) {
   CanFrame f;
   ASSERT_TRUE((*src)->read(f, 0));
   EXPECT_EQ(f.id(), 0x124U);
+  const auto r = (*src)->read(f, 0);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error(), CanError::kMalformedLine);
   ASSERT_TRUE((*src)->read(f, 0));
   EXPECT_EQ(f.id(), 0x125U);
   EXPECT_EQ((*src)->health().skipped_lines, 1U);

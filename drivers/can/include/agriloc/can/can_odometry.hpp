@@ -14,7 +14,8 @@
 //   }
 //
 // poll() reads and decodes frames until one completes an odometry cycle
-// (returns true with `out` filled) or `timeout_ms` elapses (false). On
+// (returns true with `out` filled) or `timeout_ms` elapses (false; also
+// after each malformed replay line, so callers can report every one). On
 // timeouts and transport faults it advances the staleness clock with the
 // source's now_ns(), so a silent bus marks wheels stale and the next samples
 // degraded. `out.degraded` is also set while any Lynx reports error flags or

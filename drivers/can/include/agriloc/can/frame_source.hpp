@@ -29,6 +29,7 @@ enum class CanError : std::uint8_t {
   kPermission,        ///< EPERM / EACCES
   kBadFrame,          ///< read() returned a size that is neither CAN_MTU nor CANFD_MTU
   kFileOpen,          ///< replay: the log file could not be opened
+  kMalformedLine,     ///< replay: a line was rejected (last_diagnostic() says FILE:LINE: why); skipped
   kIo,                ///< any other errno
 };
 [[nodiscard]] const char* to_string(CanError e) noexcept;

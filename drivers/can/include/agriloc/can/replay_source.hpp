@@ -9,8 +9,9 @@
 // called. Either way the frames keep their recorded stamps, and now_ns() is
 // log time (never the wall clock mixed with log time, spec 8.6).
 //
-// Malformed lines are skipped and counted; the latest is described as
-// "FILE:LINE: reason" by last_diagnostic(). Comment lines (not starting with
+// Malformed lines are skipped and counted: read() returns kMalformedLine for
+// each one (so a caller can report every one), with last_diagnostic() =
+// "FILE:LINE: reason"; the next read() continues after it. Comment lines (not starting with
 // '(') and frames of other interfaces (if `iface_filter` is non-empty) are
 // skipped silently (the latter counted). Lines longer than kMaxLogLineChars
 // are malformed.
@@ -52,8 +53,9 @@ class ReplaySource final : public FrameSource {
 
  private:
   explicit ReplaySource(const ReplayOptions& options);
-  /// Next frame from the file (skipping comments, malformed, filtered lines).
-  bool next_frame(CanFrame& out) noexcept;
+  enum class Next : std::uint8_t { kFrame, kMalformed, kEnd };
+  /// Next frame from the file (skipping comments and filtered lines).
+  Next next_frame(CanFrame& out) noexcept;
   void report(std::string_view reason) noexcept;
 
   ReplayOptions options_;
