@@ -31,6 +31,11 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
   } else if (params.mode != "amcl-ndt") {
     throw std::invalid_argument("localizer.mode: '" + params.mode + "' is not one of amcl, amcl-ndt");
   }
+  if (params.ndt_guess == "amcl") {
+    guess_tracking_ = false;
+  } else if (params.ndt_guess != "tracking") {
+    throw std::invalid_argument("localizer.ndt_guess: '" + params.ndt_guess + "' is not one of tracking, amcl");
+  }
   if (ndt_enabled_) {
     ndt_map_ = std::make_unique<ndt::NdtMap>(map, ndt_params);
     matcher_ = std::make_unique<ndt::NdtMatcher>(*ndt_map_, ndt_params);
@@ -68,6 +73,7 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
   if (ndt_enabled_ && amcl_.initialized()) {
     // Guess: tracking (previous output + odometry delta) unless it left AMCL's belief.
     Pose2 guess = e.map_T_base;
+    if (!guess_tracking_) tracking_ = false;
     bool reseed = !tracking_;
     if (tracking_) {
       const Pose2 tracked = tracked_map_T_base_ * tracked_odom_T_base_.between(odom.odom_T_base);
@@ -78,11 +84,11 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
                        std::abs(angle_diff(tracked.yaw, e.map_T_base.yaw)) > gate_rad;
       if (far) {
         reseed = true;
+        ++o.reseeds_total;
       } else {
         guess = tracked;
       }
     }
-    if (reseed) ++o.reseeds_total;
     o.ndt_reseeded = reseed;
     pub.map_T_base = guess;
 

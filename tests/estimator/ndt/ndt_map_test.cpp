@@ -22,7 +22,7 @@ NdtParams single_level() {
   p.resolution_m = 2.0;
   p.levels = 1;
   p.overlap_grids = 1;
-  p.surface_only = false;
+  p.map_points = "occupied";
   return p;
 }
 
@@ -99,15 +99,24 @@ TEST(NdtMap, OverlapGridsAndLevelsCoverEveryPoint) {
   EXPECT_GT(map.cell_count(2), map.cell_count(0));
 }
 
-TEST(NdtMap, SurfaceOnlyKeepsTheRing) {
+TEST(NdtMap, MapPointModes) {
   OccupancyGrid g = empty_grid(100, 100, 0.1);
   for (int r = 30; r < 50; ++r) {
     for (int c = 30; c < 50; ++c) g.set(c, r, OccupancyGrid::kOccupied);
   }
   NdtParams p = single_level();
-  p.surface_only = true;
-  const NdtMap map(g, p);
-  EXPECT_EQ(map.point_count(), 20u * 4u);  // one edge midpoint per free side
+  p.map_points = "edges";
+  EXPECT_EQ(NdtMap(g, p).point_count(), 20u * 4u);  // one edge midpoint per free side
+  p.map_points = "surface";
+  EXPECT_EQ(NdtMap(g, p).point_count(), 20u * 4u - 4u);  // the ring of boundary cells
+  p.map_points = "occupied";
+  EXPECT_EQ(NdtMap(g, p).point_count(), 400u);
+  p.map_points = "bogus";
+  EXPECT_THROW(NdtMap(g, p), std::invalid_argument);
+  // A boundary cell next to unknown space only is not a surface.
+  g.set(29, 40, OccupancyGrid::kUnknown);
+  p.map_points = "edges";
+  EXPECT_EQ(NdtMap(g, p).point_count(), 20u * 4u - 1u);
 }
 
 TEST(NdtMap, DistanceFieldIsEuclidean) {

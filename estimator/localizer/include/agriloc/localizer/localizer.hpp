@@ -7,10 +7,11 @@
 //      by odometry).
 //   2. mode "amcl": publish AMCL's estimate. Done.
 //   3. mode "amcl-ndt": the NDT guess is the previous published pose propagated
-//      by the odometry delta (tracking), or AMCL's estimate if tracking is not
-//      valid or has drifted from AMCL by more than the reseed gate (AMCL keeps
-//      the global picture, NDT the local accuracy). NDT runs on filter updates
-//      and, with ndt_every_scan, on every scan.
+//      by the odometry delta (ndt_guess "tracking"), or AMCL's estimate if
+//      tracking is not valid or has drifted from AMCL by more than the reseed
+//      gate (AMCL keeps the global picture, NDT the local accuracy); with
+//      ndt_guess "amcl" always AMCL's estimate (the paper). NDT runs on filter
+//      updates and, with ndt_every_scan, on every scan.
 //   4. Accepted (fitness below threshold, correction within max_correction_*):
 //      the refined pose is published with the NDT covariance; on a filter
 //      update it is fed back into the particles by the `fusion` strategy
@@ -72,7 +73,7 @@ struct LocalizerOutput {
   std::uint64_t filter_updates{0};
   std::uint64_t ndt_accepted_total{0};
   std::uint64_t ndt_rejected_total{0};
-  std::uint64_t reseeds_total{0};
+  std::uint64_t reseeds_total{0};  ///< tracking abandoned because it left AMCL's belief
 };
 static_assert(std::is_trivially_copyable_v<LocalizerOutput>);
 
@@ -108,6 +109,7 @@ class Localizer {
   LaserParams laser_;
   Fusion fusion_{Fusion::kObservable};
   bool ndt_enabled_{true};
+  bool guess_tracking_{true};
   amcl::Amcl amcl_;
   std::unique_ptr<ndt::NdtMap> ndt_map_;
   std::unique_ptr<ndt::NdtMatcher> matcher_;

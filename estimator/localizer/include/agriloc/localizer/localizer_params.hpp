@@ -21,9 +21,12 @@ struct LocalizerParams {
   ///                by draws from N(NDT pose, inflated NDT covariance);
   ///   "none"       NDT refines the output only, the filter is untouched.
   std::string fusion{"observable"};
-  /// Refine every scan (tracking from the previous refined pose propagated by
-  /// odometry), not only on filter updates.
+  /// Refine every scan, not only on filter updates.
   bool ndt_every_scan{true};
+  /// NDT initial guess: "tracking" (the previous published pose propagated by
+  /// odometry, re-seeded from AMCL when they disagree) or "amcl" (AMCL's
+  /// estimate every time, the paper's Algorithm 2 input x0).
+  std::string ndt_guess{"tracking"};
   /// An NDT result is rejected if it moved the guess by more than this.
   double max_correction_m{0.5};
   double max_correction_rad{0.2};
@@ -49,6 +52,7 @@ struct LocalizerParams {
     v.choice("fusion", fusion, {"paper", "observable", "inject", "none"},
              "how an accepted NDT pose is fed back into the particle filter");
     v.boolean("ndt_every_scan", ndt_every_scan, "refine every scan, not only on filter updates");
+    v.choice("ndt_guess", ndt_guess, {"tracking", "amcl"}, "NDT initial guess");
     v.real("max_correction_m", max_correction_m, 0.0, 10.0, "largest accepted NDT correction [m]");
     v.real("max_correction_rad", max_correction_rad, 0.0, 3.1416, "largest accepted NDT correction [rad]");
     v.real("reseed_min_m", reseed_min_m, 0.0, 100.0, "tracking vs AMCL distance that re-seeds NDT [m]");

@@ -1,10 +1,10 @@
 #pragma once
 // The NDT map: the occupancy grid summarised as normal distributions.
 //
-// Built once at start-up from an OccupancyGrid: with NdtParams::surface_only
-// from the midpoints of the edges between occupied and free cells (the
-// surfaces a laser hits), else from all occupied cell centres. Cells with a
-// value >= 65 (map_server's occupied_thresh 0.65) are occupied. It holds:
+// Built once at start-up from an OccupancyGrid's surface points
+// (NdtParams::map_points: occupied/free edge midpoints, surface cell centres
+// or all occupied cell centres). Cells with a value >= 65 (map_server's
+// occupied_thresh 0.65) are occupied. It holds:
 //   * `levels` resolution levels, cell size resolution_m / 2^k (coarse to fine);
 //   * per level `overlap_grids` axis-aligned grids offset by half a cell, so
 //     every map point falls into one cell of each grid and the summed score is

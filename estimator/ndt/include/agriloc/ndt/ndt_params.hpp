@@ -6,6 +6,7 @@
 // Owner: estimator/ndt (issue 4). Keep visit() in sync with the fields.
 
 #include <cstdint>
+#include <string>
 
 #include "agriloc/core/params.hpp"
 
@@ -27,11 +28,16 @@ struct NdtParams {
   /// eigen_ratio_min * largest eigenvalue and to at least min_std_m^2.
   double eigen_ratio_min{0.01};
   double min_std_m{0.02};
-  /// Build cells from surface points, the midpoints of the edges between
-  /// occupied and free cells (where the laser hits), instead of all occupied
-  /// cell centres (which include obstacle interiors and sit half a cell
-  /// behind the surface).
-  bool surface_only{true};
+  /// Which map points the cells are built from:
+  ///   "edges"    midpoints of the edges between occupied and free cells: where
+  ///              the surface is in a map rasterised from surveyed geometry
+  ///              (a cell is occupied iff its centre is inside an obstacle, as
+  ///              `agriloc sim` and CAD exports do);
+  ///   "surface"  centres of occupied cells with a free 4-neighbour: where the
+  ///              surface is on average in a SLAM-built map (cells holding beam
+  ///              end points, e.g. gmapping, slam_toolbox);
+  ///   "occupied" centres of all occupied cells (PCL-style map cloud).
+  std::string map_points{"edges"};
   /// Magnusson's outlier ratio for the Gaussian + uniform mixture (d1, d2).
   double outlier_ratio{0.55};
 
@@ -64,7 +70,8 @@ struct NdtParams {
     v.real("eigen_ratio_min", eigen_ratio_min, 0.0, 1.0,
            "covariance eigenvalue floor relative to the largest");
     v.real("min_std_m", min_std_m, 1e-4, 10.0, "covariance standard-deviation floor [m]");
-    v.boolean("surface_only", surface_only, "build cells from obstacle surfaces only");
+    v.choice("map_points", map_points, {"edges", "surface", "occupied"},
+             "map points of the NDT cells: occupied/free edges, surface cells or all occupied cells");
     v.real("outlier_ratio", outlier_ratio, 0.0, 0.99, "uniform outlier fraction of the score mixture");
     v.real("step_size", step_size, 1e-4, 10.0, "maximum step per Newton iteration [m, rad]");
     v.real("transformation_epsilon", transformation_epsilon, 1e-9, 1.0,
