@@ -1,13 +1,15 @@
 // Fuzz the evaluator: two TUM texts (split at the first 0x00 byte, or in the
 // middle) with options from the first byte. Bad input may only end in
 // io::IoError (parser) or std::invalid_argument (evaluation); anything else,
-// a crash or a non-finite statistic of finite poses is a bug.
+// a crash or a non-finite statistic of finite poses is a bug. Some inputs
+// are also plotted.
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <string_view>
 
 #include "agriloc/eval/metrics.hpp"
+#include "agriloc/eval/plot.hpp"
 #include "agriloc/eval/report.hpp"
 #include "agriloc/io/tum.hpp"
 
@@ -38,6 +40,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (const auto& p : est) finite = finite && std::abs(p.x) < 1e100 && std::abs(p.y) < 1e100 && std::abs(p.z) < 1e100;
     if (finite && (!std::isfinite(r.ape.stats.rmse) || !std::isfinite(r.rpe.stats.rmse))) std::abort();
     if (table.empty()) std::abort();
+    if ((flags & 32U) != 0 && agriloc::eval::plot_svg({{"x", &r}}, {}).find("</svg>") == std::string::npos) {
+      std::abort();
+    }
   } catch (const std::invalid_argument&) {
   }
   return 0;
