@@ -24,4 +24,9 @@ foreach(lib agriloc_core agriloc_amcl agriloc_ndt agriloc_localizer agriloc_conf
     target_link_libraries(agriloc PRIVATE ${lib})
   endif()
 endforeach()
+# issue 7 (additive): replay-daemon runs the daemon wiring in-process.
+if(TARGET agriloc_daemon)
+  target_link_libraries(agriloc PRIVATE agriloc_daemon)
+  target_compile_definitions(agriloc PRIVATE AGRILOC_HAVE_DAEMON)
+endif()
 install(TARGETS agriloc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "agriloc/runtime/clock.hpp"
+
 namespace agriloc::daemon {
 namespace {
 constexpr double kStepRad = 0.25 * 3.14159265358979323846 / 180.0;  // UTM-30LX angular resolution
@@ -19,8 +21,9 @@ bool is_laser(const io::CarmenRecord& r) {
 }
 }  // namespace
 
-CarmenScanProvider::CarmenScanProvider(const std::string& path, const io::LogParams& params)
-    : path_(path), params_(params) {
+CarmenScanProvider::CarmenScanProvider(const std::string& path, const io::LogParams& params,
+                                       ServedScanQueue* served)
+    : path_(path), params_(params), served_q_(served) {
   record_ = std::make_unique<io::CarmenRecord>();
   rewind();
   if (!reader_) throw std::runtime_error(path + ": cannot open CARMEN log");
@@ -63,6 +66,7 @@ bool CarmenScanProvider::next(scip::FakeScan& out) noexcept {
       if (!is_laser(*record_)) continue;
       to_fake_scan(record_->scan, out);
       ++served_;
+      if (served_q_ != nullptr) served_q_->try_push(ServedScan{runtime::wall_ns(), record_->stamp_ns});
       return true;
     }
   } catch (...) {

@@ -37,6 +37,7 @@ constexpr std::int64_t kMs = 1'000'000;
 constexpr std::int64_t kSupervisorTickNs = 50 * kMs;     ///< main loop period
 constexpr std::int64_t kEstimatorIdleWaitNs = 20 * kMs;  ///< doorbell wait when idle
 constexpr int kScipPollMs = 50;                          ///< driver poll timeout
+constexpr double kFirstConnectTimeoutS = 5.0;            ///< start-up wait for the first scan
 constexpr int kCanPollMs = 20;
 constexpr int kPublishPollMs = 10;
 constexpr std::int64_t kDefaultPingPeriodNs = 250 * kMs;
@@ -44,6 +45,8 @@ constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate 
 constexpr std::size_t kReinitQueueCapacity = 4;
 constexpr std::size_t kRecordQueueCapacity = 4096;      ///< estimator -> supervisor (TUM, state)
 constexpr std::size_t kArrivalRing = 64;                ///< scan arrival times by sequence
+constexpr std::size_t kServedRing = 256;                ///< recent served scans (in-process replay)
+constexpr StampNs kServedMatchSlackNs = 2'000'000;      ///< fetch-to-first-byte slack of the in-process fake
 // Degradation: level L feeds every (1 << L)-th beam.
 constexpr int kMaxDegradeLevel = 2;
 constexpr double kDegradeUpFraction = 0.6;    ///< compute EWMA above this share of the budget: shed
@@ -184,6 +187,10 @@ struct Daemon::Impl {
   StampNs replay_log0{0};
   StampNs replay_host0{0};
   bool replay_anchored{false};
+  std::array<ServedScan, kServedRing> served{};  // scip thread: recent served scans
+  std::size_t n_served{0};
+  std::uint64_t restamp_misses{0};
+  StampNs last_matched_log_ns{INT64_MIN};
 
   // Publishing.
   std::unique_ptr<dds::Publisher> pub;
@@ -308,13 +315,56 @@ void Daemon::Impl::scip_thread() noexcept {
   runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kScip)];
   const runtime::RuntimeParams& d = cfg.daemon;
   const bool pub_scan = pub != nullptr && cfg.dds.publish_scan;
+  // Start-up of this thread includes the first connection (opening the
+  // transport allocates once), bounded so a missing sensor does not block
+  // READY: the daemon then starts with "scan LOST" and keeps reconnecting.
+  const std::int64_t connect_deadline = runtime::monotonic_ns() + seconds_to_ns(kFirstConnectTimeoutS);
+  bool have_scan = false;
+  while (!stop.load(std::memory_order_relaxed) && runtime::monotonic_ns() < connect_deadline) {
+    h.beat();
+    if (scip->poll(*driver_scan, kScipPollMs)) {
+      have_scan = true;
+      break;
+    }
+  }
+  if (!have_scan) runtime::log(LogLevel::kErr, "no scan from the laser within %.0f s of start-up", kFirstConnectTimeoutS);
   h.mark_started();
   while (!stop.load(std::memory_order_relaxed)) {
-    if (scip->poll(*driver_scan, kScipPollMs)) {
+    if (have_scan || scip->poll(*driver_scan, kScipPollMs)) {
+      have_scan = false;
       ScanMsg& m = *scan_out;
       m.scan = driver_scan->scan;
       m.arrival_ns = runtime::monotonic_ns();
-      if (replay_stamps) {
+      if (replay_stamps && hooks.served_scans != nullptr) {
+        // Exact: the served scan whose emission matches this frame.
+        ServedScan e;
+        while (hooks.served_scans->try_pop(e)) {
+          if (n_served == kServedRing) {
+            for (std::size_t i = 1; i < kServedRing; ++i) served[i - 1] = served[i];
+            --n_served;
+          }
+          served[n_served++] = e;
+        }
+        // The frame left the fake right after it fetched the scan: the newest
+        // served scan at or before the frame's first byte arrived (+ slack),
+        // newer than the one matched last time.
+        const StampNs received = driver_scan->receive_ns + kServedMatchSlackNs;
+        std::size_t best = kServedRing;
+        for (std::size_t i = 0; i < n_served; ++i)
+          if (served[i].served_wall_ns <= received && served[i].log_stamp_ns > last_matched_log_ns) best = i;
+        if (best < kServedRing) {
+          m.scan.stamp_ns = served[best].log_stamp_ns;
+          last_matched_log_ns = served[best].log_stamp_ns;
+        } else {
+          ++restamp_misses;  // no match: keep the previous mapping
+          if (!replay_anchored) replay_host0 = m.scan.stamp_ns;
+          m.scan.stamp_ns = replay_log0 + static_cast<StampNs>(std::llround(
+              static_cast<double>(m.scan.stamp_ns - replay_host0) * d.replay_speed));
+        }
+        replay_log0 = m.scan.stamp_ns;  // re-anchor the fallback on the last exact stamp
+        replay_host0 = driver_scan->scan.stamp_ns;
+        replay_anchored = true;
+      } else if (replay_stamps) {
         if (!replay_anchored) {
           replay_host0 = m.scan.stamp_ns;
           replay_anchored = true;
@@ -331,6 +381,9 @@ void Daemon::Impl::scip_thread() noexcept {
     h.beat();
   }
   scip->shutdown();
+  if (restamp_misses > 0)
+    runtime::log(LogLevel::kWarning, "replay: %llu scans had no matching served scan (stamp mapped by time)",
+                 static_cast<unsigned long long>(restamp_misses));
   h.mark_finished();
 }
 

@@ -12,6 +12,10 @@ namespace agriloc::daemon {
 
 namespace fs = std::filesystem;
 
+namespace {
+constexpr std::size_t kServedQueueCapacity = 4096;  ///< ~50 s of scans at 80 Hz if never drained
+}
+
 config::Config replay_config(const ReplayOptions& o, const std::string& scip_host, int scip_port,
                              const std::string& tty_device) {
   config::Config c = o.config ? *o.config : config::Config{};
@@ -56,8 +60,9 @@ config::Config replay_config(const ReplayOptions& o, const std::string& scip_hos
 DaemonReport run_replay(const ReplayOptions& o) {
   // Validate the directory before starting anything.
   (void)replay_config(o, "127.0.0.1", 1, "");
+  ServedScanQueue served(kServedQueueCapacity);
   CarmenScanProvider provider((fs::path(o.dir) / "run.clf").string(),
-                              o.config ? o.config->log : io::LogParams{});
+                              o.config ? o.config->log : io::LogParams{}, &served);
   scip::FakeConfig fc;
   fc.speed = o.speed;
   fc.faults = o.faults;
@@ -73,7 +78,9 @@ DaemonReport run_replay(const ReplayOptions& o) {
       replay_config(o, "127.0.0.1", server.port(), o.use_pty ? server.device_path() : std::string());
   DaemonReport r;
   {
-    Daemon d(cfg, o.hooks);
+    DaemonHooks hooks = o.hooks;
+    hooks.served_scans = &served;
+    Daemon d(cfg, hooks);
     r = d.run();
   }
   server.stop();

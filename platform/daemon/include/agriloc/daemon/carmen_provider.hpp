@@ -19,14 +19,27 @@
 
 #include "agriloc/core/time.hpp"
 #include "agriloc/io/carmen.hpp"
+#include "agriloc/runtime/spsc_queue.hpp"
 #include "agriloc/scip/fake.hpp"
 
 namespace agriloc::daemon {
 
+/// Which log scan the fake served when: one entry per scan the fake consumed
+/// (sent or dropped), pushed by the fake's thread, popped by the daemon's scip
+/// thread (SPSC, reject newest when full). It lets an in-process replay stamp
+/// every delivered scan with its exact log stamp, even across stalls and
+/// stream restarts, where the fake pauses or skips the log in real time.
+struct ServedScan {
+  StampNs served_wall_ns{0};  ///< CLOCK_REALTIME when the fake fetched it (frame emission)
+  StampNs log_stamp_ns{0};    ///< the record's stamp in the log
+};
+using ServedScanQueue = runtime::SpscQueue<ServedScan>;
+
 class CarmenScanProvider final : public scip::ScanProvider {
  public:
   /// Start-up: opens the log (throws std::runtime_error naming the file).
-  CarmenScanProvider(const std::string& path, const io::LogParams& params);
+  /// `served` (optional) receives one entry per scan served.
+  CarmenScanProvider(const std::string& path, const io::LogParams& params, ServedScanQueue* served = nullptr);
   ~CarmenScanProvider() override;
   bool next(scip::FakeScan& out) noexcept override;
   void rewind() noexcept override;
@@ -41,6 +54,7 @@ class CarmenScanProvider final : public scip::ScanProvider {
   std::unique_ptr<io::CarmenReader> reader_;
   std::unique_ptr<io::CarmenRecord> record_;
   std::uint64_t served_{0};
+  ServedScanQueue* served_q_{nullptr};
 };
 
 /// Stamp of the first laser record of a CARMEN log (throws if it has none).

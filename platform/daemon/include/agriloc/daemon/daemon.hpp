@@ -45,11 +45,19 @@
 #include <string>
 
 #include "agriloc/config/config.hpp"
+#include "agriloc/runtime/spsc_queue.hpp"
 #include "agriloc/runtime/supervisor.hpp"
 
 namespace agriloc::daemon {
 
+struct ServedScan;
+
 struct DaemonHooks {
+  /// In-process replay: the fake's record of which log scan it served when
+  /// (see carmen_provider.hpp). The scip thread stamps each scan with the log
+  /// stamp of the served scan matching its emission time; without it (an
+  /// external fake) stamps are mapped by the first scan and replay_speed.
+  runtime::SpscQueue<ServedScan>* served_scans{nullptr};
   runtime::NotifySink* notify{nullptr};  ///< nullptr: sd_notify (NOTIFY_SOCKET)
   bool handle_signals{true};             ///< SIGTERM / SIGINT stop the daemon cleanly
   bool quiet{false};                     ///< log warnings and errors only

@@ -1,0 +1,18 @@
+# platform/daemon tests (prefix daemon_).
+if(TARGET agriloc_daemon AND TARGET agriloc_sim)
+  agriloc_add_test(NAME daemon_replay_test SOURCES daemon_replay_test.cpp
+    LIBS agriloc_daemon agriloc_sim agriloc_test_alloc TIMEOUT 300)
+  target_compile_definitions(daemon_replay_test PRIVATE AGRILOCD_PATH="$<TARGET_FILE:agrilocd>")
+  add_dependencies(daemon_replay_test agrilocd)
+endif()
+
+# systemd-analyze verify on the unit, with ExecStart pointing at the built agrilocd.
+if(TARGET agrilocd)
+  file(READ ${PROJECT_SOURCE_DIR}/systemd/agrilocd.service _unit)
+  string(REPLACE "/usr/bin/agrilocd" "$<TARGET_FILE:agrilocd>" _unit "${_unit}")
+  file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/unit/agrilocd.service CONTENT "${_unit}")
+  add_test(NAME daemon_systemd_verify
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/systemd_verify.sh ${CMAKE_CURRENT_BINARY_DIR}/unit/agrilocd.service
+            ${PROJECT_SOURCE_DIR}/systemd)
+  set_tests_properties(daemon_systemd_verify PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
+endif()

@@ -1,0 +1,239 @@
+// End-to-end tests of agrilocd: sim output served by the SCIP fake and the
+// candump replay, through the daemon's real threads, drivers, queues, merger
+// and estimator (in-process), plus the agrilocd binary's start-up contract.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "agriloc/daemon/replay.hpp"
+#include "agriloc/io/tum.hpp"
+#include "agriloc/localizer/localizer.hpp"
+#include "agriloc/runtime/heartbeat.hpp"
+#include "agriloc/runtime/merger.hpp"
+#include "agriloc/sim/simulator.hpp"
+
+namespace agriloc::daemon {
+namespace {
+
+namespace fs = std::filesystem;
+
+class FakeNotifySink final : public runtime::NotifySink {
+ public:
+  void notify(const char* state) noexcept override {
+    const std::string s(state);
+    if (s.rfind("READY=1", 0) == 0) ++ready;
+    if (s == "WATCHDOG=1") ++pings;
+    if (s.rfind("STATUS=", 0) == 0 || s.find("\nSTATUS=") != std::string::npos) last_status = s;
+  }
+  int ready{0};
+  int pings{0};
+  std::string last_status;
+};
+
+constexpr double kSimMinutes = 0.5;
+constexpr double kSpeed = 2.0;
+
+struct Sim {
+  fs::path dir;
+  sim::SimRun run;
+};
+
+Sim& shared_sim() {
+  static std::unique_ptr<Sim> s = [] {
+    auto p = std::make_unique<Sim>();
+    p->dir = fs::temp_directory_path() / ("agriloc_daemon_sim_" + std::to_string(::getpid()));
+    fs::remove_all(p->dir);
+    sim::SimOptions o;
+    o.seed = 7;
+    o.minutes = kSimMinutes;
+    p->run = sim::simulate(o);
+    sim::write_run(p->run, p->dir.string());
+    return p;
+  }();
+  return *s;
+}
+
+// Translation RMSE of a trajectory against the simulator's truth at the scan
+// stamps (a pose is matched to the scan nearest in time, within 15 ms).
+struct Ape {
+  double rmse_m{0.0};
+  std::size_t matched{0};
+};
+Ape ape(const std::vector<io::TumPose>& est, const sim::SimRun& run) {
+  Ape a;
+  double sum = 0.0;
+  std::size_t j = 0;
+  for (const auto& e : est) {
+    const StampNs t = e.stamp_ns;
+    while (j + 1 < run.scans.size() && std::llabs(run.scans[j + 1].stamp_ns - t) <= std::llabs(run.scans[j].stamp_ns - t)) ++j;
+    if (std::llabs(run.scans[j].stamp_ns - t) > 15'000'000) continue;
+    const Pose2 p = e.pose();
+    const Pose2& g = run.scans[j].map_T_base;
+    sum += (p.x - g.x) * (p.x - g.x) + (p.y - g.y) * (p.y - g.y);
+    ++a.matched;
+  }
+  a.rmse_m = a.matched > 0 ? std::sqrt(sum / static_cast<double>(a.matched)) : 1e9;
+  return a;
+}
+
+// What `agriloc replay` computes: the Localizer over the logged scans in
+// order, odometry interpolated at each scan stamp, no threads.
+// `only` (optional, sorted): feed only the scans with these stamps.
+std::vector<io::TumPose> offline(const sim::SimRun& run, const config::Config& cfg,
+                                 const std::vector<StampNs>* only = nullptr) {
+  localizer::Localizer loc(run.map, cfg.amcl, cfg.ndt, cfg.localizer, cfg.laser);
+  const Pose2 p0{cfg.daemon.initial_pose[0], cfg.daemon.initial_pose[1], cfg.daemon.initial_pose[2]};
+  Cov3 cov{};
+  for (std::size_t i = 0; i < 3; ++i) cov[i * 4] = cfg.daemon.initial_pose_std[i] * cfg.daemon.initial_pose_std[i];
+  loc.init_gaussian(p0, cov);
+  auto scan = std::make_unique<LaserScan>();
+  std::vector<io::TumPose> out;
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < run.scans.size(); ++i) {
+    run.fill_scan(i, *scan);
+    const StampNs t = scan->stamp_ns;
+    if (only != nullptr && !std::binary_search(only->begin(), only->end(), t)) continue;
+    while (k + 2 < run.odometry.size() && run.odometry[k + 1].stamp_ns <= t) ++k;
+    const OdometrySample o = runtime::Merger::interpolate(run.odometry[k], run.odometry[k + 1], t);
+    const auto& r = loc.process(o, *scan);
+    out.push_back(io::TumPose::from_pose2(r.estimate.stamp_ns, r.estimate.map_T_base));
+  }
+  return out;
+}
+
+TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
+  Sim& s = shared_sim();
+  runtime::set_allocation_probe(&test::thread_allocation_count);
+  FakeNotifySink sink;
+  ReplayOptions o;
+  o.dir = s.dir.string();
+  o.out_tum = (s.dir / "est_daemon.tum").string();
+  o.speed = kSpeed;
+  o.hooks.notify = &sink;
+  o.hooks.handle_signals = false;
+  o.hooks.quiet = true;
+  const DaemonReport r = run_replay(o);
+  runtime::set_allocation_probe(nullptr);
+  std::printf("%s", format_report(r).c_str());
+
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(sink.ready, 1);
+  EXPECT_GT(sink.pings, 0);
+  EXPECT_NE(sink.last_status.find("tracking"), std::string::npos) << sink.last_status;
+  // Nearly every logged scan reached the estimator through SCIP, queue and merger.
+  EXPECT_GE(static_cast<double>(r.scans_processed), 0.95 * static_cast<double>(s.run.scans.size()));
+  EXPECT_EQ(r.poses_written, r.scans_processed);
+  EXPECT_EQ(r.merger_out_of_order_odom, 0u);
+  // Zero heap allocations after start-up on the real-time threads.
+  EXPECT_EQ(r.allocations_after_start[0], 0u) << "scip";
+  EXPECT_EQ(r.allocations_after_start[1], 0u) << "can";
+  EXPECT_EQ(r.allocations_after_start[2], 0u) << "estimator";
+
+  const config::Config cfg = replay_config(o, "127.0.0.1", 1, "");
+  const Ape daemon_ape = ape(io::read_tum(o.out_tum), s.run);
+  const Ape offline_ape = ape(offline(s.run, cfg), s.run);
+  std::printf("APE RMSE: daemon %.4f m (%zu poses), offline %.4f m (%zu poses)\n", daemon_ape.rmse_m,
+              daemon_ape.matched, offline_ape.rmse_m, offline_ape.matched);
+  EXPECT_GE(static_cast<double>(daemon_ape.matched), 0.95 * static_cast<double>(s.run.scans.size()));
+  // Same accuracy: within 25 % (+1 cm) of the offline replay of the same run.
+  EXPECT_LE(daemon_ape.rmse_m, 1.25 * offline_ape.rmse_m + 0.01);
+  EXPECT_LT(daemon_ape.rmse_m, 0.30);
+}
+
+TEST(DaemonReplay, SensorLossAndReturnIsReportedAndRecovered) {
+  Sim& s = shared_sim();
+  FakeNotifySink sink;
+  ReplayOptions o;
+  o.dir = s.dir.string();
+  o.out_tum = (s.dir / "est_loss.tum").string();
+  o.speed = kSpeed;
+  // After delivered frames 400 and 800 the laser falls silent for 1.5 s (the
+  // fake keeps consuming the log meanwhile, as a real scan stream would be
+  // lost), then the end of the log silences it for good.
+  o.faults.stall_every = 400;
+  o.faults.stall_ms = 1500;
+  o.hooks.notify = &sink;
+  o.hooks.handle_signals = false;
+  o.hooks.quiet = true;
+  const DaemonReport r = run_replay(o);
+  std::printf("%s", format_report(r).c_str());
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(r.scan_recovered_events, 2u);  // both stalls ended with scans back
+  EXPECT_EQ(r.scan_lost_events, 3u);       // two stalls + the end of the log
+  EXPECT_GE(r.scans_processed + 5, r.scans_received);
+  EXPECT_LT(static_cast<double>(r.scans_processed), 0.9 * static_cast<double>(s.run.scans.size()));
+  EXPECT_GT(sink.pings, 0);  // a lost sensor does not stop the watchdog
+  // Scans after the last stall were processed and the robot is still localised.
+  const auto est = io::read_tum(o.out_tum);
+  ASSERT_FALSE(est.empty());
+  EXPECT_GT(est.back().stamp_ns, s.run.scans.back().stamp_ns - 2 * kNsPerSecond);
+  // Through the loss the daemon behaves exactly like the offline estimator fed
+  // the same scans: the gaps are the only difference.
+  std::vector<StampNs> delivered;
+  for (const auto& e : est) delivered.push_back(e.stamp_ns);
+  std::sort(delivered.begin(), delivered.end());
+  const config::Config cfg = replay_config(o, "127.0.0.1", 1, "");
+  const auto off = offline(s.run, cfg, &delivered);
+  // Daemon stamps are the exact log stamps (a scan the fake could not be matched to is mapped by time).
+  ASSERT_GE(off.size() + 5, est.size());
+  const Ape a_daemon = ape(est, s.run);
+  const Ape a_offline = ape(off, s.run);
+  std::printf("APE RMSE with gaps: daemon %.4f m, offline on the same scans %.4f m\n", a_daemon.rmse_m,
+              a_offline.rmse_m);
+  EXPECT_LE(a_daemon.rmse_m, 1.25 * a_offline.rmse_m + 0.01);
+}
+
+TEST(DaemonReplay, MissingInputNamesTheFile) {
+  ReplayOptions o;
+  o.dir = "/nonexistent/sim";
+  try {
+    (void)run_replay(o);
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/sim/map.yaml: missing"), std::string::npos) << e.what();
+  }
+}
+
+// The binary: a bad configuration exits 1 before READY with a message naming the file and key.
+int run_agrilocd(const std::string& args, std::string& err) {
+  const std::string cmd = std::string(AGRILOCD_PATH) + " " + args + " 2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  char buf[512];
+  while (std::fgets(buf, sizeof(buf), p) != nullptr) err += buf;
+  const int st = ::pclose(p);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+TEST(Agrilocd, StartupFailuresExitNonZeroWithMessage) {
+  const fs::path d = fs::temp_directory_path() / ("agrilocd_cfg_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  {
+    std::ofstream(d / "bad.yaml") << "daemon:\n  deadline_ms: 5000\n";
+  }
+  std::string err;
+  EXPECT_EQ(run_agrilocd("--config " + (d / "bad.yaml").string(), err), 1);
+  EXPECT_NE(err.find("deadline_ms"), std::string::npos) << err;
+  EXPECT_NE(err.find("<3>"), std::string::npos) << err;
+  err.clear();
+  {
+    std::ofstream(d / "nomap.yaml") << "map:\n  yaml: " << (d / "missing_map.yaml").string() << "\n";
+  }
+  EXPECT_EQ(run_agrilocd("--config " + (d / "nomap.yaml").string(), err), 1);
+  EXPECT_NE(err.find("missing_map.yaml"), std::string::npos) << err;
+  err.clear();
+  EXPECT_EQ(run_agrilocd("--bogus", err), 2);
+  fs::remove_all(d);
+}
+
+}  // namespace
+}  // namespace agriloc::daemon
