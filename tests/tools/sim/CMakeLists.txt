@@ -1,4 +1,4 @@
-agriloc_add_test(NAME sim_world_test SOURCES world_test.cpp LIBS agriloc_sim)
+agriloc_add_test(NAME sim_world_test SOURCES world_test.cpp LIBS agriloc_sim agriloc_test_alloc)
 agriloc_add_test(NAME sim_simulator_test SOURCES simulator_test.cpp LIBS agriloc_sim agriloc_io agriloc_can)
 if(AGRILOC_BUILD_BENCHMARKS)
   add_executable(bench_sim bench_sim.cpp)

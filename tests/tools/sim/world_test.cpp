@@ -6,6 +6,8 @@
 #include <limits>
 
 #include "agriloc/sim/rng.hpp"
+#include "agriloc/sim/simulator.hpp"
+#include "alloc_counter.hpp"
 #include "agriloc/sim/world.hpp"
 
 namespace agriloc::sim {
@@ -60,6 +62,25 @@ TEST(SimRay, IndexMatchesBruteForce) {
     }
   }
   EXPECT_GT(hits, 1000);  // the test exercises hits, not only misses
+}
+
+TEST(SimRay, CastScanDoesNotAllocate) {
+  SimOptions o;
+  o.scenario.dynamic_objects = 4;
+  const World w = build_world(o);
+  const TrunkIndex index(w.trunks, 3.0);
+  std::vector<float> out(1081);
+  std::vector<std::uint8_t> dyn(1081);
+  cast_scan(w, index, o.laser, {60.0, w.lane_y_m[5], 0.3}, 1.0, out.data(), dyn.data());
+  const test::AllocCounter c;
+  for (int k = 0; k < 20; ++k) {
+    cast_scan(w, index, o.laser, {60.0, w.lane_y_m[5], 0.1 * k}, 1.0 + k, out.data(), dyn.data());
+  }
+  EXPECT_EQ(c.thread_allocations(), 0U);
+  // And it sees the lane's trunks: in a lane, most beams hit something within 30 m.
+  int hits = 0;
+  for (const float r : out) hits += std::isfinite(r) ? 1 : 0;
+  EXPECT_GT(hits, 300);
 }
 
 TEST(SimWorld, PlantationLayoutLikeThePaper) {
