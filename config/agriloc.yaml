@@ -56,17 +56,17 @@ amcl:
   # sensor model; one of likelihood_field, beam, likelihood_field_prob
   laser_model_type: "likelihood_field"
   # beams used per scan; range [2, 1081]
-  max_beams: 60
+  max_beams: 100
   # mixture weight of the hit component; range [0, 1]
-  z_hit: 0.5
+  z_hit: 0.8
   # mixture weight of the short component (beam model); range [0, 1]
   z_short: 0.05
   # mixture weight of the max-range component (beam model); range [0, 1]
   z_max: 0.05
   # mixture weight of the random component; range [0, 1]
-  z_rand: 0.5
+  z_rand: 0.2
   # std dev of the hit component [m]; range [1e-04, 10]
-  sigma_hit: 0.2
+  sigma_hit: 0.1
   # exponential rate of the short component; range [1e-04, 100]
   lambda_short: 0.1
   # distance-map saturation for the likelihood field [m]; range [0.01, 20]

@@ -123,7 +123,12 @@ TEST_F(PillarRoom, GlobalLocalisationOnAsymmetricMap) {
   p.update_min_d = 0.05;
   // Tempering: with the plain product over 60 beams the first update puts all
   // the weight on the single best of 20000 coarse hypotheses.
+  // A broader model than the tracking defaults keeps several hypotheses alive
+  // while the robot moves (the room has a 3 m-off mode that fits most beams).
   p.likelihood_effective_beams = 5.0;
+  p.sigma_hit = 0.2;
+  p.z_hit = 0.5;
+  p.z_rand = 0.5;
   Amcl f(*grid_, p, *laser_);
   f.update_odometry(run_->odom.front());
   f.init_global();

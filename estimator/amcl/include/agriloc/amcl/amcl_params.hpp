@@ -1,6 +1,8 @@
 #pragma once
 // AMCL parameters. Names follow nav2_amcl so Nav2 settings port directly;
-// defaults are the paper's (§III.E) where it gives them, nav2_amcl's otherwise.
+// defaults are the paper's (§III.E) where it gives them (alpha1..4, update_min_d/a),
+// nav2_amcl's otherwise, except sigma_hit, z_hit, z_rand and max_beams, which were
+// tuned on the simulated plantation (README, section AMCL).
 // Owner: estimator/amcl (issue 3). Keep visit() in sync with the fields.
 
 #include <cstdint>
@@ -25,12 +27,12 @@ struct AmclParams {
   double update_min_a{0.5};  ///< [rad]
   std::int64_t resample_interval{1};
   std::string laser_model_type{"likelihood_field"};
-  std::int64_t max_beams{60};
-  double z_hit{0.5};
+  std::int64_t max_beams{100};  ///< tuned (nav2: 60), see README
+  double z_hit{0.8};  ///< tuned (nav2: 0.5)
   double z_short{0.05};
   double z_max{0.05};
-  double z_rand{0.5};
-  double sigma_hit{0.2};        ///< [m]
+  double z_rand{0.2};  ///< tuned (nav2: 0.5)
+  double sigma_hit{0.1};  ///< [m], tuned (nav2: 0.2)
   double lambda_short{0.1};
   double laser_likelihood_max_dist{2.0};  ///< [m]
   double laser_max_range{-1.0};  ///< [m], -1 = use the sensor's
