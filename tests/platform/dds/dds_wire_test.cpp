@@ -202,6 +202,25 @@ TEST(DdsWire, AlongAcrossStd) {
   EXPECT_NEAR(a.across_m, 0.4, 1e-12);
 }
 
+TEST(DdsWire, DiagnosticsPoseFields) {
+  PoseEstimate e;
+  e.stamp_ns = 77;
+  e.state = LocalizationState::kTracking;
+  e.map_T_base = {1.0, 2.0, std::numbers::pi / 2};  // heading along +y
+  e.cov = {0.01, 0.0, 0.0, 0.0, 0.25, 0.0, 0.0, 0.0, 0.0004};
+  LocalizationDiagnostics d;
+  d.scan_rate_hz = 40.0F;
+  set_pose_fields(d, e);
+  EXPECT_EQ(d.stamp_ns, 77);
+  EXPECT_EQ(d.state, LocalizationState::kTracking);
+  EXPECT_FLOAT_EQ(d.std_x_m, 0.1F);
+  EXPECT_FLOAT_EQ(d.std_y_m, 0.5F);
+  EXPECT_FLOAT_EQ(d.std_yaw_rad, 0.02F);
+  EXPECT_NEAR(d.std_along_m, 0.5F, 1e-6);   // the y std, since the robot faces +y
+  EXPECT_NEAR(d.std_across_m, 0.1F, 1e-6);
+  EXPECT_FLOAT_EQ(d.scan_rate_hz, 40.0F);  // untouched
+}
+
 TEST(DdsWire, StreamSerialisationOfAPoseIsXcdr1Aligned) {
   // The idlc ops serialise `frame_id = "base"` so that position.x starts 8-byte aligned
   // (offset 24 after 7 pad bytes), as measured on the wire in the spec.

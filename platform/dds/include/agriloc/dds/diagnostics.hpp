@@ -56,4 +56,18 @@ struct AlongAcross {
   return {std::sqrt(std::max(along, 0.0)), std::sqrt(std::max(across, 0.0))};
 }
 
+/// Fill stamp, state and the std_* fields of `d` from a pose estimate (map-frame std from the
+/// covariance diagonal, along/across from along_across_std at the estimate's heading). The
+/// rates, counters, NDT score and observability stay as the caller set them.
+inline void set_pose_fields(LocalizationDiagnostics& d, const PoseEstimate& e) noexcept {
+  d.stamp_ns = e.stamp_ns;
+  d.state = e.state;
+  d.std_x_m = static_cast<float>(std::sqrt(std::max(e.cov[0], 0.0)));
+  d.std_y_m = static_cast<float>(std::sqrt(std::max(e.cov[4], 0.0)));
+  d.std_yaw_rad = static_cast<float>(std::sqrt(std::max(e.cov[8], 0.0)));
+  const AlongAcross aa = along_across_std(e.cov, e.map_T_base.yaw);
+  d.std_along_m = static_cast<float>(aa.along_m);
+  d.std_across_m = static_cast<float>(aa.across_m);
+}
+
 }  // namespace agriloc::dds
