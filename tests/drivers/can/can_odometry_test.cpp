@@ -12,7 +12,9 @@
 
 #include "agriloc/can/lynx_candump_writer.hpp"
 #include "agriloc/can/replay_source.hpp"
+#include "agriloc/can/socketcan_source.hpp"
 #include "alloc_counter.hpp"
+#include "fake_can_socket_ops.hpp"
 
 namespace agriloc::can {
 namespace {
@@ -201,6 +203,64 @@ TEST(CanOdometry, OpenFromParamsSelectsTheSource) {
   o = CanOdometry::open(p);
   ASSERT_FALSE(o);
   EXPECT_NE(o.error().find("can.source 'serial'"), std::string::npos);
+}
+
+// Live path over scripted system calls: the interface disappears (ENODEV) for
+// 300 ms while the robot drives; odometry goes degraded, the socket is
+// re-bound, and odometry resumes without integrating the gap.
+TEST(CanOdometry, SocketInterfaceLossDegradesAndRecovers) {
+  const CanParams p;
+  fake::FakeOps ops;
+  auto sock = SocketCanSource::open(p, ops);
+  ASSERT_TRUE(sock) << sock.error();
+  const double wheel_radps = 1.0 / p.wheel_radius_m;  // 1 m/s straight
+  const auto cycle = [&](int k) {
+    for (int w = 0; w < 4; ++w) {
+      const float raw = static_cast<float>(wheel_radps * static_cast<double>(p.joint_directions[static_cast<std::size_t>(w)]));
+      ops.events.push_back(fake::feedback_event(kT0 + k * kPeriod + w * 125'000, 0,
+                                                static_cast<std::uint32_t>(p.device_ids[static_cast<std::size_t>(w)]), raw));
+    }
+  };
+  for (int k = 0; k < 50; ++k) cycle(k);
+  ops.events.push_back(fake::errno_event(ENODEV));
+  CanOdometry odo(std::move(*sock), p);
+  OdometrySample s;
+  std::vector<OdometrySample> out;
+  out.reserve(200);
+  const test::AllocCounter counter;  // the live read path allocates nothing either
+  while (!ops.events.empty()) {
+    if (odo.poll(s, 10)) out.push_back(s);
+  }
+  EXPECT_EQ(counter.thread_allocations(), 0U);
+  ASSERT_EQ(out.size(), 49U);
+  EXPECT_FALSE(out.back().degraded);
+  const double x_before = out.back().odom_T_base.x;
+
+  // Gone: re-resolving fails for a while; the staleness clock (host time) runs on.
+  ops.iface_present = false;
+  ops.realtime_now_ns = kT0 + 50 * kPeriod + 300'000'000;
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(odo.poll(s, 100));
+  CanHealth h = odo.health();
+  EXPECT_EQ(h.stale_mask, 0x0F);
+  EXPECT_TRUE(h.degraded);
+  EXPECT_GE(h.no_device_reads, 3U);
+  EXPECT_GE(h.transport.reopen_attempts, 1U);
+
+  // Back with a new ifindex; feedback resumes 300 ms later.
+  ops.iface_present = true;
+  ops.ifindex = 21;
+  for (int k = 65; k < 80; ++k) cycle(k);
+  while (!ops.events.empty()) {
+    if (odo.poll(s, 1000)) out.push_back(s);
+  }
+  h = odo.health();
+  EXPECT_EQ(h.transport.reopens, 1U);
+  EXPECT_EQ(h.stale_mask, 0);
+  EXPECT_FALSE(out.back().degraded);
+  EXPECT_EQ(h.odometry.stale_events, 4U);
+  EXPECT_EQ(h.odometry.recoveries, 4U);
+  // Only the 14 cycles after the restart were integrated, not the 300 ms gap.
+  EXPECT_NEAR(out.back().odom_T_base.x - x_before, ns_to_seconds(13 * kPeriod), 1e-4);
 }
 
 }  // namespace
