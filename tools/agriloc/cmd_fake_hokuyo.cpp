@@ -12,6 +12,7 @@
 #include <atomic>
 #include <chrono>
 #include <csignal>
+#include <exception>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -51,7 +52,9 @@ void usage() {
 /// Laser records of a CARMEN log, resampled onto the UTM-30LX's steps.
 class CarmenScanProvider final : public scip::ScanProvider {
  public:
-  CarmenScanProvider(std::string path, io::LogParams params) : path_(std::move(path)), params_(params) { rewind(); }
+  /// Throws io::IoError naming the file if it cannot be opened.
+  CarmenScanProvider(std::string path, io::LogParams params)
+      : path_(std::move(path)), params_(params), reader_(std::make_unique<io::CarmenReader>(path_, params_)) {}
   bool next(scip::FakeScan& out) noexcept override {
     while (reader_->next(record_)) {
       if (!record_.is_laser()) continue;
@@ -61,7 +64,13 @@ class CarmenScanProvider final : public scip::ScanProvider {
     }
     return false;
   }
-  void rewind() noexcept override { reader_ = std::make_unique<io::CarmenReader>(path_, params_); }
+  /// For --loop. The file was readable at start; if it vanished since, keep the exhausted reader (the log ends).
+  void rewind() noexcept override {
+    try {
+      reader_ = std::make_unique<io::CarmenReader>(path_, params_);
+    } catch (const std::exception&) {
+    }
+  }
   [[nodiscard]] long served() const noexcept { return served_; }
 
  private:

@@ -1,5 +1,6 @@
 #include "agriloc/scip/clock_filter.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace agriloc::scip {
@@ -36,6 +37,7 @@ StampNs ClockFilter::update(std::uint32_t raw_ms, StampNs host_rx_ns) noexcept {
     last_host_ns_ = host_rx_ns;
     offset_ = static_cast<double>(host_rx_ns - sensor_ms_ * kNsPerMs);
     drift_ = 0.0;
+    updates_ = 0;
     if (bias_n_ == 0 && !tm_valid_) bias_ns_ = cfg_.default_latency_ns;
     if (tm_valid_) {
       // Place the TM sample on the same unwrapped axis (it was taken just before).
@@ -69,6 +71,7 @@ StampNs ClockFilter::update(std::uint32_t raw_ms, StampNs host_rx_ns) noexcept {
       sensor_ms_ = raw_ms;
       offset_ = static_cast<double>(host_rx_ns - sensor_ms_ * kNsPerMs);
       drift_ = 0.0;
+      updates_ = 0;
       return host_rx_ns - bias_ns_;
     }
     // A suspect: a frame that arrived late (the sensor time advanced normally:
@@ -80,8 +83,13 @@ StampNs ClockFilter::update(std::uint32_t raw_ms, StampNs host_rx_ns) noexcept {
   }
   suspects_ = 0;
   sensor_ms_ = new_sensor_ms;
-  offset_ = predicted + cfg_.alpha * residual;
-  if (dt_ns > 0.0) drift_ += cfg_.beta * residual / dt_ns;
+  // Warm-up: average the first scans (1/n gain) and hold the drift, so the
+  // initial offset error does not wind up the drift estimate.
+  ++updates_;
+  const bool warm = updates_ > cfg_.warmup_scans;
+  const double gain = warm ? cfg_.alpha : std::max(cfg_.alpha, 1.0 / static_cast<double>(updates_ + 1));
+  offset_ = predicted + gain * residual;
+  if (warm && dt_ns > 0.0) drift_ += cfg_.beta * residual / dt_ns;
   if (tm_valid_ && bias_n_ < cfg_.bias_scans) {
     // Learning: stamps follow the TM offset (carried forward by the drift) exactly,
     // and the bias is whatever the filtered d exceeds it by; frozen afterwards.

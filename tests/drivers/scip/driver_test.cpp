@@ -321,6 +321,51 @@ TEST(ScipDriver, SequentialClientSessions) {
   EXPECT_GE(rig.fake->stats().sessions, 3u);
 }
 
+TEST(ScipSession, StopDrainsFramesInFlight) {
+  Rig rig;
+  auto t = open_tcp("127.0.0.1", rig.server->port());
+  ASSERT_TRUE(t);
+  static ScipScan scan;
+  ScipSession s(scan);
+  s.attach(t->get());
+  s.set_reply_timeout_ms(500);
+  SensorIdentity id;
+  ASSERT_TRUE(s.handshake(id));
+  ASSERT_TRUE(s.start_stream(StreamConfig{}));
+  ASSERT_TRUE(s.read_scan(500));
+  EXPECT_EQ(scan.count, 1081);
+  ::usleep(60'000);  // several frames pile up unread
+  ASSERT_TRUE(s.stop());
+  EXPECT_GT(s.drained_frames(), 0u);
+  EXPECT_EQ(s.state(), ScipSession::State::kIdle);
+  // The line is clean again: the next command's reply is the next thing read.
+  const auto vv = s.command("VV", 500);
+  ASSERT_TRUE(vv);
+  EXPECT_EQ((*vv)->field("SERI"), "H0902680");
+  EXPECT_EQ(s.parser_stats().checksum_errors + s.parser_stats().malformed, 0u);
+  // An unknown command is answered 0E, a bad range 04.
+  const auto xx = s.command("XX", 500);
+  ASSERT_TRUE(xx);
+  EXPECT_EQ((*xx)->status_view(), "0E");
+  StreamConfig bad;
+  bad.end_step = 2000;
+  EXPECT_EQ(s.start_stream(bad).error(), Error::kStatus);
+  EXPECT_EQ(s.last_status()[1], '4');
+}
+
+TEST(ScipDriver, FaultBurstIsLoggedOnce) {
+  FakeConfig cfg;
+  cfg.faults.checksum_every = 2;  // one continuous burst
+  Rig rig(cfg);
+  Sink sink;
+  ScipDriver d(tcp_params(rig), &sink);
+  EXPECT_EQ(collect(d, 30, 10.0), 30);
+  EXPECT_GE(d.health().checksum_errors, 20u);
+  int lines = 0;
+  for (const auto& l : sink.lines) lines += l.find("checksum errors") != std::string::npos ? 1 : 0;
+  EXPECT_EQ(lines, 1);
+}
+
 TEST(ScipDriver, NoHeapAllocationPerScan) {
   Rig rig;
   ScipDriver d(tcp_params(rig), nullptr);

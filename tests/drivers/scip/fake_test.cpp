@@ -220,6 +220,51 @@ TEST(ScipFake, RecordedSessionParsesAtEverySplit) {
   }
 }
 
+// What urg_c's scip_response() enforces, applied to every reply of a session:
+// the echo starts with the command sent, the status line is exactly 3 chars
+// with a valid checksum, and every further line's last char is its checksum
+// (over the line without it; info lines without their ';' or with it).
+void expect_strict_client_accepts(const std::string& cmd, const std::string& reply) {
+  SCOPED_TRACE(cmd);
+  std::vector<std::string> lines;
+  std::size_t start = 0;
+  for (std::size_t i = 0; i < reply.size(); ++i) {
+    if (reply[i] == '\n') {
+      lines.push_back(reply.substr(start, i - start));
+      start = i + 1;
+    }
+  }
+  ASSERT_EQ(start, reply.size()) << "reply does not end in LF";
+  ASSERT_GE(lines.size(), 3u);
+  EXPECT_EQ(lines[0].compare(0, cmd.size(), cmd), 0) << "echo";
+  ASSERT_EQ(lines[1].size(), 3u) << "status";
+  EXPECT_EQ(checksum(lines[1].substr(0, 2)), lines[1][2]);
+  for (std::size_t i = 2; i + 1 < lines.size(); ++i) {
+    const std::string& l = lines[i];
+    ASSERT_GE(l.size(), 2u);
+    const char sum = l.back();
+    const bool ok = checksum(l.substr(0, l.size() - 1)) == sum ||
+                    (l[l.size() - 2] == ';' && checksum(l.substr(0, l.size() - 2)) == sum);
+    EXPECT_TRUE(ok) << "line " << i << ": " << l;
+    EXPECT_LE(l.size(), 100u) << "hokuyo_node reads lines of at most 100 bytes";
+  }
+  EXPECT_TRUE(lines.back().empty()) << "reply must end in LF LF";
+}
+
+TEST(ScipFake, StrictClientAcceptsEveryReply) {
+  SyntheticScans scans;
+  FakeHokuyo f(FakeConfig{}, scans, 0);
+  for (const char* c : {"QT", "SCIP2.0", "VV", "PP", "II", "BM", "GD0000108001", "GS0000108001", "GE0000108001",
+                        "TM0", "TM1", "TM2", "RS", "XX"}) {
+    expect_strict_client_accepts(c, send(f, std::string(c) + "\n", 0));
+  }
+  send(f, "BM\n", 0);
+  expect_strict_client_accepts("ME0000108001000", send(f, "ME0000108001000\n", 0));
+  const std::string frame = run_until(f, 50 * kMs);  // exactly one frame (at 43.8 ms)
+  EXPECT_EQ(frame.find("\n\n"), frame.size() - 2);
+  expect_strict_client_accepts("ME0000108001", frame);
+}
+
 TEST(ScipFake, ClusterReportsMinimumValidRange) {
   SyntheticScans scans;
   FakeHokuyo f(FakeConfig{}, scans, 0);

@@ -34,6 +34,7 @@ struct ClockFilterConfig {
                                                ///< long enough to average the 1 ms timestamp quantization)
   StampNs warp_threshold_ns{100'000'000};      ///< |residual| that suspects a warp (urg_node: 0.1 s)
   int warp_scans{3};                           ///< consecutive suspects that reset the filter
+  int warmup_scans{50};                        ///< first scans: offset averaged (1/n), drift held
   int bias_scans{80};                          ///< scans to learn the latency bias after TM (then frozen)
   StampNs default_latency_ns{20'000'000};      ///< bias without TM (UTM: ~18.8 ms rotation + transfer)
 };
@@ -71,6 +72,7 @@ class ClockFilter {
   double offset_{0.0};         ///< filtered d at sensor_ms_ [ns]
   double drift_{0.0};          ///< d(d)/d(sensor time), dimensionless
   int suspects_{0};
+  int updates_{0};
   bool suspect_jump_{false};
   bool tm_valid_{false};
   std::int64_t tm_sensor_ms_{0};  ///< TM sample, unwrapped on the first scan
