@@ -25,6 +25,17 @@ bool is_power_of_two(std::uint64_t n) noexcept { return n != 0 && (n & (n - 1)) 
 
 constexpr int kMaxInitialPoseTakesPerPoll = 10;  // = the initialpose reader's history depth
 
+const char* policy_name(std::uint32_t id) noexcept {
+  switch (id) {
+    case DDS_RELIABILITY_QOS_POLICY_ID: return "reliability (the reader wants reliable; this topic is best effort)";
+    case DDS_DURABILITY_QOS_POLICY_ID: return "durability (the reader wants transient local; this topic is volatile)";
+    case DDS_DEADLINE_QOS_POLICY_ID: return "deadline";
+    case DDS_LIVELINESS_QOS_POLICY_ID: return "liveliness";
+    case DDS_DATA_REPRESENTATION_QOS_POLICY_ID: return "data representation (the reader does not accept XCDR1)";
+    default: return "other";
+  }
+}
+
 }  // namespace
 
 struct Publisher::Impl {
@@ -359,6 +370,32 @@ bool Publisher::poll_initial_pose(InitialPoseRequest& out) noexcept {
     if (accepted) return true;
   }
   return false;
+}
+
+void Publisher::check_matches() noexcept {
+  Impl& m = *impl_;
+  const struct {
+    dds_entity_t w;
+    Topic t;
+  } writers[] = {{m.w_pose, Topic::kAmclPose}, {m.w_tf, Topic::kTf},     {m.w_cloud, Topic::kParticleCloud},
+                 {m.w_scan, Topic::kScan},     {m.w_odom, Topic::kOdom}, {m.w_diag, Topic::kDiagnostics}};
+  std::uint32_t matched = 0;
+  std::uint32_t incompatible = 0;
+  for (const auto& w : writers) {
+    if (w.w <= 0) continue;
+    dds_publication_matched_status_t pm{};
+    if (dds_get_publication_matched_status(w.w, &pm) == DDS_RETCODE_OK) matched += pm.current_count;
+    dds_offered_incompatible_qos_status_t inc{};
+    if (dds_get_offered_incompatible_qos_status(w.w, &inc) == DDS_RETCODE_OK) {
+      incompatible += inc.total_count;
+      if (inc.total_count_change > 0) {
+        m.logf(LogLevel::kWarn, "dds: %u reader(s) of %s refused, incompatible QoS: %s",
+               static_cast<unsigned>(inc.total_count_change), topic_spec(w.t).ros_name, policy_name(inc.last_policy_id));
+      }
+    }
+  }
+  m.stats.matched_readers = matched;
+  m.stats.incompatible_readers = incompatible;
 }
 
 PublisherStats Publisher::stats() const noexcept {

@@ -83,6 +83,7 @@ struct Fixture {
     pub->publish_diagnostics(d);
     InitialPoseRequest req;
     pub->poll_initial_pose(req);
+    pub->check_matches();
   }
 };
 

@@ -243,6 +243,27 @@ TEST(DdsPublisher, IncompatibleQosIsReportedAndNotMatched) {
   EXPECT_EQ(incompatible(be_pose.reader, last), 0U);
 }
 
+TEST(DdsPublisher, CheckMatchesLogsReadersRefusedForIncompatibleQos) {
+  const std::string ns = unique_ns("checkmatches");
+  CollectingSink sink;
+  auto pub = make_publisher(params_for(ns), &sink);
+  ASSERT_TRUE(pub);
+  auto rel_scan = make_reader(kDomain, ns, Topic::kScan, {true, false, 5});  // rviz2 display set to Reliable
+  auto ok_pose = make_reader(kDomain, ns, Topic::kAmclPose, {true, true, 1});
+  ASSERT_TRUE(wait_until([&] {
+    pub->check_matches();
+    return pub->stats().incompatible_readers == 1 && pub->stats().matched_readers == 1;
+  }));
+  bool logged = false;
+  for (const auto& l : sink.lines()) {
+    logged |= l.find("W dds: 1 reader(s) of scan refused, incompatible QoS: reliability") == 0;
+  }
+  EXPECT_TRUE(logged);
+  const std::size_t lines = sink.lines().size();
+  pub->check_matches();  // nothing new: no new line
+  EXPECT_EQ(sink.lines().size(), lines);
+}
+
 // Keeps the type information, only renames: what a test reader WITH type info would see.
 dds_topic_descriptor_t renamed_with_type_info(const dds_topic_descriptor_t& g, const char* name) {
   return dds_topic_descriptor_t{g.m_size,  g.m_align, g.m_flagset, g.m_nkeys,

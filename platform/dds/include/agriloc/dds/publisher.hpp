@@ -69,6 +69,8 @@ struct PublisherStats {
   std::uint64_t invalid_inputs{0};      ///< non-finite pose / odometry, scan with bad count
   std::uint64_t skipped_uninitialized{0};  ///< publish_pose calls with state kUninitialized
   std::uint64_t particles_truncated{0}; ///< clouds larger than max_particles (tail dropped)
+  std::uint32_t matched_readers{0};      ///< readers currently matched, all topics (check_matches)
+  std::uint32_t incompatible_readers{0}; ///< readers refused for incompatible QoS since start (check_matches)
   InitialPoseStats initial_pose{};
 };
 
@@ -122,6 +124,12 @@ class Publisher {
   /// Call it every publish-loop iteration; it does not wait and takes at most 10 samples per
   /// call (the reader's depth), so a flood cannot hold the publish thread.
   bool poll_initial_pose(InitialPoseRequest& out) noexcept;
+
+  /// Reads each writer's match and offered-incompatible-QoS status; logs (kWarn) every new
+  /// reader refused for incompatible QoS, naming the topic and the policy (e.g. an rviz2
+  /// LaserScan display set to Reliable on best-effort rt/scan) and updates the match counters
+  /// in stats(). A few microseconds; call it about once a second.
+  void check_matches() noexcept;
 
   [[nodiscard]] PublisherStats stats() const noexcept;
   /// The normalised namespace ("" or e.g. "robot1") the topics were created in.
