@@ -503,6 +503,69 @@ TEST(DdsPublisher, AmclPoseBytesAreHandComputedXcdr1) {
   EXPECT_EQ(got, c.bytes);
 }
 
+std::vector<unsigned char> take_bytes(dds_entity_t reader) {
+  std::vector<unsigned char> got;
+  wait_until([&] {
+    struct ddsi_serdata* sd = nullptr;
+    dds_sample_info_t info{};
+    if (dds_takecdr(reader, &sd, 1, &info, DDS_ANY_STATE) != 1) return false;
+    got.resize(ddsi_serdata_size(sd));
+    ddsi_serdata_to_ser(sd, 0, got.size(), got.data());
+    ddsi_serdata_unref(sd);
+    return true;
+  });
+  return got;
+}
+
+TEST(DdsPublisher, TfAndScanBytesAreHandComputedXcdr1) {
+  const std::string ns = unique_ns("cdrseq");
+  DdsParams p = params_for(ns);
+  p.transform_tolerance_s = 0.0;
+  auto pub = make_publisher(p);
+  ASSERT_TRUE(pub);
+  auto tf = make_reader(kDomain, ns, Topic::kTf, {true, false, 100});
+  auto scan_r = make_reader(kDomain, ns, Topic::kScan, {false, false, 5});
+  ASSERT_TRUE(wait_until([&] { return reader_matches(tf.reader) == 1 && reader_matches(scan_r.reader) == 1; }));
+
+  pub->publish_pose(estimate(3 * kNsPerSecond, {2.0, 1.0, 0.0}), Pose2{});
+  Cdr t;
+  t.put<std::uint32_t>(1);  // sequence<TransformStamped> length
+  t.put<std::int32_t>(3);   // header.stamp
+  t.put<std::uint32_t>(0);
+  t.str("map");
+  t.str("odom");            // ends at 25 -> 7 pad bytes before the doubles
+  for (double v : {2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0}) t.put(v);
+  EXPECT_EQ(take_bytes(tf.reader), t.bytes);
+
+  LaserScan s;
+  s.stamp_ns = kNsPerSecond + 1;
+  s.count = 3;
+  s.angle_min_rad = -1.0;
+  s.angle_increment_rad = 1.0;
+  s.time_increment_s = 0.0;
+  s.scan_time_s = 0.025;
+  s.range_min_m = 0.1;
+  s.range_max_m = 30.0;
+  s.ranges_m[0] = 1.0F;
+  s.ranges_m[1] = std::numeric_limits<float>::infinity();
+  s.ranges_m[2] = 2.5F;
+  s.has_intensities = true;
+  s.intensities[0] = 100.0F;
+  s.intensities[1] = 0.0F;
+  s.intensities[2] = 7.0F;
+  pub->publish_scan(s);
+  Cdr c;
+  c.put<std::int32_t>(1);
+  c.put<std::uint32_t>(1);
+  c.str("laser");  // 6 bytes, ends at 18 -> 2 pad bytes before the floats
+  for (float v : {-1.0F, 1.0F, 1.0F, 0.0F, 0.025F, 0.1F, 30.0F}) c.put(v);
+  c.put<std::uint32_t>(3);
+  for (float v : {1.0F, std::numeric_limits<float>::infinity(), 2.5F}) c.put(v);
+  c.put<std::uint32_t>(3);
+  for (float v : {100.0F, 0.0F, 7.0F}) c.put(v);
+  EXPECT_EQ(take_bytes(scan_r.reader), c.bytes);
+}
+
 // -------- other topics -----------------------------------------------------------------
 
 TEST(DdsPublisher, ParticleCloudIsRateLimitedBestEffortAndBounded) {
