@@ -37,6 +37,7 @@ scenario options (each reproducible with the seed):
   --kidnap T           at T seconds the robot is carried elsewhere (odometry sees nothing)
   --slip-bursts N      N strong odometry slip bursts (default 0)
   --drop-scans F       fraction of scans dropped, in bursts (0..0.5, default 0)
+  --motion-skew        take every beam from the pose at its own time in the 25 ms sweep
 )";
 
 }  // namespace
@@ -70,6 +71,7 @@ int cmd_sim(int argc, char** argv) {
   o.scenario.kidnap_time_s = cli.real("--kidnap", o.scenario.kidnap_time_s);
   o.scenario.slip_bursts = cli.integer("--slip-bursts", o.scenario.slip_bursts);
   o.scenario.drop_scan_fraction = cli.real("--drop-scans", o.scenario.drop_scan_fraction);
+  o.laser_noise.motion_skew = cli.flag("--motion-skew");
   cli.finish();
   try {
     o.validate();

@@ -193,6 +193,32 @@ TEST(SimLaser, RangeNoiseIsCentimetreLevel) {
   EXPECT_LT(sd, 0.02);
 }
 
+TEST(SimLaser, MotionSkewCastsEachBeamFromItsOwnTime) {
+  SimOptions o;
+  const World w = build_world(o);
+  const TrunkIndex index(w.trunks, 3.0);
+  const Pose2 start{60.0, w.lane_y_m[5], 0.2};
+  SweepMotion m;
+  m.v_mps = 1.0;
+  m.w_radps = 0.5;
+  m.beam_dt_s = 1.0 / (40.0 * 1440.0);
+  std::vector<float> skewed(1081);
+  std::vector<float> still(1081);
+  std::vector<float> at_beam(1081);
+  cast_scan(w, index, o.laser, start, 0.0, skewed.data(), nullptr, &m);
+  cast_scan(w, index, o.laser, start, 0.0, still.data(), nullptr);
+  EXPECT_EQ(skewed[0], still[0]);  // the first beam is at the stamp
+  // Beam i equals a still scan from the pose reached after i * dt.
+  int differ = 0;
+  for (const int i : {300, 700, 1080}) {
+    const double dt = i * m.beam_dt_s;
+    cast_scan(w, index, o.laser, start * se2_exp(m.v_mps * dt, 0.0, m.w_radps * dt), 0.0, at_beam.data(), nullptr);
+    EXPECT_EQ(skewed[static_cast<std::size_t>(i)], at_beam[static_cast<std::size_t>(i)]) << i;
+  }
+  for (std::size_t i = 0; i < 1081; ++i) differ += skewed[i] != still[i] ? 1 : 0;
+  EXPECT_GT(differ, 200);
+}
+
 /// Fraction of beams that return clearly short of the ideal range.
 double short_fraction(const SimRun& run) {
   const TrunkIndex index(run.world.trunks, 3.0);

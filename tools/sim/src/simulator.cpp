@@ -127,16 +127,22 @@ void SimOptions::validate() const {
 }
 
 void cast_scan(const World& world, const TrunkIndex& index, const LaserParams& laser,
-               const Pose2& map_T_laser, double t_s, float* out,
-               std::uint8_t* dynamic_hit) noexcept {
+               const Pose2& map_T_laser, double t_s, float* out, std::uint8_t* dynamic_hit,
+               const SweepMotion* motion) noexcept {
   std::array<Pose2, kMaxMovers> mover_pose{};
   const std::size_t n_movers = std::min(world.movers.size(), kMaxMovers);
   for (std::size_t m = 0; m < n_movers; ++m) mover_pose[m] = world.movers[m].pose_at(t_s);
   const auto n = static_cast<int>(laser.beams);
   const double inc = (laser.angle_max_rad - laser.angle_min_rad) / static_cast<double>(n - 1);
-  const Point2 o{map_T_laser.x, map_T_laser.y};
+  const Pose2 map_T_base = motion != nullptr ? map_T_laser * motion->base_T_laser.inverse() : Pose2{};
   for (int i = 0; i < n; ++i) {
-    const double a = map_T_laser.yaw + laser.angle_min_rad + i * inc;
+    Pose2 beam_pose = map_T_laser;
+    if (motion != nullptr && i > 0) {
+      const double dt = i * motion->beam_dt_s;
+      beam_pose = map_T_base * se2_exp(motion->v_mps * dt, 0.0, motion->w_radps * dt) * motion->base_T_laser;
+    }
+    const Point2 o{beam_pose.x, beam_pose.y};
+    const double a = beam_pose.yaw + laser.angle_min_rad + i * inc;
     double r = index.cast(o, a, laser.range_max_m);
     bool dyn = false;
     if (n_movers > 0) {
@@ -318,7 +324,13 @@ SimRun simulate(const SimOptions& o) {
       rec.w_radps = a.wz_radps;
     }
     const double t_s = static_cast<double>(ti) * kStepS;
-    cast_scan(world, index, o.laser, s.map_T_base * base_T_laser, t_s, ideal.data(), dyn.data());
+    SweepMotion sweep;
+    sweep.v_mps = s.v_mps;
+    sweep.w_radps = s.w_radps;
+    sweep.beam_dt_s = 1.0 / (o.laser.scan_rate_hz * kUtmStepsPerRev);
+    sweep.base_T_laser = base_T_laser;
+    cast_scan(world, index, o.laser, s.map_T_base * base_T_laser, t_s, ideal.data(), dyn.data(),
+              ln.motion_skew ? &sweep : nullptr);
 
     Rng nr = make_rng(o.seed, Stream::kLaser, 2ULL * seq);
     Rng cr = make_rng(o.seed, Stream::kLaser, 2ULL * seq + 1ULL);

@@ -38,6 +38,7 @@ void write_params(io::CarmenWriter& w, const SimRun& run, StampNs t0) {
   param("agriloc_sim_palms_replanted", std::to_string(run.world.replanted));
   param("agriloc_sim_slip_bursts", std::to_string(s.slip_bursts));
   param("agriloc_sim_drop_scan_fraction", num(s.drop_scan_fraction));
+  param("agriloc_sim_motion_skew", o.laser_noise.motion_skew ? "on" : "off");
   param("agriloc_sim_dropped_scans", std::to_string(run.dropped_scans));
   if (run.kidnapped) {
     param("agriloc_sim_kidnap_time_s", num(run.kidnap_time_s));

@@ -65,6 +65,9 @@ struct LaserNoiseOptions {
   double range_sd_per_m{0.0003};   ///< extra noise per metre of range [m/m]
   double dropout_prob{0.003};      ///< no-return probability of any beam
   double far_dropout_prob{0.05};   ///< extra no-return probability at range_max (linear in range)
+  /// Beams measured while the robot moves (1440 steps per 25 ms mirror turn),
+  /// as a real scanner; off by default so every beam comes from the stamp pose.
+  bool motion_skew{false};
 };
 
 struct SimOptions {

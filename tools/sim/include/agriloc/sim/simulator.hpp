@@ -11,7 +11,8 @@
 // integrated at 200 Hz; wheel speeds (and odometry) are sampled at
 // can.feedback_rate_hz (50 Hz) at t0 + k*20 ms; scans at laser.scan_rate_hz
 // (40 Hz) at t0 + 5 ms + j*25 ms. Each scan is taken from the true pose at its
-// stamp (no motion skew within the 25 ms sweep).
+// stamp, or, with laser_noise.motion_skew, each beam from the pose at its own
+// time within the sweep (the stamp is the first beam's time).
 //
 // Wheel odometry: the truth moves with a perturbed geometry (wheel radius scale
 // error, left/right asymmetry, effective skid-steer track error, slip events),
@@ -106,11 +107,23 @@ struct SimRun {
 /// (creating DIR). Throws io::IoError / std::runtime_error naming the file.
 void write_run(const SimRun& run, const std::string& dir);
 
-/// Ideal ranges (no noise) of one scan from `map_T_laser` at time `t_s` since
-/// the start (for the moving obstacles), into `out` (beams entries, +inf = no
-/// return, -inf closer than range_min). `dynamic_hit` (optional, same size) is
-/// set to 1 for beams ending on a mover, 0 otherwise. No allocation.
+/// Motion of the robot during one laser sweep: beam i is measured i * beam_dt_s
+/// after the first one while the base moves with the constant twist (v, w).
+struct SweepMotion {
+  double v_mps{0.0};
+  double w_radps{0.0};
+  double beam_dt_s{0.0};  ///< UTM-30LX: 1 / (40 Hz * 1440 steps) = 17.4 us
+  Pose2 base_T_laser{};
+};
+
+/// Ideal ranges (no noise) of one scan from `map_T_laser` (the pose of the
+/// first beam) at time `t_s` since the start (for the moving obstacles), into
+/// `out` (beams entries, +inf = no return, -inf closer than range_min).
+/// `dynamic_hit` (optional, same size) is set to 1 for beams ending on a mover,
+/// 0 otherwise. With `motion`, every beam is cast from the laser pose at its
+/// own time (motion skew); without, all from `map_T_laser`. No allocation.
 void cast_scan(const World& world, const TrunkIndex& index, const LaserParams& laser,
-               const Pose2& map_T_laser, double t_s, float* out, std::uint8_t* dynamic_hit) noexcept;
+               const Pose2& map_T_laser, double t_s, float* out, std::uint8_t* dynamic_hit,
+               const SweepMotion* motion = nullptr) noexcept;
 
 }  // namespace agriloc::sim
