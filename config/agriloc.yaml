@@ -117,8 +117,8 @@ ndt:
   eigen_ratio_min: 0.01
   # covariance standard-deviation floor [m]; range [1e-04, 10]
   min_std_m: 0.02
-  # build cells from obstacle surfaces only; true or false
-  surface_only: true
+  # map points of the NDT cells: occupied/free edges, surface cells or all occupied cells; one of edges, surface, occupied
+  map_points: "edges"
   # uniform outlier fraction of the score mixture; range [0, 0.99]
   outlier_ratio: 0.55
   # maximum step per Newton iteration [m, rad]; range [1e-04, 10]
@@ -154,6 +154,8 @@ localizer:
   fusion: "observable"
   # refine every scan, not only on filter updates; true or false
   ndt_every_scan: true
+  # NDT initial guess; one of tracking, amcl
+  ndt_guess: "tracking"
   # largest accepted NDT correction [m]; range [0, 10]
   max_correction_m: 0.5
   # largest accepted NDT correction [rad]; range [0, 3.1416]

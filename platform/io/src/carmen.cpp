@@ -305,7 +305,9 @@ CarmenReader::CarmenReader(const std::string& path, const LogParams& params) : p
   file_ = std::fopen(path.c_str(), "rb");
   if (file_ == nullptr) throw IoError(source_message(path, 0, std::string("cannot open: ") + std::strerror(errno)));
   buf_.resize(kReadChunk);
+  line_.reserve(kReadChunk);  // lines spanning two reads are assembled here
   tokens_.reserve(kMaxTokens);
+  reason_.reserve(256);
 }
 
 CarmenReader::~CarmenReader() {

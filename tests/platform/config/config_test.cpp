@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <sstream>
 
 namespace agriloc::config {
 namespace {
@@ -245,8 +246,17 @@ TEST(ConfigNames, EditDistanceAndNearest) {
 TEST(ConfigFile, ShippedFileIsExactlyTheCompiledDefaults) {
   const std::string path = AGRILOC_SOURCE_DIR "/config/agriloc.yaml";
   const Config loaded = load_config(path);
-  EXPECT_EQ(dump_config(loaded), dump_config(Config{}))
-      << "a default differs from config/agriloc.yaml: run 'agriloc config --print-defaults > config/agriloc.yaml'";
+  // Both dumps have the same lines (same structs); list only the values that differ.
+  std::istringstream got(dump_config(loaded));
+  std::istringstream want(dump_config(Config{}));
+  std::string g;
+  std::string w;
+  std::string differing;
+  while (std::getline(want, w) && std::getline(got, g)) {
+    if (g != w) differing += "\n  file: " + g + "\n  code: " + w;
+  }
+  EXPECT_EQ(differing, "") << "config/agriloc.yaml differs from the compiled defaults; run "
+                              "'agriloc config --print-defaults > config/agriloc.yaml'";
   const std::string text = read_text(path);
   std::string section;
   for (const auto& key : config_keys()) {

@@ -17,3 +17,6 @@ if(AGRILOC_BUILD_BENCHMARKS)
   target_link_libraries(bench_io PRIVATE agriloc_io benchmark::benchmark agriloc_warnings)
   target_compile_definitions(bench_io PRIVATE AGRILOC_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
 endif()
+
+# Separate binary: agriloc_test_alloc replaces the global operator new.
+agriloc_add_test(NAME io_carmen_alloc_test SOURCES carmen_alloc_test.cpp LIBS agriloc_io agriloc_test_alloc TIMEOUT 60)

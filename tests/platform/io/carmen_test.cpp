@@ -239,7 +239,7 @@ TEST(CarmenWriter, RoundTripThroughTheReader) {
     w.write_comment("agriloc simulator\nseed 1");
     w.write_param("robot_laser_max", "30.0", 1'000'000'000);
     for (int k = 0; k < kScans; ++k) {
-      const StampNs t = 1'000'000'000 + k * 25'000'000;
+      const StampNs t = 1'000'000'000 + StampNs{k} * 25'000'000;
       w.write_odom(t, Pose2{0.01 * k, -0.02 * k, 0.001 * k}, 0.5, -0.05);
       LaserScan s = utm_scan(t, k);
       s.has_intensities = k % 2 == 0;
@@ -256,7 +256,7 @@ TEST(CarmenWriter, RoundTripThroughTheReader) {
   EXPECT_EQ(rec.kind, CarmenKind::kParam);
   EXPECT_EQ(rec.param_value, "30.0");
   for (int k = 0; k < kScans; ++k) {
-    const StampNs t = 1'000'000'000 + k * 25'000'000;
+    const StampNs t = 1'000'000'000 + StampNs{k} * 25'000'000;
     ASSERT_TRUE(r.next(rec));
     ASSERT_EQ(rec.kind, CarmenKind::kOdom);
     EXPECT_EQ(rec.stamp_ns, t);

@@ -34,8 +34,10 @@
 // (SYNC, ROBOTLASER0, RLASER, ...) are skipped and counted.
 //
 // Thread rules: a reader or writer belongs to one thread. next() reuses the
-// caller's record and the reader's line buffers: after the first long line it
-// does not allocate (except to store a diagnostic).
+// caller's record and the reader's buffers (sized at construction for lines up
+// to 64 KiB): once the record's strings have their size (first records), it
+// does not allocate, except to store a diagnostic or a new unknown type name
+// (tests/platform/io/carmen_alloc_test.cpp checks this).
 
 #include <array>
 #include <cstdint>
