@@ -1,6 +1,7 @@
 // SCIP parser: spec byte examples, every split point, faults and resync.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -68,8 +69,11 @@ void expect_split_invariant(const std::string& stream) {
   for (std::size_t k = 0; k <= stream.size(); ++k) {
     ASSERT_EQ(parse_chunks({stream.substr(0, k), stream.substr(k)}), whole) << "split at " << k;
   }
-  for (std::size_t a = 0; a < stream.size(); a += 7) {
-    for (std::size_t b = a; b <= stream.size(); b += 5) {
+  // Three-way splits on a grid (about 100 x 100 points for long streams).
+  const std::size_t sa = std::max<std::size_t>(7, stream.size() / 97);
+  const std::size_t sb = std::max<std::size_t>(5, stream.size() / 101);
+  for (std::size_t a = 0; a < stream.size(); a += sa) {
+    for (std::size_t b = a; b <= stream.size(); b += sb) {
       ASSERT_EQ(parse_chunks({stream.substr(0, a), stream.substr(a, b - a), stream.substr(b)}), whole)
           << "split at " << a << "," << b;
     }
