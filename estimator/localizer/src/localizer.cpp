@@ -47,11 +47,13 @@ Localizer::~Localizer() = default;
 void Localizer::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
   amcl_.init_gaussian(mean, cov);
   tracking_ = false;
+  rejections_in_row_ = 0;
 }
 
 void Localizer::init_global() noexcept {
   amcl_.init_global();
   tracking_ = false;
+  rejections_in_row_ = 0;
 }
 
 const LocalizerOutput& Localizer::process(const OdometrySample& odom, const LaserScan& scan) noexcept {
@@ -96,8 +98,9 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
       matcher_->set_scan(scan, laser_.base_T_laser_pose());
       const ndt::NdtResult r = matcher_->align(guess);
       const Pose2 corr = guess.between(r.map_T_base);
-      const bool accepted = r.accepted && std::hypot(corr.x, corr.y) <= params_.max_correction_m &&
-                            std::abs(corr.yaw) <= params_.max_correction_rad;
+      const double gate_m = reseed ? params_.max_correction_m : params_.max_tracking_correction_m;
+      const double gate_rad = reseed ? params_.max_correction_rad : params_.max_tracking_correction_rad;
+      const bool accepted = r.accepted && std::hypot(corr.x, corr.y) <= gate_m && std::abs(corr.yaw) <= gate_rad;
       o.ndt_ran = r.ran;
       o.ndt_accepted = accepted;
       o.ndt_converged = r.converged;
@@ -113,6 +116,7 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
       o.ndt_correction = corr;
       if (accepted) {
         ++o.ndt_accepted_total;
+        rejections_in_row_ = 0;
         pub.map_T_base = r.map_T_base;
         pub.cov = r.cov;
         tracking_ = true;
@@ -121,8 +125,15 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
         if (updated && fusion_ != Fusion::kNone) feed_back(r.map_T_base, r);
       } else {
         ++o.ndt_rejected_total;
-        pub.map_T_base = e.map_T_base;  // AMCL untouched; tracking restarts from it
-        tracking_ = false;
+        if (tracking_ && !reseed && rejections_in_row_ < params_.max_tracking_rejections) {
+          ++rejections_in_row_;
+          ++o.bridged_total;
+          tracked_map_T_base_ = guess;  // bridge with odometry; AMCL untouched
+          tracked_odom_T_base_ = odom.odom_T_base;
+        } else {
+          pub.map_T_base = e.map_T_base;  // AMCL untouched; tracking restarts from it
+          tracking_ = false;
+        }
       }
     } else if (tracking_ && !reseed) {
       tracked_map_T_base_ = guess;

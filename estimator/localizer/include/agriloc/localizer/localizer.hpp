@@ -17,8 +17,10 @@
 //      update it is fed back into the particles by the `fusion` strategy
 //      (LocalizerParams). Particles outside the estimate's cluster are never
 //      moved, so other hypotheses and AMCL's recovery survive.
-//      Rejected: AMCL's estimate is published, the filter is untouched and
-//      tracking restarts from AMCL on the next scan.
+//      Rejected: the filter is untouched. While tracking, the odometry-
+//      propagated tracked pose is published for up to max_tracking_rejections
+//      consecutive rejected scans; after that (or when not tracking) AMCL's
+//      estimate is published and tracking restarts from AMCL.
 //
 // Contract: the constructor allocates everything (AMCL, NDT map, matcher) and
 // throws std::invalid_argument on a bad configuration. process() and the init
@@ -73,6 +75,7 @@ struct LocalizerOutput {
   std::uint64_t filter_updates{0};
   std::uint64_t ndt_accepted_total{0};
   std::uint64_t ndt_rejected_total{0};
+  std::uint64_t bridged_total{0};  ///< rejected scans published from odometry tracking
   std::uint64_t reseeds_total{0};  ///< tracking abandoned because it left AMCL's belief
 };
 static_assert(std::is_trivially_copyable_v<LocalizerOutput>);
@@ -115,6 +118,7 @@ class Localizer {
   std::unique_ptr<ndt::NdtMatcher> matcher_;
   LocalizerOutput out_{};
   bool tracking_{false};
+  std::int64_t rejections_in_row_{0};
   Pose2 tracked_map_T_base_{};
   Pose2 tracked_odom_T_base_{};
 };

@@ -2,6 +2,7 @@
 // The AMCL+NDT loop. Owner: estimator/localizer (issue 4). Keep visit() in sync.
 // Defaults were chosen by measurement (README, section "ndt").
 
+#include <cstdint>
 #include <string>
 
 #include "agriloc/core/params.hpp"
@@ -27,15 +28,25 @@ struct LocalizerParams {
   /// odometry, re-seeded from AMCL when they disagree) or "amcl" (AMCL's
   /// estimate every time, the paper's Algorithm 2 input x0).
   std::string ndt_guess{"tracking"};
-  /// An NDT result is rejected if it moved the guess by more than this.
+  /// An NDT result is rejected if it moved the guess by more than this: when
+  /// the guess came from AMCL (max_correction_*) or from tracking
+  /// (max_tracking_correction_*: the odometry error between two scans is
+  /// millimetres, so a larger jump is a bad registration, not a correction).
   double max_correction_m{0.5};
   double max_correction_rad{0.2};
+  double max_tracking_correction_m{0.1};
+  double max_tracking_correction_rad{0.05};
   /// The tracked pose is abandoned (the guess comes from AMCL) when it is
   /// farther than max(reseed_min_m, reseed_sigmas * AMCL std) from AMCL's
   /// estimate; same test on yaw with reseed_min_rad.
   double reseed_min_m{0.5};
   double reseed_min_rad{0.15};
   double reseed_sigmas{4.0};
+  /// After a rejected registration while tracking, keep publishing the
+  /// odometry-propagated tracked pose for up to this many consecutive rejected
+  /// scans before falling back to AMCL's estimate (a single bad scan then does
+  /// not make the output jump to AMCL's coarser pose).
+  std::int64_t max_tracking_rejections{20};
   /// Particles within this many cluster standard deviations (and at least
   /// cluster_min_radius_m) of the estimate count as its cluster for the shift.
   double cluster_sigmas{3.0};
@@ -55,9 +66,15 @@ struct LocalizerParams {
     v.choice("ndt_guess", ndt_guess, {"tracking", "amcl"}, "NDT initial guess");
     v.real("max_correction_m", max_correction_m, 0.0, 10.0, "largest accepted NDT correction [m]");
     v.real("max_correction_rad", max_correction_rad, 0.0, 3.1416, "largest accepted NDT correction [rad]");
+    v.real("max_tracking_correction_m", max_tracking_correction_m, 0.0, 10.0,
+           "largest accepted NDT correction of a tracked guess [m]");
+    v.real("max_tracking_correction_rad", max_tracking_correction_rad, 0.0, 3.1416,
+           "largest accepted NDT correction of a tracked guess [rad]");
     v.real("reseed_min_m", reseed_min_m, 0.0, 100.0, "tracking vs AMCL distance that re-seeds NDT [m]");
     v.real("reseed_min_rad", reseed_min_rad, 0.0, 3.1416, "tracking vs AMCL yaw that re-seeds NDT [rad]");
     v.real("reseed_sigmas", reseed_sigmas, 0.0, 100.0, "tracking vs AMCL gate in AMCL standard deviations");
+    v.integer("max_tracking_rejections", max_tracking_rejections, 0, 100000,
+              "consecutive rejected scans bridged by odometry before falling back to AMCL");
     v.real("cluster_sigmas", cluster_sigmas, 0.1, 100.0, "cluster radius for the feedback shift [std]");
     v.real("cluster_min_radius_m", cluster_min_radius_m, 0.0, 100.0, "minimum cluster radius [m]");
     v.real("inject_fraction", inject_fraction, 0.0, 1.0, "fusion inject: fraction of particles replaced");
