@@ -13,6 +13,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <numbers>
 #include <thread>
 #include <vector>
@@ -132,6 +133,11 @@ int cmd_echo(int argc, char** argv) {
   if (o.count < 0) throw cli::CliError("agriloc echo: --count must be >= 0");
   if (o.timeout_s < 0.0) throw cli::CliError("agriloc echo: --timeout must be >= 0");
 
+  if (std::getenv("CYCLONEDDS_URI") == nullptr) {
+    std::fprintf(stderr,
+                 "note: CYCLONEDDS_URI is not set; Cyclone uses its default network interface and multicast "
+                 "(set it to config/cyclonedds-lo.xml or the robot's file)\n");
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::thread demo_thread;
