@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <pthread.h>
 #include <thread>
 
 #include "agriloc/can/can_odometry.hpp"
@@ -45,6 +46,7 @@ constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate 
 constexpr std::size_t kReinitQueueCapacity = 4;
 constexpr std::size_t kRecordQueueCapacity = 4096;      ///< estimator -> supervisor (TUM, state)
 constexpr std::size_t kArrivalRing = 64;                ///< scan arrival times by sequence
+constexpr std::size_t kThreadStackBytes = 1u << 20;    ///< 1 MiB per worker thread
 constexpr std::size_t kServedRing = 256;                ///< recent served scans (in-process replay)
 constexpr StampNs kServedMatchSlackNs = 2'000'000;      ///< fetch-to-first-byte slack of the in-process fake
 // Degradation: level L feeds every (1 << L)-th beam.
@@ -135,13 +137,15 @@ class DdsLog final : public dds::LogSink {
   }
 };
 
-std::int64_t read_vm_hwm_kib() {
+std::int64_t read_status_kib(const char* key) {
   std::ifstream in("/proc/self/status");
   std::string line;
+  const std::size_t n = std::strlen(key);
   while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::strtoll(line.c_str() + 6, nullptr, 10);
+    if (line.compare(0, n, key) == 0) return std::strtoll(line.c_str() + n, nullptr, 10);
   return 0;
 }
+std::int64_t read_vm_hwm_kib() { return read_status_kib("VmHWM:"); }
 
 runtime::MergerConfig merger_config(const runtime::RuntimeParams& p) {
   runtime::MergerConfig m;
@@ -164,6 +168,7 @@ struct Daemon::Impl {
 
   // Estimator.
   OccupancyGrid map;
+  dds::MapBounds map_bounds{};
   std::unique_ptr<localizer::Localizer> loc;
   runtime::StartPose start;
   std::unique_ptr<runtime::Merger> merger;
@@ -206,7 +211,30 @@ struct Daemon::Impl {
 
   // Threads and health.
   std::array<runtime::Heartbeat, runtime::kWorkerThreadCount> hb{};
-  std::array<std::thread, runtime::kWorkerThreadCount> threads{};
+  struct WorkerStart {
+    Impl* self{nullptr};
+    ThreadId id{ThreadId::kScip};
+    void (Impl::*fn)() noexcept {nullptr};
+  };
+  std::array<WorkerStart, runtime::kWorkerThreadCount> worker_start{};
+  std::array<pthread_t, runtime::kWorkerThreadCount> threads{};
+  std::array<bool, runtime::kWorkerThreadCount> thread_running{};
+  static void* worker_main(void* arg) noexcept {
+    auto* w = static_cast<WorkerStart*>(arg);
+    const runtime::ApplyResult r = runtime::apply_thread_settings(runtime::thread_spec(w->id), w->self->cfg.daemon);
+    runtime::log_attach(w->id);
+    if (!r.ok) runtime::log(LogLevel::kWarning, "%s", r.message);
+    (w->self->*(w->fn))();
+    runtime::log_detach();
+    return nullptr;
+  }
+  void join_threads() noexcept {
+    for (std::size_t i = 0; i < threads.size(); ++i)
+      if (thread_running[i]) {
+        pthread_join(threads[i], nullptr);
+        thread_running[i] = false;
+      }
+  }
   std::atomic<bool> stop{false};
   std::atomic<bool> input_ended{false};
   std::atomic<bool> estimator_drained{false};
@@ -256,8 +284,16 @@ void Daemon::Impl::build() {
                              "' is not supported by agrilocd (use 'scip'; replay goes through the SCIP fake)");
 
   // Map and estimator (every particle buffer is allocated here).
+  const std::int64_t rss0 = read_status_kib("VmRSS:");
   map = io::load_map(cfg.map);
+  const std::int64_t rss_map = read_status_kib("VmRSS:");
   loc = std::make_unique<localizer::Localizer>(map, cfg.amcl, cfg.ndt, cfg.localizer, cfg.laser);
+  const std::int64_t rss_loc = read_status_kib("VmRSS:");
+  map_bounds = dds::MapBounds::from_grid(map);
+  runtime::log(LogLevel::kInfo, "map %s: %d x %d cells (%.1f MiB); estimator %.1f MiB; RSS %.1f MiB",
+               cfg.map.yaml.c_str(), map.width(), map.height(), static_cast<double>(rss_map - rss0) / 1024.0,
+               static_cast<double>(rss_loc - rss_map) / 1024.0, static_cast<double>(rss_loc) / 1024.0);
+  map = OccupancyGrid{};  // the estimator keeps its own copy
   start = runtime::resolve_start_pose(d, runtime::wall_ns());
   if (start.source == runtime::StartPoseSource::kGlobal) loc->init_global();
   else loc->init_gaussian(start.map_T_base, start.cov);
@@ -298,7 +334,7 @@ void Daemon::Impl::build() {
 
   // Publisher.
   if (cfg.dds.enabled) {
-    auto p = dds::Publisher::create(cfg.dds, dds::MapBounds::from_grid(map),
+    auto p = dds::Publisher::create(cfg.dds, map_bounds,
                                     static_cast<std::size_t>(cfg.amcl.max_particles), &dds_log);
     if (!p) throw std::runtime_error("dds: " + p.error());
     pub = std::move(*p);
@@ -553,14 +589,16 @@ DaemonReport Daemon::Impl::supervise() {
   if (!lm.ok) runtime::log(LogLevel::kWarning, "%s", lm.message);
 
   auto start_thread = [&](ThreadId id, void (Impl::*fn)() noexcept) {
-    const runtime::ThreadSpec& spec = runtime::thread_spec(id);
-    threads[static_cast<std::size_t>(id)] = std::thread([this, &spec, id, fn, &d] {
-      const runtime::ApplyResult r = runtime::apply_thread_settings(spec, d);
-      runtime::log_attach(id);
-      if (!r.ok) runtime::log(LogLevel::kWarning, "%s", r.message);
-      (this->*fn)();
-      runtime::log_detach();
-    });
+    WorkerStart& w = worker_start[static_cast<std::size_t>(id)];
+    w = WorkerStart{this, id, fn};
+    pthread_attr_t attr;
+    pthread_attr_init(&attr);
+    // A small fixed stack: with mlockall(MCL_FUTURE) every stack page is resident.
+    pthread_attr_setstacksize(&attr, kThreadStackBytes);
+    const int e = pthread_create(&threads[static_cast<std::size_t>(id)], &attr, &worker_main, &w);
+    pthread_attr_destroy(&attr);
+    if (e != 0) throw std::runtime_error(std::string("cannot start thread ") + runtime::thread_spec(id).name + ": " + std::strerror(e));
+    thread_running[static_cast<std::size_t>(id)] = true;
   };
   std::int64_t now = runtime::monotonic_ns();
   last_scan_ns.store(now);
@@ -699,8 +737,7 @@ DaemonReport Daemon::Impl::supervise() {
   sup.stopping();
   stop.store(true);
   bell.ring();
-  for (auto& t : threads)
-    if (t.joinable()) t.join();
+  join_threads();
   while (record_q->try_pop(pm)) {
     if (tum) {
       tum->write(pm.estimate.stamp_ns, pm.estimate.map_T_base);
@@ -744,8 +781,7 @@ Daemon::~Daemon() {
   if (impl_) {
     impl_->stop.store(true);
     impl_->bell.ring();
-    for (auto& t : impl_->threads)
-      if (t.joinable()) t.join();
+    impl_->join_threads();
   }
 }
 

@@ -16,3 +16,9 @@ if(TARGET agrilocd)
             ${PROJECT_SOURCE_DIR}/systemd)
   set_tests_properties(daemon_systemd_verify PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
 endif()
+
+# Benchmark (not a ctest test): latency and memory through the daemon.
+if(AGRILOC_BUILD_BENCHMARKS AND TARGET agriloc_daemon AND TARGET agriloc_sim)
+  add_executable(bench_daemon bench_daemon.cpp)
+  target_link_libraries(bench_daemon PRIVATE agriloc_daemon agriloc_sim benchmark::benchmark agriloc_warnings)
+endif()
