@@ -193,6 +193,22 @@ TEST(WheelOdometry, UpdateTimeDetectsSilenceWithoutFrames) {
   EXPECT_NEAR(run.samples.back().odom_T_base.x - x_before, 0.5 * ns_to_seconds(3 * kPeriod), 1e-6);
 }
 
+TEST(WheelOdometry, WheelNeverHeardFromIsDroppedAfterTheGracePeriod) {
+  const CanParams p;
+  WheelOdometry odo(p);
+  Trace run;
+  // Front-left (bit 1) never reports: no samples until its grace period ends,
+  // then degraded samples from the other three, with the correct motion.
+  drive(odo, p, 0, 3, Constant{1.0, 0.0}, run, 0b0010);
+  EXPECT_TRUE(run.samples.empty());
+  drive(odo, p, 3, 50, Constant{1.0, 0.0}, run, 0b0010);
+  ASSERT_FALSE(run.samples.empty());
+  EXPECT_EQ(odo.stale_mask(), 0b0010);
+  EXPECT_TRUE(run.samples.back().degraded);
+  EXPECT_NEAR(run.samples.back().odom_T_base.yaw, 0.0, 1e-9);
+  EXPECT_NEAR(run.samples.back().vx_mps, 1.0, 1e-9);
+}
+
 TEST(WheelOdometry, ClampsLongIntervalsAndCountsOddStamps) {
   CanParams p;
   p.feedback_rate_hz = 2.0;  // stale timeout 1.75 s
