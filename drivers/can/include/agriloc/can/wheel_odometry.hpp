@@ -13,7 +13,11 @@
 //
 // Cycles: one OdometrySample is produced per feedback cycle, i.e. when every
 // non-stale wheel has delivered a velocity since the previous sample. Its
-// stamp is the stamp of the frame that completed the cycle.
+// stamp is the stamp of the frame that completed the cycle. The other wheels'
+// integrals (which end at their own, slightly earlier, last frames) are
+// extrapolated to that stamp with their last velocity, and the same amount is
+// taken off the next cycle, so every wheel covers exactly the same interval
+// and nothing is counted twice (errors O(accel * offset^2), sub-micrometre).
 //
 // Staleness: a wheel with no velocity for CanParams::stale_timeout_ns() (about
 // 3 missed periods) is stale. Its gap is never integrated; it stops
