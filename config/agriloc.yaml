@@ -95,6 +95,8 @@ amcl:
   resample_ess_fraction: 0.5
   # temper the scan log-likelihood to this many independent beams, 0 = off; range [0, 1081]
   likelihood_effective_beams: 0.0
+  # tempering while not converged (cluster std > tracking_max_std_m), 0 = off; range [0, 1081]
+  unconverged_effective_beams: 10.0
   # heaviest-cluster weight that counts as tracking; range [0, 1]
   tracking_cluster_weight: 0.8
   # heaviest-cluster position std below which the filter counts as converged [m]; range [0, 100]

@@ -638,9 +638,14 @@ void AmclImpl::reweight_beam_model(int m) noexcept {
 
 void AmclImpl::normalize(int beams) noexcept {
   auto& set = buf_[cur_];
-  const double scale = p_.likelihood_effective_beams > 0.0 && beams > 0
-                           ? std::min(1.0, p_.likelihood_effective_beams / static_cast<double>(beams))
-                           : 1.0;
+  // Tempering policy: the configured effective beam count, or the broader
+  // one while the set has not converged yet.
+  const bool converged = std::max(est_.std_dev[0], est_.std_dev[1]) <= p_.tracking_max_std_m &&
+                         est_.state != LocalizationState::kGlobal;
+  const double eff = !converged && p_.unconverged_effective_beams > 0.0 ? p_.unconverged_effective_beams
+                                                                        : p_.likelihood_effective_beams;
+  const double scale =
+      eff > 0.0 && beams > 0 ? std::min(1.0, eff / static_cast<double>(beams)) : 1.0;
   // log w_i = log w_prev_i + scale * L_i, shifted by the maximum before exp.
   double lmax = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < n_; ++i) {

@@ -126,6 +126,7 @@ TEST_F(PillarRoom, GlobalLocalisationOnAsymmetricMap) {
   // A broader model than the tracking defaults keeps several hypotheses alive
   // while the robot moves (the room has a 3 m-off mode that fits most beams).
   p.likelihood_effective_beams = 5.0;
+  p.unconverged_effective_beams = 5.0;
   p.sigma_hit = 0.2;
   p.z_hit = 0.5;
   p.z_rand = 0.5;

@@ -55,6 +55,11 @@ struct AmclParams {
   /// that many independent measurements (neighbouring beams are strongly
   /// correlated). 0 disables tempering (plain product over beams).
   double likelihood_effective_beams{0.0};
+  /// The same tempering, used instead while the filter has not converged (the
+  /// heaviest cluster's position std is above tracking_max_std_m, e.g. after a
+  /// wide initial pose or global localisation): keeps several hypotheses alive
+  /// until the robot has moved enough to tell them apart. 0 = off.
+  double unconverged_effective_beams{10.0};
   /// A cluster holding at least this weight (and the set converged) means kTracking.
   double tracking_cluster_weight{0.8};
   /// ... and its position std below this [m] (a uniform set is one big cluster).
@@ -104,6 +109,8 @@ struct AmclParams {
            "selective resampling: resample below this fraction of N");
     v.real("likelihood_effective_beams", likelihood_effective_beams, 0.0, 1081.0,
            "temper the scan log-likelihood to this many independent beams, 0 = off");
+    v.real("unconverged_effective_beams", unconverged_effective_beams, 0.0, 1081.0,
+           "tempering while not converged (cluster std > tracking_max_std_m), 0 = off");
     v.real("tracking_cluster_weight", tracking_cluster_weight, 0.0, 1.0,
            "heaviest-cluster weight that counts as tracking");
     v.real("tracking_max_std_m", tracking_max_std_m, 0.0, 100.0,
