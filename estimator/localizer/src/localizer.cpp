@@ -7,6 +7,8 @@
 namespace agriloc::localizer {
 namespace {
 
+constexpr double kGateRadPerM = 0.1;  // tracked-guess yaw gate growth per metre driven [rad/m]
+
 Fusion parse_fusion(const std::string& s) {
   if (s == "paper") return Fusion::kPaper;
   if (s == "observable") return Fusion::kObservable;
@@ -98,8 +100,15 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
       matcher_->set_scan(scan, laser_.base_T_laser_pose());
       const ndt::NdtResult r = matcher_->align(guess);
       const Pose2 corr = guess.between(r.map_T_base);
-      const double gate_m = reseed ? params_.max_correction_m : params_.max_tracking_correction_m;
-      const double gate_rad = reseed ? params_.max_correction_rad : params_.max_tracking_correction_rad;
+      double gate_m = params_.max_correction_m;
+      double gate_rad = params_.max_correction_rad;
+      if (!reseed) {
+        const Pose2 motion = tracked_odom_T_base_.between(odom.odom_T_base);
+        const double d = std::hypot(motion.x, motion.y);
+        const double k = params_.tracking_gate_motion_fraction;
+        gate_m = params_.max_tracking_correction_m + k * d;
+        gate_rad = params_.max_tracking_correction_rad + k * std::abs(motion.yaw) + kGateRadPerM * d;
+      }
       const bool accepted = r.accepted && std::hypot(corr.x, corr.y) <= gate_m && std::abs(corr.yaw) <= gate_rad;
       o.ndt_ran = r.ran;
       o.ndt_accepted = accepted;

@@ -30,12 +30,15 @@ struct LocalizerParams {
   std::string ndt_guess{"tracking"};
   /// An NDT result is rejected if it moved the guess by more than this: when
   /// the guess came from AMCL (max_correction_*) or from tracking
-  /// (max_tracking_correction_*: the odometry error between two scans is
-  /// millimetres, so a larger jump is a bad registration, not a correction).
+  /// (max_tracking_correction_* + tracking_gate_motion_fraction * the odometry
+  /// motion since the previous scan, in m and rad, plus 0.1 rad per metre: the
+  /// odometry error between two scans is a fraction of the motion, so a larger
+  /// jump is a bad registration, not a correction).
   double max_correction_m{0.5};
   double max_correction_rad{0.2};
   double max_tracking_correction_m{0.1};
   double max_tracking_correction_rad{0.05};
+  double tracking_gate_motion_fraction{0.5};
   /// The tracked pose is abandoned (the guess comes from AMCL) when it is
   /// farther than max(reseed_min_m, reseed_sigmas * AMCL std) from AMCL's
   /// estimate; same test on yaw with reseed_min_rad.
@@ -70,6 +73,8 @@ struct LocalizerParams {
            "largest accepted NDT correction of a tracked guess [m]");
     v.real("max_tracking_correction_rad", max_tracking_correction_rad, 0.0, 3.1416,
            "largest accepted NDT correction of a tracked guess [rad]");
+    v.real("tracking_gate_motion_fraction", tracking_gate_motion_fraction, 0.0, 10.0,
+           "tracked-guess correction gate growth per unit of odometry motion");
     v.real("reseed_min_m", reseed_min_m, 0.0, 100.0, "tracking vs AMCL distance that re-seeds NDT [m]");
     v.real("reseed_min_rad", reseed_min_rad, 0.0, 3.1416, "tracking vs AMCL yaw that re-seeds NDT [rad]");
     v.real("reseed_sigmas", reseed_sigmas, 0.0, 100.0, "tracking vs AMCL gate in AMCL standard deviations");
