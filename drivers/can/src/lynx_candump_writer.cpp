@@ -1,6 +1,7 @@
 #include "agriloc/can/lynx_candump_writer.hpp"
 
 #include <array>
+#include <bit>
 #include <cmath>
 
 #include "agriloc/can/candump_log.hpp"
@@ -18,6 +19,18 @@ CanFrame feedback_frame(StampNs stamp_ns, std::int64_t device, std::uint8_t inde
   lynx::store_le_f32(value, &f.data[1]);
   return f;
 }
+
+CanFrame status_frame(StampNs stamp_ns, std::int64_t device, std::uint8_t index, std::uint32_t bits) noexcept {
+  CanFrame f;
+  f.stamp_ns = stamp_ns;
+  f.can_id = lynx::make_id(lynx::kApiStatus, static_cast<std::uint32_t>(device)) | kCanEffFlag;
+  f.len = lynx::kIndexedDlc;
+  f.data[0] = index;
+  lynx::store_le_u32(bits, &f.data[1]);
+  return f;
+}
+
+std::uint32_t f32_bits(double v) noexcept { return std::bit_cast<std::uint32_t>(static_cast<float>(v)); }
 
 /// Wheels in the order of their slots, so the log stays in time order.
 constexpr int kVelocityOrder[4] = {0, 2, 3, 1};
@@ -49,6 +62,8 @@ void write_lynx_candump(std::ostream& out, std::span<const WheelSpeedSample> sam
     out.write(line.data(), static_cast<std::streamsize>(n));
     out.put('\n');
   };
+  const std::int64_t rate = std::llround(params.feedback_rate_hz * kLynxStatusPeriodS);
+  const auto status_every = static_cast<std::uint64_t>(rate < 1 ? 1 : rate);
   std::uint64_t cycle = 0;
   for (const WheelSpeedSample& s : samples) {
     if (s.stamp_ns < 0) continue;
@@ -69,6 +84,24 @@ void write_lynx_candump(std::ostream& out, std::span<const WheelSpeedSample> sam
         emit(feedback_frame(t, params.device_ids[wi], lynx::kFeedbackCurrent, static_cast<float>(current_a)));
         emit(feedback_frame(t + aux_step_ns, params.device_ids[wi], lynx::kFeedbackVoltage,
                             static_cast<float>(voltage_v)));
+      }
+    }
+    if (cycle % status_every == 0) {
+      const StampNs base = s.stamp_ns + aux_base_ns + 8 * aux_step_ns;
+      for (int w = 0; w < 4; ++w) {
+        const auto wi = static_cast<std::size_t>(w);
+        const double speed = std::isfinite(s.wheel_radps[wi]) ? std::abs(s.wheel_radps[wi]) : 0.0;
+        const double current_a = kLynxIdleCurrentA + kLynxCurrentPerRadps * speed;
+        const std::uint32_t fields[7] = {kLynxFirmwareVersion,
+                                         f32_bits(kLynxMotorTempC + kLynxMotorTempPerAmp * current_a),
+                                         f32_bits(kLynxMcuTempC),
+                                         f32_bits(kLynxPcbTempC),
+                                         kLynxStatusFlags,
+                                         0U,
+                                         0U};
+        for (std::uint8_t i = 0; i < 7; ++i) {
+          emit(status_frame(base + (7 * w + i) * aux_step_ns, params.device_ids[wi], i, fields[i]));
+        }
       }
     }
     ++cycle;

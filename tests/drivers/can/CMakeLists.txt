@@ -17,7 +17,7 @@ endif()
 if(TARGET agriloc)
   add_test(NAME can_cli_log COMMAND agriloc can --log ${CMAKE_CURRENT_SOURCE_DIR}/data/a300_sample.log --quiet)
   set_tests_properties(can_cli_log PROPERTIES
-    PASS_REGULAR_EXPRESSION "summary: 849 frames, 149 odometry samples \\(0 degraded\\), 2.480 m travelled")
+    PASS_REGULAR_EXPRESSION "summary: 1921 frames, 149 odometry samples \\(0 degraded\\), 2.480 m travelled")
   add_test(NAME can_cli_malformed COMMAND agriloc can --log ${CMAKE_CURRENT_SOURCE_DIR}/corpus/candump/line_forms.log)
   set_tests_properties(can_cli_malformed PROPERTIES
     PASS_REGULAR_EXPRESSION "line_forms.log:12: malformed timestamp")

@@ -92,7 +92,9 @@ TEST(CanOdometry, ReplayOfWriterLogMatchesArcAndSkipsRobotNoise) {
   EXPECT_EQ(h.decoder.count(FrameClass::kErrorFrame), 1U);
   EXPECT_EQ(h.decoder.last_error_class, 0x4U);
   EXPECT_EQ(h.transport.malformed_lines, 1U);
-  EXPECT_EQ(h.decoder.count(FrameClass::kFeedback), 251U * 4U + 51U * 8U);
+  EXPECT_EQ(h.decoder.count(FrameClass::kFeedback), 251U * 12U);
+  EXPECT_EQ(h.decoder.count(FrameClass::kStatus), 6U * 28U);  // once per second, 5.02 s
+  EXPECT_EQ(odo->decoder().wheel(2).version, 0x01020300U);
   EXPECT_EQ(h.odometry.samples, 250U);
   EXPECT_EQ(h.stale_mask, 0);
   EXPECT_TRUE(h.finished);
@@ -146,8 +148,15 @@ TEST(CanOdometry, EstopAndFaultFlagsAreReported) {
   write_lynx_candump(log, constant_twist(p, 0.2, 0.0, 5), p);
   log << "(1700000000.100000) vcan0 003800E6#0410000000\n";  // dev 102 FlagsStatus ESTOPPED
   log << "(1700000000.100100) vcan0 003800E7#0602000000\n";  // dev 103 FlagsError MOTOR_FAULT
+  // More cycles, without the writer's own (healthy) STATUS frames, which would
+  // otherwise report the flags cleared again.
   const auto later = constant_twist(p, 0.2, 0.0, 10);
-  write_lynx_candump(log, std::span(later).subspan(6), p);
+  std::ostringstream more;
+  write_lynx_candump(more, std::span(later).subspan(6), p);
+  std::istringstream lines(more.str());
+  for (std::string l; std::getline(lines, l);) {
+    if (l.find(" 003800E") == std::string::npos) log << l << '\n';
+  }
   const TempLog file(log.str());
   auto odo = replay(file.path(), p);
   OdometrySample s;

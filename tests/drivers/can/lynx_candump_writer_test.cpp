@@ -18,6 +18,8 @@ struct Decoded {
   std::uint32_t device;
   std::uint8_t index;
   float value;
+  std::uint32_t api;
+  std::uint32_t bits;
 };
 
 std::vector<Decoded> read_back(const std::string& text) {
@@ -30,9 +32,10 @@ std::vector<Decoded> read_back(const std::string& text) {
     EXPECT_EQ(l.iface, "vcan0");
     EXPECT_TRUE(l.frame.extended());
     EXPECT_EQ(l.frame.len, 5);
-    EXPECT_EQ(lynx::api_of(l.frame.id()), lynx::kApiFeedback);
+    const std::uint32_t api = lynx::api_of(l.frame.id());
+    EXPECT_TRUE(api == lynx::kApiFeedback || api == lynx::kApiStatus) << line;
     out.push_back({l.frame.stamp_ns, lynx::device_of(l.frame.id()), l.frame.data[0],
-                   lynx::load_le_f32(&l.frame.data[1])});
+                   lynx::load_le_f32(&l.frame.data[1]), api, lynx::load_le_u32(&l.frame.data[1])});
   }
   return out;
 }
@@ -49,15 +52,16 @@ TEST(LynxCandumpWriter, VelocityFramesCarryJointDirectionsAndOffsets) {
   std::ostringstream out;
   write_lynx_candump(out, samples, params);
   const auto frames = read_back(out.str());
-  // 4 velocity frames per cycle, current+voltage for 4 wheels on cycles 0 and 5.
-  ASSERT_EQ(frames.size(), 10U * 4U + 2U * 8U);
+  // Velocity, current and voltage for 4 wheels every cycle; 7 STATUS fields
+  // for 4 wheels on cycle 0 (once per second).
+  ASSERT_EQ(frames.size(), 10U * 12U + 28U);
 
   int velocity = 0;
   StampNs last = 0;
   for (const Decoded& d : frames) {
     EXPECT_GE(d.stamp_ns, last) << "log must be in time order";
     last = d.stamp_ns;
-    if (d.index != lynx::kFeedbackVelocity) continue;
+    if (d.api != lynx::kApiFeedback || d.index != lynx::kFeedbackVelocity) continue;
     const int k = velocity / 4;
     constexpr int kOrder[4] = {0, 2, 3, 1};  // rear-left, front-right, rear-right, front-left
     const int w = kOrder[velocity % 4];
@@ -89,7 +93,21 @@ TEST(LynxCandumpWriter, CurrentAndVoltageArePlausible) {
   write_lynx_candump(out, std::span(&s, 1), params);
   int current = 0;
   int voltage = 0;
+  int status = 0;
   for (const Decoded& d : read_back(out.str())) {
+    if (d.api == lynx::kApiStatus) {
+      ++status;
+      if (d.index == lynx::kStatusVersion) {
+        EXPECT_EQ(d.bits, 0x01020300U);
+      } else if (d.index == lynx::kStatusMotorTemp) {
+        EXPECT_NEAR(d.value, 30.0F, 20.0F);
+      } else if (d.index == lynx::kStatusFlagsStatus) {
+        EXPECT_EQ(d.bits & lynx::kStatusFlagEstopped, 0U);
+      } else if (d.index == lynx::kStatusFlagsError) {
+        EXPECT_EQ(d.bits, 0U);
+      }
+      continue;
+    }
     if (d.index == lynx::kFeedbackCurrent) {
       ++current;
       EXPECT_GT(d.value, 0.0F);
@@ -102,6 +120,7 @@ TEST(LynxCandumpWriter, CurrentAndVoltageArePlausible) {
   }
   EXPECT_EQ(current, 4);
   EXPECT_EQ(voltage, 4);
+  EXPECT_EQ(status, 28);
 }
 
 TEST(LynxCandumpWriter, CustomDevicesAndNegativeStampsSkipped) {
@@ -115,7 +134,7 @@ TEST(LynxCandumpWriter, CustomDevicesAndNegativeStampsSkipped) {
   std::ostringstream out;
   write_lynx_candump(out, s, params);
   const auto frames = read_back(out.str());
-  ASSERT_EQ(frames.size(), 12U);
+  ASSERT_EQ(frames.size(), 12U + 28U);
   EXPECT_EQ(frames[1].device, 3U);  // front-right has the second slot
   EXPECT_FLOAT_EQ(frames[1].value, 0.5F);
   EXPECT_EQ(out.str().substr(0, out.str().find('\n')), "(0000000001.000000) vcan0 00380001#0200000000");

@@ -14,15 +14,18 @@
 //     odometry then has no left/right time skew (which would show as a yaw
 //     offset of v * skew / track while driving), only a common lag of
 //     lynx_mean_wheel_offset_ns() behind the sample stamps.
-//   - every kLynxAuxDecimation-th cycle (from the first), FEEDBACK index 0
-//     (current, A) and index 1 (voltage, V) per wheel, stamped after the
-//     velocity frames of the cycle. The firmware's real rate for these is not
-//     public (spec section 9); a lower rate keeps logs small and exercises the
-//     "velocity alone is enough" rule (spec 8.7). Values are a plausible model
-//     (idle current plus a term in |speed|, bus voltage with sag), not physics.
+//   - FEEDBACK index 0 (current, A) and index 1 (voltage, V) per wheel every
+//     cycle (the spec's feedback triple, 8.7), stamped after the velocity
+//     frames. Values are a plausible model (idle current plus a term in
+//     |speed|, bus voltage with sag), not physics.
+//   - every kLynxStatusPeriodS (from the first cycle), the seven STATUS fields
+//     per wheel: version 1.2.3 release, motor/MCU/PCB temperatures, status
+//     flags ADC_CALIBRATED|FOC_ENABLED, no warnings, no errors. The firmware's
+//     real STATUS and FEEDBACK rates are not public (spec section 9).
 // Lines are "(SEC.USEC) IFACE ID#DATA" with the interface name params.iface,
 // microsecond stamps (truncated), in time order if the samples are and the
-// sample spacing is at least 11/160 of the nominal period.
+// sample spacing is at least 40/160 of the nominal period (all frames of a
+// cycle fit in its first quarter).
 // Samples with negative stamps are skipped. Not real-time code (allocates via ostream).
 
 #include <cstdint>
@@ -46,8 +49,16 @@ struct WheelSpeedSample {
 /// after the cycle stamp (0.125 ms slots at 50 Hz).
 inline constexpr double kLynxWheelOffsetDivisor = 160.0;
 inline constexpr int kLynxWheelSlot[4] = {0, 3, 1, 2};
-/// Current and voltage are written every this many cycles (10 Hz at 50 Hz).
-inline constexpr std::uint64_t kLynxAuxDecimation = 5;
+/// Current and voltage are written every this many cycles.
+inline constexpr std::uint64_t kLynxAuxDecimation = 1;
+/// STATUS fields are written once per this period [s].
+inline constexpr double kLynxStatusPeriodS = 1.0;
+inline constexpr std::uint32_t kLynxFirmwareVersion = 0x01020300U;  ///< 1.2.3, release
+inline constexpr std::uint32_t kLynxStatusFlags = 0x3U;             ///< ADC_CALIBRATED | FOC_ENABLED
+inline constexpr double kLynxMotorTempC = 30.0;
+inline constexpr double kLynxMotorTempPerAmp = 2.0;
+inline constexpr double kLynxMcuTempC = 38.0;
+inline constexpr double kLynxPcbTempC = 33.0;
 inline constexpr double kLynxIdleCurrentA = 0.4;
 inline constexpr double kLynxCurrentPerRadps = 0.9;
 inline constexpr double kLynxBusVoltageV = 26.4;
