@@ -110,7 +110,7 @@ class Localizer {
   LocalizerParams params_;
   ndt::NdtParams ndt_params_;
   LaserParams laser_;
-  Fusion fusion_{Fusion::kObservable};
+  Fusion fusion_{Fusion::kInject};
   bool ndt_enabled_{true};
   bool guess_tracking_{true};
   amcl::Amcl amcl_;

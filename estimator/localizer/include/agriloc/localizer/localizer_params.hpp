@@ -21,7 +21,7 @@ struct LocalizerParams {
   ///   "inject"     replace inject_fraction of the lowest-weight particles
   ///                by draws from N(NDT pose, inflated NDT covariance);
   ///   "none"       NDT refines the output only, the filter is untouched.
-  std::string fusion{"observable"};
+  std::string fusion{"inject"};
   /// Refine every scan, not only on filter updates.
   bool ndt_every_scan{true};
   /// NDT initial guess: "tracking" (the previous published pose propagated by
