@@ -460,7 +460,7 @@ void FakeHokuyo::handle(std::string_view line, StampNs now_ns) noexcept {
     reply_status(echo, "00");
     std::memcpy(stream_echo_.data(), params.data(), 13);
     stream_string_len_ = str.size();
-    std::memcpy(stream_string_.data(), str.data(), str.size());
+    if (!str.empty()) std::memcpy(stream_string_.data(), str.data(), str.size());
     stream_skip_ = skip;
     stream_left_ = n == 0 ? -1 : n;
     streaming_ = true;

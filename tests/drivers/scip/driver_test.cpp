@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -36,7 +38,9 @@ struct Rig {
     const auto ok = server->start(err);
     EXPECT_TRUE(ok) << err;
   }
-  ~Rig() { server->stop(); }
+  ~Rig() {
+    if (server) server->stop();
+  }
 };
 
 ScipParams tcp_params(const Rig& r) {
@@ -319,6 +323,64 @@ TEST(ScipDriver, SequentialClientSessions) {
     EXPECT_EQ(collect(d, 3, 5.0), 3) << "session " << i;
   }
   EXPECT_GE(rig.fake->stats().sessions, 3u);
+}
+
+TEST(ScipTransport, ErrorsAreMappedAndReadsTimeOut) {
+  EXPECT_EQ(error_from_errno(ENOENT), Error::kNotFound);
+  EXPECT_EQ(error_from_errno(EBUSY), Error::kBusy);
+  EXPECT_EQ(error_from_errno(EIO), Error::kDisconnected);
+  EXPECT_EQ(error_from_errno(EACCES), Error::kPermission);
+  EXPECT_EQ(error_from_errno(ENOSPC), Error::kIo);
+  const auto tty = open_tty("/nonexistent/ttyACM0");
+  ASSERT_FALSE(tty);
+  EXPECT_EQ(tty.error(), Error::kNotFound);
+  // A port nobody listens on: connection refused.
+  int free_port = 0;
+  {
+    Rig probe;
+    free_port = probe.server->port();
+  }
+  const auto refused = open_tcp("127.0.0.1", free_port);
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error(), Error::kNotFound);
+  // A silent sensor: read() returns kTimeout after its timeout, not before, not much later.
+  Rig rig;
+  auto t = open_tcp("127.0.0.1", rig.server->port());
+  ASSERT_TRUE(t);
+  std::array<std::uint8_t, 64> buf{};
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto r = (*t)->read(buf, 80);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error(), Error::kTimeout);
+  EXPECT_GE(ms, 75.0);
+  EXPECT_LT(ms, 1000.0);
+  // The sensor goes away: EOF is a disconnect.
+  rig.server->stop();
+  rig.server.reset();
+  const auto eof = (*t)->read(buf, 500);
+  ASSERT_FALSE(eof);
+  EXPECT_EQ(eof.error(), Error::kDisconnected);
+}
+
+TEST(ScipDriver, SensorGoneForGoodBacksOffWithoutCrashing) {
+  auto rig = std::make_unique<Rig>();
+  ScipParams p = tcp_params(*rig);
+  ScipDriver d(p, nullptr);
+  EXPECT_EQ(collect(d, 3, 5.0), 3);
+  rig.reset();  // server closed: EOF, then connection refused on every retry
+  static DriverScan out;
+  const auto t0 = std::chrono::steady_clock::now();
+  int buffered = 0;  // frames already in the socket when the server went away
+  for (int i = 0; i < 10; ++i) buffered += d.poll(out, 100) ? 1 : 0;
+  EXPECT_LT(buffered, 5);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(s, 3.0);  // each poll honours its timeout (+ at most one reply timeout)
+  const ScipHealth h = d.health();
+  EXPECT_EQ(h.disconnects, 1u);
+  EXPECT_GT(h.connect_failures, 2u);
+  EXPECT_LT(h.connect_failures, 30u);  // backoff, not a busy loop
+  EXPECT_FALSE(h.connected);
 }
 
 TEST(ScipSession, StopDrainsFramesInFlight) {

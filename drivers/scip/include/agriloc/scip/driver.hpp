@@ -17,8 +17,9 @@
 // from reconnect_min_s to reconnect_max_s), runs the handshake (QT,
 // SCIP2.0, VV, PP, II), measures the clock offset with TM (if supported),
 // starts MD (or ME with intensity) and then returns scans. It returns within
-// timeout_ms (+ one reply timeout while (re)connecting), true iff `out` holds
-// a new scan. It never throws, never blocks without a deadline, and after the
+// timeout_ms, except while (re)connecting, when the handshake may add a few
+// reply timeouts (timeout_s each; QT is tried up to 3 times on a silent
+// line). True iff `out` holds a new scan. It never throws, never blocks without a deadline, and after the
 // first successful connection allocates nothing per scan (reconnecting
 // re-opens the transport, which allocates once).
 //
