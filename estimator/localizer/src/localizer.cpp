@@ -98,7 +98,8 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
 
     if (updated || params_.ndt_every_scan) {
       matcher_->set_scan(scan, laser_.base_T_laser_pose());
-      const ndt::NdtResult r = matcher_->align(guess);
+      // A tracked guess is millimetres off: only the finest level is needed.
+      const ndt::NdtResult r = matcher_->align(guess, reseed ? 0 : ndt_map_->levels() - 1);
       const Pose2 corr = guess.between(r.map_T_base);
       double gate_m = params_.max_correction_m;
       double gate_rad = params_.max_correction_rad;

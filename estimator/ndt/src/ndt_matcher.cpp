@@ -16,22 +16,21 @@ constexpr double kArmijo = 1e-4;
 // Points whose Gaussian weight is below exp(-kNegligibleExponent) contribute nothing.
 constexpr double kNegligibleExponent = 30.0;
 
-// exp(x) for x in [-kNegligibleExponent, 0]: 2^n * 2^f, 2^f by a degree-7
-// Taylor polynomial of exp(f ln 2) on f in [-0.5, 0.5] (relative error < 1e-9),
-// about 4x faster than std::exp; deterministic.
+// exp(x) for x in [-kNegligibleExponent, 0]: 2^n * 2^f, 2^f by a degree-6
+// Taylor polynomial of exp(f ln 2) on f in [-0.5, 0.5] (relative error < 3e-8),
+// several times faster than std::exp; deterministic.
 inline double fast_exp_neg(double x) noexcept {
   const double t = x * std::numbers::log2e;
-  const double n = std::nearbyint(t);
-  const double f = (t - n) * std::numbers::ln2;
-  double p = 1.0 / 5040.0;
-  p = p * f + 1.0 / 720.0;
+  const std::int64_t ni = -static_cast<std::int64_t>(0.5 - t);  // ceil(t - 0.5) for t <= 0
+  const double f = (t - static_cast<double>(ni)) * std::numbers::ln2;  // in (-0.5 ln2, 0.5 ln2]
+  double p = 1.0 / 720.0;
   p = p * f + 1.0 / 120.0;
   p = p * f + 1.0 / 24.0;
   p = p * f + 1.0 / 6.0;
   p = p * f + 0.5;
   p = p * f + 1.0;
   p = p * f + 1.0;
-  const auto bits = static_cast<std::uint64_t>(static_cast<std::int64_t>(n) + 1023) << 52;
+  const auto bits = static_cast<std::uint64_t>(ni + 1023) << 52;
   return p * std::bit_cast<double>(bits);
 }
 constexpr double kNumericalRatio = 1e-9;  // Hessian directions ignored as numerically zero
@@ -204,7 +203,7 @@ double NdtMatcher::fitness(const Pose2& pose, double* inlier_fraction) const noe
   return count_ > 0 ? sum / count_ : 0.0;
 }
 
-NdtResult NdtMatcher::align(const Pose2& guess) noexcept {
+NdtResult NdtMatcher::align(const Pose2& guess, int first_level) noexcept {
   NdtResult res;
   res.map_T_base = guess;
   res.points = count_;
@@ -216,7 +215,7 @@ NdtResult NdtMatcher::align(const Pose2& guess) noexcept {
   Pose2 pose = guess;
   ScoreDerivatives cur;
   const int levels = map_->levels();
-  for (int level = 0; level < levels; ++level) {
+  for (int level = std::clamp(first_level, 0, levels - 1); level < levels; ++level) {
     // Coarse levels use every 2^(levels-1-level)-th point (at least kMinPoints).
     int stride = 1 << (levels - 1 - level);
     while (stride > 1 && count_ / stride < kMinPoints) stride /= 2;

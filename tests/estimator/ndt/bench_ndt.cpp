@@ -35,7 +35,9 @@ void BM_NdtMapBuild(benchmark::State& state) {
 }
 BENCHMARK(BM_NdtMapBuild)->Unit(benchmark::kMillisecond)->Iterations(5);
 
-// arg 0: max_points (1081 = all valid points, no spacing filter); arg 1: start offset [mm]
+// arg 0: max_points (1081 = all valid points, no spacing filter); arg 1: start
+// offset [mm]; arg 2: first level (0 = coarse to fine from AMCL's guess, 2 = the
+// finest level only, as the localizer runs when tracking)
 void BM_NdtAlign(benchmark::State& state) {
   NdtParams p;
   static const NdtMap map(paper_grid(), p);
@@ -51,7 +53,7 @@ void BM_NdtAlign(benchmark::State& state) {
   int iterations = 0;
   for (auto _ : state) {
     points = m->set_scan(scan, Pose2{});
-    const NdtResult r = m->align(start);
+    const NdtResult r = m->align(start, static_cast<int>(state.range(2)));
     iterations = r.iterations;
     benchmark::DoNotOptimize(r);
   }
@@ -59,10 +61,11 @@ void BM_NdtAlign(benchmark::State& state) {
   state.counters["iterations"] = iterations;
 }
 BENCHMARK(BM_NdtAlign)
-    ->Args({1081, 50})
-    ->Args({1081, 200})
-    ->Args({500, 50})
-    ->Args({500, 200})
+    ->Args({1081, 50, 0})
+    ->Args({1081, 200, 0})
+    ->Args({1081, 10, 2})
+    ->Args({500, 50, 0})
+    ->Args({500, 10, 2})
     ->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -112,8 +112,11 @@ class NdtMatcher {
     return {points_.data(), static_cast<std::size_t>(count_)};
   }
 
-  /// Registers the current points starting from `map_T_base_guess`.
-  [[nodiscard]] NdtResult align(const Pose2& map_T_base_guess) noexcept;
+  /// Registers the current points starting from `map_T_base_guess`, from
+  /// level `first_level` (0 = coarsest; clamped) to the finest. A guess known
+  /// to within a fraction of the finest cell (tracking) can skip the coarse
+  /// levels, whose only job is capture range.
+  [[nodiscard]] NdtResult align(const Pose2& map_T_base_guess, int first_level = 0) noexcept;
 
   /// Score and analytic derivatives of `level` at `map_T_base` (tests, tools).
   [[nodiscard]] ScoreDerivatives evaluate(const Pose2& map_T_base, int level) const noexcept;
