@@ -9,8 +9,10 @@
 //   reweight    likelihood-field (or beam) sensor model, as a log-likelihood
 //               per particle (sum over the subsampled beams);
 //   normalize   subtract the maximum log-likelihood, temper by the effective
-//               beam count, exponentiate and normalise the weights; update the
-//               w_slow / w_fast averages of augmented MCL;
+//               beam count (likelihood_effective_beams, or the broader
+//               unconverged_effective_beams while the heaviest cluster's std is
+//               above tracking_max_std_m), exponentiate and normalise the
+//               weights; update the w_slow / w_fast averages of augmented MCL;
 //   estimate    cluster the particles on the KLD histogram grid, report the
 //               heaviest cluster's mean and *its own* covariance;
 //   resample    (policy: every resample_interval updates, optionally only when
