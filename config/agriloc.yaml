@@ -153,7 +153,7 @@ localizer:
   # estimator pipeline; one of amcl, amcl-ndt
   mode: "amcl-ndt"
   # how an accepted NDT pose is fed back into the particle filter; one of paper, observable, inject, none
-  fusion: "observable"
+  fusion: "inject"
   # refine every scan, not only on filter updates; true or false
   ndt_every_scan: true
   # NDT initial guess; one of tracking, amcl
@@ -162,12 +162,20 @@ localizer:
   max_correction_m: 0.5
   # largest accepted NDT correction [rad]; range [0, 3.1416]
   max_correction_rad: 0.2
+  # largest accepted NDT correction of a tracked guess [m]; range [0, 10]
+  max_tracking_correction_m: 0.1
+  # largest accepted NDT correction of a tracked guess [rad]; range [0, 3.1416]
+  max_tracking_correction_rad: 0.05
+  # tracked-guess correction gate growth per unit of odometry motion; range [0, 10]
+  tracking_gate_motion_fraction: 0.5
   # tracking vs AMCL distance that re-seeds NDT [m]; range [0, 100]
   reseed_min_m: 0.5
   # tracking vs AMCL yaw that re-seeds NDT [rad]; range [0, 3.1416]
   reseed_min_rad: 0.15
   # tracking vs AMCL gate in AMCL standard deviations; range [0, 100]
   reseed_sigmas: 4.0
+  # consecutive rejected scans bridged by odometry before falling back to AMCL; range [0, 100000]
+  max_tracking_rejections: 20
   # cluster radius for the feedback shift [std]; range [0.1, 100]
   cluster_sigmas: 3.0
   # minimum cluster radius [m]; range [0, 100]

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <system_error>
 
@@ -758,6 +759,8 @@ Config load_config_text(std::string_view yaml, const std::string& source) {
 }
 
 Config load_config(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": cannot open: is a directory");
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (f == nullptr) throw ConfigError(path + ": cannot open: " + std::strerror(errno));
   std::string text;

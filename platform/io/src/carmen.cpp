@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <numbers>
 
@@ -301,10 +302,16 @@ LineResult parse_carmen_line(std::string_view line, const LogParams& params, Car
 // Reader
 // ---------------------------------------------------------------------------
 
-CarmenReader::CarmenReader(const std::string& path, const LogParams& params) : path_(path), params_(params) {
+CarmenReader::CarmenReader(const std::string& path, const LogParams& params)
+    : CarmenReader(path, params, kReadChunk) {}
+
+CarmenReader::CarmenReader(const std::string& path, const LogParams& params, std::size_t read_chunk_bytes)
+    : path_(path), params_(params) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw IoError(source_message(path, 0, "cannot open: is a directory"));
   file_ = std::fopen(path.c_str(), "rb");
   if (file_ == nullptr) throw IoError(source_message(path, 0, std::string("cannot open: ") + std::strerror(errno)));
-  buf_.resize(kReadChunk);
+  buf_.resize(std::max<std::size_t>(1, read_chunk_bytes));
   line_.reserve(kReadChunk);  // lines spanning two reads are assembled here
   tokens_.reserve(kMaxTokens);
   reason_.reserve(256);

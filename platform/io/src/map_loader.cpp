@@ -15,6 +15,8 @@ namespace agriloc::io {
 namespace {
 
 std::string slurp(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw IoError(source_message(path, 0, "cannot open: is a directory"));
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (f == nullptr) throw IoError(source_message(path, 0, std::string("cannot open: ") + std::strerror(errno)));
   std::string out;

@@ -4,6 +4,7 @@
 #include <cinttypes>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -153,6 +154,8 @@ std::vector<TumPose> parse_tum(std::string_view text, const std::string& source)
 }
 
 std::vector<TumPose> read_tum(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw IoError(source_message(path, 0, "cannot open: is a directory"));
   std::ifstream f(path, std::ios::binary);
   if (!f) throw IoError(source_message(path, 0, std::string("cannot open: ") + std::strerror(errno)));
   std::ostringstream ss;

@@ -61,6 +61,26 @@ TEST(ConfigLoad, ReadsEveryKindOfValue) {
   EXPECT_EQ(c.map.yaml, "/maps/site 1/map.yaml");
 }
 
+TEST(ConfigLoad, YamlNumberSpellings) {
+  const Config c = load_config_text("amcl:\n  alpha1: .5\n  alpha2: 5.\n  alpha3: +0.25\n  alpha4: 1e-1\n"
+                                    "  max_particles: +3000\n  min_particles: 0100\n", "t.yaml");
+  EXPECT_DOUBLE_EQ(c.amcl.alpha1, 0.5);
+  EXPECT_DOUBLE_EQ(c.amcl.alpha2, 5.0);
+  EXPECT_DOUBLE_EQ(c.amcl.alpha3, 0.25);
+  EXPECT_DOUBLE_EQ(c.amcl.alpha4, 0.1);
+  EXPECT_EQ(c.amcl.max_particles, 3000);
+  EXPECT_EQ(c.amcl.min_particles, 100);  // decimal, not octal
+  EXPECT_EQ(error_of("amcl:\n  max_particles: 0x10\n"),
+            "t.yaml:2: key 'amcl.max_particles': expected an integer, got '0x10'");
+  EXPECT_EQ(error_of("amcl:\n  alpha1: 1_0\n"), "t.yaml:2: key 'amcl.alpha1': expected a number, got '1_0'");
+}
+
+TEST(ConfigLoad, AnchorsCommentsAndCrlf) {
+  const Config c = load_config_text("# site config\r\namcl:\r\n  alpha1: &a 0.3 # shared\r\n  alpha2: *a\r\n", "t.yaml");
+  EXPECT_DOUBLE_EQ(c.amcl.alpha1, 0.3);
+  EXPECT_DOUBLE_EQ(c.amcl.alpha2, 0.3);
+}
+
 TEST(ConfigErrors, OutOfRangeNamesFileLineKeyRangeAndHelp) {
   EXPECT_EQ(error_of("amcl:\n  alpha1: 12\n"),
             "t.yaml:2: key 'amcl.alpha1': value 12 out of range [0, 10] (rotation noise from rotation)");
@@ -171,6 +191,7 @@ TEST(ConfigErrors, SyntaxErrorsAndMissingFiles) {
   } catch (const ConfigError& e) {
     EXPECT_STREQ(e.what(), "/nonexistent/agriloc.yaml: cannot open: No such file or directory");
   }
+  EXPECT_THROW((void)load_config("/tmp"), ConfigError);
   EXPECT_EQ(error_of(std::string(100, '[')),
             "t.yaml:1: nesting deeper than 32 levels (not an agriloc configuration)");
 }
@@ -265,7 +286,7 @@ TEST(ConfigFile, ShippedFileIsExactlyTheCompiledDefaults) {
     const auto at = text.find("\n" + s + ":\n");
     ASSERT_NE(at, std::string::npos) << "section " << s << " missing from config/agriloc.yaml";
     const auto next = text.find("\n\n", at + 1);
-    EXPECT_NE(text.substr(at, next - at).find("\n  " + leaf + ": "), std::string::npos)
+    EXPECT_TRUE(text.substr(at, next - at).find("\n  " + leaf + ": ") != std::string::npos)
         << key << " missing from config/agriloc.yaml: run 'agriloc config --print-defaults > config/agriloc.yaml'";
   }
   EXPECT_EQ(loaded.map.yaml, "/etc/agriloc/map.yaml");

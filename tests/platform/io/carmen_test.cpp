@@ -169,6 +169,7 @@ TEST(CarmenParse, MalformedLinesGiveReasons) {
 TEST(CarmenReader, MissingFile) {
   EXPECT_EQ(io_error_of([] { CarmenReader r("/nonexistent/run.clf", LogParams{}); }),
             "/nonexistent/run.clf: cannot open: No such file or directory");
+  EXPECT_EQ(io_error_of([] { CarmenReader r("/tmp", LogParams{}); }), "/tmp: cannot open: is a directory");
 }
 
 TEST(CarmenReader, SkipsBadLinesWithFileAndLineAndKeepsGoing) {
@@ -202,6 +203,30 @@ TEST(CarmenReader, SkipsBadLinesWithFileAndLineAndKeepsGoing) {
   EXPECT_EQ(r.stats().unknown, 1);
   ASSERT_EQ(r.unknown_types().size(), 1u);
   EXPECT_EQ(r.unknown_types()[0], "SYNC");
+}
+
+// Lines straddling reads at every possible offset give the same records and
+// diagnostics as one big read.
+TEST(CarmenReader, ReadSizeDoesNotChangeTheResult) {
+  TempDir dir;
+  const std::string path = dir.write("split.clf",
+                                     "# c\nODOM 1 2 3 0 0 0 5 h 1\r\nFLASER 3 1 2 3 0 0 0 0 0 0 1.5 h 1\n"
+                                     "ODOM 1 2\n\nTRUEPOS 1 2 3 4 5 6 7 h 1\nPARAM a b");
+  const auto summary = [&](std::size_t chunk) {
+    CarmenReader r(path, LogParams{}, chunk);
+    static CarmenRecord rec;
+    std::string out;
+    while (r.next(rec)) {
+      out += std::string(to_string(rec.kind)) + "@" + std::to_string(rec.line) + ":" + std::to_string(rec.stamp_ns) +
+             ":" + std::to_string(rec.scan.count) + ":" + rec.param_value + ";";
+    }
+    for (const auto& d : r.diagnostics()) out += r.format(d) + ";";
+    return out + std::to_string(r.stats().lines);
+  };
+  const std::string ref = summary(1 << 16);
+  EXPECT_EQ(ref, "ODOM@2:5000000000:0:;FLASER@3:1500000000:3:;TRUEPOS@6:7000000000:0:;PARAM@7:0:0:b;" + path +
+                     ":4: ODOM: expected 10 fields, got 3;7");
+  for (std::size_t chunk = 1; chunk <= 48; ++chunk) EXPECT_EQ(summary(chunk), ref) << "read size " << chunk;
 }
 
 TEST(CarmenReader, OverlongLineIsReportedAndSkipped) {

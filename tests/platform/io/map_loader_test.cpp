@@ -40,6 +40,13 @@ TEST(Pgm, BinaryAndAsciiGiveTheSamePixels) {
   EXPECT_EQ(a.pixels, (std::vector<std::uint8_t>{0, 1, 2, 3, 4, 255}));
 }
 
+TEST(Pgm, HeaderCommentsAnywhereInTheHeader) {
+  const GrayImage a = parse_pgm("P5#a\n3 #b\n#c\n1\n255\nxyz", "a.pgm", kCap);
+  EXPECT_EQ(a.width, 3);
+  EXPECT_EQ(a.height, 1);
+  EXPECT_EQ(a.pixels, (std::vector<std::uint8_t>{'x', 'y', 'z'}));
+}
+
 TEST(Pgm, SmallMaxvalIsRescaled) {
   const GrayImage a = parse_pgm("P2 2 1 15 0 15", "a.pgm", kCap);
   EXPECT_EQ(a.pixels, (std::vector<std::uint8_t>{0, 255}));
@@ -119,6 +126,19 @@ TEST(MapGrid, NegateScaleAndRawModes) {
   EXPECT_EQ(raw.at(3, 0), 30);
 }
 
+TEST(MapGrid, RotatedOriginPlacesCellCentres) {
+  MapMetadata m = meta();
+  m.origin = {1.0, 2.0, 1.5707963267948966};  // +90 deg: grid x runs along world +y
+  const OccupancyGrid g = image_to_grid(parse_pgm(pgm5(2, 1, {0, 254}), "m.pgm", kCap), m);
+  EXPECT_NEAR(g.cell_center(1, 0).x, 1.0 - 0.25, 1e-12);
+  EXPECT_NEAR(g.cell_center(1, 0).y, 2.0 + 0.75, 1e-12);
+  int col = -1;
+  int row = -1;
+  g.world_to_cell({0.8, 2.1}, col, row);
+  EXPECT_EQ(col, 0);
+  EXPECT_EQ(row, 0);
+}
+
 TEST(MapYaml, ParsesAllKeysAndResolvesTheImageNextToTheYaml) {
   const MapMetadata m = parse_map_yaml(
       "image: sub/m.pgm\nresolution: 0.1\norigin: [-1.5, 2, 0.25]\nnegate: 1\n"
@@ -162,6 +182,7 @@ TEST(MapYaml, ErrorsNameFileLineAndKey) {
   EXPECT_EQ(err("- a\n- b\n"), "map.yaml:1: map YAML must be a mapping");
   EXPECT_EQ(io_error_of([] { (void)load_map("/nonexistent/map.yaml", kCap); }),
             "/nonexistent/map.yaml: cannot open: No such file or directory");
+  EXPECT_EQ(io_error_of([] { (void)load_map("/tmp", kCap); }), "/tmp: cannot open: is a directory");
 }
 
 TEST(MapYaml, MissingImageFileNamesTheImage) {

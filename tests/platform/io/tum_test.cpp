@@ -49,6 +49,7 @@ TEST(Tum, ErrorsNameFileAndLine) {
             "a.tum:1: timestamp '1e300' out of range");
   EXPECT_EQ(io_error_of([] { (void)read_tum("/nonexistent/x.tum"); }),
             "/nonexistent/x.tum: cannot open: No such file or directory");
+  EXPECT_EQ(io_error_of([] { (void)read_tum("/tmp"); }), "/tmp: cannot open: is a directory");
 }
 
 TEST(Tum, StampParsingIsExact) {

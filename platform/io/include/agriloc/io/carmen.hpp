@@ -153,6 +153,9 @@ class CarmenReader {
   static constexpr std::size_t kMaxLineBytes = 1u << 20;
 
   CarmenReader(const std::string& path, const LogParams& params);
+  /// The same with a chosen read size (tests use tiny sizes so that lines
+  /// straddle reads at every offset). `read_chunk_bytes` >= 1.
+  CarmenReader(const std::string& path, const LogParams& params, std::size_t read_chunk_bytes);
   ~CarmenReader();
   CarmenReader(const CarmenReader&) = delete;
   CarmenReader& operator=(const CarmenReader&) = delete;
