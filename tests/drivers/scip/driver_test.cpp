@@ -157,6 +157,35 @@ TEST(ScipDriver, TcpRoundTripIdentityGeometryAndStamps) {
   EXPECT_FALSE(d.connected());
 }
 
+TEST(ScipDriver, SensorClockWrapKeepsStampsMonotonic) {
+  FakeConfig cfg;
+  cfg.clock_start_ms = 0xFFFFFF - 400;  // the 24-bit clock wraps ~0.4 s after start
+  Rig rig(cfg);
+  ScipDriver d(tcp_params(rig), nullptr);
+  static DriverScan out;
+  StampNs prev = 0;
+  std::int64_t prev_unwrapped = 0;
+  int got = 0;
+  bool saw_wrap = false;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (got < 150 && std::chrono::steady_clock::now() < end) {
+    if (!d.poll(out, 50)) continue;
+    if (got > 0) {
+      const double dt_ms = static_cast<double>(out.scan.stamp_ns - prev) / 1e6;
+      EXPECT_NEAR(dt_ms, 25.0 / kSpeed, 1.6) << "scan " << got;
+      EXPECT_GT(out.sensor_time_unwrapped_ms, prev_unwrapped);
+      saw_wrap = saw_wrap || out.sensor_time_ms < 1000;
+    }
+    prev = out.scan.stamp_ns;
+    prev_unwrapped = out.sensor_time_unwrapped_ms;
+    ++got;
+  }
+  EXPECT_EQ(got, 150);
+  EXPECT_TRUE(saw_wrap);
+  EXPECT_EQ(d.health().clock_wraps, 1u);
+  EXPECT_EQ(d.health().clock_warps, 0u);
+}
+
 TEST(ScipDriver, PtyRoundTripWithIntensityAndClusters) {
   const std::string dir = temp_dir();
   FakeServerConfig scfg;
