@@ -58,5 +58,5 @@ endif()
 # ---------------------------------------------------------------------------
 # Install layout and Debian package
 # ---------------------------------------------------------------------------
-install(FILES config/agriloc.yaml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/agriloc)
+install(FILES config/agriloc.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/agriloc)
 include(cmake/AgrilocPackaging.cmake OPTIONAL)
