@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -390,6 +391,24 @@ TEST(ScipTransport, ErrorsAreMappedAndReadsTimeOut) {
   const auto eof = (*t)->read(buf, 500);
   ASSERT_FALSE(eof);
   EXPECT_EQ(eof.error(), Error::kDisconnected);
+}
+
+TEST(ScipDriver, BadParametersFailAtStartUpNamingTheKey) {
+  ScipParams p;
+  p.start_step = 900;
+  p.end_step = 100;
+  try {
+    ScipDriver d(p, nullptr);
+    ADD_FAILURE() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("start_step (900)"), std::string::npos) << e.what();
+  }
+  p = ScipParams{};
+  p.transport = "serial";
+  EXPECT_THROW(ScipDriver(p, nullptr), std::invalid_argument);
+  p = ScipParams{};
+  p.cluster = 0;
+  EXPECT_THROW(ScipDriver(p, nullptr), std::invalid_argument);
 }
 
 TEST(ScipDriver, SensorGoneForGoodBacksOffWithoutCrashing) {

@@ -127,7 +127,8 @@ void to_laser_scan(const ScipScan& in, const SensorIdentity& id, StampNs step0_h
 
 class ScipDriver {
  public:
-  /// Start-up only: copies the parameters; opens nothing. `sink` may be null.
+  /// Start-up only: copies and checks the parameters (std::invalid_argument
+  /// naming the key, e.g. start_step > end_step); opens nothing. `sink` may be null.
   ScipDriver(const ScipParams& params, LogSink* sink, DriverOptions options = {});
   ~ScipDriver();
   ScipDriver(const ScipDriver&) = delete;
