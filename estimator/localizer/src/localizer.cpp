@@ -98,8 +98,9 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
 
     if (updated || params_.ndt_every_scan) {
       matcher_->set_scan(scan, laser_.base_T_laser_pose());
-      // A tracked guess is millimetres off: only the finest level is needed.
-      const ndt::NdtResult r = matcher_->align(guess, reseed ? 0 : ndt_map_->levels() - 1);
+      // Always coarse to fine: at 5 Hz with poor odometry (MIT CSAIL) even a
+      // tracked guess can be beyond the finest level's capture range.
+      const ndt::NdtResult r = matcher_->align(guess);
       const Pose2 corr = guess.between(r.map_T_base);
       double gate_m = params_.max_correction_m;
       double gate_rad = params_.max_correction_rad;
