@@ -134,7 +134,15 @@ MapMetadata parse_map_yaml(std::string_view text, const std::string& yaml_path) 
   return m;
 }
 
-MapMetadata read_map_yaml(const std::string& yaml_path) { return parse_map_yaml(slurp(yaml_path), yaml_path); }
+MapMetadata read_map_yaml(const std::string& yaml_path) {
+  constexpr std::uintmax_t kMaxYamlBytes = 1u << 20;
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(yaml_path, ec);
+  if (!ec && size > kMaxYamlBytes) {
+    throw IoError(source_message(yaml_path, 0, "map YAML larger than " + std::to_string(kMaxYamlBytes) + " bytes"));
+  }
+  return parse_map_yaml(slurp(yaml_path), yaml_path);
+}
 
 GrayImage parse_pgm(std::string_view b, const std::string& source, std::int64_t max_cells) {
   const auto fail = [&](const std::string& what) -> void { throw IoError(source_message(source, 0, what)); };
@@ -222,6 +230,17 @@ GrayImage parse_pgm(std::string_view b, const std::string& source, std::int64_t 
 }
 
 GrayImage read_pgm(const std::string& path, std::int64_t max_cells) {
+  // Refuse files that cannot hold an acceptable image before reading them:
+  // an ASCII PGM needs at most ~4 bytes per pixel, plus a header.
+  constexpr std::uintmax_t kHeaderSlack = 1u << 16;
+  constexpr std::uintmax_t kMaxBytesPerPixel = 8;
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  const std::uintmax_t limit = static_cast<std::uintmax_t>(std::max<std::int64_t>(max_cells, 0)) * kMaxBytesPerPixel + kHeaderSlack;
+  if (!ec && size > limit) {
+    throw IoError(source_message(path, 0, "file of " + std::to_string(size) + " bytes is too large for map.max_cells " +
+                                              std::to_string(max_cells)));
+  }
   return parse_pgm(slurp(path), path, max_cells);
 }
 

@@ -192,6 +192,15 @@ TEST(MapYaml, MissingImageFileNamesTheImage) {
             dir.file("missing.pgm") + ": cannot open: No such file or directory");
 }
 
+TEST(Pgm, OversizedFilesAreRefusedBeforeReading) {
+  TempDir dir;
+  const std::string p = dir.write("big.pgm", pgm5(300, 300, std::vector<std::uint8_t>(90000, 254)));
+  EXPECT_EQ(read_pgm(p, 90000).pixels.size(), 90000u);
+  // 8 bytes per allowed cell + 64 KiB of header slack: 100 cells allow 66336 bytes.
+  EXPECT_EQ(io_error_of([&] { (void)read_pgm(p, 100); }),
+            p + ": file of 90022 bytes is too large for map.max_cells 100");
+}
+
 TEST(WriteMap, RoundTripsATrinaryGrid) {
   TempDir dir;
   OccupancyGrid g(5, 3, 0.05, Pose2{-3.25, 4.5, 0.1});
@@ -245,7 +254,10 @@ TEST(LoadMap, TheMitCsailMapLoads) {
   EXPECT_GT(free, 100000u);
   EXPECT_EQ(io_error_of([&] { (void)load_map(path, 1000); }),
             std::string(AGRILOC_SHARED_DIR "/data/mit-csail/mit-csail_map.pgm") +
-                ": image 1503 x 1794 = 2696382 cells exceeds map.max_cells 1000");
+                ": file of 2696445 bytes is too large for map.max_cells 1000");
+  EXPECT_EQ(io_error_of([&] { (void)load_map(path, 2'000'000); }),
+            std::string(AGRILOC_SHARED_DIR "/data/mit-csail/mit-csail_map.pgm") +
+                ": image 1503 x 1794 = 2696382 cells exceeds map.max_cells 2000000");
 }
 
 }  // namespace

@@ -70,7 +70,9 @@ struct GrayImage {
 [[nodiscard]] MapMetadata parse_map_yaml(std::string_view text, const std::string& yaml_path);
 
 /// Read a P5/P2 PGM file. IoError if it is corrupt, truncated, not 8-bit or
-/// larger than `max_cells` pixels (checked before any allocation).
+/// larger than `max_cells` pixels (checked from the header, before the raster
+/// is allocated); files larger than 8 bytes per allowed cell + 64 KiB are
+/// refused without being read.
 [[nodiscard]] GrayImage read_pgm(const std::string& path, std::int64_t max_cells);
 /// The same over bytes in memory; `source` names it in errors.
 [[nodiscard]] GrayImage parse_pgm(std::string_view bytes, const std::string& source,
