@@ -123,7 +123,7 @@ double gauss(std::uint64_t& state) {
 }
 
 RunResult run_one(const Condition& cond, std::uint64_t seed, double minutes,
-                  const config::Config& cfg) {
+                  const config::Config& cfg, std::FILE* trace) {
   sim::SimOptions opt;
   opt.seed = seed;
   opt.minutes = minutes;
@@ -190,6 +190,15 @@ RunResult run_one(const Condition& cond, std::uint64_t seed, double minutes,
     const double err = std::hypot(est.x - rec.map_T_base.x, est.y - rec.map_T_base.y);
     const double std_xy = std::max(out.std_dev[0], out.std_dev[1]);
     const bool confident = out.estimate.state == LocalizationState::kTracking && std_xy < kConfidentStdM;
+    if (trace != nullptr) {
+      const amcl::AmclEstimate& a = loc.amcl().estimate();
+      std::fprintf(trace, "%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%.4f,%.4f,%.4f,%.4f,%.3f,%.3f,%d,%d,%d,%.3f,%.3f\n",
+                   t - t0, rec.map_T_base.x, rec.map_T_base.y, est.x, est.y, err, std_xy,
+                   std::hypot(a.map_T_base.x - rec.map_T_base.x, a.map_T_base.y - rec.map_T_base.y),
+                   static_cast<int>(out.estimate.state), a.mean_log_likelihood_per_beam, a.w_slow, a.w_fast,
+                   out.ndt_fitness_m2, out.ndt_inlier_fraction, a.cluster_weight, a.particle_count,
+                   out.ndt_accepted ? 1 : 0, a.cluster_count, a.second_cluster_weight, dist);
+    }
     ++r.scans;
     if (confident && err > kWrongM) ++r.false_confident_scans;
     if (out.estimate.state == LocalizationState::kAmbiguous) ++r.ambiguous_scans;
@@ -235,10 +244,11 @@ void usage() {
       "usage: agriloc bench-robustness [--seeds N] [--first-seed S] [--minutes M] [--jobs J]\n"
       "                                [--conditions a,b,...] [--config FILE] [--mode amcl|amcl-ndt]\n"
       "                                [--kidnap-time T] [--markdown OUT.md] [--json OUT.json]\n"
+      "                                [--trace OUT.csv]\n"
       "Simulates each field condition for N seeds (default 10, minutes 2), localises, and prints\n"
       "convergence rate, time/distance to converge or recover, APE RMSE after convergence and the\n"
       "false-confidence rate. Conditions: baseline clutter dynamic map-change slip drop-scans kidnap\n"
-      "global global-perfect (default: all).");
+      "global global-perfect (default: all). --trace writes a per-scan CSV of the first run only.");
 }
 
 }  // namespace
@@ -259,6 +269,7 @@ int cmd_bench_robustness(int argc, char** argv) {
   const auto mode = cli.optional("--mode");
   const auto markdown = cli.optional("--markdown");
   const auto json = cli.optional("--json");
+  const auto trace_path = cli.optional("--trace");
   cli.finish();
   if (seeds < 1 || seeds > 1000) throw cli::CliError("agriloc bench-robustness: --seeds must be in [1, 1000]");
   if (minutes <= 0.0 || minutes > 60.0) throw cli::CliError("agriloc bench-robustness: --minutes must be in (0, 60]");
@@ -295,6 +306,15 @@ int cmd_bench_robustness(int argc, char** argv) {
       jobs.push_back(j);
     }
   }
+  // --trace: per-scan CSV of the first job only (debugging a condition).
+  std::FILE* trace = nullptr;
+  if (trace_path) {
+    trace = std::fopen(trace_path->c_str(), "w");
+    if (trace == nullptr) throw std::runtime_error("cannot write " + *trace_path);
+    std::fputs("t_s,true_x,true_y,est_x,est_y,err_m,std_m,amcl_err_m,state,ll_per_beam,w_slow,w_fast,"
+               "ndt_fitness,ndt_inliers,cluster_w,particles,ndt_accepted,clusters,second_w,dist_m\n", trace);
+    jobs.resize(1);
+  }
   std::atomic<std::size_t> next{0};
   std::atomic<std::size_t> done{0};
   std::mutex print_mu;
@@ -302,7 +322,7 @@ int cmd_bench_robustness(int argc, char** argv) {
     for (std::size_t k = next++; k < jobs.size(); k = next++) {
       Job& j = jobs[k];
       try {
-        j.result = run_one(*j.condition, j.seed, minutes, cfg);
+        j.result = run_one(*j.condition, j.seed, minutes, cfg, trace);
       } catch (const std::exception& e) {
         j.error = e.what();
       }
@@ -319,6 +339,7 @@ int cmd_bench_robustness(int argc, char** argv) {
   std::vector<std::thread> pool;
   for (std::int64_t t = 0; t < jobs_n; ++t) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
+  if (trace != nullptr) std::fclose(trace);
 
   std::ostringstream md;
   md << "| condition | runs | converged | diverged | time to converge/recover (median) "

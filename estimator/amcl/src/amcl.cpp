@@ -138,6 +138,7 @@ class AmclImpl {
   Rng rng_;
   double kld_z_{0.0};
   std::size_t max_n_{0};
+  std::size_t cap_n_{0};  ///< buffer size: max(max_particles, global_particles)
   std::size_t min_n_{0};
   double range_max_m_{30.0};
   Pose2 base_T_laser_{};
@@ -225,16 +226,17 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
   field_ = LikelihoodField(map_, field_params(p, laser));
   kld_z_ = normal_quantile(p.pf_z);
   max_n_ = static_cast<std::size_t>(p.max_particles);
+  cap_n_ = std::max(max_n_, static_cast<std::size_t>(std::max<std::int64_t>(p.global_particles, 0)));
   min_n_ = static_cast<std::size_t>(p.min_particles);
   range_max_m_ = field_.params().range_max_m;
   base_T_laser_ = laser.base_T_laser_pose();
 
-  for (auto& b : buf_) b.assign(max_n_, Particle{});
-  for (auto* v : {&gx_, &gy_, &gc_, &gs_, &acc_, &tmp_, &skipped_acc_}) v->assign(max_n_, 0.0F);
-  bin_of_.assign(max_n_, 0);
-  cos_yaw_.assign(max_n_, 1.0);
-  sin_yaw_.assign(max_n_, 0.0);
-  order_.assign(max_n_, 0);
+  for (auto& b : buf_) b.assign(cap_n_, Particle{});
+  for (auto* v : {&gx_, &gy_, &gc_, &gs_, &acc_, &tmp_, &skipped_acc_}) v->assign(cap_n_, 0.0F);
+  bin_of_.assign(cap_n_, 0);
+  cos_yaw_.assign(cap_n_, 1.0);
+  sin_yaw_.assign(cap_n_, 0.0);
+  order_.assign(cap_n_, 0);
   const auto nb = static_cast<std::size_t>(kMaxBeams);
   beam_bx_.assign(nb, 0.0F);
   beam_by_.assign(nb, 0.0F);
@@ -242,7 +244,7 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
   beam_range_m_.assign(nb, 0.0);
   beam_angle_rad_.assign(nb, 0.0);
   eligible_.assign(nb, 0);
-  hist_ = KldHistogram(max_n_);
+  hist_ = KldHistogram(cap_n_);
   bins_.assign(hist_.capacity(), BinStats{});
   clusters_.assign(hist_.capacity(), ClusterAcc{});
 
@@ -287,7 +289,7 @@ Pose2 AmclImpl::random_free_pose() noexcept {
 }
 
 void AmclImpl::init_global() noexcept {
-  n_ = max_n_;
+  n_ = cap_n_;  // global_particles if larger than max_particles, kept until kTracking
   auto& set = buf_[cur_];
   const double w = 1.0 / static_cast<double>(n_);
   for (std::size_t i = 0; i < n_; ++i) set[i] = {random_free_pose(), w};
@@ -813,7 +815,8 @@ void AmclImpl::compute_estimate() noexcept {
   if (recovery && w_slow_ > 0.0 && w_fast_ < kLostWeightRatio * w_slow_) {
     est_.state = LocalizationState::kLost;
   } else if (global_mode_ && (est_.cluster_weight < p_.tracking_cluster_weight ||
-                               std::max(est_.std_dev[0], est_.std_dev[1]) > p_.tracking_max_std_m)) {
+                               std::max(est_.std_dev[0], est_.std_dev[1]) > p_.tracking_max_std_m ||
+                               est_.filter_updates < static_cast<std::uint64_t>(p_.global_min_updates))) {
     est_.state = LocalizationState::kGlobal;
   } else if (second_w >= p_.ambiguous_cluster_weight) {
     est_.state = LocalizationState::kAmbiguous;
@@ -829,6 +832,8 @@ std::size_t AmclImpl::kld_target() const noexcept {
   // Expected number of occupied bins after drawing N particles systematically
   // from the current weights, k(N) = sum_b min(1, N w_b); iterate N <- kld(k(N))
   // from max_particles down to the largest fixed point.
+  // Global localisation: keep every particle (diversity) until the first kTracking.
+  if (global_mode_) return cap_n_;
   std::size_t n = max_n_;
   for (int it = 0; it < kKldIterations; ++it) {
     double k = 0.0;

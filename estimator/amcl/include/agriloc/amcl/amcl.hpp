@@ -153,9 +153,11 @@ class Amcl {
   /// weights. A non-positive-definite cov is regularised (eigenvalues clamped
   /// to >= 1e-9). The next update() runs the sensor update regardless of motion.
   void init_gaussian(const Pose2& mean, const Cov3& cov) noexcept;
-  /// Global localisation: max_particles particles uniform over the free cells
-  /// (uniform within each cell) with uniform yaw. State becomes kGlobal until a
-  /// cluster holds most of the weight. The next update() is forced.
+  /// Global localisation: max(max_particles, global_particles) particles
+  /// uniform over the free cells (uniform within each cell) with uniform yaw,
+  /// all kept while kGlobal. State is kGlobal for at least global_min_updates
+  /// sensor updates and until a cluster holds most of the weight; then KLD
+  /// shrinks the set to at most max_particles. The next update() is forced.
   void init_global() noexcept;
   /// True once one of the init functions ran.
   [[nodiscard]] bool initialized() const noexcept;

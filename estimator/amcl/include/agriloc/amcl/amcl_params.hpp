@@ -60,6 +60,18 @@ struct AmclParams {
   /// wide initial pose or global localisation): keeps several hypotheses alive
   /// until the robot has moved enough to tell them apart. 0 = off.
   double unconverged_effective_beams{10.0};
+  /// Particles drawn by init_global() (global localisation and re-initialisation
+  /// after a kidnapping). Buffers are sized max(max_particles, global_particles)
+  /// at start-up; KLD sampling may keep up to this many while the filter is in
+  /// kGlobal and shrinks the set to max_particles once it tracks. A plantation
+  /// of ~1 ha needs tens of thousands to have particles near the true pose.
+  /// 0 or less than max_particles = max_particles (nav2 behaviour).
+  std::int64_t global_particles{0};
+  /// After init_global() the filter stays in kGlobal (never kTracking) for at
+  /// least this many sensor updates, whatever its clusters look like: after
+  /// one scan of an aliased plantation a single lucky particle can hold most
+  /// of the weight. At update_min_d 0.2 m, 25 updates are 5 m of travel.
+  std::int64_t global_min_updates{25};
   /// A cluster holding at least this weight (and the set converged) means kTracking.
   double tracking_cluster_weight{0.8};
   /// ... and its position std below this [m] (a uniform set is one big cluster).
@@ -111,6 +123,10 @@ struct AmclParams {
            "temper the scan log-likelihood to this many independent beams, 0 = off");
     v.real("unconverged_effective_beams", unconverged_effective_beams, 0.0, 1081.0,
            "tempering while not converged (cluster std > tracking_max_std_m), 0 = off");
+    v.integer("global_particles", global_particles, 0, 10000000,
+              "particles for global localisation / re-initialisation (0 = max_particles)");
+    v.integer("global_min_updates", global_min_updates, 0, 1000000,
+              "sensor updates after a global init before kTracking is possible");
     v.real("tracking_cluster_weight", tracking_cluster_weight, 0.0, 1.0,
            "heaviest-cluster weight that counts as tracking");
     v.real("tracking_max_std_m", tracking_max_std_m, 0.0, 100.0,
