@@ -97,6 +97,10 @@ amcl:
   likelihood_effective_beams: 0.0
   # tempering while not converged (cluster std > tracking_max_std_m), 0 = off; range [0, 1081]
   unconverged_effective_beams: 10.0
+  # particles for global localisation / re-initialisation (0 = max_particles); range [0, 10000000]
+  global_particles: 0
+  # sensor updates after a global init before kTracking is possible; range [0, 1000000]
+  global_min_updates: 25
   # heaviest-cluster weight that counts as tracking; range [0, 1]
   tracking_cluster_weight: 0.8
   # heaviest-cluster position std below which the filter counts as converged [m]; range [0, 100]
