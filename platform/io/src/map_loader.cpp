@@ -125,7 +125,7 @@ MapMetadata parse_map_yaml(std::string_view text, const std::string& yaml_path) 
       } else if (s == "raw") {
         m.mode = MapMode::kRaw;
       } else {
-        field_error(yaml_path, mode, "mode", "expected trinary, scale or raw");
+        field_error(yaml_path, mode, "mode", "expected trinary, scale or raw, got " + detail::quote(s));
       }
     }
   } catch (const YAML::Exception& e) {

@@ -172,7 +172,7 @@ TEST(MapYaml, ErrorsNameFileLineAndKey) {
   EXPECT_EQ(err("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 2\n"),
             "map.yaml:4: key 'negate': expected 0, 1, true or false");
   EXPECT_EQ(err("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nmode: fancy\n"),
-            "map.yaml:4: key 'mode': expected trinary, scale or raw");
+            "map.yaml:4: key 'mode': expected trinary, scale or raw, got 'fancy'");
   EXPECT_EQ(err("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nfree_thresh: 1.5\n"),
             "map.yaml:4: key 'free_thresh': value 1.5 out of range [0, 1]");
   EXPECT_EQ(err("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nfree_thresh: 0.7\n"),
