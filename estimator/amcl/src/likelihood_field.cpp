@@ -5,11 +5,14 @@
 #include <limits>
 #include <numbers>
 #include <stdexcept>
+#include <string>
 
 namespace agriloc::amcl {
 namespace {
 
 constexpr std::int8_t kOccupiedThreshold = 65;  // nav2 occupied_thresh 0.65
+constexpr std::uint32_t kMaxKey = 65535;          // largest uint16 key (the saturated one when quantised)
+constexpr std::size_t kColumnFar = 65534;         // column-distance saturation of the transform [cells]
 
 // 1D squared distance transform of f (length n, stride `stride`) by the lower
 // envelope of parabolas (Felzenszwalb & Huttenlocher 2012). v, z, d: scratch.
@@ -113,41 +116,83 @@ LikelihoodField::LikelihoodField(const OccupancyGrid& map, const LikelihoodField
   const auto pw = w + 2;
   const auto ph = h + 2;
   saturated_ll_ = log_likelihood_of_distance(p.max_dist_m);
-  // The distance table doubles as the transform's work buffer (interior at
-  // offset pw + 1, row stride pw): one allocation less, fewer page faults.
-  const float big = static_cast<float>(w * w + h * h) + 1.0F;
-  distance_m_.assign(pw * ph, static_cast<float>(p.max_dist_m));
-  const auto& data = map.data();
-  float* interior = distance_m_.data() + pw + 1;
-  for (std::size_t r = 0; r < h; ++r) {
-    const std::int8_t* src = data.data() + r * w;
-    float* dst = interior + r * pw;
-    for (std::size_t c = 0; c < w; ++c) dst[c] = src[c] >= kOccupiedThreshold ? 0.0F : big;
-  }
-  sdt_inplace(interior, w, h, pw, big);
 
-  // log p is a function of the integer squared distance in cells: tabulate it
-  // once per distinct value up to saturation instead of calling exp/log per cell.
+  // Keys: the exact squared distance in cells while it fits a uint16, else the
+  // distance quantised to max_dist / (kMaxKey - 1).
   const double res = map.resolution();
-  const auto max_sq = static_cast<std::int32_t>(std::ceil(p.max_dist_m * p.max_dist_m / (res * res)));
-  std::vector<float> ll_of_sq(static_cast<std::size_t>(max_sq) + 2, saturated_ll_);
-  std::vector<float> d_of_sq(static_cast<std::size_t>(max_sq) + 2, static_cast<float>(p.max_dist_m));
-  for (std::int32_t sq = 0; sq <= max_sq; ++sq) {
-    const double d = std::min(std::sqrt(static_cast<double>(sq)) * res, p.max_dist_m);
-    d_of_sq[static_cast<std::size_t>(sq)] = static_cast<float>(d);
-    ll_of_sq[static_cast<std::size_t>(sq)] = log_likelihood_of_distance(d);
+  const double max_cells = p.max_dist_m / res;
+  if (!(max_cells < static_cast<double>(kColumnFar))) {
+    throw std::invalid_argument("likelihood field: laser_likelihood_max_dist / map resolution must be < " +
+                                std::to_string(kColumnFar) + " cells");
   }
-  log_likelihood_.assign(pw * ph, saturated_ll_);
-  const auto sat_index = static_cast<float>(max_sq + 1);
-  for (std::size_t r = 0; r < h; ++r) {
-    float* drow = interior + r * pw;
-    float* lrow = log_likelihood_.data() + (r + 1) * pw + 1;
+  const double max_sq_d = std::ceil(max_cells * max_cells);
+  exact_keys_ = max_sq_d + 1.0 < static_cast<double>(kMaxKey);
+  const std::size_t nkeys = exact_keys_ ? static_cast<std::size_t>(max_sq_d) + 2 : std::size_t{kMaxKey} + 1;
+  const double keys_per_cell = exact_keys_ ? 0.0 : static_cast<double>(kMaxKey - 1) / max_cells;
+  distance_of_key_.assign(nkeys, static_cast<float>(p.max_dist_m));
+  ll_of_key_.assign(nkeys, saturated_ll_);
+  for (std::size_t k = 0; k + 1 < nkeys; ++k) {
+    const double cells = exact_keys_ ? std::sqrt(static_cast<double>(k)) : static_cast<double>(k) / keys_per_cell;
+    const double d = std::min(cells * res, p.max_dist_m);
+    distance_of_key_[k] = static_cast<float>(d);
+    ll_of_key_[k] = log_likelihood_of_distance(d);
+  }
+  const auto sat_key = static_cast<std::uint16_t>(nkeys - 1);
+  const auto sat_sq = static_cast<float>(nkeys - 1);
+  const auto to_key = [&](float sq) -> std::uint16_t {
+    if (exact_keys_) return static_cast<std::uint16_t>(static_cast<std::int32_t>(std::min(sq, sat_sq) + 0.5F));
+    const double k = std::sqrt(static_cast<double>(sq)) * keys_per_cell + 0.5;
+    return k >= static_cast<double>(kMaxKey) ? sat_key : static_cast<std::uint16_t>(k);
+  };
+
+  // Exact squared EDT with the key table as the work buffer (interior at
+  // offset pw + 1, row stride pw). Phase 1 (columns): distance in cells to the
+  // nearest site in the same column, top-down then bottom-up (row by row,
+  // vectorisable), saturated at kColumnFar (beyond any saturation distance).
+  key_.assign(pw * ph, sat_key);
+  const auto& data = map.data();
+  std::uint16_t* interior = key_.data() + pw + 1;
+  const auto far = static_cast<std::uint16_t>(std::min<std::size_t>(w + h, kColumnFar));
+  for (std::size_t c = 0; c < w; ++c) interior[c] = data[c] >= kOccupiedThreshold ? 0 : far;
+  for (std::size_t r = 1; r < h; ++r) {
+    const std::int8_t* src = data.data() + r * w;
+    const std::uint16_t* up = interior + (r - 1) * pw;
+    std::uint16_t* row = interior + r * pw;
     for (std::size_t c = 0; c < w; ++c) {
-      const auto si = static_cast<std::size_t>(static_cast<std::int32_t>(std::min(drow[c], sat_index) + 0.5F));
-      drow[c] = d_of_sq[si];
-      lrow[c] = ll_of_sq[si];
+      const auto next = static_cast<std::uint16_t>(std::min<int>(up[c] + 1, far));
+      row[c] = src[c] >= kOccupiedThreshold ? std::uint16_t{0} : next;
     }
   }
+  for (std::size_t r = h - 1; r-- > 0;) {
+    const std::uint16_t* down = interior + (r + 1) * pw;
+    std::uint16_t* row = interior + r * pw;
+    for (std::size_t c = 0; c < w; ++c) {
+      row[c] = static_cast<std::uint16_t>(std::min<int>(row[c], down[c] + 1));
+    }
+  }
+  // Phase 2 (rows): lower envelope of parabolas on one float row, then keys.
+  const float big = static_cast<float>(w * w + h * h) + 1.0F;
+  std::vector<float> f(w);
+  std::vector<std::size_t> v(w + 1);
+  std::vector<double> z(w + 2);
+  std::vector<float> d(w);
+  for (std::size_t r = 0; r < h; ++r) {
+    std::uint16_t* row = interior + r * pw;
+    for (std::size_t c = 0; c < w; ++c) {
+      const auto cd = static_cast<float>(row[c]);
+      f[c] = row[c] >= far ? big : cd * cd;
+    }
+    dt_1d(f.data(), w, 1, v, z, d);
+    for (std::size_t c = 0; c < w; ++c) row[c] = to_key(f[c]);
+  }
+
+  log_likelihood_.resize(pw * ph);
+  for (std::size_t i = 0; i < key_.size(); ++i) log_likelihood_[i] = ll_of_key_[key_[i]];
+}
+
+std::size_t LikelihoodField::memory_bytes() const noexcept {
+  return key_.capacity() * sizeof(std::uint16_t) + log_likelihood_.capacity() * sizeof(float) +
+         (distance_of_key_.capacity() + ll_of_key_.capacity()) * sizeof(float);
 }
 
 }  // namespace agriloc::amcl

@@ -121,5 +121,63 @@ TEST(AmclLikelihoodField, UnknownCellsAreNotObstacles) {
   EXPECT_THROW(LikelihoodField(OccupancyGrid{}, LikelihoodFieldParams{}), std::invalid_argument);
 }
 
+OccupancyGrid random_grid(Rng& rng, int w, int h, double res) {
+  OccupancyGrid g(w, h, res, Pose2{});
+  for (auto& v : g.data()) v = rng.uniform() < 0.02 ? OccupancyGrid::kOccupied : OccupancyGrid::kFree;
+  g.set(static_cast<int>(rng.below(static_cast<std::uint64_t>(w))), 0, OccupancyGrid::kOccupied);
+  return g;
+}
+
+TEST(AmclLikelihoodField, KeyTableMatchesTheExactTransform) {
+  Rng rng(5);
+  const OccupancyGrid g = random_grid(rng, 57, 43, 0.05);
+  std::vector<std::uint8_t> occ(g.data().size());
+  for (std::size_t i = 0; i < occ.size(); ++i) occ[i] = g.data()[i] >= 65 ? 1 : 0;
+  const std::vector<float> d2 = squared_distance_transform(occ, 57, 43);
+  LikelihoodFieldParams p;
+  p.max_dist_m = 0.6;
+  const LikelihoodField f(g, p);
+  ASSERT_TRUE(f.exact_keys());
+  for (int r = 0; r < 43; ++r) {
+    for (int c = 0; c < 57; ++c) {
+      const double d = std::min(std::sqrt(static_cast<double>(d2[static_cast<std::size_t>(r * 57 + c)])) * 0.05, 0.6);
+      ASSERT_NEAR(f.distance_m(c, r), d, 1e-6) << c << "," << r;
+      ASSERT_FLOAT_EQ(f.log_likelihood(c, r), f.log_likelihood_of_distance(static_cast<double>(f.distance_m(c, r))));
+    }
+  }
+}
+
+TEST(AmclLikelihoodField, QuantisedKeysWhenTheSquaredDistanceDoesNotFit) {
+  // 1 mm cells, 0.5 m saturation: 250000 squared cells > uint16, so keys are
+  // the distance quantised to 0.5 m / 65534 (7.6 um).
+  OccupancyGrid g(700, 5, 0.001, Pose2{});
+  for (auto& v : g.data()) v = OccupancyGrid::kFree;
+  g.set(0, 2, OccupancyGrid::kOccupied);
+  LikelihoodFieldParams p;
+  p.max_dist_m = 0.5;
+  const LikelihoodField f(g, p);
+  EXPECT_FALSE(f.exact_keys());
+  const double quantum = 0.5 / 65534.0;
+  for (int c = 0; c < 700; c += 7) {
+    const double d = std::min(std::hypot(static_cast<double>(c), 1.0) * 0.001, 0.5);
+    ASSERT_NEAR(f.distance_m(c, 1), d, 0.5 * quantum + 1e-7) << c;
+  }
+  EXPECT_FLOAT_EQ(f.distance_m(699, 2), 0.5F);
+  EXPECT_FLOAT_EQ(f.log_likelihood(-1, -1), f.saturated_log_likelihood());
+}
+
+TEST(AmclLikelihoodField, MemoryBoundPerCell) {
+  // Issue 7's budget: the paper-size map (2535 x 2014) must fit agrilocd's
+  // 64 MiB with 5000 particles. Guard the bytes per (padded) cell here on a
+  // smaller map of the same resolution and saturation distance.
+  Rng rng(9);
+  const OccupancyGrid g = random_grid(rng, 400, 300, 0.05);
+  const LikelihoodField f(g, LikelihoodFieldParams{});
+  const auto cells = static_cast<double>(f.padded_width()) * static_cast<double>(f.padded_height());
+  const double per_cell = static_cast<double>(f.memory_bytes()) / cells;
+  EXPECT_LE(per_cell, 6.2);  // uint16 key + float log p, plus the per-key tables
+  EXPECT_GE(per_cell, 6.0);  // the accessor counts what it holds
+}
+
 }  // namespace
 }  // namespace agriloc::amcl

@@ -10,7 +10,17 @@
 // with N the *normalised* Gaussian density [1/m] (nav2 drops the 1/(sqrt(2 pi)
 // sigma) factor, which makes the z_hit : z_rand balance depend on sigma).
 //
-// Both tables are stored padded by one cell on every side; the padding holds
+// Storage (memory: 6 bytes per cell, was 8): one uint16 *key* per cell, the
+// exact squared distance in cells saturated at max_dist_m (or, when
+// (max_dist / resolution)^2 >= 65535, the distance quantised to max_dist / 65534),
+// plus two tiny per-key tables (distance [m] and log p, a few KB, cache
+// resident). distance_m() and log_likelihood() are key -> table lookups, so
+// they return exactly the values a per-cell float table would. The float
+// log-likelihood table the sensor model gathers from is kept alongside (4 B
+// per cell). The distance transform runs in the key table itself (no float
+// image of the grid, no temporaries beyond one row).
+//
+// The tables are stored padded by one cell on every side; the padding holds
 // the saturated value, so a clamped index is a valid "outside the map" lookup.
 // This lets the sensor model's inner loop clamp instead of branch.
 //
@@ -56,7 +66,7 @@ class LikelihoodField {
   /// Distance [m] from the centre of map cell (col, row) to the nearest obstacle
   /// centre, saturated at max_dist_m. Out-of-map cells return max_dist_m.
   [[nodiscard]] float distance_m(int col, int row) const noexcept {
-    return distance_m_[padded_index(col, row)];
+    return distance_of_key_[key_[padded_index(col, row)]];
   }
   /// log p(endpoint in cell (col, row)), see above. Out-of-map: the saturated value.
   [[nodiscard]] float log_likelihood(int col, int row) const noexcept {
@@ -69,10 +79,17 @@ class LikelihoodField {
 
   /// Padded tables, row-major (padded_width x padded_height); map cell
   /// (col, row) is at (row + 1) * padded_width + col + 1.
-  [[nodiscard]] std::span<const float> distance_table() const noexcept { return distance_m_; }
+  /// key_table()[i] indexes distance_of_key() and log_likelihood_of_key().
+  [[nodiscard]] std::span<const std::uint16_t> key_table() const noexcept { return key_; }
+  [[nodiscard]] std::span<const float> distance_of_key() const noexcept { return distance_of_key_; }
+  [[nodiscard]] std::span<const float> log_likelihood_of_key() const noexcept { return ll_of_key_; }
+  /// True when keys are exact squared cell distances (no quantisation).
+  [[nodiscard]] bool exact_keys() const noexcept { return exact_keys_; }
   [[nodiscard]] std::span<const float> log_likelihood_table() const noexcept {
     return log_likelihood_;
   }
+  /// Heap bytes held by all tables (for the memory budget, see above).
+  [[nodiscard]] std::size_t memory_bytes() const noexcept;
   [[nodiscard]] std::size_t padded_index(int col, int row) const noexcept {
     const int c = col < -1 ? -1 : (col > width_ ? width_ : col);
     const int r = row < -1 ? -1 : (row > height_ ? height_ : row);
@@ -85,7 +102,10 @@ class LikelihoodField {
   int height_{0};
   LikelihoodFieldParams params_{};
   float saturated_ll_{0.0F};
-  std::vector<float> distance_m_{};
+  bool exact_keys_{true};
+  std::vector<std::uint16_t> key_{};
+  std::vector<float> distance_of_key_{};
+  std::vector<float> ll_of_key_{};
   std::vector<float> log_likelihood_{};
 };
 
