@@ -234,21 +234,59 @@ NdtMap::NdtMap(const OccupancyGrid& grid, const NdtParams& params) {
   inv_map_resolution_ = 1.0 / grid.resolution();
   const auto w = static_cast<std::size_t>(df_width_);
   const auto h = static_cast<std::size_t>(df_height_);
-  constexpr float kInf = 1e20F;
-  std::vector<float> d2(w * h);
-  for (std::size_t i = 0; i < w * h; ++i) d2[i] = grid.data()[i] >= kOccupiedMin ? 0.0F : kInf;
+  const double cm_per_cell = grid.resolution() * 100.0;
+  const auto occupied = [&grid](std::size_t i) { return grid.data()[i] >= kOccupiedMin; };
+  distance_cm_.resize(w * h);
   const std::size_t longest = std::max(w, h);
   std::vector<float> f(longest);
   std::vector<float> out(longest);
   std::vector<float> z(longest + 1);
   std::vector<int> v(longest);
+  // Column distances beyond `cap` cells are saturated whatever the row pass
+  // finds, so while cap fits a byte the column pass runs in distance_cm_
+  // itself (255 = farther than cap) and no float image of the grid is needed.
+  const double cap_cells = std::ceil(kDistanceCapM / grid.resolution()) + 1.0;
+  if (cap_cells < 255.0) {
+    const auto cap = static_cast<int>(cap_cells);
+    std::uint8_t* col_d = distance_cm_.data();
+    for (std::size_t c = 0; c < w; ++c) col_d[c] = occupied(c) ? 0 : 255;
+    for (std::size_t r = 1; r < h; ++r) {  // top-down, row by row
+      for (std::size_t c = 0; c < w; ++c) {
+        const int above = std::min(col_d[(r - 1) * w + c] + 1, 255);
+        col_d[r * w + c] = occupied(r * w + c) ? std::uint8_t{0} : static_cast<std::uint8_t>(above > cap ? 255 : above);
+      }
+    }
+    for (std::size_t r = h - 1; r-- > 0;) {  // bottom-up
+      for (std::size_t c = 0; c < w; ++c) {
+        const int below = std::min(col_d[(r + 1) * w + c] + 1, 255);
+        const int d = std::min<int>(col_d[r * w + c], below > cap ? 255 : below);
+        col_d[r * w + c] = static_cast<std::uint8_t>(d);
+      }
+    }
+    constexpr float kInf = 1e20F;
+    for (std::size_t r = 0; r < h; ++r) {  // rows
+      std::uint8_t* row = col_d + r * w;
+      for (std::size_t c = 0; c < w; ++c) {
+        const auto cd = static_cast<float>(row[c]);
+        f[c] = row[c] == 255 ? kInf : cd * cd;
+      }
+      edt_1d(f.data(), out.data(), df_width_, v.data(), z.data());
+      for (std::size_t c = 0; c < w; ++c) {
+        const double cm = std::sqrt(static_cast<double>(out[c])) * cm_per_cell;
+        row[c] = static_cast<std::uint8_t>(std::min(255.0, std::round(cm)));
+      }
+    }
+    return;
+  }
+  // Fine grids (< 1 cm cells): float image, two separable passes.
+  constexpr float kInf = 1e20F;
+  std::vector<float> d2(w * h);
+  for (std::size_t i = 0; i < w * h; ++i) d2[i] = occupied(i) ? 0.0F : kInf;
   for (std::size_t c = 0; c < w; ++c) {  // columns
     for (std::size_t r = 0; r < h; ++r) f[r] = d2[r * w + c];
     edt_1d(f.data(), out.data(), df_height_, v.data(), z.data());
     for (std::size_t r = 0; r < h; ++r) d2[r * w + c] = out[r];
   }
-  distance_cm_.resize(w * h);
-  const double cm_per_cell = grid.resolution() * 100.0;
   for (std::size_t r = 0; r < h; ++r) {  // rows
     edt_1d(d2.data() + r * w, out.data(), df_width_, v.data(), z.data());
     for (std::size_t c = 0; c < w; ++c) {

@@ -132,6 +132,43 @@ TEST(NdtMap, DistanceFieldIsEuclidean) {
   EXPECT_NEAR(map.distance_m({-5.0, 1.0}), NdtMap::kDistanceCapM, 1e-9);  // outside
 }
 
+// Brute force over a sparse random grid: every cell centre's stored distance
+// is the rounded exact one (1 cm) or saturated, for the byte-buffer transform
+// (5 cm cells) and the float fallback (5 mm cells).
+void expect_brute_force_distances(double res, int w, int h, double density) {
+  OccupancyGrid g = empty_grid(w, h, res);
+  std::uint64_t s = 12345;
+  const auto next = [&s] {
+    s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(s >> 11) / 9007199254740992.0;
+  };
+  for (int r = 0; r < h; ++r) {
+    for (int c = 0; c < w; ++c) {
+      if (next() < density) g.set(c, r, OccupancyGrid::kOccupied);
+    }
+  }
+  g.set(w / 2, h / 2, OccupancyGrid::kOccupied);
+  const NdtMap map(g, single_level());
+  for (int r = 0; r < h; r += 3) {
+    for (int c = 0; c < w; c += 3) {
+      double best = 1e30;
+      for (int r2 = 0; r2 < h; ++r2) {
+        for (int c2 = 0; c2 < w; ++c2) {
+          if (g.at(c2, r2) < 65) continue;
+          best = std::min(best, std::hypot(static_cast<double>(c - c2), static_cast<double>(r - r2)) * res);
+        }
+      }
+      const double want = std::min(NdtMap::kDistanceCapM, 0.01 * std::round(100.0 * best));
+      ASSERT_NEAR(map.distance_m(g.cell_center(c, r)), want, 1e-9) << c << "," << r << " res " << res;
+    }
+  }
+}
+
+TEST(NdtMap, DistanceFieldMatchesBruteForce) {
+  expect_brute_force_distances(0.05, 150, 120, 0.002);
+  expect_brute_force_distances(0.005, 120, 90, 0.001);
+}
+
 TEST(NdtMap, StartUpErrors) {
   EXPECT_THROW(NdtMap(OccupancyGrid{}, NdtParams{}), std::invalid_argument);
   EXPECT_THROW(NdtMap(empty_grid(10, 10, 0.1), NdtParams{}), std::invalid_argument);

@@ -17,7 +17,8 @@
 // Memory: each grid stores a dense int32 index (nx * ny, sized from the map's
 // world bounding box) into one shared contiguous array of non-empty cells
 // (64 bytes each); the distance field is the size of the occupancy grid in
-// bytes. For a 1 km x 1 km estate at 0.05 m (occupancy 400 MB itself) with the
+// bytes (for cells >= 1 cm it is built in place, with no float image of the
+// grid as a temporary, so the start-up peak is the same). For a 1 km x 1 km estate at 0.05 m (occupancy 400 MB itself) with the
 // defaults (2.0/1.0/0.5 m, 4 grids): index 4 * (0.25 + 1 + 4) M * 4 B = 84 MB,
 // distance field 400 MB, cells O(occupied area). For the paper's 126.75 m x
 // 100 m map: 0.9 MB of index, 5.1 MB of distance field.
