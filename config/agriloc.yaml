@@ -101,6 +101,10 @@ amcl:
   global_particles: 0
   # sensor updates after a global init before kTracking is possible; range [0, 1000000]
   global_min_updates: 25
+  # log-likelihood drop per beam (fast vs slow average) that means kLost, 0 = off; range [0, 100]
+  lost_ll_drop: 0.8
+  # sensor updates below the drop before kLost; range [1, 100000]
+  lost_updates: 5
   # heaviest-cluster weight that counts as tracking; range [0, 1]
   tracking_cluster_weight: 0.8
   # heaviest-cluster position std below which the filter counts as converged [m]; range [0, 100]

@@ -18,7 +18,9 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr std::int8_t kFreeMax = 25;       // cells in [0, 25) are free (nav2 free_thresh 0.25)
-constexpr double kLostWeightRatio = 0.1;   // w_fast / w_slow below this: the scans are not explained
+constexpr double kLostWeightRatio = 0.1;
+constexpr double kLlFastAlpha = 0.2;   // lost detector: fast EMA rate per sensor update (~5 updates)
+constexpr double kLlSlowAlpha = 0.02;  // lost detector: slow reference rate (~50 updates)   // w_fast / w_slow below this: the scans are not explained
 constexpr int kKldIterations = 12;         // fixed-point iterations of the KLD particle count
 constexpr double kMinCovVariance = 1e-9;   // regularisation of init / injection covariances
 constexpr double kMinTransForHeadingM = 0.01;
@@ -175,6 +177,12 @@ class AmclImpl {
   int updates_since_resample_{0};
   double w_slow_{0.0};
   double w_fast_{0.0};
+  // Lost-belief detector (lost_ll_drop): EMAs of the mean log-likelihood per beam.
+  bool ll_ref_valid_{false};
+  double ll_fast_{0.0};
+  double ll_slow_{0.0};
+  std::int64_t ll_drop_updates_{0};
+  void update_lost_detector() noexcept;
 };
 
 // ---------------------------------------------------------------- construction
@@ -272,6 +280,8 @@ void AmclImpl::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
   w_slow_ = 0.0;
   w_fast_ = 0.0;
   updates_since_resample_ = 0;
+  ll_ref_valid_ = false;
+  ll_drop_updates_ = 0;
   est_ = AmclEstimate{};
   odom_ref_ = last_odom_;
   compute_estimate();
@@ -302,6 +312,8 @@ void AmclImpl::init_global() noexcept {
   w_slow_ = 0.0;
   w_fast_ = 0.0;
   updates_since_resample_ = 0;
+  ll_ref_valid_ = false;
+  ll_drop_updates_ = 0;
   est_ = AmclEstimate{};
   odom_ref_ = last_odom_;
   compute_estimate();
@@ -342,6 +354,7 @@ bool AmclImpl::update(const OdometrySample& odom, const LaserScan& scan, bool fo
     reweight_likelihood_field(m);
   }
   normalize(est_.beams_used);
+  update_lost_detector();
   compute_estimate();
   est_.last_filter_stamp_ns = scan.stamp_ns;
   ++est_.filter_updates;
@@ -699,6 +712,29 @@ void AmclImpl::normalize(int beams) noexcept {
   est_.w_fast = w_fast_;
 }
 
+// ------------------------------------------------------------ lost detector
+
+void AmclImpl::update_lost_detector() noexcept {
+  if (p_.lost_ll_drop <= 0.0) return;
+  const double ll = est_.mean_log_likelihood_per_beam;
+  if (!ll_ref_valid_) {
+    // The reference is taken once the filter tracks (a converging set has a
+    // rising likelihood that must not count as a reference).
+    if (est_.state != LocalizationState::kTracking) return;
+    ll_fast_ = ll_slow_ = ll;
+    ll_ref_valid_ = true;
+    ll_drop_updates_ = 0;
+    return;
+  }
+  ll_fast_ += kLlFastAlpha * (ll - ll_fast_);
+  if (ll_fast_ < ll_slow_ - p_.lost_ll_drop) {
+    ++ll_drop_updates_;  // the reference is frozen while the scans are not explained
+  } else {
+    ll_drop_updates_ = 0;
+    ll_slow_ += kLlSlowAlpha * (ll - ll_slow_);
+  }
+}
+
 // ------------------------------------------------------------------- estimate
 
 std::int32_t AmclImpl::find_root(std::int32_t s) noexcept {
@@ -812,7 +848,8 @@ void AmclImpl::compute_estimate() noexcept {
 
   // State.
   const bool recovery = p_.recovery_alpha_slow > 0.0 && p_.recovery_alpha_fast > 0.0;
-  if (recovery && w_slow_ > 0.0 && w_fast_ < kLostWeightRatio * w_slow_) {
+  const bool ll_lost = p_.lost_ll_drop > 0.0 && ll_drop_updates_ >= p_.lost_updates;
+  if (ll_lost || (recovery && w_slow_ > 0.0 && w_fast_ < kLostWeightRatio * w_slow_)) {
     est_.state = LocalizationState::kLost;
   } else if (global_mode_ && (est_.cluster_weight < p_.tracking_cluster_weight ||
                                std::max(est_.std_dev[0], est_.std_dev[1]) > p_.tracking_max_std_m ||

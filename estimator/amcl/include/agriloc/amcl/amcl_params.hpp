@@ -72,6 +72,15 @@ struct AmclParams {
   /// one scan of an aliased plantation a single lucky particle can hold most
   /// of the weight. At update_min_d 0.2 m, 25 updates are 5 m of travel.
   std::int64_t global_min_updates{25};
+  /// Lost-belief detector (kidnapping, a wrong convergence): once the filter
+  /// tracks, a slow average (~50 updates) of the mean log-likelihood per beam
+  /// is the reference; when a fast average (~5 updates) falls more than
+  /// lost_ll_drop [nats per beam] below it for lost_updates sensor updates in a
+  /// row, the state is kLost (the reference freezes meanwhile). The drop is
+  /// relative, so a steadily cluttered scene (lower but stable likelihood)
+  /// does not trigger it. 0 = off.
+  double lost_ll_drop{0.8};
+  std::int64_t lost_updates{5};
   /// A cluster holding at least this weight (and the set converged) means kTracking.
   double tracking_cluster_weight{0.8};
   /// ... and its position std below this [m] (a uniform set is one big cluster).
@@ -127,6 +136,9 @@ struct AmclParams {
               "particles for global localisation / re-initialisation (0 = max_particles)");
     v.integer("global_min_updates", global_min_updates, 0, 1000000,
               "sensor updates after a global init before kTracking is possible");
+    v.real("lost_ll_drop", lost_ll_drop, 0.0, 100.0,
+           "log-likelihood drop per beam (fast vs slow average) that means kLost, 0 = off");
+    v.integer("lost_updates", lost_updates, 1, 100000, "sensor updates below the drop before kLost");
     v.real("tracking_cluster_weight", tracking_cluster_weight, 0.0, 1.0,
            "heaviest-cluster weight that counts as tracking");
     v.real("tracking_max_std_m", tracking_max_std_m, 0.0, 100.0,
