@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
+#include <span>
 #include <sstream>
 #include <stdexcept>
 #include <pthread.h>
@@ -41,6 +43,7 @@ constexpr int kScipPollMs = 50;                          ///< driver poll timeou
 constexpr double kFirstConnectTimeoutS = 5.0;            ///< start-up wait for the first scan
 constexpr int kCanPollMs = 20;
 constexpr int kPublishPollMs = 10;
+constexpr std::int64_t kDiagnosticsPeriodNs = 1'000 * kMs;  ///< diagnostics + check_matches period
 constexpr std::int64_t kDefaultPingPeriodNs = 250 * kMs;
 constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate limit
 constexpr std::size_t kReinitQueueCapacity = 4;
@@ -74,10 +77,37 @@ struct PoseMsg {
   Pose2 odom_T_base{};
   std::array<double, 3> std_dev{};
   double ndt_score{0.0};
+  double ndt_inlier_fraction{0.0};  ///< diagnostics' ndt_score (fitness in [0, 1])
+  double eig_along{0.0};            ///< NDT translation information, weak / strong axis
+  double eig_cross{0.0};
   bool ndt_ran{false};
   std::int32_t particles{0};
 };
 static_assert(std::is_trivially_copyable_v<PoseMsg>);
+
+/// Particle snapshot handed from the estimator to the publish thread: one
+/// preallocated slot (capacity amcl.max_particles). The estimator fills it only
+/// while `full` is false and then releases it; the publish thread reads it only
+/// while `full` is true and then clears it. A snapshot due while the previous
+/// one is still unread is dropped and counted (the estimator never waits).
+struct CloudSlot {
+  std::unique_ptr<dds::WeightedPose[]> particles;
+  std::size_t capacity{0};
+  std::size_t count{0};
+  StampNs stamp_ns{0};
+  std::atomic<bool> full{false};
+};
+
+/// Diagnostics observability from the NDT translation information: the weak
+/// axis relative to the strong one (1 = isotropic, 0 = unconstrained along the
+/// row); the strong axis is 1 when NDT produced information, else both are 0.
+void set_observability(dds::LocalizationDiagnostics& d, const PoseMsg& pm) noexcept {
+  d.observability_along = 0.0F;
+  d.observability_across = 0.0F;
+  if (!pm.ndt_ran || !(pm.eig_cross > 0.0) || !std::isfinite(pm.eig_along)) return;
+  d.observability_along = static_cast<float>(std::clamp(pm.eig_along / pm.eig_cross, 0.0, 1.0));
+  d.observability_across = 1.0F;
+}
 
 struct Histogram {
   std::unique_ptr<std::uint32_t[]> bins = std::make_unique<std::uint32_t[]>(kHistBins);
@@ -199,6 +229,13 @@ struct Daemon::Impl {
 
   // Publishing.
   std::unique_ptr<dds::Publisher> pub;
+  CloudSlot cloud;
+  StampNs cloud_period_ns{0};  // 0: particle cloud off
+  StampNs cloud_last_ns{0};    // estimator-owned rate limiter (mirrors Publisher::particle_cloud_due)
+  bool cloud_have_last{false};
+  std::atomic<std::uint64_t> clouds_dropped{0};
+  std::atomic<std::uint64_t> clouds_published{0};
+  std::atomic<std::uint64_t> diagnostics_published{0};
 
   // Queues.
   std::unique_ptr<runtime::SpscQueue<ScanMsg>> scan_q;
@@ -266,6 +303,7 @@ struct Daemon::Impl {
   void estimator_thread() noexcept;
   void publish_thread() noexcept;
   void process(const runtime::MergedInput& in) noexcept;
+  void hand_over_cloud(const PoseEstimate& e) noexcept;
   DaemonReport supervise();
 };
 
@@ -338,6 +376,11 @@ void Daemon::Impl::build() {
                                     static_cast<std::size_t>(cfg.amcl.max_particles), &dds_log);
     if (!p) throw std::runtime_error("dds: " + p.error());
     pub = std::move(*p);
+    if (cfg.dds.particle_cloud_rate_hz > 0.0) {
+      cloud.capacity = static_cast<std::size_t>(cfg.amcl.max_particles);
+      cloud.particles = std::make_unique<dds::WeightedPose[]>(cloud.capacity);
+      cloud_period_ns = static_cast<StampNs>(std::llround(1e9 / cfg.dds.particle_cloud_rate_hz));
+    }
   }
 
   // Supervisor outputs.
@@ -476,10 +519,14 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   pm.odom_T_base = in.odom.odom_T_base;
   pm.std_dev = out.std_dev;
   pm.ndt_score = out.ndt_score;
+  pm.ndt_inlier_fraction = out.ndt_inlier_fraction;
+  pm.eig_along = out.eig_along;
+  pm.eig_cross = out.eig_cross;
   pm.ndt_ran = out.ndt_ran;
   pm.particles = out.particle_count;
   pose_q->push_drop_oldest(pm);
   record_q->try_push(pm);
+  if (cloud_period_ns > 0) hand_over_cloud(out.estimate);
   loc_state.store(static_cast<std::uint8_t>(out.estimate.state), std::memory_order_relaxed);
   scans_processed.fetch_add(1, std::memory_order_relaxed);
 
@@ -506,6 +553,24 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
     }
     degrade_level_shared.store(degrade_level, std::memory_order_relaxed);
   }
+}
+
+void Daemon::Impl::hand_over_cloud(const PoseEstimate& e) noexcept {
+  if (e.state == LocalizationState::kUninitialized) return;
+  const StampNs t = e.stamp_ns;
+  if (cloud_have_last && t >= cloud_last_ns && t - cloud_last_ns < cloud_period_ns) return;  // not due
+  cloud_have_last = true;
+  cloud_last_ns = t;
+  if (cloud.full.load(std::memory_order_acquire)) {  // previous snapshot not published yet
+    clouds_dropped.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  const auto ps = loc->amcl().particles();
+  const std::size_t n = std::min(ps.size(), cloud.capacity);
+  for (std::size_t i = 0; i < n; ++i) cloud.particles[i] = dds::WeightedPose{ps[i].pose, ps[i].weight};
+  cloud.count = n;
+  cloud.stamp_ns = t;
+  cloud.full.store(true, std::memory_order_release);
 }
 
 void Daemon::Impl::estimator_thread() noexcept {
@@ -553,12 +618,55 @@ void Daemon::Impl::publish_thread() noexcept {
   PoseMsg pm;
   std::unique_ptr<LaserScan> sc = std::make_unique<LaserScan>();
   dds::InitialPoseRequest req;
+  PoseMsg last{};
+  bool have_pose = false;
+  dds::LocalizationDiagnostics diag{};
+  std::int64_t diag_t0 = runtime::monotonic_ns();
+  std::uint64_t diag_scans0 = scans_received.load();
+  std::uint64_t diag_odom0 = odom_received.load();
   h.mark_started();
   while (!stop.load(std::memory_order_relaxed)) {
     bool work = false;
     while (pose_q->try_pop(pm)) {
       if (pub) pub->publish_pose(pm.estimate, pm.odom_T_base);
+      last = pm;
+      have_pose = true;
       work = true;
+    }
+    if (cloud.full.load(std::memory_order_acquire)) {
+      if (pub && pub->publish_particle_cloud(cloud.stamp_ns, std::span<const dds::WeightedPose>(
+                                                                 cloud.particles.get(), cloud.count)))
+        clouds_published.fetch_add(1, std::memory_order_relaxed);
+      cloud.full.store(false, std::memory_order_release);
+      work = true;
+    }
+    const std::int64_t now = runtime::monotonic_ns();
+    if (pub && now - diag_t0 >= kDiagnosticsPeriodNs) {
+      const double dt = static_cast<double>(now - diag_t0) * 1e-9;
+      const std::uint64_t n_scans = scans_received.load(std::memory_order_relaxed);
+      const std::uint64_t n_odom = odom_received.load(std::memory_order_relaxed);
+      diag.scan_rate_hz = static_cast<float>(static_cast<double>(n_scans - diag_scans0) / dt);
+      diag.odom_rate_hz = static_cast<float>(static_cast<double>(n_odom - diag_odom0) / dt);
+      diag_t0 = now;
+      diag_scans0 = n_scans;
+      diag_odom0 = n_odom;
+      if (have_pose) {
+        dds::set_pose_fields(diag, last.estimate);
+      } else {
+        diag.stamp_ns = runtime::wall_ns();
+        diag.state = LocalizationState::kUninitialized;
+      }
+      diag.scans_processed = static_cast<std::uint32_t>(scans_processed.load(std::memory_order_relaxed));
+      diag.scans_dropped = static_cast<std::uint32_t>(scan_q->dropped() + scan_q->rejected());
+      diag.deadline_misses = static_cast<std::uint32_t>(deadline_misses.load(std::memory_order_relaxed));
+      diag.ndt_score = have_pose && last.ndt_ran ? static_cast<float>(last.ndt_inlier_fraction)
+                                                 : std::numeric_limits<float>::quiet_NaN();
+      set_observability(diag, last);
+      if (cfg.dds.publish_diagnostics) {
+        pub->publish_diagnostics(diag);
+        diagnostics_published.fetch_add(1, std::memory_order_relaxed);
+      }
+      pub->check_matches();
     }
     while (pubscan_q->try_pop(*sc)) {
       if (pub) pub->publish_scan(*sc);
@@ -768,6 +876,9 @@ DaemonReport Daemon::Impl::supervise() {
   r.latency = latency.report();
   r.compute = compute.report();
   r.vm_hwm_kib = read_vm_hwm_kib();
+  r.particle_clouds_published = clouds_published.load();
+  r.particle_clouds_dropped = clouds_dropped.load();
+  r.diagnostics_published = diagnostics_published.load();
   r.final_state = static_cast<LocalizationState>(loc_state.load());
   r.exit_code = 0;
   return r;
@@ -805,7 +916,7 @@ void Daemon::notify_end_of_input() noexcept {
 bool Daemon::ready() const noexcept { return impl_->is_ready.load(); }
 
 std::string format_report(const DaemonReport& r) {
-  char buf[1600];
+  char buf[2048];
   std::snprintf(
       buf, sizeof(buf),
       "scans: received %llu, processed %llu, queue dropped %llu, merger dropped %llu, degraded %llu\n"
@@ -816,7 +927,8 @@ std::string format_report(const DaemonReport& r) {
       "deadline misses %llu; scan lost events %llu, recovered %llu; odom stale events %llu\n"
       "watchdog pings %llu; state file writes %llu; poses written %llu; final state %s\n"
       "allocations after start-up: scip %llu, can %llu, estimator %llu, publish %llu\n"
-      "peak RSS (VmHWM) %.1f MiB\n",
+      "peak RSS (VmHWM) %.1f MiB\n"
+      "dds: particle clouds published %llu, dropped %llu; diagnostics %llu\n",
       static_cast<unsigned long long>(r.scans_received), static_cast<unsigned long long>(r.scans_processed),
       static_cast<unsigned long long>(r.scan_queue_dropped), static_cast<unsigned long long>(r.merger_late_scans),
       static_cast<unsigned long long>(r.degraded_scans), static_cast<unsigned long long>(r.odom_received),
@@ -831,7 +943,10 @@ std::string format_report(const DaemonReport& r) {
       runtime::state_name(r.final_state), static_cast<unsigned long long>(r.allocations_after_start[0]),
       static_cast<unsigned long long>(r.allocations_after_start[1]),
       static_cast<unsigned long long>(r.allocations_after_start[2]),
-      static_cast<unsigned long long>(r.allocations_after_start[3]), static_cast<double>(r.vm_hwm_kib) / 1024.0);
+      static_cast<unsigned long long>(r.allocations_after_start[3]), static_cast<double>(r.vm_hwm_kib) / 1024.0,
+      static_cast<unsigned long long>(r.particle_clouds_published),
+      static_cast<unsigned long long>(r.particle_clouds_dropped),
+      static_cast<unsigned long long>(r.diagnostics_published));
   return buf;
 }
 

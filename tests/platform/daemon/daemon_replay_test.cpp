@@ -11,11 +11,16 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "alloc_counter.hpp"
 #include "agriloc/daemon/replay.hpp"
+#include "agriloc/dds/echo.hpp"
 #include "agriloc/io/tum.hpp"
 #include "agriloc/localizer/localizer.hpp"
 #include "agriloc/runtime/heartbeat.hpp"
@@ -191,6 +196,142 @@ TEST(DaemonReplay, SensorLossAndReturnIsReportedAndRecovered) {
   std::printf("APE RMSE with gaps: daemon %.4f m, offline on the same scans %.4f m\n", a_daemon.rmse_m,
               a_offline.rmse_m);
   EXPECT_LE(a_daemon.rmse_m, 1.25 * a_offline.rmse_m + 0.01);
+}
+
+// One in-process `agriloc echo` subscriber (ROS 2 names and QoS, no type
+// information) collecting its lines until stopped.
+struct EchoCapture {
+  dds::Topic topic;
+  std::FILE* out{std::tmpfile()};
+  std::thread thread;
+  bool ok{true};
+  std::string error;
+  EchoCapture(dds::Topic t, std::int64_t domain, const std::string& ns, const std::atomic<bool>& stop)
+      : topic(t) {
+    thread = std::thread([this, domain, ns, &stop] {
+      dds::EchoOptions eo;
+      eo.topic = topic;
+      eo.domain_id = domain;
+      eo.ros_namespace = ns;
+      std::FILE* err = std::tmpfile();
+      const auto r = dds::run_echo(eo, out, err, &stop);
+      if (!r) {
+        ok = false;
+        error = r.error();
+      }
+      std::fclose(err);
+    });
+  }
+  std::vector<std::string> lines() {
+    thread.join();
+    std::vector<std::string> v;
+    std::rewind(out);
+    char buf[1024];
+    while (std::fgets(buf, sizeof(buf), out) != nullptr) v.emplace_back(buf);
+    std::fclose(out);
+    return v;
+  }
+};
+
+// The number after " key=" in an echo line (NaN if absent).
+double field(const std::string& line, const std::string& key) {
+  const auto p = line.find(" " + key + "=");
+  if (p == std::string::npos) return std::nan("");
+  return std::strtod(line.c_str() + p + key.size() + 2, nullptr);
+}
+
+TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
+  Sim& s = shared_sim();
+  constexpr std::int64_t kDomain = 31;
+  const std::string ns = "agriloc_daemon_test_" + std::to_string(static_cast<long>(::getpid()));
+  std::atomic<bool> stop{false};
+  EchoCapture pose(dds::Topic::kAmclPose, kDomain, ns, stop);
+  EchoCapture cloud(dds::Topic::kParticleCloud, kDomain, ns, stop);
+  EchoCapture diag(dds::Topic::kDiagnostics, kDomain, ns, stop);
+
+  ReplayOptions o;
+  o.dir = s.dir.string();
+  o.out_tum = (s.dir / "est_dds.tum").string();
+  o.speed = kSpeed;
+  o.dds = true;
+  config::Config base;
+  base.dds.domain_id = kDomain;
+  base.dds.ros_namespace = ns;
+  base.dds.particle_cloud_rate_hz = 2.0;
+  base.dds.publish_diagnostics = true;
+  o.config = base;
+  FakeNotifySink sink;
+  o.hooks.notify = &sink;
+  o.hooks.handle_signals = false;
+  o.hooks.quiet = true;
+  runtime::set_allocation_probe(&test::thread_allocation_count);
+  const DaemonReport r = run_replay(o);
+  runtime::set_allocation_probe(nullptr);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the last samples arrive
+  stop.store(true);
+  const auto pose_lines = pose.lines();
+  const auto cloud_lines = cloud.lines();
+  const auto diag_lines = diag.lines();
+  ASSERT_TRUE(pose.ok) << pose.error;
+  ASSERT_TRUE(cloud.ok) << cloud.error;
+  ASSERT_TRUE(diag.ok) << diag.error;
+  std::printf("%s", format_report(r).c_str());
+  std::printf("received: amcl_pose %zu, particle_cloud %zu, diagnostics %zu\n", pose_lines.size(),
+              cloud_lines.size(), diag_lines.size());
+  EXPECT_EQ(r.exit_code, 0);
+  // The particle snapshot hand-over does not allocate on the estimator thread.
+  EXPECT_EQ(r.allocations_after_start[0], 0u) << "scip";
+  EXPECT_EQ(r.allocations_after_start[1], 0u) << "can";
+  EXPECT_EQ(r.allocations_after_start[2], 0u) << "estimator";
+
+  const Pose2& truth_end = s.run.scans.back().map_T_base;
+  // amcl_pose: in frame map, ends near the true pose.
+  ASSERT_GE(pose_lines.size(), 10u);
+  EXPECT_NE(pose_lines.back().find("frame=map"), std::string::npos) << pose_lines.back();
+  EXPECT_NEAR(field(pose_lines.back(), "x"), truth_end.x, 0.5) << pose_lines.back();
+  EXPECT_NEAR(field(pose_lines.back(), "y"), truth_end.y, 0.5) << pose_lines.back();
+
+  // particle_cloud: about particle_cloud_rate_hz by scan stamp over the log,
+  // normalised weights, the cloud around the truth, every written cloud received.
+  const double log_s = static_cast<double>(s.run.scans.back().stamp_ns - s.run.scans.front().stamp_ns) * 1e-9;
+  EXPECT_GE(static_cast<double>(r.particle_clouds_published), 0.6 * 2.0 * log_s);
+  EXPECT_LE(static_cast<double>(r.particle_clouds_published + r.particle_clouds_dropped), 2.0 * log_s + 2.0);
+  EXPECT_GE(cloud_lines.size() + 2, r.particle_clouds_published);
+  EXPECT_LE(cloud_lines.size(), r.particle_clouds_published);
+  ASSERT_FALSE(cloud_lines.empty());
+  const std::string& c = cloud_lines.back();
+  EXPECT_NE(c.find("frame=map"), std::string::npos) << c;
+  EXPECT_GT(field(c, "n"), 0.0) << c;
+  EXPECT_LE(field(c, "n"), static_cast<double>(base.amcl.max_particles)) << c;
+  EXPECT_NEAR(field(c, "weight_sum"), 1.0, 0.01) << c;
+  EXPECT_NEAR(field(c, "mean_x"), truth_end.x, 1.0) << c;
+  EXPECT_NEAR(field(c, "mean_y"), truth_end.y, 1.0) << c;
+
+  // diagnostics at ~1 Hz over the wall-clock run, tracking with sane values.
+  ASSERT_GE(diag_lines.size(), 4u);
+  EXPECT_GE(diag_lines.size() + 1, r.diagnostics_published);
+  std::size_t tracking = 0;
+  std::size_t flowing = 0;
+  for (const auto& l : diag_lines) {
+    if (l.find("state=tracking") == std::string::npos) continue;
+    ++tracking;
+    // Rates are over the last wall-clock second: 0 once the log has ended.
+    if (field(l, "scan_hz") > 5.0 && field(l, "odom_hz") > 5.0) ++flowing;
+    EXPECT_LT(field(l, "scan_hz"), 200.0) << l;
+    EXPECT_GT(field(l, "processed"), 0.0) << l;
+    const double score = field(l, "ndt_score");
+    if (!std::isnan(score)) {
+      EXPECT_GE(score, 0.0) << l;
+      EXPECT_LE(score, 1.0) << l;
+    }
+    EXPECT_GE(field(l, "obs_along"), 0.0) << l;
+    EXPECT_LE(field(l, "obs_along"), 1.0) << l;
+    EXPECT_GT(field(l, "std_along"), 0.0) << l;
+    EXPECT_LT(field(l, "std_along"), 1.0) << l;
+    EXPECT_LT(field(l, "std_across"), 1.0) << l;
+  }
+  EXPECT_GE(tracking, diag_lines.size() / 2) << diag_lines.back();
+  EXPECT_GE(flowing + 3, tracking) << diag_lines.back();
 }
 
 TEST(DaemonReplay, MissingInputNamesTheFile) {

@@ -32,6 +32,18 @@
 // are logged on each transition, shown in STATUS=, published in the DDS
 // diagnostics; the daemon keeps running and recovers when input returns.
 //
+// DDS (dds.enabled; writes on the publish thread only): every pose goes to
+// rt/amcl_pose + tf; every scan to rt/scan (publish_scan). Particle cloud: at
+// most dds.particle_cloud_rate_hz (by scan stamp; 0 = off) the estimator copies
+// the particles into one preallocated slot (max_particles) the publish thread
+// sends as rt/particle_cloud; if the slot is still unread the snapshot is
+// dropped and counted (particle_clouds_dropped), the estimator never waits.
+// Diagnostics: once a second the publish thread sends rt/agriloc/diagnostics
+// (state and pose std of the last pose, scan / odometry rates over that second,
+// processed / dropped scans, deadline misses, NDT inlier fraction as ndt_score,
+// observability = NDT weak-axis information / strong-axis information) and
+// runs Publisher::check_matches().
+//
 // Replay (daemon.replay_log set): the SCIP driver talks to the fake over a
 // pty or loopback TCP; scan stamps are mapped to the CARMEN log's time
 // (anchored at the first scan, scaled by replay_speed) so they share a time
@@ -99,6 +111,9 @@ struct DaemonReport {
   LatencyReport latency{};
   LatencyReport compute{};                ///< Localizer::process time alone
   std::int64_t vm_hwm_kib{0};             ///< peak resident memory (VmHWM)
+  std::uint64_t particle_clouds_published{0};  ///< rt/particle_cloud samples written
+  std::uint64_t particle_clouds_dropped{0};    ///< snapshots due while the previous one was unread
+  std::uint64_t diagnostics_published{0};      ///< rt/agriloc/diagnostics samples handed to DDS
   LocalizationState final_state{LocalizationState::kUninitialized};
 };
 
