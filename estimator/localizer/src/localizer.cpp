@@ -162,6 +162,13 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
   pub.cov[8] = std::max(pub.cov[8], fr);
   o.estimate = pub;
   o.std_dev = std_of(pub.cov);
+  {
+    const double c = std::cos(o.weak_axis_yaw_rad);
+    const double sn = std::sin(o.weak_axis_yaw_rad);
+    const double sxx = pub.cov[0], sxy = pub.cov[1], syy = pub.cov[4];
+    o.along_std_m = std::sqrt(std::max(0.0, c * c * sxx + 2.0 * c * sn * sxy + sn * sn * syy));
+    o.cross_std_m = std::sqrt(std::max(0.0, sn * sn * sxx - 2.0 * c * sn * sxy + c * c * syy));
+  }
   const amcl::AmclEstimate& after = amcl_.estimate();
   o.amcl_map_T_base = after.map_T_base;
   o.amcl_std_dev = after.std_dev;

@@ -23,7 +23,7 @@ struct Stats {
   std::int64_t false_confident{0};
   std::int64_t scans{0};
   double first_not_confident_after_kidnap_s{-1.0};
-  double confident_wrong_after_global_updates{0.0};
+  double max_trace_mismatch_m2{0.0};  // |along^2 + cross^2 - (std_x^2 + std_y^2)|
 };
 
 sim::SimRun simulate(std::uint64_t seed, double minutes, const sim::ScenarioOptions& sc) {
@@ -69,6 +69,10 @@ Stats run(const sim::SimRun& run, bool global, double settle_s) {
     const bool confident = out.estimate.state == LocalizationState::kTracking &&
                            std::max(out.std_dev[0], out.std_dev[1]) < kConfidentStdM;
     ++s.scans;
+    s.max_trace_mismatch_m2 = std::max(
+        s.max_trace_mismatch_m2,
+        std::abs(out.along_std_m * out.along_std_m + out.cross_std_m * out.cross_std_m -
+                 out.std_dev[0] * out.std_dev[0] - out.std_dev[1] * out.std_dev[1]));
     if (confident && err > kWrongM) ++s.false_confident;
     const bool after_kidnap = kidnap && t >= run.kidnap_time_s;
     if (after_kidnap && s.first_not_confident_after_kidnap_s < 0.0 && !confident) {
@@ -90,6 +94,8 @@ TEST(Robustness, ClutterEighteenPercentTracksWithoutFalseConfidence) {
   const Stats s = run(r, false, 5.0);
   EXPECT_LT(s.rmse_after_m, 0.10);
   EXPECT_EQ(s.false_confident, 0);
+  // The along/cross-row std is a rotation of the published covariance.
+  EXPECT_LT(s.max_trace_mismatch_m2, 1e-9);
 }
 
 TEST(Robustness, MapChangeAndDynamicObjectsTrack) {

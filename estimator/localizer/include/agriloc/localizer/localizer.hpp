@@ -68,6 +68,13 @@ struct LocalizerOutput {
   double eig_along{0.0};          ///< translation information, weak axis
   double eig_cross{0.0};          ///< translation information, strong axis
   double weak_axis_yaw_rad{0.0};  ///< map heading of the weak axis
+  /// Published position std rotated into the weak-axis frame: along the
+  /// weak axis (along the row in a plantation) and across it [m]. Computed on
+  /// every scan from estimate.cov and the latest weak_axis_yaw_rad (0 = map x
+  /// until NDT has run): sqrt(a^T S a) with a = (cos, sin) of the heading and
+  /// S the xy block of the covariance; cross uses the perpendicular.
+  double along_std_m{0.0};
+  double cross_std_m{0.0};
   Pose2 ndt_correction{};         ///< refined pose relative to the guess (guess^-1 * refined)
   std::int32_t shifted_particles{0};
   // counters since construction
