@@ -168,7 +168,12 @@ class AmclImpl {
   KldHistogram hist_;
   std::vector<BinStats> bins_;       // by hist slot
   std::vector<ClusterAcc> clusters_;  // by root slot
-  std::vector<std::int32_t> free_cells_;
+  // Free space as runs of consecutive free cells (row-major): run k starts at
+  // cell free_run_first_[k] and holds free cells free_run_begin_[k] ..
+  // free_run_begin_[k + 1] - 1 of the free-cell enumeration (8 B per run
+  // instead of 4 B per free cell: 0.2 MB instead of 20 MB on the paper map).
+  std::vector<std::int32_t> free_run_first_;
+  std::vector<std::int32_t> free_run_begin_;  ///< size runs + 1; back() = free cell count
 
   Pose2 filter_pose_{};  ///< heaviest-cluster mean at odom_ref_
   Pose2 last_odom_{};
@@ -257,10 +262,22 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
   clusters_.assign(hist_.capacity(), ClusterAcc{});
 
   const auto& data = map_.data();
+  const auto is_free = [&data](std::size_t i) { return data[i] >= 0 && data[i] < kFreeMax; };
+  std::size_t runs = 0;
+  for (std::size_t i = 0; i < data.size(); ++i) runs += is_free(i) && (i == 0 || !is_free(i - 1)) ? 1U : 0U;
+  free_run_first_.reserve(runs);
+  free_run_begin_.reserve(runs + 1);
+  std::int32_t free_count = 0;
   for (std::size_t i = 0; i < data.size(); ++i) {
-    if (data[i] >= 0 && data[i] < kFreeMax) free_cells_.push_back(static_cast<std::int32_t>(i));
+    if (!is_free(i)) continue;
+    if (i == 0 || !is_free(i - 1)) {
+      free_run_first_.push_back(static_cast<std::int32_t>(i));
+      free_run_begin_.push_back(free_count);
+    }
+    ++free_count;
   }
-  require(!free_cells_.empty(), "map has no free cell");
+  free_run_begin_.push_back(free_count);
+  require(free_count > 0, "map has no free cell");
 }
 
 // -------------------------------------------------------------- initialisation
@@ -288,8 +305,11 @@ void AmclImpl::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
 }
 
 Pose2 AmclImpl::random_free_pose() noexcept {
-  const auto cell = static_cast<std::size_t>(
-      free_cells_[static_cast<std::size_t>(rng_.below(free_cells_.size()))]);
+  // The k-th free cell, uniformly: find its run by binary search.
+  const auto k = static_cast<std::int32_t>(rng_.below(static_cast<std::uint64_t>(free_run_begin_.back())));
+  const auto run = static_cast<std::size_t>(
+      std::upper_bound(free_run_begin_.begin(), free_run_begin_.end(), k) - free_run_begin_.begin() - 1);
+  const auto cell = static_cast<std::size_t>(free_run_first_[run] + (k - free_run_begin_[run]));
   const auto w = static_cast<std::size_t>(map_.width());
   const double res = map_.resolution();
   const Point2 local{(static_cast<double>(cell % w) + rng_.uniform()) * res,
@@ -513,7 +533,10 @@ void AmclImpl::reweight_likelihood_field(int m) noexcept {
     gs_[i] = static_cast<float>(sin_yaw_[i] * co - cos_yaw_[i] * so);
   }
 
-  const float* __restrict tab = field_.log_likelihood_table().data();
+  // log p per cell = ll_of_key[key[cell]]: a 2-byte gather from the map-size
+  // key table, then a hit in the few-KB per-key table (L1 resident).
+  const std::uint16_t* __restrict keys = field_.key_table().data();
+  const float* __restrict tab = field_.log_likelihood_of_key().data();
   const int pw = field_.padded_width();
   const auto xmax = static_cast<float>(field_.padded_width() - 1);
   const auto ymax = static_cast<float>(field_.padded_height() - 1);
@@ -553,12 +576,12 @@ void AmclImpl::reweight_likelihood_field(int m) noexcept {
       float s3 = 0.0F;
       std::size_t j = 0;
       for (; j + 4 <= mu; j += 4) {
-        s0 += tab[idx[j]];
-        s1 += tab[idx[j + 1]];
-        s2 += tab[idx[j + 2]];
-        s3 += tab[idx[j + 3]];
+        s0 += tab[keys[idx[j]]];
+        s1 += tab[keys[idx[j + 1]]];
+        s2 += tab[keys[idx[j + 2]]];
+        s3 += tab[keys[idx[j + 3]]];
       }
-      for (; j < mu; ++j) s0 += tab[idx[j]];
+      for (; j < mu; ++j) s0 += tab[keys[idx[j]]];
       acc_[i] = (s0 + s1) + (s2 + s3);
     }
     return;
@@ -578,7 +601,7 @@ void AmclImpl::reweight_likelihood_field(int m) noexcept {
     for (std::size_t i = 0; i < n; ++i) {
       const float x = std::min(std::max(px[i] + pc[i] * bx - ps[i] * by, 0.0F), xmax);
       const float y = std::min(std::max(py[i] + ps[i] * bx + pc[i] * by, 0.0F), ymax);
-      const float ll = tab[static_cast<int>(y) * pw + static_cast<int>(x)];
+      const float ll = tab[keys[static_cast<int>(y) * pw + static_cast<int>(x)]];
       tmp[i] = ll;
       hits += ll >= hit_ll ? 1U : 0U;
     }
