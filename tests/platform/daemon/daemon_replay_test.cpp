@@ -204,10 +204,11 @@ struct EchoCapture {
   dds::Topic topic;
   std::FILE* out{std::tmpfile()};
   std::thread thread;
+  std::atomic<bool>& stop_flag;
   bool ok{true};
   std::string error;
-  EchoCapture(dds::Topic t, std::int64_t domain, const std::string& ns, const std::atomic<bool>& stop)
-      : topic(t) {
+  EchoCapture(dds::Topic t, std::int64_t domain, const std::string& ns, std::atomic<bool>& stop)
+      : topic(t), stop_flag(stop) {
     thread = std::thread([this, domain, ns, &stop] {
       dds::EchoOptions eo;
       eo.topic = topic;
@@ -221,6 +222,15 @@ struct EchoCapture {
       }
       std::fclose(err);
     });
+  }
+  EchoCapture(const EchoCapture&) = delete;
+  EchoCapture& operator=(const EchoCapture&) = delete;
+  ~EchoCapture() {  // an assertion or exception before lines(): stop and join, never std::terminate
+    if (thread.joinable()) {
+      stop_flag.store(true);
+      thread.join();
+      std::fclose(out);
+    }
   }
   std::vector<std::string> lines() {
     thread.join();
