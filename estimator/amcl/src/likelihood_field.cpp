@@ -185,14 +185,10 @@ LikelihoodField::LikelihoodField(const OccupancyGrid& map, const LikelihoodField
     dt_1d(f.data(), w, 1, v, z, d);
     for (std::size_t c = 0; c < w; ++c) row[c] = to_key(f[c]);
   }
-
-  log_likelihood_.resize(pw * ph);
-  for (std::size_t i = 0; i < key_.size(); ++i) log_likelihood_[i] = ll_of_key_[key_[i]];
 }
 
 std::size_t LikelihoodField::memory_bytes() const noexcept {
-  return key_.capacity() * sizeof(std::uint16_t) + log_likelihood_.capacity() * sizeof(float) +
-         (distance_of_key_.capacity() + ll_of_key_.capacity()) * sizeof(float);
+  return key_.capacity() * sizeof(std::uint16_t) + (distance_of_key_.capacity() + ll_of_key_.capacity()) * sizeof(float);
 }
 
 }  // namespace agriloc::amcl

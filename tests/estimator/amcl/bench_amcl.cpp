@@ -61,7 +61,7 @@ void BM_LikelihoodFieldBuild(benchmark::State& state) {
   LikelihoodFieldParams p;
   for (auto _ : state) {
     LikelihoodField f(g, p);
-    benchmark::DoNotOptimize(f.log_likelihood_table().data());
+    benchmark::DoNotOptimize(f.key_table().data());
   }
   state.counters["cells"] = static_cast<double>(g.width()) * g.height();
 }

@@ -64,7 +64,7 @@ TEST(AmclLikelihoodField, DistancesAreBetweenCellCentresAndSaturate) {
   EXPECT_FLOAT_EQ(f.distance_m(-50, 500), 0.5F);  // clamped to padding
   EXPECT_FLOAT_EQ(f.log_likelihood(-1, -1), f.saturated_log_likelihood());
   EXPECT_EQ(f.padded_width(), 22);
-  EXPECT_EQ(f.log_likelihood_table().size(), 22U * 12U);
+  EXPECT_EQ(f.key_table().size(), 22U * 12U);
 }
 
 TEST(AmclLikelihoodField, RosCellCentresNoHalfCellOffset) {
@@ -175,8 +175,8 @@ TEST(AmclLikelihoodField, MemoryBoundPerCell) {
   const LikelihoodField f(g, LikelihoodFieldParams{});
   const auto cells = static_cast<double>(f.padded_width()) * static_cast<double>(f.padded_height());
   const double per_cell = static_cast<double>(f.memory_bytes()) / cells;
-  EXPECT_LE(per_cell, 6.2);  // uint16 key + float log p, plus the per-key tables
-  EXPECT_GE(per_cell, 6.0);  // the accessor counts what it holds
+  EXPECT_LE(per_cell, 2.2);  // uint16 key, plus the per-key tables (a few KB)
+  EXPECT_GE(per_cell, 2.0);  // the accessor counts what it holds
 }
 
 }  // namespace

@@ -10,15 +10,15 @@
 // with N the *normalised* Gaussian density [1/m] (nav2 drops the 1/(sqrt(2 pi)
 // sigma) factor, which makes the z_hit : z_rand balance depend on sigma).
 //
-// Storage (memory: 6 bytes per cell, was 8): one uint16 *key* per cell, the
+// Storage (memory: 2 bytes per cell, was 8): one uint16 *key* per cell, the
 // exact squared distance in cells saturated at max_dist_m (or, when
 // (max_dist / resolution)^2 >= 65535, the distance quantised to max_dist / 65534),
 // plus two tiny per-key tables (distance [m] and log p, a few KB, cache
 // resident). distance_m() and log_likelihood() are key -> table lookups, so
-// they return exactly the values a per-cell float table would. The float
-// log-likelihood table the sensor model gathers from is kept alongside (4 B
-// per cell). The distance transform runs in the key table itself (no float
-// image of the grid, no temporaries beyond one row).
+// they return exactly the values a per-cell float table would; the sensor
+// model gathers log_likelihood_of_key()[key_table()[cell]]. The distance
+// transform runs in the key table itself (no float image of the grid, no
+// temporaries beyond one row).
 //
 // The tables are stored padded by one cell on every side; the padding holds
 // the saturated value, so a clamped index is a valid "outside the map" lookup.
@@ -70,7 +70,7 @@ class LikelihoodField {
   }
   /// log p(endpoint in cell (col, row)), see above. Out-of-map: the saturated value.
   [[nodiscard]] float log_likelihood(int col, int row) const noexcept {
-    return log_likelihood_[padded_index(col, row)];
+    return ll_of_key_[key_[padded_index(col, row)]];
   }
   /// log p of a distance [m] (saturated), the function the table samples.
   [[nodiscard]] float log_likelihood_of_distance(double d_m) const noexcept;
@@ -85,9 +85,6 @@ class LikelihoodField {
   [[nodiscard]] std::span<const float> log_likelihood_of_key() const noexcept { return ll_of_key_; }
   /// True when keys are exact squared cell distances (no quantisation).
   [[nodiscard]] bool exact_keys() const noexcept { return exact_keys_; }
-  [[nodiscard]] std::span<const float> log_likelihood_table() const noexcept {
-    return log_likelihood_;
-  }
   /// Heap bytes held by all tables (for the memory budget, see above).
   [[nodiscard]] std::size_t memory_bytes() const noexcept;
   [[nodiscard]] std::size_t padded_index(int col, int row) const noexcept {
@@ -106,7 +103,6 @@ class LikelihoodField {
   std::vector<std::uint16_t> key_{};
   std::vector<float> distance_of_key_{};
   std::vector<float> ll_of_key_{};
-  std::vector<float> log_likelihood_{};
 };
 
 }  // namespace agriloc::amcl
