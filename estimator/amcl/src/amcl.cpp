@@ -109,7 +109,26 @@ class AmclImpl {
 
   std::span<Particle> particles() noexcept { return {buf_[cur_].data(), n_}; }
 
-  OccupancyGrid map_;
+  // Geometry of the map only: its cells live on in the likelihood field's key
+  // table (and the free runs), so no 1 B/cell copy of the grid is kept.
+  struct MapGeometry {
+    int width_cells{0};
+    int height_cells{0};
+    double resolution_m{1.0};
+    Pose2 origin_pose{};
+    [[nodiscard]] int width() const noexcept { return width_cells; }
+    [[nodiscard]] double resolution() const noexcept { return resolution_m; }
+    [[nodiscard]] const Pose2& origin() const noexcept { return origin_pose; }
+    [[nodiscard]] bool in_bounds(int col, int row) const noexcept {
+      return col >= 0 && row >= 0 && col < width_cells && row < height_cells;
+    }
+    void world_to_cell(Point2 p, int& col, int& row) const noexcept {
+      const Point2 local = origin_pose.inverse() * p;
+      col = static_cast<int>(std::floor(local.x / resolution_m));
+      row = static_cast<int>(std::floor(local.y / resolution_m));
+    }
+  };
+  MapGeometry map_;
   AmclParams p_;
   LaserParams laser_;
   LikelihoodField field_;
@@ -209,7 +228,10 @@ void require(bool ok, const std::string& what) {
 }  // namespace
 
 AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserParams& laser)
-    : map_(map), p_(p), laser_(laser), rng_(static_cast<std::uint64_t>(p.seed)) {
+    : map_{map.width(), map.height(), map.resolution(), map.origin()},
+      p_(p),
+      laser_(laser),
+      rng_(static_cast<std::uint64_t>(p.seed)) {
   require(!map.empty() && map.width() > 0 && map.height() > 0, "map is empty");
   require(map.resolution() > 0.0, "map resolution must be > 0");
   require(p.min_particles >= 1, "min_particles must be >= 1");
@@ -236,7 +258,7 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
     require(false, "robot_model_type '" + p.robot_model_type +
                        "' is not one of differential, omnidirectional");
   }
-  field_ = LikelihoodField(map_, field_params(p, laser));
+  field_ = LikelihoodField(map, field_params(p, laser));
   kld_z_ = normal_quantile(p.pf_z);
   max_n_ = static_cast<std::size_t>(p.max_particles);
   cap_n_ = std::max(max_n_, static_cast<std::size_t>(std::max<std::int64_t>(p.global_particles, 0)));
@@ -261,7 +283,7 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
   bins_.assign(hist_.capacity(), BinStats{});
   clusters_.assign(hist_.capacity(), ClusterAcc{});
 
-  const auto& data = map_.data();
+  const auto& data = map.data();
   const auto is_free = [&data](std::size_t i) { return data[i] >= 0 && data[i] < kFreeMax; };
   std::size_t runs = 0;
   for (std::size_t i = 0; i < data.size(); ++i) runs += is_free(i) && (i == 0 || !is_free(i - 1)) ? 1U : 0U;
@@ -1029,7 +1051,6 @@ void Amcl::inject_gaussian(const Pose2& mean, const Cov3& cov, double fraction) 
   impl_->inject_gaussian(mean, cov, fraction);
 }
 const LikelihoodField& Amcl::likelihood_field() const noexcept { return impl_->field_; }
-const OccupancyGrid& Amcl::map() const noexcept { return impl_->map_; }
 const AmclParams& Amcl::params() const noexcept { return impl_->p_; }
 const LaserParams& Amcl::laser_params() const noexcept { return impl_->laser_; }
 

@@ -136,8 +136,9 @@ class Amcl {
  public:
   /// Builds the likelihood field of `map` (exact Euclidean distance transform,
   /// saturated at laser_likelihood_max_dist) and allocates every buffer from
-  /// `p` (max_particles) and `laser` (beams). The map is copied: the caller's
-  /// grid need not outlive the filter. Throws std::invalid_argument naming the
+  /// `p` (max_particles) and `laser` (beams). The grid itself is not kept (the
+  /// likelihood field's 2 B/cell key table and the free-space runs are what the
+  /// filter needs), and the caller's grid need not outlive the filter. Throws std::invalid_argument naming the
   /// parameter on an unusable configuration (e.g. min_particles > max_particles,
   /// empty map, no free cell).
   Amcl(const OccupancyGrid& map, const AmclParams& p, const LaserParams& laser);
@@ -209,10 +210,9 @@ class Amcl {
 
   // ---- read-only model access ---------------------------------------------
 
-  /// The precomputed likelihood field (distance map to the nearest occupied
-  /// cell, saturated at laser_likelihood_max_dist, and per-cell log-likelihood).
+  /// The precomputed likelihood field (distance to the nearest occupied cell,
+  /// saturated at laser_likelihood_max_dist, and log-likelihood, per cell).
   [[nodiscard]] const LikelihoodField& likelihood_field() const noexcept;
-  [[nodiscard]] const OccupancyGrid& map() const noexcept;
   [[nodiscard]] const AmclParams& params() const noexcept;
   [[nodiscard]] const LaserParams& laser_params() const noexcept;
 
