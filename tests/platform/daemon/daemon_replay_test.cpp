@@ -143,6 +143,9 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   EXPECT_EQ(r.allocations_after_start[0], 0u) << "scip";
   EXPECT_EQ(r.allocations_after_start[1], 0u) << "can";
   EXPECT_EQ(r.allocations_after_start[2], 0u) << "estimator";
+  // DDS off: no particle snapshot is taken, nothing is published.
+  EXPECT_EQ(r.particle_clouds_published + r.particle_clouds_dropped, 0u);
+  EXPECT_EQ(r.diagnostics_published, 0u);
 
   const config::Config cfg = replay_config(o, "127.0.0.1", 1, "");
   const Ape daemon_ape = ape(io::read_tum(o.out_tum), s.run);
@@ -293,6 +296,9 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   EXPECT_EQ(r.allocations_after_start[0], 0u) << "scip";
   EXPECT_EQ(r.allocations_after_start[1], 0u) << "can";
   EXPECT_EQ(r.allocations_after_start[2], 0u) << "estimator";
+  // Our publish-thread code makes no operator-new allocation either (Cyclone's
+  // own C malloc inside dds_write is not counted by the probe).
+  EXPECT_EQ(r.allocations_after_start[3], 0u) << "publish";
 
   const Pose2& truth_end = s.run.scans.back().map_T_base;
   // amcl_pose: in frame map, ends near the true pose.
