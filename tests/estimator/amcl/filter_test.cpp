@@ -116,6 +116,47 @@ TEST_F(PillarRoom, ConvergesFromPerturbedStarts) {
   }
 }
 
+TEST(AmclGlobalInit, UniformOverFreeCellsStoredAsRuns) {
+  // Free space in runs of different lengths (1 to 9 cells), cut by occupied
+  // and unknown cells and by row ends, first and last cell of the grid free:
+  // every particle lands on a free cell and each free cell gets its share.
+  OccupancyGrid g(12, 6, 0.1, Pose2{1.0, -2.0, 0.3});
+  int free_cells = 0;
+  for (int r = 0; r < g.height(); ++r) {
+    for (int c = 0; c < g.width(); ++c) {
+      const int k = (r * g.width() + c) % 11;
+      const std::int8_t v = k == 4 ? OccupancyGrid::kOccupied : (k == 9 ? OccupancyGrid::kUnknown : OccupancyGrid::kFree);
+      g.set(c, r, v);
+      free_cells += v == OccupancyGrid::kFree ? 1 : 0;
+    }
+  }
+  ASSERT_EQ(g.at(0, 0), OccupancyGrid::kFree);
+  ASSERT_EQ(g.at(11, 5), OccupancyGrid::kFree);
+  AmclParams p = small_params();
+  p.max_particles = 20000;
+  p.min_particles = 100;
+  LaserParams l;
+  Amcl f(g, p, l);
+  f.init_global();
+  std::vector<int> count(g.data().size(), 0);
+  for (const Particle& q : f.particles()) {
+    int c = 0;
+    int r = 0;
+    g.world_to_cell({q.pose.x, q.pose.y}, c, r);
+    ASSERT_TRUE(g.in_bounds(c, r));
+    ASSERT_EQ(g.at(c, r), OccupancyGrid::kFree) << c << "," << r;
+    ++count[g.index(c, r)];
+  }
+  const double expected = static_cast<double>(f.particles().size()) / free_cells;
+  double chi2 = 0.0;
+  for (std::size_t i = 0; i < count.size(); ++i) {
+    if (g.data()[i] != OccupancyGrid::kFree) continue;
+    chi2 += (count[i] - expected) * (count[i] - expected) / expected;
+  }
+  // ~58 degrees of freedom: mean 58, 99.9% quantile ~ 100.
+  EXPECT_LT(chi2, 100.0) << "free cells " << free_cells;
+}
+
 TEST_F(PillarRoom, GlobalLocalisationOnAsymmetricMap) {
   AmclParams p = small_params();
   p.max_particles = 20000;
