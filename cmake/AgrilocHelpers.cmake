@@ -1,5 +1,16 @@
 # Small helpers shared by the module CMakeLists files.
 
+# Where the workplace's shared/ folder (real logs, maps) is: beside the clone by
+# default; tests that need its data skip with a message when it is absent.
+if(NOT DEFINED AGRILOC_SHARED_DIR)
+  set(_agriloc_shared "${PROJECT_SOURCE_DIR}/../shared")
+  if(NOT EXISTS "${_agriloc_shared}/data" AND EXISTS "/work/shared/data")
+    set(_agriloc_shared "/work/shared")
+  endif()
+  get_filename_component(_agriloc_shared "${_agriloc_shared}" ABSOLUTE)
+  set(AGRILOC_SHARED_DIR "${_agriloc_shared}" CACHE PATH "shared/ folder with the real data sets")
+endif()
+
 # agriloc_add_subdirs(<dir>...): add each sub-folder that has a CMakeLists.txt, so
 # modules can be added without editing the parent.
 function(agriloc_add_subdirs)
@@ -22,7 +33,7 @@ function(agriloc_add_test)
   endif()
   target_compile_definitions(${T_NAME} PRIVATE
     AGRILOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    AGRILOC_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+    AGRILOC_SHARED_DIR="${AGRILOC_SHARED_DIR}")
   add_test(NAME ${T_NAME} COMMAND ${T_NAME})
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)

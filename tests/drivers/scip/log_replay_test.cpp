@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,7 @@ namespace {
 
 TEST(ScipLogReplay, ServesCarmenLogScansExactly) {
   const std::string path = std::string(AGRILOC_SHARED_DIR) + "/data/mit-csail/mit-csail.clf";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "no " << path << " (set -DAGRILOC_SHARED_DIR)";
   io::CarmenReader reader(path, io::LogParams{});
   std::vector<LaserScan> scans;
   io::CarmenRecord rec;
