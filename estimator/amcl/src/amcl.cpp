@@ -772,7 +772,11 @@ void AmclImpl::update_lost_detector() noexcept {
     return;
   }
   ll_fast_ += kLlFastAlpha * (ll - ll_fast_);
-  if (ll_fast_ < ll_slow_ - p_.lost_ll_drop) {
+  // Hysteresis: once lost, the fast average must come back within half the
+  // drop (a wrong place that explains the scans a little better is not a recovery).
+  const bool lost = ll_drop_updates_ >= p_.lost_updates;
+  const double drop = lost ? 0.5 * p_.lost_ll_drop : p_.lost_ll_drop;
+  if (ll_fast_ < ll_slow_ - drop) {
     ++ll_drop_updates_;  // the reference is frozen while the scans are not explained
   } else {
     ll_drop_updates_ = 0;

@@ -76,7 +76,8 @@ struct AmclParams {
   /// tracks, a slow average (~50 updates) of the mean log-likelihood per beam
   /// is the reference; when a fast average (~5 updates) falls more than
   /// lost_ll_drop [nats per beam] below it for lost_updates sensor updates in a
-  /// row, the state is kLost (the reference freezes meanwhile). The drop is
+  /// row, the state is kLost (the reference freezes meanwhile) until the fast
+  /// average is back within lost_ll_drop / 2 of the reference. The drop is
   /// relative, so a steadily cluttered scene (lower but stable likelihood)
   /// does not trigger it. 0 = off.
   double lost_ll_drop{0.8};
