@@ -101,6 +101,8 @@ amcl:
   global_particles: 0
   # sensor updates after a global init before kTracking is possible; range [0, 1000000]
   global_min_updates: 25
+  # mean log-likelihood per beam needed to leave kGlobal; range [-1e+09, 100]
+  global_min_ll_per_beam: -1e+09
   # log-likelihood drop per beam (fast vs slow average) that means kLost, 0 = off; range [0, 100]
   lost_ll_drop: 0.8
   # sensor updates below the drop before kLost; range [1, 100000]

@@ -902,7 +902,8 @@ void AmclImpl::compute_estimate() noexcept {
     est_.state = LocalizationState::kLost;
   } else if (global_mode_ && (est_.cluster_weight < p_.tracking_cluster_weight ||
                                std::max(est_.std_dev[0], est_.std_dev[1]) > p_.tracking_max_std_m ||
-                               est_.filter_updates < static_cast<std::uint64_t>(p_.global_min_updates))) {
+                               est_.filter_updates < static_cast<std::uint64_t>(p_.global_min_updates) ||
+                               est_.mean_log_likelihood_per_beam < p_.global_min_ll_per_beam)) {
     est_.state = LocalizationState::kGlobal;
   } else if (second_w >= p_.ambiguous_cluster_weight) {
     est_.state = LocalizationState::kAmbiguous;

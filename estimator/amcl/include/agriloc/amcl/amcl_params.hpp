@@ -72,6 +72,13 @@ struct AmclParams {
   /// one scan of an aliased plantation a single lucky particle can hold most
   /// of the weight. At update_min_d 0.2 m, 25 updates are 5 m of travel.
   std::int64_t global_min_updates{25};
+  /// ... and while the mean log-likelihood per beam is below this: a global
+  /// belief that does not explain the scans well (a similar-looking wrong row)
+  /// stays kGlobal instead of being reported as tracking. On the simulated
+  /// plantation a tracked pose scores ~0.97 (median), wrong rows -1 .. 0.
+  /// Plantation-specific (0.3 there), so off (-1e9) by default. Heavy clutter
+  /// lowers the score: global localisation then stays undecided.
+  double global_min_ll_per_beam{-1e9};
   /// Lost-belief detector (kidnapping, a wrong convergence): once the filter
   /// tracks, a slow average (~50 updates) of the mean log-likelihood per beam
   /// is the reference; when a fast average (~5 updates) falls more than
@@ -137,6 +144,8 @@ struct AmclParams {
               "particles for global localisation / re-initialisation (0 = max_particles)");
     v.integer("global_min_updates", global_min_updates, 0, 1000000,
               "sensor updates after a global init before kTracking is possible");
+    v.real("global_min_ll_per_beam", global_min_ll_per_beam, -1e9, 100.0,
+           "mean log-likelihood per beam needed to leave kGlobal");
     v.real("lost_ll_drop", lost_ll_drop, 0.0, 100.0,
            "log-likelihood drop per beam (fast vs slow average) that means kLost, 0 = off");
     v.integer("lost_updates", lost_updates, 1, 100000, "sensor updates below the drop before kLost");
