@@ -331,7 +331,7 @@ void Daemon::Impl::build() {
   runtime::log(LogLevel::kInfo, "map %s: %d x %d cells (%.1f MiB); estimator %.1f MiB; RSS %.1f MiB",
                cfg.map.yaml.c_str(), map.width(), map.height(), static_cast<double>(rss_map - rss0) / 1024.0,
                static_cast<double>(rss_loc - rss_map) / 1024.0, static_cast<double>(rss_loc) / 1024.0);
-  map = OccupancyGrid{};  // the estimator keeps its own copy
+  map = OccupancyGrid{};  // the estimator keeps what it needs (likelihood field, NDT map)
   start = runtime::resolve_start_pose(d, runtime::wall_ns());
   if (start.source == runtime::StartPoseSource::kGlobal) loc->init_global();
   else loc->init_gaussian(start.map_T_base, start.cov);
