@@ -102,6 +102,7 @@ class AmclImpl {
 
   void init_gaussian(const Pose2& mean, const Cov3& cov) noexcept;
   void init_global() noexcept;
+  void reset_after_init(bool global) noexcept;
   bool update(const OdometrySample& odom, const LaserScan& scan, bool force) noexcept;
   void update_odometry(const OdometrySample& odom) noexcept;
   void recompute_estimate() noexcept;
@@ -304,16 +305,11 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
 
 // -------------------------------------------------------------- initialisation
 
-void AmclImpl::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
-  const Chol3 ch = cholesky(cov);
-  n_ = max_n_;
-  auto& set = buf_[cur_];
-  const double w = 1.0 / static_cast<double>(n_);
-  for (std::size_t i = 0; i < n_; ++i) set[i] = {sample_gaussian(rng_, mean, ch), w};
+// The state every (re-)initialisation starts from, once the new set is drawn.
+void AmclImpl::reset_after_init(bool global) noexcept {
   weights_uniform_ = true;
   trig_valid_ = false;
-  global_mode_ = false;
-  ++stats_.gaussian_inits;
+  global_mode_ = global;
   initialized_ = true;
   force_ = true;
   w_slow_ = 0.0;
@@ -324,6 +320,16 @@ void AmclImpl::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
   est_ = AmclEstimate{};
   odom_ref_ = last_odom_;
   compute_estimate();
+}
+
+void AmclImpl::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
+  const Chol3 ch = cholesky(cov);
+  n_ = max_n_;
+  auto& set = buf_[cur_];
+  const double w = 1.0 / static_cast<double>(n_);
+  for (std::size_t i = 0; i < n_; ++i) set[i] = {sample_gaussian(rng_, mean, ch), w};
+  ++stats_.gaussian_inits;
+  reset_after_init(false);
 }
 
 Pose2 AmclImpl::random_free_pose() noexcept {
@@ -345,20 +351,8 @@ void AmclImpl::init_global() noexcept {
   auto& set = buf_[cur_];
   const double w = 1.0 / static_cast<double>(n_);
   for (std::size_t i = 0; i < n_; ++i) set[i] = {random_free_pose(), w};
-  weights_uniform_ = true;
-  trig_valid_ = false;
-  global_mode_ = true;
   ++stats_.global_inits;
-  initialized_ = true;
-  force_ = true;
-  w_slow_ = 0.0;
-  w_fast_ = 0.0;
-  updates_since_resample_ = 0;
-  ll_ref_valid_ = false;
-  ll_drop_updates_ = 0;
-  est_ = AmclEstimate{};
-  odom_ref_ = last_odom_;
-  compute_estimate();
+  reset_after_init(true);
 }
 
 // ---------------------------------------------------------------------- update
