@@ -29,7 +29,7 @@ echo "== 3. Table III (APE and RPE with delta 1 m, translation parts, as evo)"
 echo "== 4. plots (trajectory coloured by APE and RPE, as the paper's Fig. 4/5)"
 for mode in amcl amcl-ndt; do
   "$AGRILOC" eval --gt "$OUT/sim/gt.tum" --est "$OUT/$mode.tum" --delta 1 --delta-unit m \
-    --plot "$OUT/$mode.svg" > /dev/null
+    --plot "$OUT/$mode.svg" --map "$OUT/sim/map.yaml" > /dev/null
   echo "  $OUT/$mode.svg"
 done
 echo "paper (Table III, Gazebo): APE RMSE AMCL 0.43 m, AMCL+NDT 0.52 m; RPE RMSE 1.46 m / 0.41 m"
