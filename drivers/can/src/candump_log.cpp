@@ -23,8 +23,10 @@ LogLine fail(LogLineError e) noexcept {
 }
 
 /// Parses "<hexpairs>[_X]" (classic) into frame.data/len; `s` is the text after '#'.
-LogLineError parse_classic_data(std::string_view s, CanFrame& f) noexcept {
-  std::size_t i = 0;
+/// Hex byte pairs of s from i (dots between bytes allowed, as candump -l writes
+/// them with -x) into f.data, at most `max` bytes, up to the end or an '_'.
+/// Sets f.len; leaves i at the first unconsumed character.
+LogLineError parse_hex_bytes(std::string_view s, std::size_t& i, int max, CanFrame& f) noexcept {
   int n = 0;
   while (i < s.size() && s[i] != '_') {
     if (s[i] == '.') {
@@ -34,11 +36,18 @@ LogLineError parse_classic_data(std::string_view s, CanFrame& f) noexcept {
     if (i + 1 >= s.size()) return LogLineError::kBadData;
     const int hi = hex_value(s[i]);
     const int lo = hex_value(s[i + 1]);
-    if (hi < 0 || lo < 0 || n >= kCanMaxDlen) return LogLineError::kBadData;
+    if (hi < 0 || lo < 0 || n >= max) return LogLineError::kBadData;
     f.data[static_cast<std::size_t>(n++)] = static_cast<std::uint8_t>((hi << 4) | lo);
     i += 2;
   }
   f.len = static_cast<std::uint8_t>(n);
+  return LogLineError::kNone;
+}
+
+LogLineError parse_classic_data(std::string_view s, CanFrame& f) noexcept {
+  std::size_t i = 0;
+  if (const auto e = parse_hex_bytes(s, i, kCanMaxDlen, f); e != LogLineError::kNone) return e;
+  const int n = f.len;
   if (i < s.size()) {  // "_X": len8_dlc, only meaningful for 8-byte frames, 9..F
     if (n != kCanMaxDlen || s.size() != i + 2) return LogLineError::kBadDlc;
     const int dlc = hex_value(s[i + 1]);
@@ -53,22 +62,9 @@ LogLineError parse_fd_data(std::string_view s, CanFrame& f) noexcept {
   if (flags < 0) return LogLineError::kBadData;
   f.fd = true;
   f.fd_flags = static_cast<std::uint8_t>(flags & (kCanFdBrs | kCanFdEsi));
-  int n = 0;
   std::size_t i = 1;
-  while (i < s.size()) {
-    if (s[i] == '.') {
-      ++i;
-      continue;
-    }
-    if (i + 1 >= s.size()) return LogLineError::kBadData;
-    const int hi = hex_value(s[i]);
-    const int lo = hex_value(s[i + 1]);
-    if (hi < 0 || lo < 0 || n >= kCanFdMaxDlen) return LogLineError::kBadData;
-    f.data[static_cast<std::size_t>(n++)] = static_cast<std::uint8_t>((hi << 4) | lo);
-    i += 2;
-  }
-  f.len = static_cast<std::uint8_t>(n);
-  return LogLineError::kNone;
+  if (const auto e = parse_hex_bytes(s, i, kCanFdMaxDlen, f); e != LogLineError::kNone) return e;
+  return i == s.size() ? LogLineError::kNone : LogLineError::kBadData;  // no "_X" on CAN FD
 }
 
 LogLineError parse_remote(std::string_view s, CanFrame& f) noexcept {
