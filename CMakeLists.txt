@@ -59,4 +59,8 @@ endif()
 # Install layout and Debian package
 # ---------------------------------------------------------------------------
 install(FILES config/agriloc.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/agriloc)
+# Cyclone DDS profiles: the unit points CYCLONEDDS_URI at /etc/agriloc/cyclonedds.xml, which is
+# the loopback-only profile until the robot's network is chosen (copy cyclonedds-robot.xml over it).
+install(FILES config/cyclonedds-lo.xml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/agriloc RENAME cyclonedds.xml)
+install(FILES config/cyclonedds-lo.xml config/cyclonedds-robot.xml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/agriloc)
 include(cmake/AgrilocPackaging.cmake OPTIONAL)
