@@ -138,6 +138,7 @@ class AmclImpl {
   bool initialized_{false};
   bool force_{false};
   Pose2 odom_ref_{};  ///< odom_T_base at the last filter update (particles' frame)
+  std::size_t limit_n_{0};  ///< run-time cap (set_particle_limit), 0 = none
 
  private:
   // Pipeline steps.
@@ -915,7 +916,8 @@ std::size_t AmclImpl::kld_target() const noexcept {
   // from max_particles down to the largest fixed point.
   // Global localisation: keep every particle (diversity) until the first kTracking.
   if (global_mode_) return cap_n_;
-  std::size_t n = max_n_;
+  const std::size_t top = limit_n_ > 0 ? std::clamp(limit_n_, min_n_, max_n_) : max_n_;
+  std::size_t n = top;
   for (int it = 0; it < kKldIterations; ++it) {
     double k = 0.0;
     const auto nd = static_cast<double>(n);
@@ -924,7 +926,7 @@ std::size_t AmclImpl::kld_target() const noexcept {
     }
     const auto ki = static_cast<std::int64_t>(std::ceil(k - 1e-9));
     const auto want = static_cast<std::size_t>(std::max<std::int64_t>(kld_sample_count(ki, p_.pf_err, kld_z_), 0));
-    const std::size_t next = std::clamp(want, min_n_, max_n_);
+    const std::size_t next = std::clamp(want, min_n_, top);
     if (next >= n) break;
     n = next;
   }
@@ -1040,6 +1042,8 @@ bool Amcl::update(const OdometrySample& odom, const LaserScan& scan, bool force)
 }
 void Amcl::update_odometry(const OdometrySample& odom) noexcept { impl_->update_odometry(odom); }
 void Amcl::request_update() noexcept { impl_->force_ = true; }
+void Amcl::set_particle_limit(std::size_t limit) noexcept { impl_->limit_n_ = limit; }
+std::size_t Amcl::particle_limit() const noexcept { return impl_->limit_n_; }
 const AmclEstimate& Amcl::estimate() const noexcept { return impl_->est_; }
 const AmclStats& Amcl::stats() const noexcept { return impl_->stats_; }
 std::span<Particle> Amcl::particles() noexcept { return impl_->particles(); }

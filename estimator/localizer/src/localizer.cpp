@@ -58,6 +58,11 @@ void Localizer::init_global() noexcept {
   rejections_in_row_ = 0;
 }
 
+void Localizer::set_budget(const Budget& b) noexcept {
+  budget_ = b;
+  amcl_.set_particle_limit(static_cast<std::size_t>(std::max<std::int32_t>(b.particle_limit, 0)));
+}
+
 const LocalizerOutput& Localizer::process(const OdometrySample& odom, const LaserScan& scan) noexcept {
   LocalizerOutput& o = out_;
   const bool updated = amcl_.update(odom, scan);
@@ -65,6 +70,7 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
   if (updated) ++o.filter_updates;
   o.filter_updated = updated;
   o.ndt_ran = o.ndt_accepted = o.ndt_converged = o.ndt_reseeded = o.feedback_applied = false;
+  o.ndt_skipped = false;
   o.ndt_score = o.ndt_fitness_m2 = o.ndt_inlier_fraction = 0.0;
   o.ndt_iterations = o.ndt_points = o.shifted_particles = 0;
   o.ndt_weak_mask = 0;
@@ -96,7 +102,9 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
     o.ndt_reseeded = reseed;
     pub.map_T_base = guess;
 
-    if (updated || params_.ndt_every_scan) {
+    const bool ndt_due = updated || params_.ndt_every_scan;
+    o.ndt_skipped = ndt_due && budget_.skip_ndt;
+    if (ndt_due && !budget_.skip_ndt) {
       matcher_->set_scan(scan, laser_.base_T_laser_pose());
       // Always coarse to fine: at 5 Hz with poor odometry (MIT CSAIL) even a
       // tracked guess can be beyond the finest level's capture range.
@@ -146,10 +154,16 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
           tracking_ = false;
         }
       }
-    } else if (tracking_ && !reseed) {
+    } else if (o.ndt_skipped && tracking_ && !reseed && rejections_in_row_ < params_.max_tracking_rejections) {
+      ++rejections_in_row_;  // a skipped registration bridges like a rejected one
+      ++o.bridged_total;
+      tracked_map_T_base_ = guess;
+      tracked_odom_T_base_ = odom.odom_T_base;
+    } else if (!o.ndt_skipped && tracking_ && !reseed) {
       tracked_map_T_base_ = guess;
       tracked_odom_T_base_ = odom.odom_T_base;
     } else {
+      pub.map_T_base = e.map_T_base;  // degraded to AMCL; tracking restarts from it
       tracking_ = false;
     }
   }

@@ -150,6 +150,39 @@ TEST(Localizer, ZeroAllocationPerScanAndDeterministic) {
   }
 }
 
+TEST(Localizer, BudgetSkipsNdtAndCapsParticlesThenRestores) {
+  const Fixture& f = fixture();
+  amcl::AmclParams ap;
+  ap.min_particles = 100;
+  ap.max_particles = 2000;
+  Localizer loc(f.grid, ap, ndt::NdtParams{}, LocalizerParams{}, LaserParams{});
+  loc.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+  std::size_t i = 0;
+  for (; i < 40; ++i) loc.process(f.steps[i].odom, f.steps[i].scan);
+  loc.set_budget(Budget{true, 150});
+  int skipped = 0;
+  int ran = 0;
+  double worst_m = 0.0;
+  for (; i < 120; ++i) {
+    const LocalizerOutput& o = loc.process(f.steps[i].odom, f.steps[i].scan);
+    skipped += o.ndt_skipped ? 1 : 0;
+    ran += o.ndt_ran ? 1 : 0;
+    worst_m = std::max(worst_m, std::hypot(o.estimate.map_T_base.x - f.steps[i].truth.x,
+                                           o.estimate.map_T_base.y - f.steps[i].truth.y));
+    if (o.filter_updated && i > 60) {
+      EXPECT_LE(o.particle_count, 150);
+    }
+  }
+  EXPECT_EQ(ran, 0);
+  EXPECT_EQ(skipped, 80);  // ndt_every_scan: every scan was due
+  EXPECT_LT(worst_m, 0.3);  // odometry tracking + AMCL with 150 particles still hold
+  loc.set_budget(Budget{});
+  int ran_after = 0;
+  for (; i < 160; ++i) ran_after += loc.process(f.steps[i].odom, f.steps[i].scan).ndt_ran ? 1 : 0;
+  EXPECT_EQ(ran_after, 40);
+  EXPECT_EQ(loc.amcl().particle_limit(), 0u);
+}
+
 TEST(Localizer, BadConfigurationThrows) {
   const Fixture& f = fixture();
   LocalizerParams lp;

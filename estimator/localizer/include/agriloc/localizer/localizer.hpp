@@ -58,6 +58,7 @@ struct LocalizerOutput {
   bool ndt_accepted{false};
   bool ndt_converged{false};
   bool ndt_reseeded{false};     ///< the guess came from AMCL, not from tracking
+  bool ndt_skipped{false};      ///< NDT was due but skipped by the Budget
   bool feedback_applied{false}; ///< particles were moved / injected
   double ndt_score{0.0};
   double ndt_fitness_m2{0.0};
@@ -87,6 +88,13 @@ struct LocalizerOutput {
 };
 static_assert(std::is_trivially_copyable_v<LocalizerOutput>);
 
+/// Run-time degradation requested by a caller short of time (the daemon,
+/// when the previous scans ran over budget). Applies from the next process().
+struct Budget {
+  bool skip_ndt{false};            ///< no NDT: publish the odometry-tracked pose (or AMCL's)
+  std::int32_t particle_limit{0};  ///< Amcl::set_particle_limit (0 = no cap)
+};
+
 class Localizer {
  public:
   /// Throws std::invalid_argument naming the parameter on a bad configuration.
@@ -101,6 +109,13 @@ class Localizer {
   void init_gaussian(const Pose2& mean, const Cov3& cov) noexcept;
   /// Global localisation over the free space.
   void init_global() noexcept;
+
+  /// Degrade (or restore with Budget{}) the next process() calls. With
+  /// skip_ndt, a tracked pose is bridged by odometry for up to
+  /// max_tracking_rejections scans (like rejected registrations), then AMCL's
+  /// estimate is published (the loop degrades to mode "amcl") until NDT runs again.
+  void set_budget(const Budget& b) noexcept;
+  [[nodiscard]] const Budget& budget() const noexcept { return budget_; }
 
   /// One scan with the odometry sample at (or interpolated to) its stamp.
   const LocalizerOutput& process(const OdometrySample& odom, const LaserScan& scan) noexcept;
@@ -124,6 +139,7 @@ class Localizer {
   std::unique_ptr<ndt::NdtMap> ndt_map_;
   std::unique_ptr<ndt::NdtMatcher> matcher_;
   LocalizerOutput out_{};
+  Budget budget_{};
   bool tracking_{false};
   std::int64_t rejections_in_row_{0};
   Pose2 tracked_map_T_base_{};
