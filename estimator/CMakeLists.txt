@@ -1,2 +1,2 @@
 # estimator/: pure algorithms. No I/O, no threads, no clocks.
-agriloc_add_subdirs(core amcl ndt localizer)
+agriloc_add_subdirs(core amcl global ndt localizer)

@@ -1,0 +1,164 @@
+#pragma once
+// Global scan-to-map search: branch-and-bound correlative scan matching
+// (Olson 2009; the precomputed max-grids of Hess et al. 2016) over the whole
+// map or a window, returning the best *distinct* candidate poses, not just one.
+//
+// Model. The map is resampled to a search grid of resolution_m; every search
+// cell holds s(d) = 255 * exp(-d^2 / (2 sigma^2)) (uint8), d the distance from
+// its centre to the nearest occupied cell. A pose scores the mean of s over
+// the scan points (returns within max_range_m, thinned to min_point_spacing_m,
+// at most max_points), in [0, 1]. Poses are discrete: the robot at a search
+// cell centre, yaw on a grid whose step moves the farthest point by at most
+// one cell.
+//
+// Search. Level h of the precomputed grids holds the maximum of s over the
+// 2^h x 2^h block of cells above and to the right, so the score of a node
+// (a 2^h x 2^h block of robot positions at one yaw) evaluated on level h is an
+// upper bound of every pose in it. Nodes are expanded depth first, best child
+// first; a node whose bound is below the acceptance threshold is pruned. The
+// threshold is max(min_score, candidate_ratio * best so far, the worst
+// candidate held when the list is full). Leaves whose robot cell is not free
+// space are discarded. Distinct candidates (non-maximum suppression over
+// separation_m / separation_rad) are kept, best first. The search is bounded
+// by max_nodes evaluated nodes (SearchResult::complete says whether the tree
+// was exhausted), so its worst-case time is fixed by configuration.
+//
+// Contract
+// - The constructor builds the grids and allocates every buffer (throws
+//   std::invalid_argument naming the parameter on a bad configuration);
+//   set_scan(), the searches and score() are noexcept and allocation-free.
+// - Deterministic (no randomness). Not thread-safe: one owner thread.
+// - Memory: (levels + 1) bytes per search cell (plus a low-side padding of
+//   2^levels cells), memory_bytes() reports it. levels is chosen so that the
+//   top level of a whole-map search has at most max_top_nodes nodes.
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "agriloc/core/occupancy_grid.hpp"
+#include "agriloc/core/params.hpp"
+#include "agriloc/core/se2.hpp"
+#include "agriloc/core/types.hpp"
+
+namespace agriloc::global {
+
+/// Most candidates a search can return (max_candidates is clamped to it).
+inline constexpr int kMaxCandidates = 64;
+
+struct GlobalMatcherParams {
+  double resolution_m{0.1};           ///< search grid cell (>= the map's) [m]
+  double sigma_m{0.15};               ///< score kernel width [m]
+  double max_range_m{25.0};           ///< scan points farther away are not used [m]
+  double min_point_spacing_m{0.2};    ///< thinning of consecutive scan points [m]
+  std::int64_t max_points{150};       ///< scan points used, at most
+  std::int64_t max_candidates{32};    ///< distinct candidates kept (<= kMaxCandidates)
+  double min_score{0.3};              ///< a candidate explains at least this (0..1)
+  double candidate_ratio{0.7};        ///< ... and at least this fraction of the best score
+  double separation_m{1.0};           ///< candidates closer than this ...
+  double separation_rad{0.5};         ///< ... and within this yaw are the same one
+  std::int64_t max_nodes{20000000};   ///< node budget of one search (bounded time)
+  std::int64_t max_top_nodes{400000}; ///< top-level nodes of a whole-map search (sets the depth)
+
+  void visit(ParamVisitor& v) {
+    v.real("resolution_m", resolution_m, 0.01, 2.0, "search grid cell size (>= map resolution) [m]");
+    v.real("sigma_m", sigma_m, 0.01, 5.0, "score kernel width [m]");
+    v.real("max_range_m", max_range_m, 1.0, 200.0, "farthest scan point used [m]");
+    v.real("min_point_spacing_m", min_point_spacing_m, 0.0, 10.0, "scan point thinning distance [m]");
+    v.integer("max_points", max_points, 8, 1081, "scan points used per search");
+    v.integer("max_candidates", max_candidates, 1, kMaxCandidates, "distinct candidates kept");
+    v.real("min_score", min_score, 0.0, 1.0, "smallest candidate score (mean point score, 0..1)");
+    v.real("candidate_ratio", candidate_ratio, 0.0, 1.0, "candidates score at least this fraction of the best");
+    v.real("separation_m", separation_m, 0.0, 100.0, "candidates closer than this are one [m]");
+    v.real("separation_rad", separation_rad, 0.0, 3.1416, "... and within this yaw [rad]");
+    v.integer("max_nodes", max_nodes, 1000, 2000000000, "node budget of one search (bounded time)");
+    v.integer("max_top_nodes", max_top_nodes, 1000, 100000000, "top-level nodes of a whole-map search");
+  }
+};
+
+/// One candidate pose and its score (mean point score in [0, 1]).
+struct Candidate {
+  Pose2 map_T_base{};
+  double score{0.0};
+};
+
+struct SearchResult {
+  std::array<Candidate, kMaxCandidates> candidates{};  ///< best first
+  int count{0};
+  bool complete{true};        ///< false: max_nodes reached before the tree was exhausted
+  bool saturated{false};      ///< more distinct candidates passed than the list holds
+  std::int64_t nodes{0};      ///< bound evaluations below the top level (<= max_nodes)
+  std::int64_t top_nodes{0};  ///< top-level bound evaluations (<= max_top_nodes for a whole-map search)
+  int points{0};              ///< scan points used
+  int angles{0};              ///< yaw steps searched
+  double yaw_step_rad{0.0};
+};
+
+class GlobalMatcher {
+ public:
+  /// Builds the search grids of `map` (cells >= 65 are obstacles, 0..24 free).
+  GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams& p);
+  ~GlobalMatcher();
+  GlobalMatcher(const GlobalMatcher&) = delete;
+  GlobalMatcher& operator=(const GlobalMatcher&) = delete;
+
+  /// Select the scan points (base frame) for the following searches; returns
+  /// their count. Invalid ranges (REP 117 inf/NaN) are skipped.
+  int set_scan(const LaserScan& scan, const Pose2& base_T_laser) noexcept;
+
+  /// Whole map, every yaw.
+  const SearchResult& search_global() noexcept;
+  /// Robot positions within half_xy_m (a square) of centre, yaw within
+  /// half_yaw_rad of centre's (clamped to a full turn).
+  const SearchResult& search_window(const Pose2& centre, double half_xy_m, double half_yaw_rad) noexcept;
+
+  /// Exact score of the current scan at a continuous pose (nearest cells), in [0, 1].
+  [[nodiscard]] double score(const Pose2& map_T_base) const noexcept;
+
+  [[nodiscard]] const SearchResult& result() const noexcept { return result_; }
+  [[nodiscard]] int levels() const noexcept { return levels_; }
+  [[nodiscard]] int grid_width() const noexcept { return w_; }
+  [[nodiscard]] int grid_height() const noexcept { return h_; }
+  [[nodiscard]] std::size_t memory_bytes() const noexcept;
+  [[nodiscard]] const GlobalMatcherParams& params() const noexcept { return p_; }
+
+ private:
+  struct Node {
+    std::int32_t x, y, a;
+    std::uint32_t bound;
+  };
+  const SearchResult& run(int x_lo, int x_hi, int y_lo, int y_hi, double yaw0, int n_angles, double step);
+  void prepare_angles(double yaw0, int n_angles, double step) noexcept;
+  [[nodiscard]] std::uint32_t bound(int level, int a, int x, int y) const noexcept;
+  void branch(int level, int a, int x, int y, std::uint32_t b) noexcept;
+  void insert(int a, int x, int y, std::uint32_t s) noexcept;
+  [[nodiscard]] std::uint32_t threshold() const noexcept;
+  [[nodiscard]] Pose2 pose_of(int a, int x, int y) const noexcept;
+  [[nodiscard]] double max_point_range() const noexcept;
+
+  GlobalMatcherParams p_;
+  double res_{0.1};
+  Pose2 origin_{};
+  int w_{0}, h_{0};      ///< search grid size [cells]
+  int levels_{0};
+  int pad_{0};           ///< low-side padding (2^levels) [cells]
+  int pw_{0}, ph_{0};    ///< padded size
+  std::vector<std::uint8_t> grids_;  ///< (levels + 1) padded grids, level-major
+  std::vector<std::uint8_t> free_;   ///< w x h, 1 = free robot cell
+  int max_angles_{0};
+
+  // Per-search scratch.
+  std::vector<float> px_, py_;            ///< selected points, base frame [m]
+  int n_points_{0};
+  std::vector<std::int32_t> dx_, dy_;     ///< per angle x point cell offsets
+  std::vector<double> yaw_of_;            ///< per angle yaw in the grid frame
+  std::vector<Node> top_;
+  int x_lo_{0}, x_hi_{0}, y_lo_{0}, y_hi_{0};
+  std::uint32_t min_sum_{0};
+  SearchResult result_{};
+  std::array<std::uint32_t, kMaxCandidates> cand_sum_{};
+  std::array<std::int32_t, kMaxCandidates * 3> cand_cell_{};  ///< a, x, y per candidate
+  int max_cand_{1};
+};
+
+}  // namespace agriloc::global
