@@ -6,6 +6,10 @@
 #include <cmath>
 #include <numbers>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
@@ -16,23 +20,59 @@ constexpr double kArmijo = 1e-4;
 // Points whose Gaussian weight is below exp(-kNegligibleExponent) contribute nothing.
 constexpr double kNegligibleExponent = 30.0;
 
-// exp(x) for x in [-kNegligibleExponent, 0]: 2^n * 2^f, 2^f by a degree-6
-// Taylor polynomial of exp(f ln 2) on f in [-0.5, 0.5] (relative error < 3e-8),
-// several times faster than std::exp; deterministic.
-inline double fast_exp_neg(double x) noexcept {
-  const double t = x * std::numbers::log2e;
-  const std::int64_t ni = -static_cast<std::int64_t>(0.5 - t);  // ceil(t - 0.5) for t <= 0
-  const double f = (t - static_cast<double>(ni)) * std::numbers::ln2;  // in (-0.5 ln2, 0.5 ln2]
-  double p = 1.0 / 720.0;
+// Two doubles (the cells of two overlapping grids): GCC/Clang vector
+// extension, one SSE2 register on x86-64. Element-wise IEEE arithmetic, so
+// the result does not depend on the instruction set.
+using V2 = double __attribute__((vector_size(16)));
+using M2 = std::int64_t __attribute__((vector_size(16)));  // comparison result: all ones / zero
+constexpr std::size_t kLanes = 2;
+
+// {*a, *b} without a round trip through the stack.
+inline V2 gather(const double* a, const double* b) noexcept {
+#if defined(__SSE2__)
+  return _mm_loadh_pd(_mm_load_sd(a), b);
+#else
+  return V2{*a, *b};
+#endif
+}
+
+// The cell of a lane whose grid has no cell at the point: far away, so its
+// exponent is never below kNegligibleExponent (its weight is masked to zero).
+constexpr NdtCell kSentinelCell{1e30, 1e30, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0};
+
+// v where m is all ones, +0.0 where it is zero.
+inline void keep(V2& v, const M2& m) noexcept { v = __builtin_bit_cast(V2, __builtin_bit_cast(M2, v) & m); }
+
+inline double lane_sum(const V2& v) noexcept { return v[0] + v[1]; }
+
+// e = exp(-x), x >= 0, lane by lane; exact to < 3e-8 relative for x <=
+// kNegligibleExponent (larger x: finite garbage, callers mask it): 2^n * 2^f,
+// n = round(-x log2 e) by the 1.5 * 2^52 rounding trick, 2^f by a degree-6
+// Taylor polynomial of exp(f ln 2) on f in [-0.5, 0.5]. Deterministic.
+inline void exp_neg(V2& e, const V2& x) noexcept {
+  constexpr double kRound = 6755399441055744.0;  // 1.5 * 2^52
+  constexpr double kCap = kNegligibleExponent + 1.0;
+  const M2 small = __builtin_bit_cast(M2, x < kCap);
+  V2 xc = x;
+  V2 cap = V2{} + kCap;
+  keep(xc, small);
+  keep(cap, ~small);
+  xc += cap;
+  const V2 t = xc * -std::numbers::log2e;  // in [-kCap log2 e, 0]
+  const V2 big = t + kRound;                // n = round(t) in the low mantissa bits
+  const V2 f = (t - (big - kRound)) * std::numbers::ln2;
+  V2 p = V2{} + 1.0 / 720.0;
   p = p * f + 1.0 / 120.0;
   p = p * f + 1.0 / 24.0;
   p = p * f + 1.0 / 6.0;
   p = p * f + 0.5;
   p = p * f + 1.0;
   p = p * f + 1.0;
-  const auto bits = static_cast<std::uint64_t>(ni + 1023) << 52;
-  return p * std::bit_cast<double>(bits);
+  const M2 n = __builtin_bit_cast(M2, big) - std::bit_cast<std::int64_t>(kRound);
+  const M2 two_n = (n + 1023) << 52;
+  e = p * __builtin_bit_cast(V2, two_n);
 }
+
 constexpr double kNumericalRatio = 1e-9;  // Hessian directions ignored as numerically zero
 
 struct Eigen3 {
@@ -54,8 +94,8 @@ Eigen3 scaled_eigen(const std::array<double, 9>& h, double inv_l) {
 
 }  // namespace
 
-NdtMatcher::NdtMatcher(const NdtMap& map, const NdtParams& params) noexcept
-    : map_(&map), params_(params) {}
+NdtMatcher::NdtMatcher(const NdtMap& map, const NdtParams& params)
+    : map_(&map), params_(params), moments_(std::make_unique<Moments>()) {}
 
 int NdtMatcher::set_scan(const LaserScan& scan, const Pose2& base_T_laser) noexcept {
   const std::int32_t n = std::clamp(scan.count, 0, kMaxBeams);
@@ -123,65 +163,111 @@ ScoreDerivatives NdtMatcher::evaluate(const Pose2& pose, int level) const noexce
 }
 
 ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int stride) const noexcept {
+  // Pass 1, per point: the cells of the level's overlapping grids are scored
+  // two at a time in the lanes of a V2 (a missing cell is the sentinel, its
+  // weight masked to zero) and summed into the point's weighted moments.
+  // Pass 2 maps the moments through the point's Jacobian J = [I | (-ry, rx)]
+  // into score, gradient, Hessian and information (the same sums as term by
+  // term, J being linear per point, with half the arithmetic).
   const LevelConstants& k = map_->constants(level);
   const double d1 = k.d1;
   const double d2 = k.d2;
+  const double half_d2 = 0.5 * d2;
   const double c = std::cos(pose.yaw);
   const double s = std::sin(pose.yaw);
   const NdtCell* cells = map_->cells();
   const int grids = map_->grids_per_level();
-  double score = 0.0;
-  double g0 = 0.0, g1 = 0.0, g2 = 0.0;
-  double h00 = 0.0, h01 = 0.0, h02 = 0.0, h11 = 0.0, h12 = 0.0, h22 = 0.0;
-  double i00 = 0.0, i01 = 0.0, i02 = 0.0, i11 = 0.0, i12 = 0.0, i22 = 0.0;
+  std::array<const NdtGrid*, kMaxOverlapGrids> grid{};
+  for (int gi = 0; gi < grids; ++gi) grid[static_cast<std::size_t>(gi)] = &map_->grid(level, gi);
+  Moments& mo = *moments_;
+  std::size_t n = 0;
   for (int i = 0; i < count_; i += stride) {
     const Point2& p = points_[static_cast<std::size_t>(i)];
     const double rx = c * p.x - s * p.y;  // R * p
     const double ry = s * p.x + c * p.y;
     const double x = pose.x + rx;
     const double y = pose.y + ry;
-    for (int gi = 0; gi < grids; ++gi) {
-      const NdtCell* cell = map_->grid(level, gi).lookup(x, y, cells);
-      if (cell == nullptr) continue;
-      const double qx = x - cell->mean_x_m;
-      const double qy = y - cell->mean_y_m;
-      const double cqx = cell->inv_xx * qx + cell->inv_xy * qy;  // Sigma^-1 q
-      const double cqy = cell->inv_xy * qx + cell->inv_yy * qy;
-      const double m = qx * cqx + qy * cqy;
-      const double expo = 0.5 * d2 * m;
-      if (expo > kNegligibleExponent) continue;
-      const double e = fast_exp_neg(-expo);
-      score += d1 * e;
-      const double f = -d1 * d2 * e;  // > 0
-      // q^T C J: J columns (1,0), (0,1), (-ry, rx)
-      const double a0 = cqx;
-      const double a1 = cqy;
-      const double a2 = -cqx * ry + cqy * rx;
-      g0 += f * a0;
-      g1 += f * a1;
-      g2 += f * a2;
-      // J^T C J + second-order term q^T C d2x/dyaw2 (= -q^T C R p)
-      const double j02 = -cell->inv_xx * ry + cell->inv_xy * rx;
-      const double j12 = -cell->inv_xy * ry + cell->inv_yy * rx;
-      const double j22 = cell->inv_xx * ry * ry - 2.0 * cell->inv_xy * rx * ry + cell->inv_yy * rx * rx;
-      const double sec = -(cqx * rx + cqy * ry);
-      h00 += f * (cell->inv_xx - d2 * a0 * a0);
-      h01 += f * (cell->inv_xy - d2 * a0 * a1);
-      h02 += f * (j02 - d2 * a0 * a2);
-      h11 += f * (cell->inv_yy - d2 * a1 * a1);
-      h12 += f * (j12 - d2 * a1 * a2);
-      h22 += f * (j22 + sec - d2 * a2 * a2);
-      // geometric information e * J^T G J
-      i00 += e * cell->geo_xx;
-      i01 += e * cell->geo_xy;
-      i11 += e * cell->geo_yy;
-      i02 += e * (-cell->geo_xx * ry + cell->geo_xy * rx);
-      i12 += e * (-cell->geo_xy * ry + cell->geo_yy * rx);
-      i22 += e * (cell->geo_xx * ry * ry - 2.0 * cell->geo_xy * rx * ry + cell->geo_yy * rx * rx);
+    std::array<const NdtCell*, kMaxOverlapGrids> cp{};
+    bool any = false;
+    for (std::size_t gi = 0; gi < kMaxOverlapGrids; ++gi) {
+      const NdtCell* cell = grid[gi] != nullptr ? grid[gi]->lookup(x, y, cells) : nullptr;
+      any = any || cell != nullptr;
+      cp[gi] = cell != nullptr ? cell : &kSentinelCell;
     }
+    if (!any) continue;
+    V2 e{}, fbx{}, fby{}, m00{}, m01{}, m11{}, gxx{}, gxy{}, gyy{};
+    for (int g = 0; g < grids; g += static_cast<int>(kLanes)) {
+      const NdtCell* a = cp[static_cast<std::size_t>(g)];
+      const NdtCell* b = cp[static_cast<std::size_t>(g) + 1];
+      const V2 qx = x - gather(&a->mean_x_m, &b->mean_x_m);
+      const V2 qy = y - gather(&a->mean_y_m, &b->mean_y_m);
+      const V2 cxx = gather(&a->inv_xx, &b->inv_xx);
+      const V2 cxy = gather(&a->inv_xy, &b->inv_xy);
+      const V2 cyy = gather(&a->inv_yy, &b->inv_yy);
+      const V2 bx = cxx * qx + cxy * qy;  // Sigma^-1 q
+      const V2 by = cxy * qx + cyy * qy;
+      const V2 expo = half_d2 * (qx * bx + qy * by);
+      V2 w;
+      exp_neg(w, expo);
+      keep(w, __builtin_bit_cast(M2, expo <= kNegligibleExponent));
+      const V2 f = (-d1 * d2) * w;  // > 0
+      const V2 fx = f * bx;
+      const V2 fy = f * by;
+      e += w;
+      fbx += fx;
+      fby += fy;
+      // M = f (C - d2 b b^T)
+      m00 += f * cxx - d2 * (fx * bx);
+      m01 += f * cxy - d2 * (fx * by);
+      m11 += f * cyy - d2 * (fy * by);
+      gxx += w * gather(&a->geo_xx, &b->geo_xx);
+      gxy += w * gather(&a->geo_xy, &b->geo_xy);
+      gyy += w * gather(&a->geo_yy, &b->geo_yy);
+    }
+    mo.rx[n] = rx;
+    mo.ry[n] = ry;
+    mo.e[n] = lane_sum(e);
+    mo.bx[n] = lane_sum(fbx);
+    mo.by[n] = lane_sum(fby);
+    mo.m00[n] = lane_sum(m00);
+    mo.m01[n] = lane_sum(m01);
+    mo.m11[n] = lane_sum(m11);
+    mo.gxx[n] = lane_sum(gxx);
+    mo.gxy[n] = lane_sum(gxy);
+    mo.gyy[n] = lane_sum(gyy);
+    ++n;
+  }
+  // Pass 2: J^T (.) J, the second-order term -q^T C R p = -(b . r) in h22.
+  double score = 0.0, g0 = 0.0, g1 = 0.0, g2 = 0.0;
+  for (std::size_t j = 0; j < n; ++j) {
+    score += mo.e[j];
+    g0 += mo.bx[j];
+    g1 += mo.by[j];
+    g2 += mo.rx[j] * mo.by[j] - mo.ry[j] * mo.bx[j];
+  }
+  double h00 = 0.0, h01 = 0.0, h02 = 0.0, h11 = 0.0, h12 = 0.0, h22 = 0.0;
+  for (std::size_t j = 0; j < n; ++j) {
+    const double rx = mo.rx[j], ry = mo.ry[j];
+    h00 += mo.m00[j];
+    h01 += mo.m01[j];
+    h11 += mo.m11[j];
+    h02 += rx * mo.m01[j] - ry * mo.m00[j];
+    h12 += rx * mo.m11[j] - ry * mo.m01[j];
+    h22 += (ry * ry) * mo.m00[j] - (2.0 * rx * ry) * mo.m01[j] + (rx * rx) * mo.m11[j] -
+           (rx * mo.bx[j] + ry * mo.by[j]);
+  }
+  double i00 = 0.0, i01 = 0.0, i02 = 0.0, i11 = 0.0, i12 = 0.0, i22 = 0.0;
+  for (std::size_t j = 0; j < n; ++j) {
+    const double rx = mo.rx[j], ry = mo.ry[j];
+    i00 += mo.gxx[j];
+    i01 += mo.gxy[j];
+    i11 += mo.gyy[j];
+    i02 += rx * mo.gxy[j] - ry * mo.gxx[j];
+    i12 += rx * mo.gyy[j] - ry * mo.gxy[j];
+    i22 += (ry * ry) * mo.gxx[j] - (2.0 * rx * ry) * mo.gxy[j] + (rx * rx) * mo.gyy[j];
   }
   ScoreDerivatives out;
-  out.score = score;
+  out.score = d1 * score;
   out.gradient = {g0, g1, g2};
   out.hessian = {h00, h01, h02, h01, h11, h12, h02, h12, h22};
   out.information = {i00, i01, i02, i01, i11, i12, i02, i12, i22};

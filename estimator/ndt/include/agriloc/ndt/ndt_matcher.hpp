@@ -34,12 +34,16 @@
 // degenerate_eigen_ratio * largest (weak directions get a large, finite
 // variance), S = diag(1, 1, 1/L).
 //
-// Memory and threads: all buffers are fixed-size members (about 52 kB): no heap
-// allocation after construction, every call is noexcept and deterministic.
-// One matcher per thread; the NdtMap may be shared.
+// Memory and threads: fixed-size members (about 52 kB) plus a 95 kB scratch
+// block of per-point moments allocated by the constructor: no heap allocation
+// after construction, every other call is noexcept and deterministic (the
+// arithmetic is element-wise IEEE double, the same with or without SIMD).
+// One matcher per thread (evaluate() writes the scratch block); the NdtMap may
+// be shared.
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <type_traits>
 
@@ -96,8 +100,8 @@ struct ScoreDerivatives {
 
 class NdtMatcher {
  public:
-  /// `map` must outlive the matcher.
-  NdtMatcher(const NdtMap& map, const NdtParams& params) noexcept;
+  /// `map` must outlive the matcher. Allocates the scratch block (throws std::bad_alloc).
+  NdtMatcher(const NdtMap& map, const NdtParams& params);
 
   /// Turns a scan into base-frame points: keeps finite ranges within
   /// [max(scan.range_min, min_range_m), min(scan.range_max, max_range_m)),
@@ -139,6 +143,11 @@ class NdtMatcher {
   double cached_angle_min_{0.0};
   double cached_increment_{0.0};
   std::int32_t cached_count_{-1};
+  // Per-point weighted moments of one evaluation (scratch, see evaluate_strided).
+  struct Moments {
+    std::array<double, kMaxBeams> rx, ry, e, bx, by, m00, m01, m11, gxx, gxy, gyy;
+  };
+  std::unique_ptr<Moments> moments_;
 };
 
 }  // namespace agriloc::ndt
