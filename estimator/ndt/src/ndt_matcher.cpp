@@ -4,6 +4,7 @@
 #include <bit>
 #include <cstdint>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #if defined(__SSE2__)
@@ -45,6 +46,12 @@ inline void keep(V2& v, const M2& m) noexcept { v = __builtin_bit_cast(V2, __bui
 
 inline double lane_sum(const V2& v) noexcept { return v[0] + v[1]; }
 
+inline V2 load(const double* p) noexcept {
+  V2 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
 // e = exp(-x), x >= 0, lane by lane; exact to < 3e-8 relative for x <=
 // kNegligibleExponent (larger x: finite garbage, callers mask it): 2^n * 2^f,
 // n = round(-x log2 e) by the 1.5 * 2^52 rounding trick, 2^f by a degree-6
@@ -61,13 +68,10 @@ inline void exp_neg(V2& e, const V2& x) noexcept {
   const V2 t = xc * -std::numbers::log2e;  // in [-kCap log2 e, 0]
   const V2 big = t + kRound;                // n = round(t) in the low mantissa bits
   const V2 f = (t - (big - kRound)) * std::numbers::ln2;
-  V2 p = V2{} + 1.0 / 720.0;
-  p = p * f + 1.0 / 120.0;
-  p = p * f + 1.0 / 24.0;
-  p = p * f + 1.0 / 6.0;
-  p = p * f + 0.5;
-  p = p * f + 1.0;
-  p = p * f + 1.0;
+  // Estrin's scheme (short dependency chains): (1 + f) + f^2 (1/2 + f/6) + f^4 (1/24 + f/120 + f^2/720)
+  const V2 f2 = f * f;
+  const V2 hi = (1.0 / 24.0 + f * (1.0 / 120.0)) + f2 * (1.0 / 720.0);
+  const V2 p = (1.0 + f) + f2 * ((0.5 + f * (1.0 / 6.0)) + f2 * hi);
   const M2 n = __builtin_bit_cast(M2, big) - std::bit_cast<std::int64_t>(kRound);
   const M2 two_n = (n + 1023) << 52;
   e = p * __builtin_bit_cast(V2, two_n);
@@ -237,43 +241,54 @@ ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int 
     mo.gyy[n] = lane_sum(gyy);
     ++n;
   }
-  // Pass 2: J^T (.) J, the second-order term -q^T C R p = -(b . r) in h22.
-  double score = 0.0, g0 = 0.0, g1 = 0.0, g2 = 0.0;
-  for (std::size_t j = 0; j < n; ++j) {
-    score += mo.e[j];
-    g0 += mo.bx[j];
-    g1 += mo.by[j];
-    g2 += mo.rx[j] * mo.by[j] - mo.ry[j] * mo.bx[j];
+  // Pass 2: J^T (.) J, the second-order term -q^T C R p = -(b . r) in h22;
+  // two points per register (an odd count is padded with a zero point).
+  if ((n & 1U) != 0) {
+    for (auto* a : {&mo.rx, &mo.ry, &mo.e, &mo.bx, &mo.by, &mo.m00, &mo.m01, &mo.m11, &mo.gxx, &mo.gxy, &mo.gyy}) {
+      (*a)[n] = 0.0;
+    }
+    ++n;
   }
-  double h00 = 0.0, h01 = 0.0, h02 = 0.0, h11 = 0.0, h12 = 0.0, h22 = 0.0;
-  for (std::size_t j = 0; j < n; ++j) {
-    const double rx = mo.rx[j], ry = mo.ry[j];
-    h00 += mo.m00[j];
-    h01 += mo.m01[j];
-    h11 += mo.m11[j];
-    h02 += rx * mo.m01[j] - ry * mo.m00[j];
-    h12 += rx * mo.m11[j] - ry * mo.m01[j];
-    h22 += (ry * ry) * mo.m00[j] - (2.0 * rx * ry) * mo.m01[j] + (rx * rx) * mo.m11[j] -
-           (rx * mo.bx[j] + ry * mo.by[j]);
+  V2 sc{}, g0{}, g1{}, g2{};
+  for (std::size_t j = 0; j < n; j += 2) {
+    const V2 bx = load(&mo.bx[j]), by = load(&mo.by[j]);
+    sc += load(&mo.e[j]);
+    g0 += bx;
+    g1 += by;
+    g2 += load(&mo.rx[j]) * by - load(&mo.ry[j]) * bx;
   }
-  double i00 = 0.0, i01 = 0.0, i02 = 0.0, i11 = 0.0, i12 = 0.0, i22 = 0.0;
-  for (std::size_t j = 0; j < n; ++j) {
-    const double rx = mo.rx[j], ry = mo.ry[j];
-    i00 += mo.gxx[j];
-    i01 += mo.gxy[j];
-    i11 += mo.gyy[j];
-    i02 += rx * mo.gxy[j] - ry * mo.gxx[j];
-    i12 += rx * mo.gyy[j] - ry * mo.gxy[j];
-    i22 += (ry * ry) * mo.gxx[j] - (2.0 * rx * ry) * mo.gxy[j] + (rx * rx) * mo.gyy[j];
+  V2 h00{}, h01{}, h02{}, h11{}, h12{}, h22{};
+  for (std::size_t j = 0; j < n; j += 2) {
+    const V2 rx = load(&mo.rx[j]), ry = load(&mo.ry[j]);
+    const V2 m00 = load(&mo.m00[j]), m01 = load(&mo.m01[j]), m11 = load(&mo.m11[j]);
+    h00 += m00;
+    h01 += m01;
+    h11 += m11;
+    h02 += rx * m01 - ry * m00;
+    h12 += rx * m11 - ry * m01;
+    h22 += (ry * ry) * m00 - (2.0 * rx * ry) * m01 + (rx * rx) * m11 -
+           (rx * load(&mo.bx[j]) + ry * load(&mo.by[j]));
+  }
+  V2 i00{}, i01{}, i02{}, i11{}, i12{}, i22{};
+  for (std::size_t j = 0; j < n; j += 2) {
+    const V2 rx = load(&mo.rx[j]), ry = load(&mo.ry[j]);
+    const V2 gxx = load(&mo.gxx[j]), gxy = load(&mo.gxy[j]), gyy = load(&mo.gyy[j]);
+    i00 += gxx;
+    i01 += gxy;
+    i11 += gyy;
+    i02 += rx * gxy - ry * gxx;
+    i12 += rx * gyy - ry * gxy;
+    i22 += (ry * ry) * gxx - (2.0 * rx * ry) * gxy + (rx * rx) * gyy;
   }
   ScoreDerivatives out;
-  out.score = d1 * score;
-  out.gradient = {g0, g1, g2};
-  out.hessian = {h00, h01, h02, h01, h11, h12, h02, h12, h22};
-  out.information = {i00, i01, i02, i01, i11, i12, i02, i12, i22};
+  out.score = d1 * lane_sum(sc);
+  out.gradient = {lane_sum(g0), lane_sum(g1), lane_sum(g2)};
+  const double s01 = lane_sum(h01), s02 = lane_sum(h02), s12 = lane_sum(h12);
+  out.hessian = {lane_sum(h00), s01, s02, s01, lane_sum(h11), s12, s02, s12, lane_sum(h22)};
+  const double t01 = lane_sum(i01), t02 = lane_sum(i02), t12 = lane_sum(i12);
+  out.information = {lane_sum(i00), t01, t02, t01, lane_sum(i11), t12, t02, t12, lane_sum(i22)};
   return out;
 }
-
 double NdtMatcher::fitness(const Pose2& pose, double* inlier_fraction) const noexcept {
   const double cap = params_.fitness_max_distance_m;
   double sum = 0.0;

@@ -145,7 +145,7 @@ class NdtMatcher {
   std::int32_t cached_count_{-1};
   // Per-point weighted moments of one evaluation (scratch, see evaluate_strided).
   struct Moments {
-    std::array<double, kMaxBeams> rx, ry, e, bx, by, m00, m01, m11, gxx, gxy, gyy;
+    std::array<double, kMaxBeams + 1> rx, ry, e, bx, by, m00, m01, m11, gxx, gxy, gyy;  // + 1: padding
   };
   std::unique_ptr<Moments> moments_;
 };
