@@ -347,6 +347,13 @@ NdtResult NdtMatcher::align(const Pose2& guess, int first_level) noexcept {
         level_converged = true;
         break;
       }
+      if (level < levels - 1 && norm < params_.transformation_epsilon) {
+        // A coarse level has converged: take its last (tiny) step unverified;
+        // the next level starts from it and its derivatives are not needed.
+        pose = Pose2{pose.x + dp(0), pose.y + dp(1), normalize_angle(pose.yaw + dp(2))};
+        level_converged = true;
+        break;
+      }
       // Backtracking line search (Armijo); trial derivatives are reused.
       double alpha = 1.0;
       bool moved = false;
