@@ -231,6 +231,8 @@ NdtMap::NdtMap(const OccupancyGrid& grid, const NdtParams& params) {
   df_width_ = grid.width();
   df_height_ = grid.height();
   grid_T_world_ = grid.origin().inverse();
+  grid_cos_ = std::cos(grid_T_world_.yaw);
+  grid_sin_ = std::sin(grid_T_world_.yaw);
   inv_map_resolution_ = 1.0 / grid.resolution();
   const auto w = static_cast<std::size_t>(df_width_);
   const auto h = static_cast<std::size_t>(df_height_);
@@ -297,7 +299,8 @@ NdtMap::NdtMap(const OccupancyGrid& grid, const NdtParams& params) {
 }
 
 double NdtMap::distance_m(Point2 p) const noexcept {
-  const Point2 g = grid_T_world_ * p;
+  const Point2 g{grid_T_world_.x + grid_cos_ * p.x - grid_sin_ * p.y,
+                 grid_T_world_.y + grid_sin_ * p.x + grid_cos_ * p.y};  // grid_T_world_ * p
   const double gx = g.x * inv_map_resolution_;
   const double gy = g.y * inv_map_resolution_;
   if (!(gx >= 0.0) || !(gy >= 0.0)) return kDistanceCapM;

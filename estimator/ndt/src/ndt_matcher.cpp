@@ -293,8 +293,11 @@ double NdtMatcher::fitness(const Pose2& pose, double* inlier_fraction) const noe
   const double cap = params_.fitness_max_distance_m;
   double sum = 0.0;
   int inliers = 0;
+  const double c = std::cos(pose.yaw);
+  const double s = std::sin(pose.yaw);
   for (int i = 0; i < count_; ++i) {
-    const double d = std::min(cap, map_->distance_m(pose * points_[static_cast<std::size_t>(i)]));
+    const Point2& p = points_[static_cast<std::size_t>(i)];
+    const double d = std::min(cap, map_->distance_m({pose.x + c * p.x - s * p.y, pose.y + s * p.x + c * p.y}));
     sum += d * d;
     if (d < kInlierDistanceM) ++inliers;
   }

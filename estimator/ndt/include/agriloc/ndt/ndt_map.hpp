@@ -131,6 +131,8 @@ class NdtMap {
   std::size_t point_count_{0};
   // distance field, in the occupancy grid's frame
   Pose2 grid_T_world_{};
+  double grid_cos_{1.0};  ///< cos / sin of grid_T_world_.yaw
+  double grid_sin_{0.0};
   double inv_map_resolution_{1.0};
   int df_width_{0};
   int df_height_{0};
