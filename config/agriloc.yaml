@@ -299,6 +299,8 @@ daemon:
   driver_priority: 50
   # CPU for the estimator thread, -1 = any; range [-1, 1023]
   cpu_affinity: -1
+  # CPU for the scip, can, publish and main threads (and DDS's), -1 = any; range [-1, 1023]
+  io_cpu_affinity: -1
   # scans queued for the estimator (drop oldest); range [1, 1024]
   scan_queue_capacity: 4
   # odometry samples queued (reject newest); range [2, 65536]
@@ -321,7 +323,7 @@ daemon:
   scan_timeout_s: 0.5
   # no odometry this long reports it stale [s]; range [0.01, 600]
   odom_timeout_s: 0.5
-  # use fewer beams when the scan deadline is tight; true or false
+  # fewer beams, fewer particles, then NDT skipped when the scan deadline is tight; true or false
   adaptive_degradation: true
   # write every pose to this TUM file, empty = off
   trajectory_tum: ""
@@ -329,10 +331,12 @@ daemon:
   exit_at_end_of_input: false
   # replay: silence that ends the input [s]; range [0.1, 600]
   end_of_input_timeout_s: 2.0
-  # replay: CARMEN log served by the fake; scan stamps become its log time
+  # replay: CARMEN log served by the fake (scan stamps become its log time), or read by scan_source log
   replay_log: ""
   # replay: speed factor of the fake and the candump replay; range [0.01, 100]
   replay_speed: 1.0
+  # scan_source log: pace scans by their stamps at replay_speed (false: as fast as processed); true or false
+  replay_realtime: true
 
 # ROS 2 publishing over Cyclone DDS. Cyclone itself is configured through CYCLONEDDS_URI:
 # config/cyclonedds-lo.xml (loopback only; development and tests) or

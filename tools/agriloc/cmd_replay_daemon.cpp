@@ -18,11 +18,15 @@ int cmd_replay_daemon(int argc, char** argv) {
   if (c.help()) {
     std::printf(
         "usage: agriloc replay-daemon --dir SIMDIR --out EST.tum [--initial-pose X,Y,YAW] [--speed X]\n"
-        "                             [--config FILE] [--pty] [--dds] [--bench] [--quiet]\n"
+        "                             [--config FILE] [--pty] [--dds] [--direct] [--fast] [--state FILE]\n"
+        "                             [--bench] [--quiet]\n"
         "Serves SIMDIR/run.clf with the SCIP fake (loopback TCP, or a pty with --pty) and SIMDIR/can.log\n"
         "with the candump replay (recorded timing), runs agrilocd's threads, drivers and queues on them,\n"
         "writes the trajectory to EST.tum and exits when the log ends. The initial pose defaults to the\n"
-        "first pose of SIMDIR/gt.tum. --bench prints latency, memory and allocation figures.\n");
+        "first pose of SIMDIR/gt.tum. --bench prints latency, memory and allocation figures.\n"
+        "  --direct      the daemon reads run.clf itself (scan_source log) instead of the SCIP fake\n"
+        "  --fast        --direct with both logs unpaced: as fast as the estimator, nothing dropped\n"
+        "  --state FILE  persist the pose to FILE and resume from it when it is valid (initial pose = fallback)\n");
     return 0;
   }
   daemon::ReplayOptions o;
@@ -34,6 +38,10 @@ int cmd_replay_daemon(int argc, char** argv) {
   if (auto cfg = c.optional("--config")) o.config = config::load_config(*cfg);
   o.use_pty = c.flag("--pty");
   o.dds = c.flag("--dds");
+  o.scan_from_log = c.flag("--direct");
+  o.fast = c.flag("--fast");
+  if (auto st = c.optional("--state")) o.state_file = *st;
+  if ((o.scan_from_log || o.fast) && o.use_pty) throw cli::CliError("--pty: not with --direct / --fast (no fake)");
   const bool bench = c.flag("--bench");
   o.hooks.quiet = c.flag("--quiet");
   o.hooks.handle_signals = true;

@@ -11,12 +11,14 @@
 #include <sstream>
 #include <stdexcept>
 #include <pthread.h>
+#include <sys/resource.h>
 #include <thread>
 
 #include "agriloc/can/can_odometry.hpp"
 #include "agriloc/can/replay_source.hpp"
 #include "agriloc/daemon/carmen_provider.hpp"
 #include "agriloc/dds/publisher.hpp"
+#include "agriloc/io/carmen.hpp"
 #include "agriloc/io/map_loader.hpp"
 #include "agriloc/io/tum.hpp"
 #include "agriloc/localizer/localizer.hpp"
@@ -39,10 +41,14 @@ using runtime::ThreadId;
 constexpr std::int64_t kMs = 1'000'000;
 constexpr std::int64_t kSupervisorTickNs = 50 * kMs;     ///< main loop period
 constexpr std::int64_t kEstimatorIdleWaitNs = 20 * kMs;  ///< doorbell wait when idle
+constexpr std::int64_t kEstimatorSpinNs = 100'000;       ///< spin before sleeping (hand-off without a futex wake)
+constexpr std::int64_t kPublishIdleWaitNs = 10 * kMs;    ///< publish doorbell wait (also polls /initialpose)
+constexpr std::int64_t kLockstepPollNs = 20'000;         ///< unpaced log replay: wait step of a source
+constexpr StampNs kLockstepLeadNs = 200'000'000;         ///< unpaced replay: odometry at most this ahead of scans
+constexpr std::int64_t kSlowScanNs = 1 * kMs;            ///< scans slower than this are broken down by stage
 constexpr int kScipPollMs = 50;                          ///< driver poll timeout
 constexpr double kFirstConnectTimeoutS = 5.0;            ///< start-up wait for the first scan
 constexpr int kCanPollMs = 20;
-constexpr int kPublishPollMs = 10;
 constexpr std::int64_t kDiagnosticsPeriodNs = 1'000 * kMs;  ///< diagnostics + check_matches period
 constexpr std::int64_t kDefaultPingPeriodNs = 250 * kMs;
 constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate limit
@@ -52,8 +58,22 @@ constexpr std::size_t kArrivalRing = 64;                ///< scan arrival times 
 constexpr std::size_t kThreadStackBytes = 1u << 20;    ///< 1 MiB per worker thread
 constexpr std::size_t kServedRing = 256;                ///< recent served scans (in-process replay)
 constexpr StampNs kServedMatchSlackNs = 2'000'000;      ///< fetch-to-first-byte slack of the in-process fake
-// Degradation: level L feeds every (1 << L)-th beam.
-constexpr int kMaxDegradeLevel = 2;
+// Degradation ladder: each level sheds more work; the estimator climbs one
+// level when its compute time nears the budget and steps down when there is
+// room again (after kDegradeHoldScans at a level either way).
+struct DegradeStep {
+  int beam_stride;         ///< feed every beam_stride-th beam
+  int particle_divisor;    ///< particle cap = max_particles / divisor (1 = no cap)
+  bool skip_ndt;
+};
+constexpr std::array<DegradeStep, 5> kLadder{{
+    {1, 1, false},  // 0: full quality
+    {2, 1, false},  // 1: half the beams (NDT points, and AMCL's beam pool)
+    {2, 2, false},  // 2: + half the particles
+    {4, 4, false},  // 3: a quarter of the beams and of the particles
+    {4, 4, true},   // 4: + NDT skipped (odometry-tracked pose, then AMCL alone)
+}};
+constexpr int kMaxDegradeLevel = static_cast<int>(kLadder.size()) - 1;
 constexpr double kDegradeUpFraction = 0.6;    ///< compute EWMA above this share of the budget: shed
 constexpr double kDegradeDownFraction = 0.25; ///< below this (at the lower level's cost): restore
 constexpr int kDegradeHoldScans = 40;
@@ -61,13 +81,29 @@ constexpr int kDegradeHoldScans = 40;
 constexpr std::int64_t kHistBinNs = 10'000;
 constexpr std::size_t kHistBins = 20'000;
 
+/// Unpaced replay: a push will succeed. The slot the consumer may still be
+/// copying out of is the one just behind the head, so one slot is kept free.
+template <typename T>
+bool has_room(const runtime::SpscQueue<T>& q) noexcept {
+  return q.size() + 1 < std::max<std::size_t>(q.capacity(), 2);
+}
+
 std::atomic<bool> g_signal_stop{false};
 void on_signal(int) { g_signal_stop.store(true); }
 
-/// Scan as queued by the scip thread: the scan plus its arrival (monotonic).
+/// Scan as queued by the scip thread: the scan plus when its first byte came
+/// in and when it was queued (both monotonic).
 struct ScanMsg {
   LaserScan scan;
+  std::int64_t received_ns{0};
   std::int64_t arrival_ns{0};
+};
+
+/// Per-scan stage times (monotonic), kept by sequence number on the estimator.
+struct ScanTimes {
+  std::int64_t received_ns{0};  ///< first byte at the driver (log source: record read)
+  std::int64_t arrival_ns{0};   ///< queued by the scip thread
+  std::int64_t popped_ns{0};    ///< taken from the queue by the estimator
 };
 static_assert(std::is_trivially_copyable_v<ScanMsg>);
 
@@ -82,6 +118,8 @@ struct PoseMsg {
   double eig_cross{0.0};
   bool ndt_ran{false};
   std::int32_t particles{0};
+  std::int64_t received_ns{0};  ///< monotonic: the scan's first byte
+  std::int64_t queued_ns{0};    ///< monotonic: pose queued for publishing
 };
 static_assert(std::is_trivially_copyable_v<PoseMsg>);
 
@@ -204,12 +242,31 @@ struct Daemon::Impl {
   std::unique_ptr<runtime::Merger> merger;
   std::unique_ptr<LaserScan> degraded_scan = std::make_unique<LaserScan>();
   std::unique_ptr<ScanMsg> scan_in = std::make_unique<ScanMsg>();
-  std::array<std::int64_t, kArrivalRing> arrival{};
+  std::array<ScanTimes, kArrivalRing> times{};
   Histogram latency;
   Histogram compute;
+  Histogram compute_update;   // scans with an AMCL filter update
+  Histogram compute_predict;  // scans without one (odometry + NDT)
+  Histogram stage_driver;
+  Histogram stage_handoff;
+  Histogram stage_merge;
+  SlowScans slow{};
   double compute_ewma_ns{0.0};
   int degrade_level{0};
   int degrade_hold{0};
+  std::atomic<std::int64_t> budget_ns{0};
+  std::int64_t particle_cap{0};  // effective cap of the current level (0 = none)
+  std::uint64_t beam_reduced{0};
+  std::uint64_t particle_limited{0};
+  std::uint64_t ndt_skipped{0};
+  std::uint64_t degrade_up{0};
+  std::uint64_t degrade_down{0};
+  int degrade_max_seen{0};
+  std::array<std::uint64_t, kLadder.size()> level_scans{};
+  std::array<double, kLadder.size()> level_particles{};
+  std::atomic<std::int64_t> particle_cap_shared{0};
+  rusage est_ru0{};
+  rusage est_ru1{};
 
   // Sources.
   ScipLog scip_log;
@@ -218,6 +275,14 @@ struct Daemon::Impl {
   std::unique_ptr<scip::DriverScan> driver_scan = std::make_unique<scip::DriverScan>();
   std::unique_ptr<ScanMsg> scan_out = std::make_unique<ScanMsg>();
   std::unique_ptr<can::CanOdometry> can;
+  // scan_source log: the daemon reads the CARMEN log itself.
+  bool scan_from_log{false};
+  bool lockstep{false};  // both logs unpaced: sources wait for each other by stamp
+  std::unique_ptr<io::CarmenReader> scan_log;
+  std::unique_ptr<io::CarmenRecord> scan_record;
+  std::atomic<bool> scans_finished{false};
+  std::atomic<StampNs> scan_pending_stamp{INT64_MIN};  // lockstep: stamp the scan source wants to push
+  std::atomic<StampNs> odom_next_stamp{INT64_MIN};     // lockstep: stamp of the sample the can thread holds
   bool replay_stamps{false};
   StampNs replay_log0{0};
   StampNs replay_host0{0};
@@ -244,7 +309,10 @@ struct Daemon::Impl {
   std::unique_ptr<runtime::SpscQueue<PoseMsg>> record_q;    // estimator -> supervisor
   std::unique_ptr<runtime::SpscQueue<LaserScan>> pubscan_q; // scip -> publish (dds.publish_scan)
   std::unique_ptr<runtime::SpscQueue<dds::InitialPoseRequest>> reinit_q;  // publish -> estimator
-  runtime::Doorbell bell;
+  runtime::Doorbell bell;       // -> estimator
+  runtime::Doorbell pose_bell;  // -> publish
+  Histogram stage_publish;      // publish thread: pose queued -> written
+  Histogram end_to_end;         // publish thread: first byte -> written
 
   // Threads and health.
   std::array<runtime::Heartbeat, runtime::kWorkerThreadCount> hb{};
@@ -293,17 +361,33 @@ struct Daemon::Impl {
   std::unique_ptr<io::TumWriter> tum;
   std::unique_ptr<runtime::StateFileWriter> state_writer;
   PoseMsg last_pose{};
+  PoseMsg last_good_pose{};  // the last pose with state kTracking (what the state file keeps)
   bool have_good_pose{false};
 
   Impl(const config::Config& c, DaemonHooks h) : cfg(c), hooks(h) {}
 
   void build();
   void scip_thread() noexcept;
+  void scan_log_thread() noexcept;
+  bool lockstep_wait_scan(runtime::Heartbeat& h, StampNs stamp) noexcept;
+  void apply_degrade_level() noexcept;
   void can_thread() noexcept;
   void estimator_thread() noexcept;
   void publish_thread() noexcept;
   void process(const runtime::MergedInput& in) noexcept;
   void hand_over_cloud(const PoseEstimate& e) noexcept;
+  bool save_pose() noexcept {
+    runtime::SavedPose sp;
+    sp.stamp_ns = last_good_pose.estimate.stamp_ns;
+    sp.written_wall_ns = runtime::wall_ns();
+    sp.map_T_base = last_good_pose.estimate.map_T_base;
+    sp.cov = last_good_pose.estimate.cov;
+    if (const int e = state_writer->write(sp); e != 0) {
+      runtime::log(LogLevel::kWarning, "state file %s not written: %s", state_writer->path().c_str(), std::strerror(e));
+      return false;
+    }
+    return true;
+  }
   DaemonReport supervise();
 };
 
@@ -317,9 +401,24 @@ void Daemon::Impl::build() {
   } catch (const std::exception& e) {
     throw std::runtime_error(e.what());
   }
-  if (d.scan_source != "scip")
-    throw std::runtime_error("daemon.scan_source '" + d.scan_source +
-                             "' is not supported by agrilocd (use 'scip'; replay goes through the SCIP fake)");
+  budget_ns.store(static_cast<std::int64_t>(d.deadline_ms * 1e6));
+  scan_from_log = d.scan_source == "log";
+  const bool odom_from_log = d.odom_source == "candump" || cfg.can.source == "replay";
+  if (scan_from_log) {
+    if (d.replay_log.empty()) throw std::runtime_error("daemon.scan_source 'log' needs daemon.replay_log (a CARMEN log)");
+    if (!odom_from_log)
+      throw std::runtime_error("daemon.scan_source 'log' needs odometry from a log too (daemon.odom_source "
+                               "'candump' or can.source 'replay'): logged scans and live wheels share no clock");
+    if (d.replay_realtime != cfg.can.replay_realtime)
+      throw std::runtime_error(std::string("daemon.replay_realtime (") + (d.replay_realtime ? "true" : "false") +
+                               ") must equal can.replay_realtime (" + (cfg.can.replay_realtime ? "true" : "false") +
+                               "): both logs paced by their stamps, or both as fast as processed");
+    lockstep = !d.replay_realtime;
+  }
+  // The main thread's CPU is inherited by every thread it creates later
+  // (Cyclone DDS's, the in-process fake's are created before or here).
+  if (const runtime::ApplyResult a = runtime::set_cpu_affinity(d.io_cpu_affinity, "main"); !a.ok)
+    runtime::log(LogLevel::kWarning, "%s", a.message);
 
   // Map and estimator (every particle buffer is allocated here).
   const std::int64_t rss0 = read_status_kib("VmRSS:");
@@ -346,11 +445,17 @@ void Daemon::Impl::build() {
   reinit_q = std::make_unique<runtime::SpscQueue<dds::InitialPoseRequest>>(kReinitQueueCapacity);
 
   // Sources.
-  if (!d.replay_log.empty()) {
-    replay_stamps = true;
-    replay_log0 = first_laser_stamp(d.replay_log, cfg.log);
+  if (scan_from_log) {
+    (void)first_laser_stamp(d.replay_log, cfg.log);  // readable, has laser records
+    scan_log = std::make_unique<io::CarmenReader>(d.replay_log, cfg.log);
+    scan_record = std::make_unique<io::CarmenRecord>();
+  } else {
+    if (!d.replay_log.empty()) {
+      replay_stamps = true;
+      replay_log0 = first_laser_stamp(d.replay_log, cfg.log);
+    }
+    scip = std::make_unique<scip::ScipDriver>(cfg.scip, &scip_log);
   }
-  scip = std::make_unique<scip::ScipDriver>(cfg.scip, &scip_log);
   can::CanParams cp = cfg.can;
   if (d.odom_source == "candump") {
     cp.source = "replay";
@@ -414,6 +519,8 @@ void Daemon::Impl::scip_thread() noexcept {
       ScanMsg& m = *scan_out;
       m.scan = driver_scan->scan;
       m.arrival_ns = runtime::monotonic_ns();
+      // First byte on the monotonic clock (the driver stamps it on the wall clock).
+      m.received_ns = m.arrival_ns - std::max<std::int64_t>(0, runtime::wall_ns() - driver_scan->receive_ns);
       if (replay_stamps && hooks.served_scans != nullptr) {
         // Exact: the served scan whose emission matches this frame.
         ServedScan e;
@@ -452,7 +559,10 @@ void Daemon::Impl::scip_thread() noexcept {
         m.scan.stamp_ns = replay_log0 + static_cast<StampNs>(std::llround(dt));
       }
       scan_q->push_drop_oldest(m);
-      if (pub_scan) pubscan_q->push_drop_oldest(m.scan);
+      if (pub_scan) {
+        pubscan_q->push_drop_oldest(m.scan);
+        pose_bell.ring();
+      }
       scans_received.fetch_add(1, std::memory_order_relaxed);
       last_scan_ns.store(m.arrival_ns, std::memory_order_relaxed);
       bell.ring();
@@ -466,6 +576,98 @@ void Daemon::Impl::scip_thread() noexcept {
   h.mark_finished();
 }
 
+// ---- scan log thread (scan_source log; runs as "scip") ----------------------
+// Unpaced replay: wait until the odometry source has read up to this scan's
+// stamp (or ended) and the scan queue has room, so neither source outruns the
+// other or the estimator and nothing is dropped. False when stopping.
+bool Daemon::Impl::lockstep_wait_scan(runtime::Heartbeat& h, StampNs stamp) noexcept {
+  scan_pending_stamp.store(stamp, std::memory_order_release);
+  while (!can_finished.load(std::memory_order_acquire) && odom_next_stamp.load(std::memory_order_acquire) < stamp) {
+    if (stop.load(std::memory_order_relaxed)) return false;
+    h.beat();
+    runtime::sleep_ns(kLockstepPollNs);
+  }
+  while (!has_room(*scan_q)) {
+    if (stop.load(std::memory_order_relaxed)) return false;
+    h.beat();
+    runtime::sleep_ns(kLockstepPollNs);
+  }
+  return true;
+}
+
+void Daemon::Impl::scan_log_thread() noexcept {
+  runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kScip)];
+  const runtime::RuntimeParams& d = cfg.daemon;
+  const bool pub_scan = pub != nullptr && cfg.dds.publish_scan;
+  bool anchored = false;
+  std::int64_t mono0 = 0;
+  StampNs log0 = 0;
+  std::uint32_t sequence = 0;
+  std::uint64_t read_errors = 0;
+  auto next_laser = [&]() noexcept {
+    try {
+      while (scan_log->next(*scan_record)) {
+        const io::CarmenKind k = scan_record->kind;
+        if (k == io::CarmenKind::kFlaser || k == io::CarmenKind::kRawLaser || k == io::CarmenKind::kRobotLaser1)
+          return true;
+      }
+    } catch (...) {
+      ++read_errors;  // a read error ends the log, like its end
+    }
+    return false;
+  };
+  // Start-up of this thread includes the first record (the reader sizes its
+  // line and token buffers on it), like the scip thread's first scan.
+  bool got = next_laser();
+  h.mark_started();
+  while (got && !stop.load(std::memory_order_relaxed)) {
+    const StampNs stamp = scan_record->stamp_ns;
+    if (lockstep) {
+      if (!lockstep_wait_scan(h, stamp)) break;
+    } else {
+      // Paced by the log's stamps at replay_speed, anchored at the first scan.
+      if (!anchored) {
+        anchored = true;
+        mono0 = runtime::monotonic_ns();
+        log0 = stamp;
+      }
+      const std::int64_t due =
+          mono0 + static_cast<std::int64_t>(static_cast<double>(stamp - log0) / d.replay_speed);
+      for (std::int64_t now = runtime::monotonic_ns(); now < due && !stop.load(std::memory_order_relaxed);
+           now = runtime::monotonic_ns()) {
+        runtime::sleep_ns(std::min<std::int64_t>(due - now, static_cast<std::int64_t>(kScipPollMs) * kMs));
+        h.beat();
+      }
+      if (stop.load(std::memory_order_relaxed)) break;
+    }
+    ScanMsg& m = *scan_out;
+    m.scan = scan_record->scan;
+    m.scan.stamp_ns = stamp;
+    m.scan.sequence = sequence++;
+    m.arrival_ns = runtime::monotonic_ns();
+    m.received_ns = m.arrival_ns;
+    scan_q->push_drop_oldest(m);
+    if (pub_scan) {
+      pubscan_q->push_drop_oldest(m.scan);
+      pose_bell.ring();
+    }
+    scans_received.fetch_add(1, std::memory_order_relaxed);
+    last_scan_ns.store(m.arrival_ns, std::memory_order_relaxed);
+    bell.ring();
+    h.beat();
+    got = next_laser();
+  }
+  scans_finished.store(true, std::memory_order_release);
+  if (read_errors > 0) runtime::log(LogLevel::kErr, "scan log %s: read error, treated as its end", d.replay_log.c_str());
+  runtime::log(LogLevel::kNotice, "scan log %s ended after %u scans", d.replay_log.c_str(), sequence);
+  // Keep beating until stopped: a finished replay source is not a hung thread.
+  while (!stop.load(std::memory_order_relaxed)) {
+    h.beat();
+    runtime::sleep_ns(static_cast<std::int64_t>(kScipPollMs) * kMs);
+  }
+  h.mark_finished();
+}
+
 // ---- can thread --------------------------------------------------------------
 void Daemon::Impl::can_thread() noexcept {
   runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kCan)];
@@ -473,6 +675,22 @@ void Daemon::Impl::can_thread() noexcept {
   h.mark_started();
   while (!stop.load(std::memory_order_relaxed)) {
     if (can->poll(s, kCanPollMs)) {
+      if (lockstep) {
+        // Unpaced replay: at most kLockstepLeadNs ahead of the scan source,
+        // and wait for room instead of rejecting (nothing is lost).
+        odom_next_stamp.store(s.stamp_ns, std::memory_order_release);
+        for (;;) {
+          if (stop.load(std::memory_order_relaxed) || scans_finished.load(std::memory_order_acquire)) break;
+          const StampNs pending = scan_pending_stamp.load(std::memory_order_acquire);
+          if (pending != INT64_MIN && s.stamp_ns <= pending + kLockstepLeadNs) break;
+          h.beat();
+          runtime::sleep_ns(kLockstepPollNs);
+        }
+        while (!has_room(*odom_q) && !stop.load(std::memory_order_relaxed)) {
+          h.beat();
+          runtime::sleep_ns(kLockstepPollNs);
+        }
+      }
       odom_q->try_push(s);  // full: rejected and counted (the estimator stalled)
       odom_received.fetch_add(1, std::memory_order_relaxed);
       last_odom_ns.store(runtime::monotonic_ns(), std::memory_order_relaxed);
@@ -488,12 +706,29 @@ void Daemon::Impl::can_thread() noexcept {
 }
 
 // ---- estimator thread --------------------------------------------------------
+void Daemon::Impl::apply_degrade_level() noexcept {
+  const DegradeStep& st = kLadder[static_cast<std::size_t>(degrade_level)];
+  localizer::Budget b;
+  b.skip_ndt = st.skip_ndt;
+  particle_cap = 0;
+  if (st.particle_divisor > 1) {
+    // Amcl clamps the cap to [min_particles, max_particles].
+    particle_cap = std::max(cfg.amcl.max_particles / st.particle_divisor, cfg.amcl.min_particles);
+    b.particle_limit = static_cast<std::int32_t>(particle_cap);
+  }
+  loc->set_budget(b);
+  degrade_level_shared.store(degrade_level, std::memory_order_relaxed);
+  particle_cap_shared.store(particle_cap, std::memory_order_relaxed);
+  degrade_max_seen = std::max(degrade_max_seen, degrade_level);
+}
+
 void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   const runtime::RuntimeParams& d = cfg.daemon;
-  const std::int64_t budget_ns = static_cast<std::int64_t>(d.deadline_ms * 1e6);
+  const std::int64_t budget = budget_ns.load(std::memory_order_relaxed);
   const LaserScan* scan = in.scan;
-  if (degrade_level > 0) {
-    const int stride = 1 << degrade_level;
+  const DegradeStep& step = kLadder[static_cast<std::size_t>(degrade_level)];
+  if (step.beam_stride > 1) {
+    const int stride = step.beam_stride;
     LaserScan& ds = *degraded_scan;
     ds.stamp_ns = scan->stamp_ns;
     ds.angle_min_rad = scan->angle_min_rad;
@@ -508,12 +743,18 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
     for (std::int32_t i = 0; i < scan->count; i += stride) ds.ranges_m[static_cast<std::size_t>(n++)] = scan->ranges_m[static_cast<std::size_t>(i)];
     ds.count = n;
     scan = &ds;
-    degraded_scans.fetch_add(1, std::memory_order_relaxed);
+    ++beam_reduced;
   }
+  if (degrade_level > 0) degraded_scans.fetch_add(1, std::memory_order_relaxed);
+  if (particle_cap > 0) ++particle_limited;
   const std::int64_t t0 = runtime::monotonic_ns();
   const localizer::LocalizerOutput& out = loc->process(in.odom, *scan);
   const std::int64_t t1 = runtime::monotonic_ns();
+  if (out.ndt_skipped) ++ndt_skipped;
+  ++level_scans[static_cast<std::size_t>(degrade_level)];
+  level_particles[static_cast<std::size_t>(degrade_level)] += static_cast<double>(out.particle_count);
 
+  const ScanTimes& tm = times[in.scan->sequence % kArrivalRing];
   PoseMsg pm;
   pm.estimate = out.estimate;
   pm.odom_T_base = in.odom.odom_T_base;
@@ -524,34 +765,57 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   pm.eig_cross = out.eig_cross;
   pm.ndt_ran = out.ndt_ran;
   pm.particles = out.particle_count;
+  pm.received_ns = tm.received_ns > 0 ? tm.received_ns : t0;
+  pm.queued_ns = t1;
   pose_q->push_drop_oldest(pm);
   record_q->try_push(pm);
   if (cloud_period_ns > 0) hand_over_cloud(out.estimate);
+  pose_bell.ring();
   loc_state.store(static_cast<std::uint8_t>(out.estimate.state), std::memory_order_relaxed);
   scans_processed.fetch_add(1, std::memory_order_relaxed);
 
-  const std::int64_t arrived = arrival[in.scan->sequence % kArrivalRing];
-  const std::int64_t lat = arrived > 0 ? t1 - arrived : t1 - t0;
+  // Stage accounting (arrival -> popped -> released by the merger -> computed).
+  const bool timed = tm.arrival_ns > 0;
+  const std::int64_t lat = timed ? t1 - tm.arrival_ns : t1 - t0;
   latency.add(lat);
   compute.add(t1 - t0);
-  if (lat > budget_ns) deadline_misses.fetch_add(1, std::memory_order_relaxed);
+  (out.filter_updated ? compute_update : compute_predict).add(t1 - t0);
+  if (timed) {
+    stage_driver.add(tm.arrival_ns - tm.received_ns);
+    stage_handoff.add(tm.popped_ns - tm.arrival_ns);
+    stage_merge.add(t0 - tm.popped_ns);
+  }
+  if (lat > kSlowScanNs) {
+    ++slow.count;
+    if (timed) {
+      slow.handoff_ms += static_cast<double>(tm.popped_ns - tm.arrival_ns) * 1e-6;
+      slow.merge_ms += static_cast<double>(t0 - tm.popped_ns) * 1e-6;
+    }
+    slow.compute_ms += static_cast<double>(t1 - t0) * 1e-6;
+    if (out.filter_updated) ++slow.filter_updates;
+    if (out.ndt_ran) ++slow.ndt_runs;
+  }
+  if (lat > budget) deadline_misses.fetch_add(1, std::memory_order_relaxed);
 
   // Adaptive degradation on the compute time (the part the estimator controls).
   const auto c = static_cast<double>(t1 - t0);
   compute_ewma_ns = compute_ewma_ns == 0.0 ? c : 0.9 * compute_ewma_ns + 0.1 * c;
   if (d.adaptive_degradation) {
     if (degrade_hold > 0) --degrade_hold;
-    const double b = static_cast<double>(budget_ns);
+    const double b = static_cast<double>(budget);
     if (compute_ewma_ns > kDegradeUpFraction * b && degrade_level < kMaxDegradeLevel && degrade_hold == 0) {
       ++degrade_level;
+      ++degrade_up;
       degrade_hold = kDegradeHoldScans;
       compute_ewma_ns = 0.0;
+      apply_degrade_level();
     } else if (degrade_level > 0 && degrade_hold == 0 && compute_ewma_ns * 2.0 < kDegradeDownFraction * b) {
       --degrade_level;
+      ++degrade_down;
       degrade_hold = kDegradeHoldScans;
       compute_ewma_ns = 0.0;
+      apply_degrade_level();
     }
-    degrade_level_shared.store(degrade_level, std::memory_order_relaxed);
   }
 }
 
@@ -579,6 +843,7 @@ void Daemon::Impl::estimator_thread() noexcept {
   dds::InitialPoseRequest req;
   runtime::MergedInput in;
   runtime::RateLimit reinit_log(kLogBurstNs);
+  getrusage(RUSAGE_THREAD, &est_ru0);
   h.mark_started();
   while (!stop.load(std::memory_order_relaxed)) {
     const std::uint32_t seen = bell.value();
@@ -595,7 +860,8 @@ void Daemon::Impl::estimator_thread() noexcept {
       work = true;
     }
     while (scan_q->try_pop(*scan_in)) {
-      arrival[scan_in->scan.sequence % kArrivalRing] = scan_in->arrival_ns;
+      times[scan_in->scan.sequence % kArrivalRing] =
+          ScanTimes{scan_in->received_ns, scan_in->arrival_ns, runtime::monotonic_ns()};
       merger->add_scan(scan_in->scan);
       work = true;
     }
@@ -607,8 +873,9 @@ void Daemon::Impl::estimator_thread() noexcept {
     }
     if (ended && !work && scan_q->empty()) estimator_drained.store(true, std::memory_order_release);
     h.beat();
-    if (!work) bell.wait(seen, kEstimatorIdleWaitNs);
+    if (!work) bell.wait(seen, kEstimatorIdleWaitNs, kEstimatorSpinNs);
   }
+  getrusage(RUSAGE_THREAD, &est_ru1);
   h.mark_finished();
 }
 
@@ -626,9 +893,13 @@ void Daemon::Impl::publish_thread() noexcept {
   std::uint64_t diag_odom0 = odom_received.load();
   h.mark_started();
   while (!stop.load(std::memory_order_relaxed)) {
+    const std::uint32_t seen = pose_bell.value();
     bool work = false;
     while (pose_q->try_pop(pm)) {
       if (pub) pub->publish_pose(pm.estimate, pm.odom_T_base);
+      const std::int64_t done = runtime::monotonic_ns();
+      stage_publish.add(done - pm.queued_ns);
+      end_to_end.add(done - pm.received_ns);
       last = pm;
       have_pose = true;
       work = true;
@@ -679,7 +950,7 @@ void Daemon::Impl::publish_thread() noexcept {
       }
     }
     h.beat();
-    if (!work) runtime::sleep_ns(kPublishPollMs * kMs);
+    if (!work) pose_bell.wait(seen, kPublishIdleWaitNs);
   }
   h.mark_finished();
 }
@@ -714,7 +985,7 @@ DaemonReport Daemon::Impl::supervise() {
   start_thread(ThreadId::kEstimator, &Impl::estimator_thread);
   start_thread(ThreadId::kPublish, &Impl::publish_thread);
   start_thread(ThreadId::kCan, &Impl::can_thread);
-  start_thread(ThreadId::kScip, &Impl::scip_thread);
+  start_thread(ThreadId::kScip, scan_from_log ? &Impl::scan_log_thread : &Impl::scip_thread);
   for (const auto& spec : runtime::kThreadTable) {
     while (!hb[static_cast<std::size_t>(spec.id)].started()) runtime::sleep_ns(kMs);
     sup.watch(spec.name, hb[static_cast<std::size_t>(spec.id)], runtime::monotonic_ns());
@@ -753,17 +1024,13 @@ DaemonReport Daemon::Impl::supervise() {
         }
       }
       last_pose = pm;
-      if (pm.estimate.state == LocalizationState::kTracking) have_good_pose = true;
+      if (pm.estimate.state == LocalizationState::kTracking) {
+        have_good_pose = true;
+        last_good_pose = pm;
+      }
     }
     if (state_writer && have_good_pose && now >= next_save) {
-      runtime::SavedPose sp;
-      sp.stamp_ns = last_pose.estimate.stamp_ns;
-      sp.written_wall_ns = runtime::wall_ns();
-      sp.map_T_base = last_pose.estimate.map_T_base;
-      sp.cov = last_pose.estimate.cov;
-      if (const int e = state_writer->write(sp); e != 0)
-        runtime::log(LogLevel::kWarning, "state file %s not written: %s", state_writer->path().c_str(), std::strerror(e));
-      else ++state_writes;
+      if (save_pose()) ++state_writes;
       next_save = now + save_period;
     }
 
@@ -816,6 +1083,9 @@ DaemonReport Daemon::Impl::supervise() {
     ss.scan_lost = scan_lost;
     ss.odom_stale = odom_stale;
     ss.degrade_level = degrade_level_shared.load();
+    ss.beam_stride = kLadder[static_cast<std::size_t>(ss.degrade_level)].beam_stride;
+    ss.particle_limit = particle_cap_shared.load();
+    ss.ndt_skipped = kLadder[static_cast<std::size_t>(ss.degrade_level)].skip_ndt;
     char line[256];
     runtime::format_status(ss, line);
     sup.status(line, now);
@@ -828,7 +1098,8 @@ DaemonReport Daemon::Impl::supervise() {
     // Stop conditions.
     if (stop.load() || (hooks.handle_signals && g_signal_stop.load())) break;
     if (d.exit_at_end_of_input && !input_ended.load()) {
-      const bool silent = now - last_scan_ns.load() > seconds_to_ns(d.end_of_input_timeout_s);
+      const bool silent = scan_from_log ? scans_finished.load()
+                                        : now - last_scan_ns.load() > seconds_to_ns(d.end_of_input_timeout_s);
       if (can_finished.load() && silent) {
         runtime::log(LogLevel::kNotice, "end of replayed input");
         input_ended.store(true);
@@ -851,8 +1122,16 @@ DaemonReport Daemon::Impl::supervise() {
       tum->write(pm.estimate.stamp_ns, pm.estimate.map_T_base);
       ++poses;
     }
+    last_pose = pm;
+    if (pm.estimate.state == LocalizationState::kTracking) {
+      have_good_pose = true;
+      last_good_pose = pm;
+    }
   }
   if (tum) tum->close();
+  // A clean stop saves the last pose once more, so a restart resumes exactly
+  // where the robot stopped (a crash resumes from the last periodic write).
+  if (state_writer && have_good_pose && save_pose()) ++state_writes;
   runtime::log_drain();
 
   DaemonReport& r = report;
@@ -869,12 +1148,43 @@ DaemonReport Daemon::Impl::supervise() {
   r.odom_interpolated = mc.scans_released - mc.odom_extrapolated - mc.odom_stale;
   r.deadline_misses = deadline_misses.load();
   r.degraded_scans = degraded_scans.load();
+  r.beam_reduced_scans = beam_reduced;
+  r.particle_limited_scans = particle_limited;
+  r.ndt_skipped_scans = ndt_skipped;
+  r.degrade_steps_up = degrade_up;
+  r.degrade_steps_down = degrade_down;
+  r.degrade_max_level = degrade_max_seen;
+  r.final_degrade_level = degrade_level;
+  for (std::size_t i = 0; i < kLadder.size() && i < r.scans_at_level.size(); ++i) {
+    r.scans_at_level[i] = level_scans[i];
+    r.mean_particles_at_level[i] = level_scans[i] > 0 ? level_particles[i] / static_cast<double>(level_scans[i]) : 0.0;
+  }
+  r.start_source = start.source;
+  r.start_reason = start.reason;
   r.poses_written = poses;
   r.watchdog_pings = sup.pings();
   r.state_file_writes = state_writes;
   for (std::size_t i = 0; i < hb.size(); ++i) r.allocations_after_start[i] = hb[i].allocations_after_start();
   r.latency = latency.report();
   r.compute = compute.report();
+  r.compute_filter_update = compute_update.report();
+  r.compute_no_filter_update = compute_predict.report();
+  r.stage_driver = stage_driver.report();
+  r.stage_handoff = stage_handoff.report();
+  r.stage_merge = stage_merge.report();
+  r.stage_publish = stage_publish.report();
+  r.end_to_end = end_to_end.report();
+  r.slow = slow;
+  if (slow.count > 0) {
+    const double n = static_cast<double>(slow.count);
+    r.slow.handoff_ms /= n;
+    r.slow.merge_ms /= n;
+    r.slow.compute_ms /= n;
+  }
+  r.estimator_minor_faults = static_cast<std::uint64_t>(est_ru1.ru_minflt - est_ru0.ru_minflt);
+  r.estimator_major_faults = static_cast<std::uint64_t>(est_ru1.ru_majflt - est_ru0.ru_majflt);
+  r.estimator_involuntary_switches = static_cast<std::uint64_t>(est_ru1.ru_nivcsw - est_ru0.ru_nivcsw);
+  r.estimator_voluntary_switches = static_cast<std::uint64_t>(est_ru1.ru_nvcsw - est_ru0.ru_nvcsw);
   r.vm_hwm_kib = read_vm_hwm_kib();
   r.particle_clouds_published = clouds_published.load();
   r.particle_clouds_dropped = clouds_dropped.load();
@@ -909,6 +1219,11 @@ DaemonReport Daemon::run() {
 }
 
 void Daemon::request_stop() noexcept { impl_->stop.store(true); }
+void Daemon::set_deadline_ms(double ms) noexcept {
+  impl_->budget_ns.store(static_cast<std::int64_t>(std::clamp(ms, 0.1, 1000.0) * 1e6), std::memory_order_relaxed);
+}
+std::uint64_t Daemon::scans_processed() const noexcept { return impl_->scans_processed.load(); }
+int Daemon::degrade_level() const noexcept { return impl_->degrade_level_shared.load(); }
 void Daemon::notify_end_of_input() noexcept {
   impl_->input_ended.store(true);
   impl_->bell.ring();
@@ -916,38 +1231,65 @@ void Daemon::notify_end_of_input() noexcept {
 bool Daemon::ready() const noexcept { return impl_->is_ready.load(); }
 
 std::string format_report(const DaemonReport& r) {
-  char buf[2048];
-  std::snprintf(
-      buf, sizeof(buf),
-      "scans: received %llu, processed %llu, queue dropped %llu, merger dropped %llu, degraded %llu\n"
-      "odometry: received %llu, queue rejected %llu, out of order %llu; per scan: interpolated %llu, "
-      "extrapolated %llu, stale %llu\n"
-      "scan-to-pose latency [ms]: p50 %.3f  p99 %.3f  p99.9 %.3f  max %.3f  (n=%llu)\n"
-      "estimator compute [ms]:   p50 %.3f  p99 %.3f  p99.9 %.3f  max %.3f\n"
-      "deadline misses %llu; scan lost events %llu, recovered %llu; odom stale events %llu\n"
-      "watchdog pings %llu; state file writes %llu; poses written %llu; final state %s\n"
-      "allocations after start-up: scip %llu, can %llu, estimator %llu, publish %llu\n"
-      "peak RSS (VmHWM) %.1f MiB\n"
-      "dds: particle clouds published %llu, dropped %llu; diagnostics %llu\n",
-      static_cast<unsigned long long>(r.scans_received), static_cast<unsigned long long>(r.scans_processed),
-      static_cast<unsigned long long>(r.scan_queue_dropped), static_cast<unsigned long long>(r.merger_late_scans),
-      static_cast<unsigned long long>(r.degraded_scans), static_cast<unsigned long long>(r.odom_received),
-      static_cast<unsigned long long>(r.odom_queue_rejected), static_cast<unsigned long long>(r.merger_out_of_order_odom),
-      static_cast<unsigned long long>(r.odom_interpolated), static_cast<unsigned long long>(r.odom_extrapolated),
-      static_cast<unsigned long long>(r.odom_stale), r.latency.p50_ms, r.latency.p99_ms, r.latency.p999_ms,
-      r.latency.max_ms, static_cast<unsigned long long>(r.latency.count), r.compute.p50_ms, r.compute.p99_ms,
-      r.compute.p999_ms, r.compute.max_ms, static_cast<unsigned long long>(r.deadline_misses),
-      static_cast<unsigned long long>(r.scan_lost_events), static_cast<unsigned long long>(r.scan_recovered_events),
-      static_cast<unsigned long long>(r.odom_stale_events), static_cast<unsigned long long>(r.watchdog_pings),
-      static_cast<unsigned long long>(r.state_file_writes), static_cast<unsigned long long>(r.poses_written),
-      runtime::state_name(r.final_state), static_cast<unsigned long long>(r.allocations_after_start[0]),
-      static_cast<unsigned long long>(r.allocations_after_start[1]),
-      static_cast<unsigned long long>(r.allocations_after_start[2]),
-      static_cast<unsigned long long>(r.allocations_after_start[3]), static_cast<double>(r.vm_hwm_kib) / 1024.0,
-      static_cast<unsigned long long>(r.particle_clouds_published),
-      static_cast<unsigned long long>(r.particle_clouds_dropped),
-      static_cast<unsigned long long>(r.diagnostics_published));
-  return buf;
+  using ull = unsigned long long;
+  std::string out;
+  char buf[512];
+  auto line = [&](const char* fmt, auto... args) {
+    std::snprintf(buf, sizeof(buf), fmt, args...);
+    out += buf;
+  };
+  auto lat = [&](const char* name, const LatencyReport& l) {
+    line("%-28s p50 %.3f  p99 %.3f  p99.9 %.3f  max %.3f  (n=%llu)\n", name, l.p50_ms, l.p99_ms, l.p999_ms,
+         l.max_ms, static_cast<ull>(l.count));
+  };
+  line("scans: received %llu, processed %llu, queue dropped %llu, merger dropped %llu\n",
+       static_cast<ull>(r.scans_received), static_cast<ull>(r.scans_processed), static_cast<ull>(r.scan_queue_dropped),
+       static_cast<ull>(r.merger_late_scans));
+  line("odometry: received %llu, queue rejected %llu, out of order %llu; per scan: interpolated %llu, "
+       "extrapolated %llu, stale %llu\n",
+       static_cast<ull>(r.odom_received), static_cast<ull>(r.odom_queue_rejected),
+       static_cast<ull>(r.merger_out_of_order_odom), static_cast<ull>(r.odom_interpolated),
+       static_cast<ull>(r.odom_extrapolated), static_cast<ull>(r.odom_stale));
+  lat("scan-to-pose latency [ms]:", r.latency);
+  lat("  stage driver [ms]:", r.stage_driver);
+  lat("  stage handoff [ms]:", r.stage_handoff);
+  lat("  stage merge [ms]:", r.stage_merge);
+  lat("  stage compute [ms]:", r.compute);
+  lat("    with filter update:", r.compute_filter_update);
+  lat("    without:", r.compute_no_filter_update);
+  lat("  stage publish [ms]:", r.stage_publish);
+  lat("first byte to published [ms]:", r.end_to_end);
+  line("slow scans (> 1 ms): %llu, mean handoff %.3f merge %.3f compute %.3f ms; %llu filter updates, %llu NDT\n",
+       static_cast<ull>(r.slow.count), r.slow.handoff_ms, r.slow.merge_ms, r.slow.compute_ms,
+       static_cast<ull>(r.slow.filter_updates), static_cast<ull>(r.slow.ndt_runs));
+  line("estimator thread after start: %llu minor / %llu major page faults, %llu involuntary / %llu voluntary "
+       "context switches\n",
+       static_cast<ull>(r.estimator_minor_faults), static_cast<ull>(r.estimator_major_faults),
+       static_cast<ull>(r.estimator_involuntary_switches), static_cast<ull>(r.estimator_voluntary_switches));
+  line("deadline misses %llu; degraded scans %llu (fewer beams %llu, particle cap %llu, NDT skipped %llu), "
+       "steps up %llu / down %llu, max level %d, final level %d\n",
+       static_cast<ull>(r.deadline_misses), static_cast<ull>(r.degraded_scans), static_cast<ull>(r.beam_reduced_scans),
+       static_cast<ull>(r.particle_limited_scans), static_cast<ull>(r.ndt_skipped_scans),
+       static_cast<ull>(r.degrade_steps_up), static_cast<ull>(r.degrade_steps_down), r.degrade_max_level,
+       r.final_degrade_level);
+  line("scans per level 0..4: %llu %llu %llu %llu %llu; mean particles %.0f %.0f %.0f %.0f %.0f\n",
+       static_cast<ull>(r.scans_at_level[0]), static_cast<ull>(r.scans_at_level[1]),
+       static_cast<ull>(r.scans_at_level[2]), static_cast<ull>(r.scans_at_level[3]),
+       static_cast<ull>(r.scans_at_level[4]), r.mean_particles_at_level[0], r.mean_particles_at_level[1],
+       r.mean_particles_at_level[2], r.mean_particles_at_level[3], r.mean_particles_at_level[4]);
+  line("scan lost events %llu, recovered %llu; odom stale events %llu\n", static_cast<ull>(r.scan_lost_events),
+       static_cast<ull>(r.scan_recovered_events), static_cast<ull>(r.odom_stale_events));
+  line("watchdog pings %llu; state file writes %llu; poses written %llu; final state %s\n",
+       static_cast<ull>(r.watchdog_pings), static_cast<ull>(r.state_file_writes), static_cast<ull>(r.poses_written),
+       runtime::state_name(r.final_state));
+  line("allocations after start-up: scip %llu, can %llu, estimator %llu, publish %llu\n",
+       static_cast<ull>(r.allocations_after_start[0]), static_cast<ull>(r.allocations_after_start[1]),
+       static_cast<ull>(r.allocations_after_start[2]), static_cast<ull>(r.allocations_after_start[3]));
+  line("peak RSS (VmHWM) %.1f MiB\n", static_cast<double>(r.vm_hwm_kib) / 1024.0);
+  line("dds: particle clouds published %llu, dropped %llu; diagnostics %llu\n",
+       static_cast<ull>(r.particle_clouds_published), static_cast<ull>(r.particle_clouds_dropped),
+       static_cast<ull>(r.diagnostics_published));
+  return out;
 }
 
 }  // namespace agriloc::daemon

@@ -1,5 +1,8 @@
 #include "agriloc/daemon/replay.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <filesystem>
 #include <stdexcept>
 
@@ -7,6 +10,7 @@
 #include "agriloc/io/tum.hpp"
 #include "agriloc/runtime/clock.hpp"
 #include "agriloc/runtime/log.hpp"
+#include "agriloc/runtime/threads.hpp"
 
 namespace agriloc::daemon {
 
@@ -14,6 +18,7 @@ namespace fs = std::filesystem;
 
 namespace {
 constexpr std::size_t kServedQueueCapacity = 4096;  ///< ~50 s of scans at 80 Hz if never drained
+constexpr double kReplaySavePoseRateHz = 2.0;       ///< state file rate when the base config has it off
 }
 
 config::Config replay_config(const ReplayOptions& o, const std::string& scip_host, int scip_port,
@@ -32,9 +37,20 @@ config::Config replay_config(const ReplayOptions& o, const std::string& scip_hos
   c.daemon.trajectory_tum = o.out_tum;
   c.daemon.exit_at_end_of_input = true;
   c.daemon.end_of_input_timeout_s = 1.0;
-  c.daemon.initialize_at_saved_pose = false;
-  c.daemon.save_pose_rate_hz = 0.0;
   c.daemon.global_localization = false;
+  if (o.state_file.empty()) {
+    c.daemon.initialize_at_saved_pose = false;
+    c.daemon.save_pose_rate_hz = 0.0;
+  } else {
+    c.daemon.state_file = o.state_file;
+    c.daemon.initialize_at_saved_pose = true;
+    if (c.daemon.save_pose_rate_hz <= 0.0) c.daemon.save_pose_rate_hz = kReplaySavePoseRateHz;
+  }
+  if (o.scan_from_log || o.fast) {
+    c.daemon.scan_source = "log";
+    c.daemon.replay_realtime = !o.fast;
+    c.can.replay_realtime = !o.fast;
+  }
   if (o.initial_pose) {
     c.daemon.initial_pose = *o.initial_pose;
   } else if (fs::exists(dir / "gt.tum")) {
@@ -59,7 +75,25 @@ config::Config replay_config(const ReplayOptions& o, const std::string& scip_hos
 
 DaemonReport run_replay(const ReplayOptions& o) {
   // Validate the directory before starting anything.
-  (void)replay_config(o, "127.0.0.1", 1, "");
+  const config::Config direct = replay_config(o, "127.0.0.1", 1, "");
+  if (direct.daemon.scan_source == "log") {  // no fake: the daemon reads run.clf itself
+    Daemon d(direct, o.hooks);
+    return d.run();
+  }
+  // With io_cpu_affinity the fake's thread (the "sensor") joins the I/O CPU
+  // too, away from the estimator; the caller's CPU mask is restored after.
+  cpu_set_t caller_mask;
+  CPU_ZERO(&caller_mask);
+  const bool pin = direct.daemon.io_cpu_affinity >= 0 &&
+                   pthread_getaffinity_np(pthread_self(), sizeof(caller_mask), &caller_mask) == 0;
+  if (pin) (void)runtime::set_cpu_affinity(direct.daemon.io_cpu_affinity, "replay");
+  struct RestoreMask {
+    bool on;
+    cpu_set_t mask;
+    ~RestoreMask() {
+      if (on) pthread_setaffinity_np(pthread_self(), sizeof(mask), &mask);
+    }
+  } restore{pin, caller_mask};
   ServedScanQueue served(kServedQueueCapacity);
   CarmenScanProvider provider((fs::path(o.dir) / "run.clf").string(),
                               o.config ? o.config->log : io::LogParams{}, &served);

@@ -1,5 +1,6 @@
 // Doorbell, clocks, heartbeats, thread settings.
 #include <linux/futex.h>
+#include <malloc.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -19,17 +20,33 @@ namespace agriloc::runtime {
 
 // ---- Doorbell -------------------------------------------------------------
 void Doorbell::ring() noexcept {
-  word_.fetch_add(1, std::memory_order_release);
+  word_.fetch_add(1, std::memory_order_seq_cst);
+  if (sleeping_.load(std::memory_order_seq_cst) == 0) return;
+  wakes_.fetch_add(1, std::memory_order_relaxed);
   syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word_), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
 }
 
-void Doorbell::wait(std::uint32_t seen, std::int64_t timeout_ns) noexcept {
+void Doorbell::wait(std::uint32_t seen, std::int64_t timeout_ns, std::int64_t spin_ns) noexcept {
   if (word_.load(std::memory_order_acquire) != seen || timeout_ns <= 0) return;
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(timeout_ns / 1'000'000'000);
-  ts.tv_nsec = static_cast<long>(timeout_ns % 1'000'000'000);
-  // Returns on wake, timeout, EAGAIN (value changed) or EINTR: all fine.
-  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word_), FUTEX_WAIT_PRIVATE, seen, &ts, nullptr, 0);
+  if (spin_ns > 0) {
+    const std::int64_t t0 = monotonic_ns();
+    const std::int64_t spin = spin_ns < timeout_ns ? spin_ns : timeout_ns;
+    while (word_.load(std::memory_order_acquire) == seen) {
+      for (int i = 0; i < 32; ++i) __builtin_ia32_pause();
+      if (monotonic_ns() - t0 >= spin) break;
+    }
+    timeout_ns -= monotonic_ns() - t0;
+    if (word_.load(std::memory_order_acquire) != seen || timeout_ns <= 0) return;
+  }
+  sleeping_.store(1, std::memory_order_seq_cst);
+  if (word_.load(std::memory_order_seq_cst) == seen) {
+    timespec ts{};
+    ts.tv_sec = static_cast<time_t>(timeout_ns / 1'000'000'000);
+    ts.tv_nsec = static_cast<long>(timeout_ns % 1'000'000'000);
+    // Returns on wake, timeout, EAGAIN (value changed) or EINTR: all fine.
+    syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word_), FUTEX_WAIT_PRIVATE, seen, &ts, nullptr, 0);
+  }
+  sleeping_.store(0, std::memory_order_relaxed);
 }
 static_assert(sizeof(std::atomic<std::uint32_t>) == sizeof(std::uint32_t));
 
@@ -84,19 +101,46 @@ int resolve_priority(const ThreadSpec& spec, const RuntimeParams& p) noexcept {
   return spec.default_priority;
 }
 
-ApplyResult apply_thread_settings(const ThreadSpec& spec, const RuntimeParams& p) noexcept {
+ApplyResult set_cpu_affinity(std::int64_t cpu, const char* who) noexcept {
   ApplyResult r;
-  pthread_setname_np(pthread_self(), spec.name);
-  if (spec.pinned && p.cpu_affinity >= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    CPU_SET(static_cast<int>(p.cpu_affinity), &set);
-    if (const int e = pthread_setaffinity_np(pthread_self(), sizeof(set), &set); e != 0) {
-      r.ok = false;
-      std::snprintf(r.message, sizeof(r.message), "thread %s: CPU affinity %lld not applied: %s", spec.name,
-                    static_cast<long long>(p.cpu_affinity), std::strerror(e));
-    }
+  if (cpu < 0) return r;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(static_cast<int>(cpu), &set);
+  if (const int e = pthread_setaffinity_np(pthread_self(), sizeof(set), &set); e != 0) {
+    r.ok = false;
+    std::snprintf(r.message, sizeof(r.message), "thread %s: CPU affinity %lld not applied: %s", who,
+                  static_cast<long long>(cpu), std::strerror(e));
   }
+  return r;
+}
+
+void prefault_stack() noexcept {
+  volatile unsigned char buf[kStackPrefaultBytes];
+  for (std::size_t i = 0; i < sizeof(buf); i += 4096) buf[i] = 0;
+  buf[sizeof(buf) - 1] = 0;
+}
+
+SchedulingInfo current_scheduling() noexcept {
+  SchedulingInfo s;
+  sched_param sp{};
+  if (pthread_getschedparam(pthread_self(), &s.policy, &sp) == 0) s.priority = sp.sched_priority;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (pthread_getaffinity_np(pthread_self(), sizeof(set), &set) == 0) {
+    s.cpu_count = CPU_COUNT(&set);
+    for (int c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &set)) {
+        s.first_cpu = c;
+        break;
+      }
+  }
+  return s;
+}
+
+ApplyResult apply_thread_settings(const ThreadSpec& spec, const RuntimeParams& p) noexcept {
+  pthread_setname_np(pthread_self(), spec.name);
+  ApplyResult r = set_cpu_affinity(spec.pinned ? p.cpu_affinity : p.io_cpu_affinity, spec.name);
   if (p.realtime) {
     sched_param sp{};
     sp.sched_priority = resolve_priority(spec, p);
@@ -108,12 +152,15 @@ ApplyResult apply_thread_settings(const ThreadSpec& spec, const RuntimeParams& p
                     spec.name, sp.sched_priority, std::strerror(e));
     }
   }
+  prefault_stack();
   return r;
 }
 
 ApplyResult lock_memory(const RuntimeParams& p) noexcept {
   ApplyResult r;
   if (!p.realtime) return r;
+  mallopt(M_TRIM_THRESHOLD, -1);  // never give heap pages back (re-use would fault)
+  mallopt(M_MMAP_MAX, 0);         // no mmap-backed blocks that free() unmaps
   if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
     const int e = errno;
     r.ok = false;

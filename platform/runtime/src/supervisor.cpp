@@ -43,8 +43,15 @@ std::size_t format_status(const StatusSummary& s, std::span<char> out) noexcept 
                         state_name(s.state), scan, odom, s.std_xy_m, deg,
                         static_cast<unsigned long long>(s.deadline_misses),
                         static_cast<unsigned long long>(s.scans_dropped));
-  if (n > 0 && s.degrade_level > 0 && static_cast<std::size_t>(n) < out.size())
-    n += std::snprintf(out.data() + n, out.size() - static_cast<std::size_t>(n), " | degraded %d", s.degrade_level);
+  auto append = [&](const char* fmt, auto... args) {
+    if (n > 0 && static_cast<std::size_t>(n) < out.size())
+      n += std::snprintf(out.data() + n, out.size() - static_cast<std::size_t>(n), fmt, args...);
+  };
+  if (s.degrade_level > 0) {
+    append(" | degraded %d: beams 1/%d", s.degrade_level, s.beam_stride);
+    if (s.particle_limit > 0) append(", particles %lld", static_cast<long long>(s.particle_limit));
+    if (s.ndt_skipped) append(", NDT off");
+  }
   if (n < 0) return 0;
   return std::min(static_cast<std::size_t>(n), out.size() - 1);
 }

@@ -7,7 +7,9 @@
 //
 //   bench_daemon [--benchmark_filter=...]      env: AGRILOC_BENCH_MINUTES (default 1),
 //                                              AGRILOC_BENCH_PARTICLES (default 5000),
-//                                              AGRILOC_BENCH_REALTIME (default 1: SCHED_FIFO + mlockall)
+//                                              AGRILOC_BENCH_REALTIME (default 1: SCHED_FIFO + mlockall),
+//                                              AGRILOC_BENCH_CPU / AGRILOC_BENCH_IO_CPU (default -1: the
+//                                              estimator's / the other threads' CPU, e.g. 1 and 0)
 #include <benchmark/benchmark.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -50,6 +52,8 @@ void BM_DaemonReplay40Hz(benchmark::State& state) {
   cfg.amcl.max_particles = static_cast<std::int64_t>(env_or("AGRILOC_BENCH_PARTICLES", 5000));
   cfg.amcl.min_particles = cfg.amcl.max_particles;
   cfg.daemon.realtime = env_or("AGRILOC_BENCH_REALTIME", 1.0) != 0.0;
+  cfg.daemon.cpu_affinity = static_cast<std::int64_t>(env_or("AGRILOC_BENCH_CPU", -1.0));
+  cfg.daemon.io_cpu_affinity = static_cast<std::int64_t>(env_or("AGRILOC_BENCH_IO_CPU", -1.0));
   agriloc::daemon::DaemonReport r;
   for (auto _ : state) {
     agriloc::daemon::ReplayOptions o;
@@ -67,6 +71,11 @@ void BM_DaemonReplay40Hz(benchmark::State& state) {
   state.counters["p999_ms"] = r.latency.p999_ms;
   state.counters["max_ms"] = r.latency.max_ms;
   state.counters["compute_p99_ms"] = r.compute.p99_ms;
+  state.counters["compute_p999_ms"] = r.compute.p999_ms;
+  state.counters["handoff_p999_ms"] = r.stage_handoff.p999_ms;
+  state.counters["merge_p999_ms"] = r.stage_merge.p999_ms;
+  state.counters["e2e_p999_ms"] = r.end_to_end.p999_ms;
+  state.counters["est_preemptions"] = static_cast<double>(r.estimator_involuntary_switches);
   state.counters["deadline_misses"] = static_cast<double>(r.deadline_misses);
   state.counters["scan_drops"] = static_cast<double>(r.scan_queue_dropped);
   state.counters["VmHWM_MiB"] = static_cast<double>(r.vm_hwm_kib) / 1024.0;

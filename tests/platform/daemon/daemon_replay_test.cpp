@@ -25,6 +25,7 @@
 #include "agriloc/localizer/localizer.hpp"
 #include "agriloc/runtime/heartbeat.hpp"
 #include "agriloc/runtime/merger.hpp"
+#include "agriloc/runtime/state_file.hpp"
 #include "agriloc/sim/simulator.hpp"
 
 namespace agriloc::daemon {
@@ -38,11 +39,18 @@ class FakeNotifySink final : public runtime::NotifySink {
     const std::string s(state);
     if (s.rfind("READY=1", 0) == 0) ++ready;
     if (s == "WATCHDOG=1") ++pings;
-    if (s.rfind("STATUS=", 0) == 0 || s.find("\nSTATUS=") != std::string::npos) last_status = s;
+    if (s.rfind("STATUS=", 0) == 0 || s.find("\nSTATUS=") != std::string::npos) {
+      last_status = s;
+      statuses.push_back(s);
+    }
+  }
+  [[nodiscard]] bool saw(const std::string& part) const {
+    return std::any_of(statuses.begin(), statuses.end(), [&](const std::string& x) { return x.find(part) != std::string::npos; });
   }
   int ready{0};
   int pings{0};
   std::string last_status;
+  std::vector<std::string> statuses;
 };
 
 constexpr double kSimMinutes = 0.5;
@@ -348,6 +356,242 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   }
   EXPECT_GE(tracking, diag_lines.size() / 2) << diag_lines.back();
   EXPECT_GE(flowing + 3, tracking) << diag_lines.back();
+}
+
+// ---- scan_source log, degradation, resume ------------------------------------
+
+ReplayOptions direct_options(const fs::path& dir, const std::string& out, FakeNotifySink& sink, bool fast) {
+  ReplayOptions o;
+  o.dir = dir.string();
+  o.out_tum = out;
+  o.scan_from_log = true;
+  o.fast = fast;
+  o.hooks.notify = &sink;
+  o.hooks.handle_signals = false;
+  o.hooks.quiet = true;
+  return o;
+}
+
+// The daemon reads run.clf itself, both logs unpaced: every scan is processed
+// (the sources wait for each other and for queue room, nothing is dropped),
+// nothing allocates, the accuracy is the offline one, and two runs give the
+// same trajectory bit for bit (same estimator calls in the same order).
+TEST(DaemonReplay, DirectLogUnpacedIsCompleteAndDeterministic) {
+  Sim& s = shared_sim();
+  runtime::set_allocation_probe(&test::thread_allocation_count);
+  FakeNotifySink sink;
+  const DaemonReport r = run_replay(direct_options(s.dir, (s.dir / "est_direct1.tum").string(), sink, true));
+  runtime::set_allocation_probe(nullptr);
+  std::printf("%s", format_report(r).c_str());
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(sink.ready, 1);
+  EXPECT_EQ(r.scans_received, s.run.scans.size());
+  EXPECT_EQ(r.scans_processed, s.run.scans.size());
+  EXPECT_EQ(r.poses_written, s.run.scans.size());
+  EXPECT_EQ(r.scan_queue_dropped, 0u);
+  EXPECT_EQ(r.odom_queue_rejected, 0u);
+  EXPECT_EQ(r.merger_late_scans, 0u);
+  EXPECT_GE(static_cast<double>(r.odom_received), 0.99 * static_cast<double>(s.run.odometry.size()));
+  EXPECT_LE(r.odom_extrapolated + r.odom_stale, 2u);  // at most the log's edges
+  EXPECT_EQ(r.allocations_after_start[0], 0u) << "scip (log reader)";
+  EXPECT_EQ(r.allocations_after_start[1], 0u) << "can";
+  EXPECT_EQ(r.allocations_after_start[2], 0u) << "estimator";
+
+  FakeNotifySink sink2;
+  const DaemonReport r2 = run_replay(direct_options(s.dir, (s.dir / "est_direct2.tum").string(), sink2, true));
+  const auto a = io::read_tum((s.dir / "est_direct1.tum").string());
+  const auto b = io::read_tum((s.dir / "est_direct2.tum").string());
+  ASSERT_EQ(a.size(), b.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (a[i].stamp_ns != b[i].stamp_ns || a[i].pose().x != b[i].pose().x || a[i].pose().y != b[i].pose().y) ++differ;
+  EXPECT_EQ(differ, 0u);
+  EXPECT_EQ(r2.degraded_scans + r.degraded_scans, 0u);  // a degraded scan would make the runs differ legitimately
+
+  const config::Config cfg = replay_config(direct_options(s.dir, "", sink, true), "127.0.0.1", 1, "");
+  const Ape d = ape(a, s.run);
+  const Ape off = ape(offline(s.run, cfg), s.run);
+  std::printf("APE RMSE: direct unpaced daemon %.4f m, offline %.4f m\n", d.rmse_m, off.rmse_m);
+  EXPECT_LE(d.rmse_m, 1.25 * off.rmse_m + 0.01);
+}
+
+// An impossible budget (0.1 ms) walks the daemon down the whole ladder (fewer
+// beams, fewer particles, NDT skipped) while it still publishes every scan;
+// when the budget returns (10 ms) it climbs back to full quality.
+TEST(DaemonReplay, TinyDeadlineDegradesPublishesEveryScanAndRestores) {
+  Sim& s = shared_sim();
+  FakeNotifySink sink;
+  ReplayOptions o = direct_options(s.dir, (s.dir / "est_degrade.tum").string(), sink, false);
+  o.speed = 4.0;
+  config::Config base;
+  base.daemon.deadline_ms = 0.1;
+  base.daemon.status_rate_hz = 20.0;
+  // KLD asks for many particles (a small error bound), so a particle cap shows.
+  base.amcl.min_particles = 100;
+  base.amcl.max_particles = 2000;
+  base.amcl.pf_err = 0.002;
+  o.config = base;
+  const config::Config cfg = replay_config(o, "127.0.0.1", 1, "");
+  Daemon d(cfg, o.hooks);
+  std::atomic<bool> reached_bottom{false};
+  std::atomic<bool> quit{false};
+  std::thread watcher([&] {
+    while (!quit.load() && d.degrade_level() < 4) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (quit.load()) return;
+    reached_bottom.store(true);
+    std::this_thread::sleep_for(std::chrono::milliseconds(400));  // ~60 scans at the bottom, STATUS shows it
+    d.set_deadline_ms(10.0);
+  });
+  const DaemonReport r = d.run();
+  quit.store(true);
+  watcher.join();
+  std::printf("%s", format_report(r).c_str());
+  EXPECT_EQ(r.exit_code, 0);
+  ASSERT_TRUE(reached_bottom.load());
+  EXPECT_EQ(r.degrade_max_level, 4);
+  EXPECT_GE(r.degrade_steps_up, 4u);
+  EXPECT_GE(r.degrade_steps_down, 4u);
+  EXPECT_EQ(r.final_degrade_level, 0);  // restored once the budget returned
+  EXPECT_GT(r.beam_reduced_scans, 0u);
+  EXPECT_GT(r.particle_limited_scans, 0u);
+  EXPECT_GT(r.ndt_skipped_scans, 0u);
+  EXPECT_GT(r.scans_at_level[0], 0u);
+  EXPECT_GT(r.scans_at_level[4], 0u);
+  // The cap is applied: max_particles / 4 = 500 at levels 3-4, well under level 0.
+  EXPECT_LE(r.mean_particles_at_level[4], 500.0 + 1.0);
+  EXPECT_GT(r.mean_particles_at_level[0], 1.5 * r.mean_particles_at_level[4]);
+  EXPECT_TRUE(sink.saw("| degraded 4: beams 1/4, particles 500, NDT off")) << sink.last_status;
+  EXPECT_EQ(sink.last_status.find("degraded"), std::string::npos) << sink.last_status;
+  // Degraded or not, every scan was processed and published.
+  EXPECT_EQ(r.scans_processed, s.run.scans.size());
+  EXPECT_EQ(r.poses_written, s.run.scans.size());
+  EXPECT_GT(r.deadline_misses, 0u);
+  const Ape a = ape(io::read_tum(o.out_tum), s.run);
+  std::printf("APE RMSE through the degradation: %.4f m\n", a.rmse_m);
+  EXPECT_LT(a.rmse_m, 0.30);
+}
+
+// Copy DIR's map and the part of run.clf / can.log / gt.tum stamped before
+// (first) or from (second) t_split [s] into OUT: a run stopped and restarted.
+void split_run(const fs::path& dir, double t_split, bool first, const fs::path& out) {
+  fs::create_directories(out);
+  for (const char* f : {"map.yaml", "map.pgm"}) fs::copy_file(dir / f, out / f, fs::copy_options::overwrite_existing);
+  auto keep = [&](double t) { return first ? t < t_split : t >= t_split; };
+  {  // CARMEN: the IPC timestamp is the third field from the end
+    std::ifstream in(dir / "run.clf");
+    std::ofstream o(out / "run.clf");
+    std::string line;
+    while (std::getline(in, line)) {
+      std::vector<std::string> tok;
+      std::size_t p = 0;
+      while (p < line.size()) {
+        const std::size_t q = line.find(' ', p);
+        tok.push_back(line.substr(p, q == std::string::npos ? std::string::npos : q - p));
+        if (q == std::string::npos) break;
+        p = q + 1;
+      }
+      if (line.empty() || line[0] == '#' || tok.size() < 4 || tok[0] == "PARAM" || keep(std::atof(tok[tok.size() - 3].c_str())))
+        o << line << "\n";
+    }
+  }
+  {  // candump -l: "(SECONDS.MICROS) iface frame"
+    std::ifstream in(dir / "can.log");
+    std::ofstream o(out / "can.log");
+    std::string line;
+    while (std::getline(in, line))
+      if (line.size() > 1 && line[0] == '(' && keep(std::atof(line.c_str() + 1))) o << line << "\n";
+  }
+  {  // TUM: stamp first
+    std::ifstream in(dir / "gt.tum");
+    std::ofstream o(out / "gt.tum");
+    std::string line;
+    while (std::getline(in, line))
+      if (!line.empty() && (line[0] == '#' || keep(std::atof(line.c_str())))) o << line << "\n";
+  }
+}
+
+// Stop the daemon mid-run and start it again without a usable initial pose:
+// it resumes from the state file the first run wrote and keeps tracking.
+TEST(DaemonReplay, ResumesFromStateFileEndToEnd) {
+  Sim& s = shared_sim();
+  const double t0 = static_cast<double>(s.run.scans.front().stamp_ns) * 1e-9;
+  const double t1 = static_cast<double>(s.run.scans.back().stamp_ns) * 1e-9;
+  const double t_split = 0.5 * (t0 + t1);
+  const fs::path a = s.dir / "first_half";
+  const fs::path b = s.dir / "second_half";
+  split_run(s.dir, t_split, true, a);
+  split_run(s.dir, t_split, false, b);
+  const std::string state = (s.dir / "resume_pose.yaml").string();
+  fs::remove(state);
+
+  FakeNotifySink sink1;
+  ReplayOptions o1 = direct_options(a, (a / "est.tum").string(), sink1, true);
+  o1.state_file = state;
+  const DaemonReport r1 = run_replay(o1);
+  EXPECT_EQ(r1.exit_code, 0);
+  EXPECT_EQ(r1.final_state, LocalizationState::kTracking);
+  EXPECT_GE(r1.state_file_writes, 1u);  // at least the write at the clean stop
+  const auto saved = runtime::load_state_file(state);
+  ASSERT_TRUE(saved) << saved.error().message;
+  const auto first = io::read_tum((a / "est.tum").string());
+  ASSERT_FALSE(first.empty());
+  EXPECT_EQ(saved->stamp_ns, first.back().stamp_ns);  // the very last pose
+  EXPECT_NEAR(saved->map_T_base.x, first.back().pose().x, 1e-6);
+
+  // Second start: the configured initial pose is 3 m and 0.5 rad off.
+  const auto gt_b = io::read_tum((b / "gt.tum").string());
+  ASSERT_FALSE(gt_b.empty());
+  const Pose2 truth_b = gt_b.front().pose();
+  const std::array<double, 3> wrong{truth_b.x + 3.0, truth_b.y - 2.0, truth_b.yaw + 0.5};
+  FakeNotifySink sink2;
+  ReplayOptions o2 = direct_options(b, (b / "est.tum").string(), sink2, true);
+  o2.state_file = state;
+  o2.initial_pose = wrong;
+  const DaemonReport r2 = run_replay(o2);
+  EXPECT_EQ(r2.exit_code, 0);
+  EXPECT_EQ(r2.start_source, runtime::StartPoseSource::kSaved) << r2.start_reason;
+  EXPECT_EQ(r2.final_state, LocalizationState::kTracking);
+  const Ape resumed = ape(io::read_tum((b / "est.tum").string()), s.run);
+
+  // Control: the same second start without the state file starts at the wrong pose.
+  FakeNotifySink sink3;
+  ReplayOptions o3 = direct_options(b, (b / "est_cold.tum").string(), sink3, true);
+  o3.initial_pose = wrong;
+  const DaemonReport r3 = run_replay(o3);
+  EXPECT_EQ(r3.start_source, runtime::StartPoseSource::kConfigured) << r3.start_reason;
+  const Ape cold = ape(io::read_tum((b / "est_cold.tum").string()), s.run);
+  std::printf("second half: resumed APE RMSE %.4f m (%zu poses), cold start at the wrong pose %.4f m; %s\n",
+              resumed.rmse_m, resumed.matched, cold.rmse_m, r2.start_reason.c_str());
+  EXPECT_GE(static_cast<double>(resumed.matched), 0.45 * static_cast<double>(s.run.scans.size()));
+  EXPECT_LT(resumed.rmse_m, 0.05);
+  EXPECT_GT(cold.rmse_m, 10.0 * resumed.rmse_m);
+}
+
+TEST(DaemonReplay, ScanSourceLogConfigurationErrorsNameTheKeys) {
+  Sim& s = shared_sim();
+  FakeNotifySink sink;
+  const ReplayOptions o = direct_options(s.dir, "", sink, false);
+  auto expect_error = [&](config::Config c, const std::string& part) {
+    try {
+      Daemon d(c, o.hooks);
+      ADD_FAILURE() << "no exception for " << part;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+    }
+  };
+  config::Config c = replay_config(o, "127.0.0.1", 1, "");
+  c.daemon.replay_realtime = false;  // unpaced scans, paced odometry
+  expect_error(c, "daemon.replay_realtime (false) must equal can.replay_realtime (true)");
+  c = replay_config(o, "127.0.0.1", 1, "");
+  c.daemon.odom_source = "can";
+  c.can.source = "socket";
+  expect_error(c, "needs odometry from a log too");
+  c = replay_config(o, "127.0.0.1", 1, "");
+  c.daemon.replay_log = "";
+  expect_error(c, "daemon.scan_source 'log' needs daemon.replay_log");
+  c = replay_config(o, "127.0.0.1", 1, "");
+  c.daemon.replay_log = (s.dir / "can.log").string();  // not a CARMEN log
+  expect_error(c, "no laser records");
 }
 
 TEST(DaemonReplay, MissingInputNamesTheFile) {

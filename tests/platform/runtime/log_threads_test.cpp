@@ -1,11 +1,17 @@
 #include <gtest/gtest.h>
 #include <fcntl.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <string>
 #include <thread>
 
 #include "alloc_counter.hpp"
+#include "agriloc/runtime/clock.hpp"
+#include "agriloc/runtime/doorbell.hpp"
 #include "agriloc/runtime/log.hpp"
 #include "agriloc/runtime/threads.hpp"
 
@@ -125,6 +131,116 @@ TEST(Threads, RealtimeWithoutCapabilityIsAWarning) {
   } else {
     EXPECT_EQ(r.message[0], '\0');
   }
+}
+
+// With the privilege (root here, CAP_SYS_NICE on the robot) SCHED_FIFO, the
+// priority and the CPU affinity really apply; a process without it (a child
+// that drops to nobody with RLIMIT_RTPRIO / RLIMIT_MEMLOCK at 0) gets warnings
+// naming the missing capability, and keeps running.
+TEST(Threads, RealtimeAppliesWhenPermittedAndWarnsOtherwise) {
+  RuntimeParams p;
+  p.realtime = true;
+  p.estimator_priority = 41;
+  p.cpu_affinity = 0;
+  p.io_cpu_affinity = 0;
+  if (::geteuid() == 0) {
+    ApplyResult r;
+    SchedulingInfo est;
+    SchedulingInfo io;
+    std::thread t([&] {
+      r = apply_thread_settings(thread_spec(ThreadId::kEstimator), p);
+      est = current_scheduling();
+    });
+    t.join();
+    std::thread u([&] {
+      (void)apply_thread_settings(thread_spec(ThreadId::kPublish), p);
+      io = current_scheduling();
+    });
+    u.join();
+    EXPECT_TRUE(r.ok) << r.message;
+    EXPECT_EQ(est.policy, SCHED_FIFO);
+    EXPECT_EQ(est.priority, 41);
+    EXPECT_EQ(est.cpu_count, 1);
+    EXPECT_EQ(est.first_cpu, 0);
+    EXPECT_EQ(io.policy, SCHED_FIFO);
+    EXPECT_EQ(io.priority, 40);  // publish: one below the estimator
+    EXPECT_EQ(io.first_cpu, 0);
+  }
+  int pipefd[2];
+  ASSERT_EQ(::pipe(pipefd), 0);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::close(pipefd[0]);
+    const rlimit zero{0, 0};
+    ::setrlimit(RLIMIT_RTPRIO, &zero);
+    const rlimit small{64 * 1024, 64 * 1024};
+    ::setrlimit(RLIMIT_MEMLOCK, &small);
+    if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) ::_exit(3);
+    RuntimeParams q;
+    q.realtime = true;
+    const ApplyResult a = apply_thread_settings(thread_spec(ThreadId::kEstimator), q);
+    const ApplyResult m = lock_memory(q);
+    const SchedulingInfo si = current_scheduling();
+    const std::string msg = std::string(a.message) + "\n" + m.message + "\n";
+    (void)!::write(pipefd[1], msg.data(), msg.size());
+    ::_exit(a.ok ? 4 : m.ok ? 5 : si.policy == SCHED_FIFO ? 6 : 0);
+  }
+  ::close(pipefd[1]);
+  const std::string out = read_all(pipefd[0]);
+  ::close(pipefd[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << out;
+  EXPECT_NE(out.find("SCHED_FIFO priority 40 not applied"), std::string::npos) << out;
+  EXPECT_NE(out.find("needs CAP_SYS_NICE"), std::string::npos) << out;
+  EXPECT_NE(out.find("mlockall failed"), std::string::npos) << out;
+  EXPECT_NE(out.find("CAP_IPC_LOCK"), std::string::npos) << out;
+}
+
+// Doorbell: no lost wake-up, the wait ends on a ring (not the timeout), and a
+// ring while nobody sleeps makes no futex system call.
+TEST(Doorbell, WakesWaiterAndSkipsTheSyscallWhenNobodySleeps) {
+  Doorbell bell;
+  const std::uint32_t seen = bell.value();
+  bell.ring();
+  const std::int64_t t0 = monotonic_ns();
+  bell.wait(seen, 1'000'000'000);  // rung after value(): returns at once
+  EXPECT_LT(monotonic_ns() - t0, 100'000'000);
+  EXPECT_EQ(bell.wake_calls(), 0u);  // nobody was asleep
+
+  std::atomic<bool> woke{false};
+  std::atomic<std::int64_t> waited_ns{0};
+  std::atomic<bool> waiting{false};
+  std::thread waiter([&] {
+    const std::uint32_t v = bell.value();
+    waiting.store(true);
+    const std::int64_t a = monotonic_ns();
+    bell.wait(v, 5'000'000'000, 0);
+    waited_ns.store(monotonic_ns() - a);
+    woke.store(true);
+  });
+  while (!waiting.load()) std::this_thread::yield();
+  sleep_ns(50'000'000);
+  bell.ring();
+  waiter.join();
+  EXPECT_TRUE(woke.load());
+  EXPECT_LT(waited_ns.load(), 2'000'000'000);  // woken by the ring, not the 5 s timeout
+  EXPECT_EQ(bell.wake_calls(), 1u);
+
+  // Spinning waiter: a ring within the spin window needs no wake-up call.
+  std::atomic<bool> spinning{false};
+  std::thread spinner([&] {
+    const std::uint32_t v = bell.value();
+    spinning.store(true);
+    bell.wait(v, 5'000'000'000, 2'000'000'000);
+  });
+  while (!spinning.load()) std::this_thread::yield();
+  sleep_ns(20'000'000);
+  bell.ring();
+  spinner.join();
+  EXPECT_EQ(bell.wake_calls(), 1u);
 }
 
 }  // namespace

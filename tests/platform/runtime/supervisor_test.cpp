@@ -113,8 +113,17 @@ TEST(Supervisor, FormatStatus) {
   s.odom_stale = true;
   s.state = LocalizationState::kLost;
   s.degrade_level = 1;
+  s.beam_stride = 2;
   format_status(s, buf);
-  EXPECT_STREQ(buf, "LOST | scan LOST | odom STALE | std 0.031 m 0.9 deg | misses 2 | drops 0 | degraded 1");
+  EXPECT_STREQ(buf, "LOST | scan LOST | odom STALE | std 0.031 m 0.9 deg | misses 2 | drops 0 | degraded 1: beams 1/2");
+  s.degrade_level = 4;
+  s.beam_stride = 4;
+  s.particle_limit = 500;
+  s.ndt_skipped = true;
+  s.scan_lost = false;
+  format_status(s, buf);
+  EXPECT_STREQ(buf, "LOST | scan 40.0 Hz | odom STALE | std 0.031 m 0.9 deg | misses 2 | drops 0 | degraded 4: beams "
+                    "1/4, particles 500, NDT off");
   char tiny[8];
   EXPECT_EQ(format_status(s, tiny), 7u);
 }

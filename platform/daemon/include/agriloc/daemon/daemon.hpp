@@ -22,10 +22,20 @@
 //
 // Per-scan deadline (daemon.deadline_ms, default 10 ms, from the moment the
 // scip thread has the scan until the pose is queued for publishing): misses
-// are counted; with adaptive_degradation the estimator feeds every 2nd / 4th
-// beam when its compute time approaches the budget and returns to full scans
-// when there is room again. Drivers never wait for the estimator: their
-// queues overflow (counted) instead.
+// are counted. With adaptive_degradation the estimator walks a ladder when
+// the EWMA of its compute time exceeds 60 % of the budget, one level per
+// 40 scans: 1 = every 2nd beam, 2 = + max_particles / 2, 3 = every 4th beam
+// and max_particles / 4, 4 = + NDT skipped (localizer::Budget); it steps back
+// down when the EWMA is under 1/8 of the budget. Every scan is still
+// processed and published. Counted in the report, shown in STATUS=.
+// Drivers never wait for the estimator: their queues overflow (counted).
+//
+// Latency stages (monotonic clock, per scan; DaemonReport::stage_*): first
+// byte at the driver -> queued by the scip thread (driver) -> taken by the
+// estimator (handoff: its doorbell wait spins 100 us before sleeping) ->
+// released by the merger (merge: waiting for odometry to cover the stamp) ->
+// pose computed and queued (compute) -> written by the publish thread
+// (publish: it sleeps on its own doorbell, rung by the estimator).
 //
 // Health: scan lost (no scan for scan_timeout_s), odometry stale
 // (odom_timeout_s or degraded samples), localisation lost (Localizer state)
@@ -44,7 +54,16 @@
 // observability = NDT weak-axis information / strong-axis information) and
 // runs Publisher::check_matches().
 //
-// Replay (daemon.replay_log set): the SCIP driver talks to the fake over a
+// scan_source log: the scip thread reads daemon.replay_log (CARMEN) itself
+// instead of talking SCIP; the odometry must come from a candump log too.
+// replay_realtime true: scans paced by their stamps at replay_speed (the
+// candump replay paces itself, can.replay_realtime true); false (both logs
+// unpaced): the two sources wait for each other by stamp (odometry at most
+// 0.2 s ahead of the next scan) and for queue room, so a replay runs as fast
+// as the estimator and drops nothing. exit_at_end_of_input then ends the run
+// as soon as both logs have ended and every scan is processed.
+//
+// Replay (daemon.replay_log set, scan_source scip): the SCIP driver talks to the fake over a
 // pty or loopback TCP; scan stamps are mapped to the CARMEN log's time
 // (anchored at the first scan, scaled by replay_speed) so they share a time
 // base with the candump replay's recorded stamps. Everything else is the
@@ -58,6 +77,7 @@
 
 #include "agriloc/config/config.hpp"
 #include "agriloc/runtime/spsc_queue.hpp"
+#include "agriloc/runtime/state_file.hpp"
 #include "agriloc/runtime/supervisor.hpp"
 
 namespace agriloc::daemon {
@@ -75,13 +95,23 @@ struct DaemonHooks {
   bool quiet{false};                     ///< log warnings and errors only
 };
 
-/// Scan-to-pose latency percentiles [ms] over every processed scan.
+/// Latency percentiles [ms] (10 us resolution: a percentile is the upper edge of its bin).
 struct LatencyReport {
   std::uint64_t count{0};
   double p50_ms{0.0};
   double p99_ms{0.0};
   double p999_ms{0.0};
   double max_ms{0.0};
+};
+
+/// Where the time of the slow scans (scan-to-pose above 1 ms) went: means [ms].
+struct SlowScans {
+  std::uint64_t count{0};
+  double handoff_ms{0.0};
+  double merge_ms{0.0};
+  double compute_ms{0.0};
+  std::uint64_t filter_updates{0};  ///< of them, scans with an AMCL sensor update
+  std::uint64_t ndt_runs{0};
 };
 
 /// What a run did (read after run() returned).
@@ -98,7 +128,16 @@ struct DaemonReport {
   std::uint64_t odom_extrapolated{0};
   std::uint64_t odom_stale{0};
   std::uint64_t deadline_misses{0};
-  std::uint64_t degraded_scans{0};        ///< processed with fewer beams
+  std::uint64_t degraded_scans{0};        ///< processed at a degradation level > 0
+  std::uint64_t beam_reduced_scans{0};    ///< ... with fewer beams
+  std::uint64_t particle_limited_scans{0};///< ... with a particle cap
+  std::uint64_t ndt_skipped_scans{0};     ///< NDT due but skipped (LocalizerOutput::ndt_skipped)
+  std::uint64_t degrade_steps_up{0};
+  std::uint64_t degrade_steps_down{0};
+  int degrade_max_level{0};
+  int final_degrade_level{0};
+  std::array<std::uint64_t, 5> scans_at_level{};     ///< scans processed at degradation level 0..4
+  std::array<double, 5> mean_particles_at_level{};   ///< mean AMCL particle count at each level
   std::uint64_t poses_written{0};         ///< TUM lines
   std::uint64_t scan_lost_events{0};      ///< transitions to "scan LOST"
   std::uint64_t scan_recovered_events{0};
@@ -108,13 +147,28 @@ struct DaemonReport {
   /// Heap allocations per worker thread after its start-up (needs
   /// runtime::set_allocation_probe, i.e. a test linking agriloc_test_alloc).
   std::array<std::uint64_t, 4> allocations_after_start{};  ///< scip, can, estimator, publish
-  LatencyReport latency{};
+  LatencyReport latency{};                ///< queued by the scip thread -> pose queued
   LatencyReport compute{};                ///< Localizer::process time alone
+  LatencyReport compute_filter_update{};  ///< ... on scans with an AMCL sensor update
+  LatencyReport compute_no_filter_update{};
+  LatencyReport stage_driver{};           ///< first byte -> queued (SCIP read and parse)
+  LatencyReport stage_handoff{};          ///< queued -> taken by the estimator
+  LatencyReport stage_merge{};            ///< taken -> released by the merger
+  LatencyReport stage_publish{};          ///< pose queued -> written by the publish thread
+  LatencyReport end_to_end{};             ///< first byte -> pose written (DDS when enabled)
+  SlowScans slow{};
+  /// Estimator thread after its start-up (getrusage RUSAGE_THREAD).
+  std::uint64_t estimator_minor_faults{0};
+  std::uint64_t estimator_major_faults{0};
+  std::uint64_t estimator_involuntary_switches{0};  ///< preemptions
+  std::uint64_t estimator_voluntary_switches{0};    ///< sleeps (waiting for input)
   std::int64_t vm_hwm_kib{0};             ///< peak resident memory (VmHWM)
   std::uint64_t particle_clouds_published{0};  ///< rt/particle_cloud samples written
   std::uint64_t particle_clouds_dropped{0};    ///< snapshots due while the previous one was unread
   std::uint64_t diagnostics_published{0};      ///< rt/agriloc/diagnostics samples handed to DDS
   LocalizationState final_state{LocalizationState::kUninitialized};
+  runtime::StartPoseSource start_source{runtime::StartPoseSource::kConfigured};
+  std::string start_reason;               ///< the start-up log line about the start pose
 };
 
 class Daemon {
@@ -134,6 +188,13 @@ class Daemon {
   void notify_end_of_input() noexcept;
   /// True once READY=1 was sent (for in-process tests).
   [[nodiscard]] bool ready() const noexcept;
+  /// Change the per-scan budget at run time (any thread; clamped to
+  /// [0.1, 1000] ms; tests use it to starve and restore the estimator).
+  void set_deadline_ms(double ms) noexcept;
+  /// Scans processed so far (any thread).
+  [[nodiscard]] std::uint64_t scans_processed() const noexcept;
+  /// Current degradation level, 0 = full quality (any thread).
+  [[nodiscard]] int degrade_level() const noexcept;
 
  private:
   struct Impl;

@@ -29,6 +29,15 @@ struct ReplayOptions {
   std::optional<config::Config> config;              ///< base configuration (default: compiled defaults)
   bool use_pty{false};                               ///< serve the fake over a pty instead of TCP
   bool dds{false};                                   ///< publish over DDS (loopback profile)
+  /// The daemon reads run.clf itself (scan_source log) instead of the SCIP
+  /// fake serving it; with `fast` both logs are unpaced (as fast as the
+  /// estimator takes them, nothing dropped; `speed` is then unused).
+  bool scan_from_log{false};
+  bool fast{false};                                  ///< implies scan_from_log
+  /// Persist the pose here (save_pose_rate_hz from the base config, 2 Hz if
+  /// that is 0) and resume from it when valid (initialize_at_saved_pose);
+  /// "" = no state file (the default: a replay starts at its initial pose).
+  std::string state_file;
   scip::FakeFaults faults{};                         ///< faults injected by the fake (tests)
   DaemonHooks hooks{};
 };

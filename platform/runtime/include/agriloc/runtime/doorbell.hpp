@@ -10,6 +10,14 @@
 // wake-up), otherwise after a ring() or the timeout. Spurious returns are
 // allowed; callers re-check their queues. Any number of threads may ring();
 // one thread waits. noexcept, no allocation, no error states.
+//
+// Latency: wait() may first spin for `spin_ns` (reading the counter, with a
+// CPU pause hint) before sleeping in the kernel, so a hand-off that follows
+// within the spin window costs no futex wake-up. ring() makes the FUTEX_WAKE
+// system call only when the waiter is (about to be) asleep: a producer whose
+// consumer is spinning or busy pays one atomic add. The waiter flag and the
+// counter are both sequentially consistent, so either the waiter sees the new
+// count or the producer sees the flag (no lost wake-up).
 
 #include <atomic>
 #include <cstdint>
@@ -20,13 +28,18 @@ class Doorbell {
  public:
   /// Current ring count (read it before checking the queues).
   [[nodiscard]] std::uint32_t value() const noexcept { return word_.load(std::memory_order_acquire); }
-  /// Wake the waiter. Costs one futex syscall.
+  /// Wake the waiter (a futex syscall only if it sleeps).
   void ring() noexcept;
-  /// Sleep while value() == seen, at most timeout_ns.
-  void wait(std::uint32_t seen, std::int64_t timeout_ns) noexcept;
+  /// Spin at most spin_ns, then sleep while value() == seen; at most
+  /// timeout_ns in total.
+  void wait(std::uint32_t seen, std::int64_t timeout_ns, std::int64_t spin_ns = 0) noexcept;
+  /// FUTEX_WAKE calls made by ring() (tests: proves the syscall is skipped).
+  [[nodiscard]] std::uint64_t wake_calls() const noexcept { return wakes_.load(std::memory_order_relaxed); }
 
  private:
   std::atomic<std::uint32_t> word_{0};
+  std::atomic<std::uint32_t> sleeping_{0};
+  std::atomic<std::uint64_t> wakes_{0};
 };
 
 }  // namespace agriloc::runtime

@@ -11,7 +11,7 @@
 namespace agriloc::runtime {
 
 struct RuntimeParams {
-  std::string scan_source{"scip"};       ///< "scip" (hardware or fake over tty/tcp) or "log"
+  std::string scan_source{"scip"};       ///< "scip" (hardware or fake over tty/tcp) or "log" (replay_log read directly)
   std::string odom_source{"can"};        ///< "can" (SocketCAN) or "candump" (log replay)
   std::string candump_log{""};           ///< for odom_source candump
   double deadline_ms{10.0};              ///< per-scan processing budget
@@ -25,7 +25,8 @@ struct RuntimeParams {
   bool realtime{false};                  ///< SCHED_FIFO + mlockall
   std::int64_t estimator_priority{40};
   std::int64_t driver_priority{50};
-  std::int64_t cpu_affinity{-1};         ///< -1 = any CPU
+  std::int64_t cpu_affinity{-1};         ///< CPU of the estimator thread, -1 = any CPU
+  std::int64_t io_cpu_affinity{-1};      ///< CPU of scip, can, publish, main (and DDS's threads), -1 = any
   // Queues (capacities fixed at start-up; overflow policies in README "daemon").
   std::int64_t scan_queue_capacity{4};   ///< scip -> estimator, drop oldest
   std::int64_t odom_queue_capacity{256}; ///< can -> estimator, reject newest
@@ -40,13 +41,15 @@ struct RuntimeParams {
   double status_rate_hz{1.0};            ///< STATUS= updates
   double scan_timeout_s{0.5};            ///< no scan this long: "scan LOST"
   double odom_timeout_s{0.5};            ///< no odometry this long: "odom STALE"
-  bool adaptive_degradation{true};       ///< shed beams when the deadline is tight
+  bool adaptive_degradation{true};       ///< fewer beams / particles, NDT skipped when the deadline is tight
   // Outputs / replay.
   std::string trajectory_tum{""};        ///< write every pose to this TUM file ("" = off)
   bool exit_at_end_of_input{false};      ///< replay: exit 0 when every source has ended
   double end_of_input_timeout_s{2.0};    ///< replay: sources silent this long = ended
-  std::string replay_log{""};            ///< replay: the CARMEN log the fake serves (scan stamps -> log time)
+  std::string replay_log{""};            ///< replay: the CARMEN log the fake serves (scan stamps -> log time),
+                                         ///< or, with scan_source log, the log the daemon reads itself
   double replay_speed{1.0};              ///< replay: speed the fake and the candump replay run at
+  bool replay_realtime{true};            ///< scan_source log: pace by stamps (false: as fast as processed)
 
   void visit(ParamVisitor& v) {
     v.choice("scan_source", scan_source, {"scip", "log"}, "where scans come from");
@@ -64,6 +67,8 @@ struct RuntimeParams {
     v.integer("estimator_priority", estimator_priority, 1, 99, "SCHED_FIFO priority of the estimator");
     v.integer("driver_priority", driver_priority, 1, 99, "SCHED_FIFO priority of the drivers");
     v.integer("cpu_affinity", cpu_affinity, -1, 1023, "CPU for the estimator thread, -1 = any");
+    v.integer("io_cpu_affinity", io_cpu_affinity, -1, 1023,
+              "CPU for the scip, can, publish and main threads (and DDS's), -1 = any");
     v.integer("scan_queue_capacity", scan_queue_capacity, 1, 1024, "scans queued for the estimator (drop oldest)");
     v.integer("odom_queue_capacity", odom_queue_capacity, 2, 65536, "odometry samples queued (reject newest)");
     v.integer("pose_queue_capacity", pose_queue_capacity, 1, 1024, "poses queued for publishing (drop oldest)");
@@ -75,12 +80,15 @@ struct RuntimeParams {
     v.real("status_rate_hz", status_rate_hz, 0.01, 100.0, "STATUS= update rate [Hz]");
     v.real("scan_timeout_s", scan_timeout_s, 0.01, 600.0, "no scan this long reports the laser lost [s]");
     v.real("odom_timeout_s", odom_timeout_s, 0.01, 600.0, "no odometry this long reports it stale [s]");
-    v.boolean("adaptive_degradation", adaptive_degradation, "use fewer beams when the scan deadline is tight");
+    v.boolean("adaptive_degradation", adaptive_degradation, "fewer beams, fewer particles, then NDT skipped when the scan deadline is tight");
     v.text("trajectory_tum", trajectory_tum, "write every pose to this TUM file, empty = off");
     v.boolean("exit_at_end_of_input", exit_at_end_of_input, "replay: exit when every source has ended");
     v.real("end_of_input_timeout_s", end_of_input_timeout_s, 0.1, 600.0, "replay: silence that ends the input [s]");
-    v.text("replay_log", replay_log, "replay: CARMEN log served by the fake; scan stamps become its log time");
+    v.text("replay_log", replay_log,
+           "replay: CARMEN log served by the fake (scan stamps become its log time), or read by scan_source log");
     v.real("replay_speed", replay_speed, 0.01, 100.0, "replay: speed factor of the fake and the candump replay");
+    v.boolean("replay_realtime", replay_realtime,
+              "scan_source log: pace scans by their stamps at replay_speed (false: as fast as processed)");
   }
 };
 

@@ -55,9 +55,14 @@ struct StatusSummary {
   bool scan_lost{false};
   bool odom_stale{false};
   int degrade_level{0};  ///< 0 = full quality
+  // What the degradation level means (shown when degrade_level > 0).
+  int beam_stride{1};              ///< every beam_stride-th beam fed to the estimator
+  std::int64_t particle_limit{0};  ///< particle cap, 0 = none
+  bool ndt_skipped{false};         ///< NDT registration skipped
 };
 
-/// "tracking | scan 40.0 Hz | odom 50.0 Hz | std 0.031 m 0.9 deg | misses 0 | drops 0".
+/// "tracking | scan 40.0 Hz | odom 50.0 Hz | std 0.031 m 0.9 deg | misses 0 | drops 0", plus, when
+/// degraded, " | degraded 2: beams 1/2, particles 1000" (", NDT off" when skipped).
 /// Truncates to out.size() - 1 characters; returns the length written.
 std::size_t format_status(const StatusSummary& s, std::span<char> out) noexcept;
 [[nodiscard]] const char* state_name(LocalizationState s) noexcept;

@@ -17,6 +17,12 @@
 // Drivers are above the estimator so a long estimator step never delays
 // acquisition (their queues then overflow, counted, instead of the device).
 //
+// CPU affinity: the estimator goes to `cpu_affinity`, every other thread to
+// `io_cpu_affinity` (the supervisor applies it to the main thread before the
+// DDS participant is created, so Cyclone's own threads inherit it). On the
+// 2-core target: estimator alone on CPU 1, drivers, DDS writes and logging on
+// CPU 0, so a DDS write or a driver wake-up never preempts the estimator.
+//
 // Failures to apply a priority, affinity or mlockall (missing CAP_SYS_NICE /
 // CAP_IPC_LOCK, RLIMIT_MEMLOCK) are warnings, never errors: the daemon runs
 // with normal scheduling and says so once in the log.
@@ -39,7 +45,7 @@ struct ThreadSpec {
   const char* name;  ///< pthread name (<= 15 chars), what top -H / ps -L show
   PriorityClass priority_class;
   int default_priority;  ///< SCHED_FIFO 1..99 when realtime
-  bool pinned;           ///< honours RuntimeParams::cpu_affinity
+  bool pinned;           ///< true: RuntimeParams::cpu_affinity (estimator), false: io_cpu_affinity
 };
 
 inline constexpr std::array<ThreadSpec, kWorkerThreadCount> kThreadTable{{
@@ -62,13 +68,36 @@ struct ApplyResult {
   char message[160]{};
 };
 
-/// Called first thing inside the new thread: sets its name, and when
-/// p.realtime its SCHED_FIFO priority (and affinity for pinned threads when
-/// p.cpu_affinity >= 0). Never throws; failures are returned as warnings.
+/// Called first thing inside the new thread: sets its name, its CPU
+/// affinity (cpu_affinity for pinned threads, io_cpu_affinity for the others,
+/// when >= 0), and when p.realtime its SCHED_FIFO priority; then prefaults
+/// kStackPrefaultBytes of its stack. Never throws; failures are returned as
+/// warnings.
 ApplyResult apply_thread_settings(const ThreadSpec& spec, const RuntimeParams& p) noexcept;
 
-/// mlockall(MCL_CURRENT | MCL_FUTURE) when p.realtime; failure is a warning.
+/// Pin the calling thread to one CPU (cpu < 0: leave it). Failure is a warning.
+ApplyResult set_cpu_affinity(std::int64_t cpu, const char* who) noexcept;
+
+/// Stack bytes touched by prefault_stack() (below the caller's frame).
+inline constexpr std::size_t kStackPrefaultBytes = 256u * 1024u;
+/// Write kStackPrefaultBytes of the calling thread's stack so those pages are
+/// resident before the thread's loop starts (no page fault on a deep call).
+void prefault_stack() noexcept;
+
+/// When p.realtime: mallopt so free() never returns memory to the kernel (no
+/// later page faults on re-use), then mlockall(MCL_CURRENT | MCL_FUTURE),
+/// which faults in and locks every page mapped so far (map, particle buffers,
+/// queues) and every page mapped later (thread stacks). Failure is a warning.
 ApplyResult lock_memory(const RuntimeParams& p) noexcept;
+
+/// The calling thread's scheduling policy and priority (tests, diagnostics).
+struct SchedulingInfo {
+  int policy{0};  ///< SCHED_OTHER, SCHED_FIFO, ...
+  int priority{0};
+  int cpu_count{0};  ///< CPUs in the affinity mask
+  int first_cpu{-1}; ///< lowest CPU in the mask
+};
+[[nodiscard]] SchedulingInfo current_scheduling() noexcept;
 
 /// The calling thread's name as set by pthread_setname_np (for tests / logs).
 void current_thread_name(char (&out)[16]) noexcept;
