@@ -265,6 +265,7 @@ struct Daemon::Impl {
   std::array<std::uint64_t, kLadder.size()> level_scans{};
   std::array<double, kLadder.size()> level_particles{};
   std::atomic<std::int64_t> particle_cap_shared{0};
+  bool injected_stall_done{false};
   rusage est_ru0{};
   rusage est_ru1{};
 
@@ -872,6 +873,12 @@ void Daemon::Impl::estimator_thread() noexcept {
       work = true;
     }
     if (ended && !work && scan_q->empty()) estimator_drained.store(true, std::memory_order_release);
+    if (hooks.stall_estimator_ms > 0 && !injected_stall_done &&
+        scans_processed.load(std::memory_order_relaxed) >= hooks.stall_estimator_after_scans) {
+      injected_stall_done = true;  // a hung estimator: no heartbeat for stall_estimator_ms
+      const std::int64_t until = runtime::monotonic_ns() + hooks.stall_estimator_ms * kMs;
+      while (runtime::monotonic_ns() < until && !stop.load(std::memory_order_relaxed)) runtime::sleep_ns(kMs);
+    }
     h.beat();
     if (!work) bell.wait(seen, kEstimatorIdleWaitNs, kEstimatorSpinNs);
   }

@@ -24,6 +24,7 @@
 #include "agriloc/io/tum.hpp"
 #include "agriloc/localizer/localizer.hpp"
 #include "agriloc/runtime/heartbeat.hpp"
+#include "agriloc/runtime/clock.hpp"
 #include "agriloc/runtime/merger.hpp"
 #include "agriloc/runtime/state_file.hpp"
 #include "agriloc/sim/simulator.hpp"
@@ -38,7 +39,10 @@ class FakeNotifySink final : public runtime::NotifySink {
   void notify(const char* state) noexcept override {
     const std::string s(state);
     if (s.rfind("READY=1", 0) == 0) ++ready;
-    if (s == "WATCHDOG=1") ++pings;
+    if (s == "WATCHDOG=1") {
+      ++pings;
+      ping_ns.push_back(runtime::monotonic_ns());
+    }
     if (s.rfind("STATUS=", 0) == 0 || s.find("\nSTATUS=") != std::string::npos) {
       last_status = s;
       statuses.push_back(s);
@@ -47,10 +51,16 @@ class FakeNotifySink final : public runtime::NotifySink {
   [[nodiscard]] bool saw(const std::string& part) const {
     return std::any_of(statuses.begin(), statuses.end(), [&](const std::string& x) { return x.find(part) != std::string::npos; });
   }
+  [[nodiscard]] std::int64_t max_ping_gap_ns() const {
+    std::int64_t g = 0;
+    for (std::size_t i = 1; i < ping_ns.size(); ++i) g = std::max(g, ping_ns[i] - ping_ns[i - 1]);
+    return g;
+  }
   int ready{0};
   int pings{0};
   std::string last_status;
   std::vector<std::string> statuses;
+  std::vector<std::int64_t> ping_ns;
 };
 
 constexpr double kSimMinutes = 0.5;
@@ -565,6 +575,45 @@ TEST(DaemonReplay, ResumesFromStateFileEndToEnd) {
   EXPECT_GE(static_cast<double>(resumed.matched), 0.45 * static_cast<double>(s.run.scans.size()));
   EXPECT_LT(resumed.rmse_m, 0.05);
   EXPECT_GT(cold.rmse_m, 10.0 * resumed.rmse_m);
+}
+
+// A hung estimator (fault injected: no heartbeat for 1.5 s) stops WATCHDOG=1
+// for as long as it hangs, the other threads keep beating, and the pings come
+// back when it resumes; the run still completes.
+TEST(DaemonReplay, StalledEstimatorWithholdsTheWatchdog) {
+  Sim& s = shared_sim();
+  FakeNotifySink sink;
+  ReplayOptions o = direct_options(s.dir, (s.dir / "est_stall.tum").string(), sink, false);
+  o.speed = 8.0;
+  config::Config base;
+  base.daemon.thread_stall_timeout_s = 0.3;
+  o.config = base;
+  o.hooks.stall_estimator_after_scans = 200;
+  o.hooks.stall_estimator_ms = 1500;
+  const DaemonReport r = run_replay(o);
+  std::printf("watchdog pings %d, longest gap %.2f s\n", sink.pings, static_cast<double>(sink.max_ping_gap_ns()) * 1e-9);
+  EXPECT_EQ(r.exit_code, 0);
+  // Pings every 250 ms otherwise; withheld from 0.3 s into the hang until it ends.
+  EXPECT_GE(sink.max_ping_gap_ns(), 1'000'000'000);
+  EXPECT_LE(sink.max_ping_gap_ns(), 2'500'000'000);
+  ASSERT_GE(sink.ping_ns.size(), 4u);
+  EXPECT_GT(sink.ping_ns.back() - sink.ping_ns.front(), 2'500'000'000);  // pinging again after the hang
+  // The scip thread kept reading while the estimator hung: its queue overflowed (drop oldest), counted.
+  EXPECT_GT(r.scan_queue_dropped, 0u);
+  EXPECT_EQ(r.scans_processed + r.scan_queue_dropped, r.scans_received);
+  // ... and the estimator went on to the end of the log (12 s of log time were
+  // lost at 8x, so whether it still tracks is not the point here).
+  const auto est = io::read_tum(o.out_tum);
+  ASSERT_FALSE(est.empty());
+  EXPECT_GT(est.back().stamp_ns, s.run.scans.back().stamp_ns - kNsPerSecond);
+
+  // Control: the same run without the hang never withholds a ping that long.
+  FakeNotifySink calm;
+  ReplayOptions c = direct_options(s.dir, (s.dir / "est_calm.tum").string(), calm, false);
+  c.speed = 8.0;
+  c.config = base;
+  (void)run_replay(c);
+  EXPECT_LT(calm.max_ping_gap_ns(), 700'000'000);
 }
 
 TEST(DaemonReplay, ScanSourceLogConfigurationErrorsNameTheKeys) {

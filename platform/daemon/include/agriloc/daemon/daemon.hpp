@@ -93,6 +93,11 @@ struct DaemonHooks {
   runtime::NotifySink* notify{nullptr};  ///< nullptr: sd_notify (NOTIFY_SOCKET)
   bool handle_signals{true};             ///< SIGTERM / SIGINT stop the daemon cleanly
   bool quiet{false};                     ///< log warnings and errors only
+  /// Fault injection (watchdog test): once this many scans are processed,
+  /// the estimator thread hangs for stall_estimator_ms without beating its
+  /// heartbeat (0 = off).
+  std::uint64_t stall_estimator_after_scans{0};
+  std::int64_t stall_estimator_ms{0};
 };
 
 /// Latency percentiles [ms] (10 us resolution: a percentile is the upper edge of its bin).
