@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "agriloc/ndt/ndt_matcher.hpp"
@@ -124,6 +125,98 @@ TEST_F(PlantationFixture, GradientAndHessianMatchFiniteDifferences) {
         const auto uj = static_cast<std::size_t>(j);
         const double h_fd = (dp.gradient[uj] - dm.gradient[uj]) / (2.0 * kH);
         EXPECT_NEAR(d.hessian[ui * 3 + uj], h_fd, 1e-4 * (1.0 + std::abs(h_fd)));
+      }
+    }
+  }
+}
+
+// Term-by-term score, gradient, Hessian and information of one level
+// (Magnusson 2009 reduced to SE(2)), with std::exp: the reference for the
+// vectorised kernel (cells two per register, per-point moments, padding).
+ScoreDerivatives reference_derivatives(const NdtMap& map, std::span<const Point2> points, const Pose2& pose,
+                                       int level) {
+  const LevelConstants& k = map.constants(level);
+  const double c = std::cos(pose.yaw);
+  const double s = std::sin(pose.yaw);
+  ScoreDerivatives d;
+  for (const Point2& p : points) {
+    const double rx = c * p.x - s * p.y;
+    const double ry = s * p.x + c * p.y;
+    const double x = pose.x + rx;
+    const double y = pose.y + ry;
+    for (int g = 0; g < map.grids_per_level(); ++g) {
+      const NdtCell* cell = map.grid(level, g).lookup(x, y, map.cells());
+      if (cell == nullptr) continue;
+      const double qx = x - cell->mean_x_m;
+      const double qy = y - cell->mean_y_m;
+      const double cq[2] = {cell->inv_xx * qx + cell->inv_xy * qy, cell->inv_xy * qx + cell->inv_yy * qy};
+      const double e = std::exp(-0.5 * k.d2 * (qx * cq[0] + qy * cq[1]));
+      const double f = -k.d1 * k.d2 * e;
+      const double jx[3] = {1.0, 0.0, -ry};  // d(x, y)/d(x, y, yaw)
+      const double jy[3] = {0.0, 1.0, rx};
+      const double inv[2][2] = {{cell->inv_xx, cell->inv_xy}, {cell->inv_xy, cell->inv_yy}};
+      const double geo[2][2] = {{cell->geo_xx, cell->geo_xy}, {cell->geo_xy, cell->geo_yy}};
+      double a[3];
+      for (int i = 0; i < 3; ++i) a[i] = cq[0] * jx[i] + cq[1] * jy[i];
+      d.score += k.d1 * e;
+      for (int i = 0; i < 3; ++i) {
+        d.gradient[static_cast<std::size_t>(i)] += f * a[i];
+        for (int j = 0; j < 3; ++j) {
+          const double ji[2] = {jx[i], jy[i]};
+          const double jj[2] = {jx[j], jy[j]};
+          double jcj = 0.0;
+          double jgj = 0.0;
+          for (int u = 0; u < 2; ++u) {
+            for (int v = 0; v < 2; ++v) {
+              jcj += ji[u] * inv[u][v] * jj[v];
+              jgj += ji[u] * geo[u][v] * jj[v];
+            }
+          }
+          const double second = (i == 2 && j == 2) ? -(cq[0] * rx + cq[1] * ry) : 0.0;  // q^T C d2T/dyaw2
+          d.hessian[static_cast<std::size_t>(i * 3 + j)] += f * (jcj + second - k.d2 * a[i] * a[j]);
+          d.information[static_cast<std::size_t>(i * 3 + j)] += e * jgj;
+        }
+      }
+    }
+  }
+  return d;
+}
+
+TEST_F(PlantationFixture, VectorisedKernelMatchesTermByTermReferenceForEveryGridCount) {
+  const LaserScan scan = testing::simulate_scan(world_, kTruth, 1081, 1.5 * std::numbers::pi, 30.0, 0.01);
+  for (const std::int64_t grids : {1, 2, 4}) {
+    NdtParams p = params_;
+    p.overlap_grids = grids;
+    p.max_points = 1081;
+    p.min_point_spacing_m = 0.0;
+    const NdtMap map(grid_, p);
+    NdtMatcher m(map, p);
+    const int n = m.set_scan(scan, Pose2{});
+    // Odd and even point counts (the kernel pads to pairs).
+    for (const int count : {n, n - 1}) {
+      const std::vector<Point2> pts(m.points().begin(), m.points().begin() + count);
+      NdtMatcher sub(map, p);
+      sub.set_points(pts);
+      for (const Pose2& at : {Pose2{kTruth.x + 0.07, kTruth.y - 0.05, kTruth.yaw + 0.02},
+                              Pose2{kTruth.x - 0.3, kTruth.y + 0.2, kTruth.yaw - 0.05}}) {
+        for (int level = 0; level < map.levels(); ++level) {
+          SCOPED_TRACE(::testing::Message() << "grids " << grids << " points " << count << " level " << level);
+          const ScoreDerivatives got = sub.evaluate(at, level);
+          const ScoreDerivatives want = reference_derivatives(map, pts, at, level);
+          // fast exp: relative error < 3e-8 per term
+          EXPECT_NEAR(got.score, want.score, 1e-6 * std::abs(want.score));
+          double gmax = 0.0, hmax = 0.0, imax = 0.0;
+          for (std::size_t i = 0; i < 9; ++i) {
+            if (i < 3) gmax = std::max(gmax, std::abs(want.gradient[i]));
+            hmax = std::max(hmax, std::abs(want.hessian[i]));
+            imax = std::max(imax, std::abs(want.information[i]));
+          }
+          for (std::size_t i = 0; i < 3; ++i) EXPECT_NEAR(got.gradient[i], want.gradient[i], 1e-6 * gmax);
+          for (std::size_t i = 0; i < 9; ++i) {
+            EXPECT_NEAR(got.hessian[i], want.hessian[i], 1e-6 * hmax);
+            EXPECT_NEAR(got.information[i], want.information[i], 1e-6 * imax);
+          }
+        }
       }
     }
   }
