@@ -167,9 +167,12 @@ ScoreDerivatives NdtMatcher::evaluate(const Pose2& pose, int level) const noexce
 }
 
 ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int stride) const noexcept {
-  // Pass 1, per point: the cells of the level's overlapping grids are scored
-  // two at a time in the lanes of a V2 (a missing cell is the sentinel, its
-  // weight masked to zero) and summed into the point's weighted moments.
+  // Pass 1a: every point's cells in the level's overlapping grids (the
+  // sentinel where a grid has none); a point with no cell is dropped. Pass 1b,
+  // per point: the cells are scored two at a time in the lanes of a V2 (the
+  // sentinel's weight masked to zero) and summed into the point's weighted
+  // moments; with the loads' addresses known up front, no arithmetic waits on
+  // a lookup.
   // Pass 2 maps the moments through the point's Jacobian J = [I | (-ry, rx)]
   // into score, gradient, Hessian and information (the same sums as term by
   // term, J being linear per point, with half the arithmetic).
@@ -191,14 +194,24 @@ ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int 
     const double ry = s * p.x + c * p.y;
     const double x = pose.x + rx;
     const double y = pose.y + ry;
-    std::array<const NdtCell*, kMaxOverlapGrids> cp{};
+    std::array<const NdtCell*, kMaxOverlapGrids>& cp = mo.cells[n];
     bool any = false;
     for (std::size_t gi = 0; gi < kMaxOverlapGrids; ++gi) {
       const NdtCell* cell = grid[gi] != nullptr ? grid[gi]->lookup(x, y, cells) : nullptr;
       any = any || cell != nullptr;
       cp[gi] = cell != nullptr ? cell : &kSentinelCell;
     }
-    if (!any) continue;
+    mo.rx[n] = rx;
+    mo.ry[n] = ry;
+    n += any ? 1U : 0U;
+  }
+  const std::size_t used = n;
+  for (n = 0; n < used; ++n) {
+    const std::array<const NdtCell*, kMaxOverlapGrids>& cp = mo.cells[n];
+    const double rx = mo.rx[n];
+    const double ry = mo.ry[n];
+    const double x = pose.x + rx;
+    const double y = pose.y + ry;
     V2 e{}, fbx{}, fby{}, m00{}, m01{}, m11{}, gxx{}, gxy{}, gyy{};
     for (int g = 0; g < grids; g += static_cast<int>(kLanes)) {
       const NdtCell* a = cp[static_cast<std::size_t>(g)];
@@ -228,8 +241,6 @@ ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int 
       gxy += w * gather(&a->geo_xy, &b->geo_xy);
       gyy += w * gather(&a->geo_yy, &b->geo_yy);
     }
-    mo.rx[n] = rx;
-    mo.ry[n] = ry;
     mo.e[n] = lane_sum(e);
     mo.bx[n] = lane_sum(fbx);
     mo.by[n] = lane_sum(fby);
@@ -239,7 +250,6 @@ ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int 
     mo.gxx[n] = lane_sum(gxx);
     mo.gxy[n] = lane_sum(gxy);
     mo.gyy[n] = lane_sum(gyy);
-    ++n;
   }
   // Pass 2: J^T (.) J, the second-order term -q^T C R p = -(b . r) in h22;
   // two points per register (an odd count is padded with a zero point).

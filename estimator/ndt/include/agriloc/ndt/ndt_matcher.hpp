@@ -34,8 +34,8 @@
 // degenerate_eigen_ratio * largest (weak directions get a large, finite
 // variance), S = diag(1, 1, 1/L).
 //
-// Memory and threads: fixed-size members (about 52 kB) plus a 95 kB scratch
-// block of per-point moments allocated by the constructor: no heap allocation
+// Memory and threads: fixed-size members (about 52 kB) plus a 130 kB scratch
+// block (per-point cells and moments) allocated by the constructor: no heap allocation
 // after construction, every other call is noexcept and deterministic (the
 // arithmetic is element-wise IEEE double, the same with or without SIMD).
 // One matcher per thread (evaluate() writes the scratch block); the NdtMap may
@@ -143,9 +143,10 @@ class NdtMatcher {
   double cached_angle_min_{0.0};
   double cached_increment_{0.0};
   std::int32_t cached_count_{-1};
-  // Per-point weighted moments of one evaluation (scratch, see evaluate_strided).
+  // Per-point cells and weighted moments of one evaluation (scratch, see evaluate_strided).
   struct Moments {
     std::array<double, kMaxBeams + 1> rx, ry, e, bx, by, m00, m01, m11, gxx, gxy, gyy;  // + 1: padding
+    std::array<std::array<const NdtCell*, kMaxOverlapGrids>, kMaxBeams> cells;
   };
   std::unique_ptr<Moments> moments_;
 };
