@@ -42,6 +42,15 @@ constexpr std::int64_t kMs = 1'000'000;
 constexpr std::int64_t kSupervisorTickNs = 50 * kMs;     ///< main loop period
 constexpr std::int64_t kEstimatorIdleWaitNs = 20 * kMs;  ///< doorbell wait when idle
 constexpr std::int64_t kEstimatorSpinNs = 100'000;       ///< spin before sleeping (hand-off without a futex wake)
+// Predictive spin: scans come at a steady rate, so the estimator sleeps until
+// kPreSpinNs before the next scan is due (last arrival + the mean period) and
+// spins from then until kPostSpinNs after it. A sleeping (virtual) CPU can take
+// a millisecond to wake; a spinning one takes the scan at once. Costs about
+// (pre + post) / period of the estimator's CPU (8 % at 40 Hz).
+constexpr std::int64_t kPreSpinNs = 1 * kMs;
+constexpr std::int64_t kPostSpinNs = 1 * kMs;
+constexpr std::int64_t kMinScanPeriodNs = 5 * kMs;       ///< periods outside [5, 200] ms: no prediction
+constexpr std::int64_t kMaxScanPeriodNs = 200 * kMs;
 constexpr std::int64_t kPublishIdleWaitNs = 10 * kMs;    ///< publish doorbell wait (also polls /initialpose)
 constexpr std::int64_t kLockstepPollNs = 20'000;         ///< unpaced log replay: wait step of a source
 constexpr StampNs kLockstepLeadNs = 200'000'000;         ///< unpaced replay: odometry at most this ahead of scans
@@ -266,6 +275,22 @@ struct Daemon::Impl {
   std::array<double, kLadder.size()> level_particles{};
   std::atomic<std::int64_t> particle_cap_shared{0};
   bool injected_stall_done{false};
+  // Scan arrival prediction (estimator thread).
+  std::int64_t last_arrival_ns{0};
+  double period_ewma_ns{0.0};
+  void note_arrival(std::int64_t t) noexcept {
+    if (last_arrival_ns > 0) {
+      const auto dt = static_cast<double>(t - last_arrival_ns);
+      if (dt >= static_cast<double>(kMinScanPeriodNs) && dt <= static_cast<double>(kMaxScanPeriodNs))
+        period_ewma_ns = period_ewma_ns == 0.0 ? dt : 0.95 * period_ewma_ns + 0.05 * dt;
+    }
+    last_arrival_ns = t;
+  }
+  /// When the next scan is due (monotonic), 0 when the rate is not known.
+  [[nodiscard]] std::int64_t predicted_arrival_ns() const noexcept {
+    if (period_ewma_ns == 0.0 || last_arrival_ns == 0) return 0;
+    return last_arrival_ns + static_cast<std::int64_t>(period_ewma_ns);
+  }
   rusage est_ru0{};
   rusage est_ru1{};
 
@@ -477,6 +502,16 @@ void Daemon::Impl::build() {
   }
 
   // Publisher.
+  if (cfg.dds.enabled && d.realtime) {
+    // mlockall faults in every page of every thread stack mapped before it:
+    // Cyclone's threads would each lock the default 8 MiB (RLIMIT_STACK).
+    pthread_attr_t attr;
+    pthread_attr_init(&attr);
+    pthread_attr_setstacksize(&attr, kThreadStackBytes);
+    if (const int e = pthread_setattr_default_np(&attr); e != 0)
+      runtime::log(LogLevel::kWarning, "default thread stack size not set: %s", std::strerror(e));
+    pthread_attr_destroy(&attr);
+  }
   if (cfg.dds.enabled) {
     auto p = dds::Publisher::create(cfg.dds, map_bounds,
                                     static_cast<std::size_t>(cfg.amcl.max_particles), &dds_log);
@@ -863,6 +898,7 @@ void Daemon::Impl::estimator_thread() noexcept {
     while (scan_q->try_pop(*scan_in)) {
       times[scan_in->scan.sequence % kArrivalRing] =
           ScanTimes{scan_in->received_ns, scan_in->arrival_ns, runtime::monotonic_ns()};
+      note_arrival(scan_in->arrival_ns);
       merger->add_scan(scan_in->scan);
       work = true;
     }
@@ -880,7 +916,13 @@ void Daemon::Impl::estimator_thread() noexcept {
       while (runtime::monotonic_ns() < until && !stop.load(std::memory_order_relaxed)) runtime::sleep_ns(kMs);
     }
     h.beat();
-    if (!work) bell.wait(seen, kEstimatorIdleWaitNs, kEstimatorSpinNs);
+    if (!work) {
+      const std::int64_t now = runtime::monotonic_ns();
+      const std::int64_t due = predicted_arrival_ns();
+      if (due == 0 || now > due + kPostSpinNs) bell.wait(seen, kEstimatorIdleWaitNs, kEstimatorSpinNs);
+      else if (now < due - kPreSpinNs) bell.wait(seen, due - kPreSpinNs - now, 0);  // odometry may ring earlier
+      else bell.wait(seen, due + kPostSpinNs - now, due + kPostSpinNs - now);    // spin through the window
+    }
   }
   getrusage(RUSAGE_THREAD, &est_ru1);
   h.mark_finished();

@@ -9,7 +9,8 @@
 //                                              AGRILOC_BENCH_PARTICLES (default 5000),
 //                                              AGRILOC_BENCH_REALTIME (default 1: SCHED_FIFO + mlockall),
 //                                              AGRILOC_BENCH_CPU / AGRILOC_BENCH_IO_CPU (default -1: the
-//                                              estimator's / the other threads' CPU, e.g. 1 and 0)
+//                                              estimator's / the other threads' CPU, e.g. 1 and 0),
+//                                              AGRILOC_BENCH_DDS (default 0; 1: publish over DDS on loopback)
 #include <benchmark/benchmark.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -60,6 +61,7 @@ void BM_DaemonReplay40Hz(benchmark::State& state) {
     o.dir = dir.string();
     o.out_tum = (dir / "est.tum").string();
     o.speed = 1.0;  // the UTM-30LX's 40 Hz
+    o.dds = env_or("AGRILOC_BENCH_DDS", 0.0) != 0.0;
     o.config = cfg;
     o.hooks.quiet = env_or("AGRILOC_BENCH_VERBOSE", 0.0) == 0.0;
     o.hooks.handle_signals = false;
