@@ -303,10 +303,12 @@ double NdtMap::distance_m(Point2 p) const noexcept {
                  grid_T_world_.y + grid_sin_ * p.x + grid_cos_ * p.y};  // grid_T_world_ * p
   const double gx = g.x * inv_map_resolution_;
   const double gy = g.y * inv_map_resolution_;
-  if (!(gx >= 0.0) || !(gy >= 0.0)) return kDistanceCapM;
+  // Bounds in floating point (also rejects NaN and values beyond int range).
+  if (!(gx >= 0.0 && gx < static_cast<double>(df_width_)) || !(gy >= 0.0 && gy < static_cast<double>(df_height_))) {
+    return kDistanceCapM;
+  }
   const int c = static_cast<int>(gx);
   const int r = static_cast<int>(gy);
-  if (c >= df_width_ || r >= df_height_) return kDistanceCapM;
   return 0.01 * static_cast<double>(
                     distance_cm_[static_cast<std::size_t>(r) * static_cast<std::size_t>(df_width_) +
                                  static_cast<std::size_t>(c)]);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "agriloc/ndt/ndt_map.hpp"
@@ -97,6 +98,25 @@ TEST(NdtMap, OverlapGridsAndLevelsCoverEveryPoint) {
     for (int k = 0; k < 4; ++k) EXPECT_NE(map.grid(2, k).lookup(x, c.y, map.cells()), nullptr);
   }
   EXPECT_GT(map.cell_count(2), map.cell_count(0));
+}
+
+TEST(NdtMap, QueriesFarOutsideOrNotFiniteFindNothing) {
+  const testing::World w = testing::plantation(40.0, 30.0);
+  const OccupancyGrid g = testing::rasterize(w, 0.05);
+  const NdtMap map(g, NdtParams{});
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  // Beyond the int range of a cell index too (a float-to-int conversion there is undefined).
+  for (const double v : {-1e12, 1e12, 3e9, -kInf, kInf, nan}) {
+    for (int level = 0; level < map.levels(); ++level) {
+      for (int k = 0; k < map.grids_per_level(); ++k) {
+        EXPECT_EQ(map.grid(level, k).lookup(v, 10.0, map.cells()), nullptr) << v;
+        EXPECT_EQ(map.grid(level, k).lookup(10.0, v, map.cells()), nullptr) << v;
+      }
+    }
+    EXPECT_EQ(map.distance_m({v, 10.0}), NdtMap::kDistanceCapM) << v;
+    EXPECT_EQ(map.distance_m({10.0, v}), NdtMap::kDistanceCapM) << v;
+  }
 }
 
 TEST(NdtMap, MapPointModes) {

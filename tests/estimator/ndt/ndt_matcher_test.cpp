@@ -236,6 +236,17 @@ TEST_F(PlantationFixture, RejectsAWrongPlaceByFitness) {
   EXPECT_GT(bad.fitness_m2, 0.05);
 }
 
+TEST_F(PlantationFixture, AGuessFarOffTheMapIsRejectedNotACrash) {
+  const LaserScan scan = testing::simulate_scan(world_, kTruth);
+  matcher_->set_scan(scan, Pose2{});
+  for (const Pose2& guess : {Pose2{1e12, -1e12, 0.3}, Pose2{3e9, 5.0, 0.0}, Pose2{-500.0, 7.0, 1.0}}) {
+    const NdtResult r = matcher_->align(guess);
+    EXPECT_TRUE(r.ran);
+    EXPECT_FALSE(r.accepted);
+    EXPECT_EQ(r.score, 0.0);  // no point in any cell
+  }
+}
+
 TEST_F(PlantationFixture, TooFewPointsDoesNotRun) {
   LaserScan scan;
   scan.count = 100;

@@ -68,10 +68,12 @@ struct NdtGrid {
   [[nodiscard]] const NdtCell* lookup(double x_m, double y_m, const NdtCell* cells) const noexcept {
     const double gx = (x_m - origin_x_m) * inv_resolution;
     const double gy = (y_m - origin_y_m) * inv_resolution;
-    if (!(gx >= 0.0) || !(gy >= 0.0)) return nullptr;  // also rejects NaN
+    // Bounds in floating point (also rejects NaN and values beyond int range).
+    if (!(gx >= 0.0 && gx < static_cast<double>(nx)) || !(gy >= 0.0 && gy < static_cast<double>(ny))) {
+      return nullptr;
+    }
     const int ix = static_cast<int>(gx);
     const int iy = static_cast<int>(gy);
-    if (ix >= nx || iy >= ny) return nullptr;
     const std::int32_t c = index[static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx) +
                                  static_cast<std::size_t>(ix)];
     return c < 0 ? nullptr : cells + c;
