@@ -441,6 +441,12 @@ void Daemon::Impl::build() {
                                "): both logs paced by their stamps, or both as fast as processed");
     lockstep = !d.replay_realtime;
   }
+  if (d.cpu_affinity >= 0 && !d.realtime)
+    runtime::log(LogLevel::kWarning,
+                 "daemon.cpu_affinity %lld without daemon.realtime: the estimator is pinned to a CPU it shares with "
+                 "every other process at normal priority and cannot move away (measured here: p99.9 latency "
+                 "100 ms instead of 5 ms); use it with realtime: true",
+                 static_cast<long long>(d.cpu_affinity));
   // The main thread's CPU is inherited by every thread it creates later
   // (Cyclone DDS's, the in-process fake's are created before or here).
   if (const runtime::ApplyResult a = runtime::set_cpu_affinity(d.io_cpu_affinity, "main"); !a.ok)
