@@ -20,10 +20,18 @@
 //     the Armijo condition; each trial evaluates the derivatives too, so an
 //     accepted trial is the next iteration's linearisation (no wasted pass);
 //   * a level ends when the applied step is below transformation_epsilon, no
-//     trial decreases the score, or after max_iterations.
+//     trial decreases the score, or after max_iterations. A coarse level whose
+//     proposed step is already below transformation_epsilon takes it without a
+//     trial evaluation (the next level re-evaluates anyway); the finest level
+//     always verifies its last step, so the result's score and information are
+//     those at the returned pose.
 // Coarse to fine in the scan too: level k of n uses every 2^(n-1-k)-th point.
 // The worst case is levels * max_iterations * (1 + max_backtracks) passes over
 // at most max_points points * overlap_grids cells: bounded time.
+// Evaluation (evaluate_strided): the cells of every point are looked up first,
+// then scored two grids per SSE2 register; each point's weighted moments are
+// summed over its cells before its Jacobian is applied (same sums as term by
+// term). About 22 us per 567 points x 4 grids on the 2-core EPYC (README).
 //
 // Fitness score (like PCL's getFitnessScore): the mean over the used points of
 // the squared distance to the nearest occupied map cell, each distance capped
