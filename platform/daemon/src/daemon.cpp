@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "agriloc/can/can_odometry.hpp"
+#include "agriloc/can/candump_log.hpp"
 #include "agriloc/can/replay_source.hpp"
 #include "agriloc/daemon/carmen_provider.hpp"
 #include "agriloc/dds/publisher.hpp"
@@ -224,6 +225,17 @@ std::int64_t read_status_kib(const char* key) {
 }
 std::int64_t read_vm_hwm_kib() { return read_status_kib("VmHWM:"); }
 
+/// Stamp of the first frame of a candump -l log, 0 if it has none (start-up).
+StampNs first_candump_stamp(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    const can::LogLine l = can::parse_candump_line(line);
+    if (l.kind == can::LogLineKind::kFrame) return l.frame.stamp_ns;
+  }
+  return 0;
+}
+
 runtime::MergerConfig merger_config(const runtime::RuntimeParams& p) {
   runtime::MergerConfig m;
   m.max_odom_gap_ns = seconds_to_ns(p.max_odom_gap_s);
@@ -304,6 +316,7 @@ struct Daemon::Impl {
   // scan_source log: the daemon reads the CARMEN log itself.
   bool scan_from_log{false};
   bool lockstep{false};  // both logs unpaced: sources wait for each other by stamp
+  StampNs scan_pace_origin{0};  // paced: log time at the thread start (first odometry frame), 0 = first scan
   std::unique_ptr<io::CarmenReader> scan_log;
   std::unique_ptr<io::CarmenRecord> scan_record;
   std::atomic<bool> scans_finished{false};
@@ -481,6 +494,12 @@ void Daemon::Impl::build() {
     (void)first_laser_stamp(d.replay_log, cfg.log);  // readable, has laser records
     scan_log = std::make_unique<io::CarmenReader>(d.replay_log, cfg.log);
     scan_record = std::make_unique<io::CarmenRecord>();
+    // Paced: both replays start together at the thread start; the candump
+    // replay puts its first frame there, so the scans are paced on the same
+    // origin (a log whose laser starts later than its wheels keeps its offset).
+    const std::string odom_log = d.odom_source == "candump" && !d.candump_log.empty() ? d.candump_log : cfg.can.replay_file;
+    if (!lockstep && !odom_log.empty()) scan_pace_origin = first_candump_stamp(odom_log);
+
   } else {
     if (!d.replay_log.empty()) {
       replay_stamps = true;
@@ -671,7 +690,7 @@ void Daemon::Impl::scan_log_thread() noexcept {
       if (!anchored) {
         anchored = true;
         mono0 = runtime::monotonic_ns();
-        log0 = stamp;
+        log0 = scan_pace_origin != 0 && scan_pace_origin <= stamp ? scan_pace_origin : stamp;
       }
       const std::int64_t due =
           mono0 + static_cast<std::int64_t>(static_cast<double>(stamp - log0) / d.replay_speed);
