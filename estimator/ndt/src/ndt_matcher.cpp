@@ -53,19 +53,13 @@ inline V2 load(const double* p) noexcept {
 }
 
 // e = exp(-x), x >= 0, lane by lane; exact to < 3e-8 relative for x <=
-// kNegligibleExponent (larger x: finite garbage, callers mask it): 2^n * 2^f,
+// kNegligibleExponent (beyond, or NaN: any bits, possibly inf or NaN; callers
+// mask those lanes with a bitwise AND, so nothing propagates): 2^n * 2^f,
 // n = round(-x log2 e) by the 1.5 * 2^52 rounding trick, 2^f by a degree-6
 // Taylor polynomial of exp(f ln 2) on f in [-0.5, 0.5]. Deterministic.
 inline void exp_neg(V2& e, const V2& x) noexcept {
   constexpr double kRound = 6755399441055744.0;  // 1.5 * 2^52
-  constexpr double kCap = kNegligibleExponent + 1.0;
-  const M2 small = __builtin_bit_cast(M2, x < kCap);
-  V2 xc = x;
-  V2 cap = V2{} + kCap;
-  keep(xc, small);
-  keep(cap, ~small);
-  xc += cap;
-  const V2 t = xc * -std::numbers::log2e;  // in [-kCap log2 e, 0]
+  const V2 t = x * -std::numbers::log2e;
   const V2 big = t + kRound;                // n = round(t) in the low mantissa bits
   const V2 f = (t - (big - kRound)) * std::numbers::ln2;
   // Estrin's scheme (short dependency chains): (1 + f) + f^2 (1/2 + f/6) + f^4 (1/24 + f/120 + f^2/720)
