@@ -577,7 +577,7 @@ TEST(DaemonReplay, ResumesFromStateFileEndToEnd) {
   EXPECT_GT(cold.rmse_m, 10.0 * resumed.rmse_m);
 }
 
-// A hung estimator (fault injected: no heartbeat for 1.5 s) stops WATCHDOG=1
+// A hung estimator (fault injected: no heartbeat for 2 s) stops WATCHDOG=1
 // for as long as it hangs, the other threads keep beating, and the pings come
 // back when it resumes; the run still completes.
 TEST(DaemonReplay, StalledEstimatorWithholdsTheWatchdog) {
@@ -586,16 +586,16 @@ TEST(DaemonReplay, StalledEstimatorWithholdsTheWatchdog) {
   ReplayOptions o = direct_options(s.dir, (s.dir / "est_stall.tum").string(), sink, false);
   o.speed = 8.0;
   config::Config base;
-  base.daemon.thread_stall_timeout_s = 0.3;
+  base.daemon.thread_stall_timeout_s = 0.5;
   o.config = base;
   o.hooks.stall_estimator_after_scans = 200;
-  o.hooks.stall_estimator_ms = 1500;
+  o.hooks.stall_estimator_ms = 2000;
   const DaemonReport r = run_replay(o);
   std::printf("watchdog pings %d, longest gap %.2f s\n", sink.pings, static_cast<double>(sink.max_ping_gap_ns()) * 1e-9);
   EXPECT_EQ(r.exit_code, 0);
-  // Pings every 250 ms otherwise; withheld from 0.3 s into the hang until it ends.
-  EXPECT_GE(sink.max_ping_gap_ns(), 1'000'000'000);
-  EXPECT_LE(sink.max_ping_gap_ns(), 2'500'000'000);
+  // Pings every 250 ms otherwise; withheld from 0.5 s into the hang until it ends.
+  EXPECT_GE(sink.max_ping_gap_ns(), 1'200'000'000);
+  EXPECT_LE(sink.max_ping_gap_ns(), 3'000'000'000);
   ASSERT_GE(sink.ping_ns.size(), 4u);
   EXPECT_GT(sink.ping_ns.back() - sink.ping_ns.front(), 2'500'000'000);  // pinging again after the hang
   // The scip thread kept reading while the estimator hung: its queue overflowed (drop oldest), counted.
@@ -613,7 +613,7 @@ TEST(DaemonReplay, StalledEstimatorWithholdsTheWatchdog) {
   c.speed = 8.0;
   c.config = base;
   (void)run_replay(c);
-  EXPECT_LT(calm.max_ping_gap_ns(), 700'000'000);
+  EXPECT_LT(calm.max_ping_gap_ns(), 1'000'000'000);
 }
 
 TEST(DaemonReplay, ScanSourceLogConfigurationErrorsNameTheKeys) {

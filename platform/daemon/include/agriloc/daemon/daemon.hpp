@@ -32,10 +32,15 @@
 //
 // Latency stages (monotonic clock, per scan; DaemonReport::stage_*): first
 // byte at the driver -> queued by the scip thread (driver) -> taken by the
-// estimator (handoff: its doorbell wait spins 100 us before sleeping) ->
+// estimator (handoff: it sleeps on its doorbell until 1 ms before the next
+// scan is due by the measured period and spins through a 2 ms window) ->
 // released by the merger (merge: waiting for odometry to cover the stamp) ->
 // pose computed and queued (compute) -> written by the publish thread
 // (publish: it sleeps on its own doorbell, rung by the estimator).
+// realtime: SCHED_FIFO, mlockall after every buffer exists, 1 MiB default
+// thread stacks before DDS starts its threads. cpu_affinity pins the
+// estimator, io_cpu_affinity every other thread including the main thread
+// before the DDS participant exists (so Cyclone's threads follow it).
 //
 // Health: scan lost (no scan for scan_timeout_s), odometry stale
 // (odom_timeout_s or degraded samples), localisation lost (Localizer state)
