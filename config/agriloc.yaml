@@ -198,6 +198,76 @@ localizer:
   min_std_m: 0.005
   # published standard-deviation floor [rad]; range [0, 3.1416]
   min_std_rad: 0.002
+  # rejected low-inlier registrations in a row that mean a lost belief, 0 = never; range [0, 1000000]
+  lost_ndt_scans: 20
+  # inlier fraction below which a rejected registration counts towards lost; range [0, 1]
+  lost_max_inlier_fraction: 0.3
+
+  search:
+    # global localisation by multi-hypothesis search (else uniform particles); true or false
+    global: true
+    # what a lost belief (kLost) starts; one of search, none
+    on_lost: "search"
+    # initial position std above which the prior window is searched [m]; range [0, 1000]
+    wide_init_std_m: 1.0
+    # initial yaw std above which the prior window is searched [rad]; range [0, 10]
+    wide_init_std_rad: 0.35
+    # prior window half-size [std]; range [0.5, 10]
+    window_sigmas: 3.0
+    # hypotheses tracked at once; range [1, 16]
+    max_hypotheses: 8
+    # tempering: independent beams per scan; range [0.1, 1081]
+    effective_beams: 10.0
+    # evidence decay per hypothesis update; range [0, 1]
+    evidence_decay: 0.95
+    # evidence lead over every other hypothesis to decide [nats]; range [0, 1e+06]
+    decide_nats: 15.0
+    # hypothesis updates before a decision; range [0, 100000]
+    min_updates: 5
+    # matcher score the decided pose must reach; range [0, 1]
+    min_decide_score: 0.3
+    # hypotheses this far behind the best are dropped [nats]; range [0, 1e+06]
+    drop_nats: 40.0
+    # travel between repeated searches [m], 0 = never; range [0, 1e+06]
+    research_every_m: 5.0
+    # travel between confirming searches once one leads [m]; range [0, 1e+06]
+    confirm_every_m: 1.0
+    # an untracked candidate scoring this fraction of the best blocks a decision; range [0, 1]
+    conclusive_ratio: 0.9
+    # a new hypothesis starts this far behind the best [nats]; range [0, 1e+06]
+    evidence_penalty_nats: 15.0
+    # prior bonus of the current pose in a lost search [nats]; range [0, 1e+06]
+    lost_prior_nats: 30.0
+    # runner-up weight that makes the state kAmbiguous; range [0, 1]
+    ambiguous_weight: 0.05
+    # tracking start std after a decision [m]; range [0.001, 100]
+    decision_std_m: 0.2
+    # tracking start yaw std after a decision [rad]; range [1e-04, 10]
+    decision_std_rad: 0.05
+    # search grid cell size (>= map resolution) [m]; range [0.01, 2]
+    resolution_m: 0.15
+    # score kernel width [m]; range [0.01, 5]
+    sigma_m: 0.15
+    # farthest scan point used [m]; range [1, 200]
+    max_range_m: 25.0
+    # scan point thinning distance [m]; range [0, 10]
+    min_point_spacing_m: 0.2
+    # scan points used per search; range [8, 1081]
+    max_points: 100
+    # distinct candidates kept; range [1, 64]
+    max_candidates: 32
+    # smallest candidate score (mean point score, 0..1); range [0, 1]
+    min_score: 0.3
+    # candidates score at least this fraction of the best; range [0, 1]
+    candidate_ratio: 0.8
+    # candidates closer than this are one [m]; range [0, 100]
+    separation_m: 1.0
+    # ... and within this yaw [rad]; range [0, 3.1416]
+    separation_rad: 0.5
+    # node budget of one search (bounded time); range [1000, 2000000000]
+    max_nodes: 20000000
+    # top-level nodes of a whole-map search; range [1000, 100000000]
+    max_top_nodes: 100000
 
 # Hokuyo driver (SCIP 2.0 over tty, TCP or USB).
 scip:

@@ -7,6 +7,7 @@ target_include_directories(agriloc_config PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/estimator/amcl/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/estimator/ndt/include>
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/estimator/global/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/estimator/localizer/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/drivers/scip/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/drivers/can/include>

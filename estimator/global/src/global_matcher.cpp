@@ -78,9 +78,11 @@ GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams
     return static_cast<std::int64_t>(max_angles_) * ((w_ + s - 1) / s) * ((h_ + s - 1) / s);
   };
   while (levels_ < kMaxLevels && top_count(levels_) > p.max_top_nodes) ++levels_;
-  pad_ = 1 << levels_;
-  pw_ = w_ + pad_;
-  ph_ = h_ + pad_;
+  // No padding: a block starting left of / below the grid is bounded by the
+  // block at column / row 0 (which contains its in-grid part), see bound().
+  pad_ = 0;
+  pw_ = w_;
+  ph_ = h_;
   const auto plane = static_cast<std::size_t>(pw_) * static_cast<std::size_t>(ph_);
   grids_.assign(plane * static_cast<std::size_t>(levels_ + 1), 0);
 
@@ -204,15 +206,17 @@ std::uint32_t GlobalMatcher::bound(int level, int a, int x, int y) const noexcep
   const std::size_t base = static_cast<std::size_t>(a) * static_cast<std::size_t>(p_.max_points);
   const std::int32_t* dx = dx_.data() + base;
   const std::int32_t* dy = dy_.data() + base;
-  const int xo = x + pad_;
-  const int yo = y + pad_;
+  // A block [c, c + 2^level) with -2^level < c < 0 overlaps the grid only in
+  // [0, c + 2^level), which block 0 contains: its value is an upper bound.
+  const int lo = 1 - (1 << level);
   std::uint32_t sum = 0;
   for (int i = 0; i < n_points_; ++i) {
-    const int cx = xo + dx[i];
-    const int cy = yo + dy[i];
-    if (static_cast<unsigned>(cx) < static_cast<unsigned>(pw_) && static_cast<unsigned>(cy) < static_cast<unsigned>(ph_)) {
-      sum += g[static_cast<std::size_t>(cy) * static_cast<std::size_t>(pw_) + static_cast<std::size_t>(cx)];
-    }
+    int cx = x + dx[i];
+    int cy = y + dy[i];
+    if (cx >= pw_ || cy >= ph_ || cx < lo || cy < lo) continue;
+    cx = cx < 0 ? 0 : cx;
+    cy = cy < 0 ? 0 : cy;
+    sum += g[static_cast<std::size_t>(cy) * static_cast<std::size_t>(pw_) + static_cast<std::size_t>(cx)];
   }
   return sum;
 }

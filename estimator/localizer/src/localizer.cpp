@@ -42,6 +42,8 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
     ndt_map_ = std::make_unique<ndt::NdtMap>(map, ndt_params);
     matcher_ = std::make_unique<ndt::NdtMatcher>(*ndt_map_, ndt_params);
   }
+  search_ = std::make_unique<HypothesisSearch>(map, params.search, amcl_.likelihood_field(), matcher_.get(), laser,
+                                               amcl_params.update_min_d, amcl_params.update_min_a);
 }
 
 Localizer::~Localizer() = default;
@@ -50,12 +52,65 @@ void Localizer::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
   amcl_.init_gaussian(mean, cov);
   tracking_ = false;
   rejections_in_row_ = 0;
+  search_->cancel();
+  ndt_misses_in_row_ = ndt_rejects_in_row_ = 0;
+  const SearchParams& sp = params_.search;
+  const double sxy = std::sqrt(std::max({cov[0], cov[4], 0.0}));
+  const double syaw = std::sqrt(std::max(cov[8], 0.0));
+  if (sxy > sp.wide_init_std_m || syaw > sp.wide_init_std_rad) {
+    search_->start_gaussian(mean, cov);
+    ++out_.searches_started;
+  }
 }
 
 void Localizer::init_global() noexcept {
   amcl_.init_global();
   tracking_ = false;
   rejections_in_row_ = 0;
+  search_->cancel();
+  ndt_misses_in_row_ = ndt_rejects_in_row_ = 0;
+  if (params_.search.global) {
+    search_->start_global();
+    ++out_.searches_started;
+  }
+}
+
+const LocalizerOutput& Localizer::process_search(const OdometrySample& odom, const LaserScan& scan) noexcept {
+  LocalizerOutput& o = out_;
+  amcl_.update_odometry(odom);  // keeps AMCL's odometry reference current for the decision
+  const SearchStatus& st = search_->update(odom, scan);
+  ++o.scans;
+  o.filter_updated = false;
+  o.ndt_ran = o.ndt_accepted = o.ndt_converged = o.ndt_reseeded = o.feedback_applied = o.ndt_skipped = false;
+  o.ndt_score = o.ndt_fitness_m2 = o.ndt_inlier_fraction = 0.0;
+  o.ndt_iterations = o.ndt_points = o.shifted_particles = 0;
+  o.ndt_weak_mask = 0;
+  o.ndt_correction = Pose2{};
+  o.search_active = true;
+  o.search_decided = st.decided;
+  o.candidate_count = st.count;
+  o.candidates = st.candidates;
+  o.search_lead_nats = st.lead_nats;
+  o.search_travelled_m = st.travelled_m;
+  PoseEstimate pub{scan.stamp_ns, st.best, st.cov, st.state};
+  if (st.decided) {
+    amcl_.init_gaussian(st.decision.map_T_base, st.decision.cov);
+    tracking_ = false;
+    rejections_in_row_ = 0;
+    pub.map_T_base = st.decision.map_T_base;
+    pub.cov = st.decision.cov;
+    pub.state = LocalizationState::kGlobal;  // tracking is reported once AMCL has updated
+  }
+  o.estimate = pub;
+  o.std_dev = std_of(pub.cov);
+  o.along_std_m = o.std_dev[0];
+  o.cross_std_m = o.std_dev[1];
+  const amcl::AmclEstimate& after = amcl_.estimate();
+  o.amcl_map_T_base = after.map_T_base;
+  o.amcl_std_dev = after.std_dev;
+  o.amcl_cluster_weight = after.cluster_weight;
+  o.particle_count = after.particle_count;
+  return o;
 }
 
 void Localizer::set_budget(const Budget& b) noexcept {
@@ -64,7 +119,10 @@ void Localizer::set_budget(const Budget& b) noexcept {
 }
 
 const LocalizerOutput& Localizer::process(const OdometrySample& odom, const LaserScan& scan) noexcept {
+  if (search_->active() && !search_->lost_mode()) return process_search(odom, scan);
   LocalizerOutput& o = out_;
+  o.search_active = o.search_decided = false;
+  o.candidate_count = 0;
   const bool updated = amcl_.update(odom, scan);
   ++o.scans;
   if (updated) ++o.filter_updates;
@@ -188,7 +246,68 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
   o.amcl_std_dev = after.std_dev;
   o.amcl_cluster_weight = after.cluster_weight;
   o.particle_count = after.particle_count;
+  // Lost belief. NDT: registrations rejected with few inliers for
+  // lost_ndt_scans in a row; or AMCL's likelihood-drop detector confirmed by
+  // NDT rejecting half as many in a row, any inliers (AMCL alone raises
+  // false alarms in heavy clutter and at headlands while NDT still registers).
+  if (o.ndt_ran) {
+    const bool miss = !o.ndt_accepted && o.ndt_inlier_fraction < params_.lost_max_inlier_fraction;
+    ndt_misses_in_row_ = miss ? ndt_misses_in_row_ + 1 : 0;
+    ndt_rejects_in_row_ = o.ndt_accepted ? 0 : ndt_rejects_in_row_ + 1;
+  }
+  const bool amcl_lost = updated && after.state == LocalizationState::kLost;
+  bool lost = amcl_lost;
+  if (ndt_enabled_) {
+    const std::int64_t n = params_.lost_ndt_scans;
+    lost = n > 0 && (ndt_misses_in_row_ >= n || (amcl_lost && ndt_rejects_in_row_ >= (n + 1) / 2));
+  }
+  if (search_->active()) {
+    check_lost_belief(odom, scan, updated);
+  } else if (lost) {
+    ndt_misses_in_row_ = ndt_rejects_in_row_ = 0;
+    o.estimate.state = LocalizationState::kLost;
+    ++o.lost_total;
+    if (params_.search.on_lost == "search") {
+      ++o.searches_started;
+      search_->start_lost(o.estimate.map_T_base);
+    }
+  }
   return o;
+}
+
+// A lost-belief search runs beside the tracker: AMCL+NDT keep tracking and
+// publishing, the search's challengers compete with the published pose (the
+// incumbent). A challenger that wins re-initialises AMCL there (kidnapping);
+// if the incumbent wins, or the tracker explains the scans again while the
+// incumbent is the best hypothesis, the search ends (false alarm).
+void Localizer::check_lost_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept {
+  LocalizerOutput& o = out_;
+  search_->set_incumbent(o.estimate.map_T_base);
+  const SearchStatus& st = search_->update(odom, scan);
+  o.search_active = true;
+  o.search_decided = st.decided;
+  o.candidate_count = st.count;
+  o.candidates = st.candidates;
+  o.search_lead_nats = st.lead_nats;
+  o.search_travelled_m = st.travelled_m;
+  const bool recovered = st.incumbent_best && st.updates >= params_.search.min_updates && updated &&
+                         amcl_.estimate().state == LocalizationState::kTracking && (!ndt_enabled_ || o.ndt_accepted);
+  if (st.decided && !st.decided_incumbent) {
+    amcl_.init_gaussian(st.decision.map_T_base, st.decision.cov);
+    tracking_ = false;
+    rejections_in_row_ = 0;
+    o.estimate.map_T_base = st.decision.map_T_base;
+    o.estimate.cov = st.decision.cov;
+    o.estimate.state = LocalizationState::kGlobal;  // tracking is reported once AMCL has updated
+    o.std_dev = std_of(o.estimate.cov);
+    o.along_std_m = o.std_dev[0];
+    o.cross_std_m = o.std_dev[1];
+  } else if (st.decided || recovered) {
+    search_->cancel();
+  } else {
+    o.estimate.state = st.state == LocalizationState::kAmbiguous ? LocalizationState::kAmbiguous
+                                                                 : LocalizationState::kLost;
+  }
 }
 
 void Localizer::feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcept {

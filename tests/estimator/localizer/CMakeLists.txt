@@ -11,3 +11,7 @@ if(AGRILOC_BUILD_BENCHMARKS)
   target_include_directories(bench_localizer PRIVATE ${PROJECT_SOURCE_DIR}/tests/estimator/ndt)
   target_link_libraries(bench_localizer PRIVATE agriloc_localizer benchmark::benchmark agriloc_warnings)
 endif()
+
+agriloc_add_test(NAME localizer_search_test SOURCES search_test.cpp
+  LIBS agriloc_localizer agriloc_test_alloc)
+target_include_directories(localizer_search_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/estimator/ndt)

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -244,8 +246,13 @@ TEST(ConfigDump, EveryKeyIsDocumented) {
   ASSERT_GT(keys.size(), 50u);
   EXPECT_EQ(keys.front(), "laser.base_T_laser");
   for (const auto& k : keys) {
-    const std::string leaf = k.substr(k.find('.') + 1);
-    EXPECT_NE(dump.find("\n  " + leaf + ": "), std::string::npos) << k;
+    // Nested sections indent two spaces per level: a.b.c -> "\n    c: ".
+    const std::size_t depth = static_cast<std::size_t>(std::count(k.begin(), k.end(), '.'));
+    const std::string leaf = k.substr(k.rfind('.') + 1);
+    std::string needle(2 * depth + 1, ' ');
+    needle[0] = '\n';
+    needle.append(leaf).append(": ");
+    EXPECT_NE(dump.find(needle), std::string::npos) << k;
   }
   EXPECT_NE(dump.find("config/cyclonedds-lo.xml"), std::string::npos);
   EXPECT_NE(dump.find("/etc/agriloc/map.yaml"), std::string::npos);
@@ -282,11 +289,18 @@ TEST(ConfigFile, ShippedFileIsExactlyTheCompiledDefaults) {
   std::string section;
   for (const auto& key : config_keys()) {
     const std::string s = key.substr(0, key.find('.'));
-    const std::string leaf = key.substr(key.find('.') + 1);
+    const std::size_t depth = static_cast<std::size_t>(std::count(key.begin(), key.end(), '.'));
+    const std::string leaf = key.substr(key.rfind('.') + 1);
+    std::string needle(2 * depth + 1, ' ');
+    needle[0] = '\n';
+    needle.append(leaf).append(": ");
     const auto at = text.find("\n" + s + ":\n");
     ASSERT_NE(at, std::string::npos) << "section " << s << " missing from config/agriloc.yaml";
     const auto next = text.find("\n\n", at + 1);
-    EXPECT_TRUE(text.substr(at, next - at).find("\n  " + leaf + ": ") != std::string::npos)
+    // A nested section (blank line, then "  name:") continues its parent.
+    auto end = next;
+    while (end != std::string::npos && text.compare(end + 2, 2, "  ") == 0) end = text.find("\n\n", end + 1);
+    EXPECT_TRUE(text.substr(at, end - at).find(needle) != std::string::npos)
         << key << " missing from config/agriloc.yaml: run 'agriloc config --print-defaults > config/agriloc.yaml'";
   }
   EXPECT_EQ(loaded.map.yaml, "/etc/agriloc/map.yaml");

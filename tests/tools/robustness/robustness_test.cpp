@@ -122,9 +122,12 @@ TEST(Robustness, KidnappingIsDetectedWithinTenSeconds) {
 TEST(Robustness, GlobalInitIsNotConfidentAfterOneScan) {
   // A single lucky particle can take most of the weight after the first scan
   // of an aliased plantation: the filter must stay kGlobal for
-  // global_min_updates sensor updates (not be reported as confident).
+  // global_min_updates sensor updates (not be reported as confident). This is
+  // the particle-filter global mode (localizer.search.global: false); the
+  // default multi-hypothesis search is tested in tests/estimator/localizer.
   const sim::SimRun r = simulate(14, 0.1, sim::ScenarioOptions{});
-  const config::Config cfg{};
+  config::Config cfg{};
+  cfg.localizer.search.global = false;
   localizer::Localizer loc(r.map, cfg.amcl, cfg.ndt, cfg.localizer, r.options.laser);
   loc.init_global();
   auto scan = std::make_unique<LaserScan>();

@@ -35,6 +35,7 @@
 #include "agriloc/core/laser_params.hpp"
 #include "agriloc/core/occupancy_grid.hpp"
 #include "agriloc/core/types.hpp"
+#include "agriloc/localizer/hypothesis_search.hpp"
 #include "agriloc/localizer/localizer_params.hpp"
 #include "agriloc/ndt/ndt_matcher.hpp"
 #include "agriloc/ndt/ndt_params.hpp"
@@ -77,6 +78,13 @@ struct LocalizerOutput {
   double along_std_m{0.0};
   double cross_std_m{0.0};
   Pose2 ndt_correction{};         ///< refined pose relative to the guess (guess^-1 * refined)
+  // Multi-hypothesis search (global localisation, lost belief, wide start).
+  bool search_active{false};      ///< this scan was handled by the search, not the tracker
+  bool search_decided{false};     ///< the search decided on this scan (tracking starts)
+  std::int32_t candidate_count{0};///< hypotheses alive (search_active only)
+  std::array<PoseCandidate, kMaxHypotheses> candidates{};  ///< best first, weights sum to 1
+  double search_lead_nats{0.0};   ///< evidence lead of the best hypothesis
+  double search_travelled_m{0.0}; ///< odometry distance since the search started
   std::int32_t shifted_particles{0};
   // counters since construction
   std::uint64_t scans{0};
@@ -85,6 +93,8 @@ struct LocalizerOutput {
   std::uint64_t ndt_rejected_total{0};
   std::uint64_t bridged_total{0};  ///< rejected scans published from odometry tracking
   std::uint64_t reseeds_total{0};  ///< tracking abandoned because it left AMCL's belief
+  std::uint64_t searches_started{0};  ///< searches started (init, lost, wide start)
+  std::uint64_t lost_total{0};        ///< lost beliefs detected while tracking
 };
 static_assert(std::is_trivially_copyable_v<LocalizerOutput>);
 
@@ -105,9 +115,13 @@ class Localizer {
   Localizer(const Localizer&) = delete;
   Localizer& operator=(const Localizer&) = delete;
 
-  /// Start from a Gaussian around `mean` (tracking starts from AMCL).
+  /// Start from a Gaussian around `mean`. Tracking starts from AMCL; a wide
+  /// prior (search.wide_init_std_m / _rad) is searched first (window of
+  /// search.window_sigmas, the Gaussian as prior) and tracking starts once one
+  /// hypothesis wins.
   void init_gaussian(const Pose2& mean, const Cov3& cov) noexcept;
-  /// Global localisation over the free space.
+  /// Global localisation: multi-hypothesis search over the whole map
+  /// (search.global), or AMCL's uniform particles.
   void init_global() noexcept;
 
   /// Degrade (or restore with Budget{}) the next process() calls. With
@@ -125,6 +139,7 @@ class Localizer {
   [[nodiscard]] amcl::Amcl& amcl() noexcept { return amcl_; }
   [[nodiscard]] Fusion fusion() const noexcept { return fusion_; }
   [[nodiscard]] bool ndt_enabled() const noexcept { return ndt_enabled_; }
+  [[nodiscard]] const HypothesisSearch& search() const noexcept { return *search_; }
 
  private:
   void feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcept;
@@ -138,10 +153,15 @@ class Localizer {
   amcl::Amcl amcl_;
   std::unique_ptr<ndt::NdtMap> ndt_map_;
   std::unique_ptr<ndt::NdtMatcher> matcher_;
+  std::unique_ptr<HypothesisSearch> search_;
+  const LocalizerOutput& process_search(const OdometrySample& odom, const LaserScan& scan) noexcept;
+  void check_lost_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept;
   LocalizerOutput out_{};
   Budget budget_{};
   bool tracking_{false};
   std::int64_t rejections_in_row_{0};
+  std::int64_t ndt_misses_in_row_{0};   ///< rejected low-inlier registrations in a row (lost detector)
+  std::int64_t ndt_rejects_in_row_{0};  ///< rejected registrations in a row
   Pose2 tracked_map_T_base_{};
   Pose2 tracked_odom_T_base_{};
 };

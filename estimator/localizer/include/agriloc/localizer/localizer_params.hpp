@@ -6,8 +6,77 @@
 #include <string>
 
 #include "agriloc/core/params.hpp"
+#include "agriloc/global/global_params.hpp"
 
 namespace agriloc::localizer {
+
+/// Multi-hypothesis search (hypothesis_search.hpp): section localizer.search.
+/// The matcher's keys (global::GlobalMatcherParams) sit in the same section.
+struct SearchParams {
+  /// Global localisation (init_global) by search instead of uniform particles.
+  bool global{true};
+  /// A lost belief (AMCL kLost) starts a search: "search" (whole map, the
+  /// current pose kept as one hypothesis) or "none" (AMCL's own recovery only).
+  std::string on_lost{"search"};
+  /// init_gaussian with a position std above wide_init_std_m (or a yaw std
+  /// above wide_init_std_rad) searches the window_sigmas window of the prior
+  /// instead of spreading particles over it.
+  double wide_init_std_m{1.0};
+  double wide_init_std_rad{0.35};
+  double window_sigmas{3.0};
+  std::int64_t max_hypotheses{8};
+  /// Tempering of a hypothesis' scan log-likelihood (independent beams).
+  double effective_beams{10.0};
+  double evidence_decay{0.95};
+  double decide_nats{15.0};
+  std::int64_t min_updates{5};
+  double min_decide_score{0.3};
+  double drop_nats{40.0};
+  double research_every_m{5.0};
+  /// Once one hypothesis leads, a confirming search runs at most this often [m].
+  double confirm_every_m{1.0};
+  /// An untracked search candidate scoring this fraction of the best one
+  /// makes the search inconclusive (no decision).
+  double conclusive_ratio{0.9};
+  double evidence_penalty_nats{15.0};
+  /// A lost-belief search keeps the current pose as a hypothesis with this
+  /// prior bonus: a kidnapping is rare, a false alarm (heavy clutter) common.
+  double lost_prior_nats{30.0};
+  double ambiguous_weight{0.05};
+  /// Covariance the tracking filter starts with after a decision [m, rad].
+  double decision_std_m{0.2};
+  double decision_std_rad{0.05};
+  global::GlobalMatcherParams matcher{};
+
+  void visit(ParamVisitor& v) {
+    v.boolean("global", global, "global localisation by multi-hypothesis search (else uniform particles)");
+    v.choice("on_lost", on_lost, {"search", "none"}, "what a lost belief (kLost) starts");
+    v.real("wide_init_std_m", wide_init_std_m, 0.0, 1000.0,
+           "initial position std above which the prior window is searched [m]");
+    v.real("wide_init_std_rad", wide_init_std_rad, 0.0, 10.0,
+           "initial yaw std above which the prior window is searched [rad]");
+    v.real("window_sigmas", window_sigmas, 0.5, 10.0, "prior window half-size [std]");
+    v.integer("max_hypotheses", max_hypotheses, 1, 16, "hypotheses tracked at once");
+    v.real("effective_beams", effective_beams, 0.1, 1081.0, "tempering: independent beams per scan");
+    v.real("evidence_decay", evidence_decay, 0.0, 1.0, "evidence decay per hypothesis update");
+    v.real("decide_nats", decide_nats, 0.0, 1e6, "evidence lead over every other hypothesis to decide [nats]");
+    v.integer("min_updates", min_updates, 0, 100000, "hypothesis updates before a decision");
+    v.real("min_decide_score", min_decide_score, 0.0, 1.0, "matcher score the decided pose must reach");
+    v.real("drop_nats", drop_nats, 0.0, 1e6, "hypotheses this far behind the best are dropped [nats]");
+    v.real("research_every_m", research_every_m, 0.0, 1e6, "travel between repeated searches [m], 0 = never");
+    v.real("confirm_every_m", confirm_every_m, 0.0, 1e6, "travel between confirming searches once one leads [m]");
+    v.real("conclusive_ratio", conclusive_ratio, 0.0, 1.0,
+           "an untracked candidate scoring this fraction of the best blocks a decision");
+    v.real("evidence_penalty_nats", evidence_penalty_nats, 0.0, 1e6,
+           "a new hypothesis starts this far behind the best [nats]");
+    v.real("lost_prior_nats", lost_prior_nats, 0.0, 1e6, "prior bonus of the current pose in a lost search [nats]");
+    v.real("ambiguous_weight", ambiguous_weight, 0.0, 1.0,
+           "runner-up weight that makes the state kAmbiguous");
+    v.real("decision_std_m", decision_std_m, 0.001, 100.0, "tracking start std after a decision [m]");
+    v.real("decision_std_rad", decision_std_rad, 0.0001, 10.0, "tracking start yaw std after a decision [rad]");
+    matcher.visit(v);
+  }
+};
 
 struct LocalizerParams {
   std::string mode{"amcl-ndt"};  ///< "amcl" or "amcl-ndt"
@@ -60,6 +129,15 @@ struct LocalizerParams {
   /// Standard-deviation floor of the published covariance [m, rad].
   double min_std_m{0.005};
   double min_std_rad{0.002};
+  /// Lost belief in mode amcl-ndt: this many registrations in a row rejected
+  /// with an inlier fraction below lost_max_inlier_fraction (the scan does not
+  /// fit the map where we think we are), or AMCL's kLost while half as many
+  /// registrations in a row were rejected (any inlier fraction). The search
+  /// then runs beside the tracker (see Localizer::check_lost_belief). In mode amcl, AMCL's kLost. Starts
+  /// a search (search.on_lost). 0 = never (amcl-ndt).
+  std::int64_t lost_ndt_scans{20};
+  double lost_max_inlier_fraction{0.3};
+  SearchParams search{};
 
   void visit(ParamVisitor& v) {
     v.choice("mode", mode, {"amcl", "amcl-ndt"}, "estimator pipeline");
@@ -86,6 +164,12 @@ struct LocalizerParams {
     v.real("inject_cov_scale", inject_cov_scale, 1.0, 1e6, "fusion inject: NDT covariance inflation");
     v.real("min_std_m", min_std_m, 0.0, 10.0, "published standard-deviation floor [m]");
     v.real("min_std_rad", min_std_rad, 0.0, 3.1416, "published standard-deviation floor [rad]");
+    v.integer("lost_ndt_scans", lost_ndt_scans, 0, 1000000,
+              "rejected low-inlier registrations in a row that mean a lost belief, 0 = never");
+    v.real("lost_max_inlier_fraction", lost_max_inlier_fraction, 0.0, 1.0,
+           "inlier fraction below which a rejected registration counts towards lost");
+    ParamSection s(v, "search");
+    search.visit(v);
   }
 };
 
