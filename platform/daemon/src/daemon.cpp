@@ -272,7 +272,8 @@ struct Daemon::Impl {
   Histogram stage_handoff;
   Histogram stage_merge;
   SlowScans slow{};
-  double compute_ewma_ns{0.0};
+  double compute_ewma_ns{0.0};  // scans without an AMCL filter update
+  double update_ewma_ns{0.0};   // scans with one
   int degrade_level{0};
   int degrade_hold{0};
   std::atomic<std::int64_t> budget_ns{0};
@@ -858,23 +859,30 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   }
   if (lat > budget) deadline_misses.fetch_add(1, std::memory_order_relaxed);
 
-  // Adaptive degradation on the compute time (the part the estimator controls).
+  // Adaptive degradation on the compute time (the part the estimator
+  // controls). A scan with an AMCL filter update costs ~10x one without, and
+  // the deadline holds per scan, so each kind has its own EWMA and the more
+  // expensive one decides.
   const auto c = static_cast<double>(t1 - t0);
-  compute_ewma_ns = compute_ewma_ns == 0.0 ? c : 0.9 * compute_ewma_ns + 0.1 * c;
+  double& ewma = out.filter_updated ? update_ewma_ns : compute_ewma_ns;
+  ewma = ewma == 0.0 ? c : 0.9 * ewma + 0.1 * c;
   if (d.adaptive_degradation) {
     if (degrade_hold > 0) --degrade_hold;
     const double b = static_cast<double>(budget);
-    if (compute_ewma_ns > kDegradeUpFraction * b && degrade_level < kMaxDegradeLevel && degrade_hold == 0) {
+    const double cost = std::max(compute_ewma_ns, update_ewma_ns);
+    if (cost > kDegradeUpFraction * b && degrade_level < kMaxDegradeLevel && degrade_hold == 0) {
       ++degrade_level;
       ++degrade_up;
       degrade_hold = kDegradeHoldScans;
       compute_ewma_ns = 0.0;
+      update_ewma_ns = 0.0;
       apply_degrade_level();
-    } else if (degrade_level > 0 && degrade_hold == 0 && compute_ewma_ns * 2.0 < kDegradeDownFraction * b) {
+    } else if (degrade_level > 0 && degrade_hold == 0 && cost * 2.0 < kDegradeDownFraction * b) {
       --degrade_level;
       ++degrade_down;
       degrade_hold = kDegradeHoldScans;
       compute_ewma_ns = 0.0;
+      update_ewma_ns = 0.0;
       apply_degrade_level();
     }
   }

@@ -10,7 +10,8 @@
 //                                              AGRILOC_BENCH_REALTIME (default 1: SCHED_FIFO + mlockall),
 //                                              AGRILOC_BENCH_CPU / AGRILOC_BENCH_IO_CPU (default -1: the
 //                                              estimator's / the other threads' CPU, e.g. 1 and 0),
-//                                              AGRILOC_BENCH_DDS (default 0; 1: publish over DDS on loopback)
+//                                              AGRILOC_BENCH_DDS (default 0; 1: publish over DDS on loopback),
+//                                              AGRILOC_BENCH_DEADLINE_MS (default 10: daemon.deadline_ms)
 #include <benchmark/benchmark.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -54,6 +55,7 @@ void BM_DaemonReplay40Hz(benchmark::State& state) {
   cfg.amcl.min_particles = cfg.amcl.max_particles;
   cfg.daemon.realtime = env_or("AGRILOC_BENCH_REALTIME", 1.0) != 0.0;
   cfg.daemon.cpu_affinity = static_cast<std::int64_t>(env_or("AGRILOC_BENCH_CPU", -1.0));
+  cfg.daemon.deadline_ms = env_or("AGRILOC_BENCH_DEADLINE_MS", 10.0);
   cfg.daemon.io_cpu_affinity = static_cast<std::int64_t>(env_or("AGRILOC_BENCH_IO_CPU", -1.0));
   agriloc::daemon::DaemonReport r;
   for (auto _ : state) {
@@ -80,6 +82,7 @@ void BM_DaemonReplay40Hz(benchmark::State& state) {
   state.counters["est_preemptions"] = static_cast<double>(r.estimator_involuntary_switches);
   state.counters["deadline_misses"] = static_cast<double>(r.deadline_misses);
   state.counters["scan_drops"] = static_cast<double>(r.scan_queue_dropped);
+  state.counters["degraded_scans"] = static_cast<double>(r.degraded_scans);
   state.counters["VmHWM_MiB"] = static_cast<double>(r.vm_hwm_kib) / 1024.0;
   std::fprintf(stderr, "%s", agriloc::daemon::format_report(r).c_str());
   fs::remove_all(dir);

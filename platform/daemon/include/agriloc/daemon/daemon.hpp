@@ -23,7 +23,8 @@
 // Per-scan deadline (daemon.deadline_ms, default 10 ms, from the moment the
 // scip thread has the scan until the pose is queued for publishing): misses
 // are counted. With adaptive_degradation the estimator walks a ladder when
-// the EWMA of its compute time exceeds 60 % of the budget, one level per
+// the EWMA of its compute time (kept apart for scans with and without an AMCL
+// filter update; the costlier kind decides) exceeds 60 % of the budget, one level per
 // 40 scans: 1 = every 2nd beam, 2 = + max_particles / 2, 3 = every 4th beam
 // and max_particles / 4, 4 = + NDT skipped (localizer::Budget); it steps back
 // down when the EWMA is under 1/8 of the budget. Every scan is still
