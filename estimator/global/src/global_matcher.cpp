@@ -14,6 +14,11 @@ namespace {
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr int kMinLevels = 2;
 constexpr int kMaxLevels = 12;
+// Levels 0..kDenseLevels and the top are stored; a level in between would be
+// bounded by the next stored one above. Measured on the paper map: storing
+// only 0..4 and the top saves 1.1 MiB but multiplies the nodes by 2.5 (each
+// top node expands 64 nodes before any tighter bound), so all are stored.
+constexpr int kDenseLevels = kMaxLevels;
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("global: " + what);
@@ -48,8 +53,9 @@ GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams
   // Coarse occupancy and free space (a coarse cell is occupied / free if any
   // map cell whose centre falls in it is).
   const auto cells = static_cast<std::size_t>(w_) * static_cast<std::size_t>(h_);
+  require(w_ < 32767 && h_ < 32767, "map too large for the search grid (increase resolution_m)");
   std::vector<std::uint8_t> occ(cells, 0);
-  free_.assign(cells, 0);
+  free_.assign((cells + 63) / 64, 0);
   bool any_occ = false;
   bool any_free = false;
   for (int r = 0; r < map.height(); ++r) {
@@ -62,7 +68,7 @@ GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams
         occ[i] = 1;
         any_occ = true;
       } else if (v >= 0 && v < 25) {
-        free_[i] = 1;
+        free_[i / 64] |= std::uint64_t{1} << (i % 64);
         any_free = true;
       }
     }
@@ -84,41 +90,62 @@ GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams
   pw_ = w_;
   ph_ = h_;
   const auto plane = static_cast<std::size_t>(pw_) * static_cast<std::size_t>(ph_);
-  grids_.assign(plane * static_cast<std::size_t>(levels_ + 1), 0);
-
-  // Level 0: the score kernel of the exact distance transform.
-  const std::vector<float> d2 = amcl::squared_distance_transform(occ, w_, h_);
-  const double k = res_ * res_ / (2.0 * p.sigma_m * p.sigma_m);
-  for (int r = 0; r < h_; ++r) {
-    for (int c = 0; c < w_; ++c) {
-      const double d2c = d2[static_cast<std::size_t>(r) * static_cast<std::size_t>(w_) + static_cast<std::size_t>(c)];
-      const double s = 255.0 * std::exp(-k * d2c);
-      grids_[static_cast<std::size_t>(r + pad_) * static_cast<std::size_t>(pw_) + static_cast<std::size_t>(c + pad_)] =
-          static_cast<std::uint8_t>(std::lround(std::clamp(s, 0.0, 255.0)));
+  // Stored levels: 0..kDenseLevels and the top; a level in between is
+  // bounded with the next stored level above (a superset block: still an
+  // upper bound, looser).
+  int stored = 0;
+  for (int lv = 0; lv <= levels_; ++lv) {
+    if (lv <= kDenseLevels || lv == levels_) ++stored;
+  }
+  grids_.assign(plane * static_cast<std::size_t>(stored), 0);
+  {
+    int slot = 0;
+    for (int lv = 0; lv <= levels_; ++lv) {
+      if (lv <= kDenseLevels || lv == levels_) stored_level_[static_cast<std::size_t>(slot++)] = lv;
+    }
+    for (int lv = levels_, k = slot - 1; lv >= 0; --lv) {
+      if (k > 0 && stored_level_[static_cast<std::size_t>(k - 1)] >= lv) --k;
+      plane_of_[static_cast<std::size_t>(lv)] = k;
+      eff_level_[static_cast<std::size_t>(lv)] = stored_level_[static_cast<std::size_t>(k)];
     }
   }
+
+  // Level 0: the score kernel of the exact distance transform.
+  std::vector<std::uint8_t> cur(plane, 0);
+  {
+    const std::vector<float> d2 = amcl::squared_distance_transform(occ, w_, h_);
+    const double k = res_ * res_ / (2.0 * p.sigma_m * p.sigma_m);
+    for (std::size_t i = 0; i < plane; ++i) {
+      const double sc = 255.0 * std::exp(-k * static_cast<double>(d2[i]));
+      cur[i] = static_cast<std::uint8_t>(std::lround(std::clamp(sc, 0.0, 255.0)));
+    }
+  }
+  std::copy(cur.begin(), cur.end(), grids_.begin());
   // Level h: max over the 2^h block above/right, from level h-1 in 4 lookups.
-  for (int lv = 1; lv <= levels_; ++lv) {
-    const std::uint8_t* src = grids_.data() + plane * static_cast<std::size_t>(lv - 1);
-    std::uint8_t* dst = grids_.data() + plane * static_cast<std::size_t>(lv);
-    const int s = 1 << (lv - 1);
+  std::vector<std::uint8_t> next(plane, 0);
+  for (int lv = 1, slot = 1; lv <= levels_; ++lv) {
+    const int sft = 1 << (lv - 1);
     for (int r = 0; r < ph_; ++r) {
       for (int c = 0; c < pw_; ++c) {
         auto at = [&](int cc, int rr) -> std::uint8_t {
-          return (cc < pw_ && rr < ph_) ? src[static_cast<std::size_t>(rr) * static_cast<std::size_t>(pw_) + static_cast<std::size_t>(cc)]
+          return (cc < pw_ && rr < ph_) ? cur[static_cast<std::size_t>(rr) * static_cast<std::size_t>(pw_) + static_cast<std::size_t>(cc)]
                                         : std::uint8_t{0};
         };
-        dst[static_cast<std::size_t>(r) * static_cast<std::size_t>(pw_) + static_cast<std::size_t>(c)] =
-            std::max(std::max(at(c, r), at(c + s, r)), std::max(at(c, r + s), at(c + s, r + s)));
+        next[static_cast<std::size_t>(r) * static_cast<std::size_t>(pw_) + static_cast<std::size_t>(c)] =
+            std::max(std::max(at(c, r), at(c + sft, r)), std::max(at(c, r + sft), at(c + sft, r + sft)));
       }
+    }
+    cur.swap(next);
+    if (lv <= kDenseLevels || lv == levels_) {
+      std::copy(cur.begin(), cur.end(), grids_.begin() + static_cast<std::ptrdiff_t>(plane * static_cast<std::size_t>(slot++)));
     }
   }
 
   const auto mp = static_cast<std::size_t>(p.max_points);
   px_.assign(mp, 0.0F);
   py_.assign(mp, 0.0F);
-  dx_.assign(mp * static_cast<std::size_t>(max_angles_), 0);
-  dy_.assign(mp * static_cast<std::size_t>(max_angles_), 0);
+  dx_.assign(mp, 0);
+  dy_.assign(mp, 0);
   yaw_of_.assign(static_cast<std::size_t>(max_angles_), 0.0);
   top_.resize(static_cast<std::size_t>(top_count(levels_)));
 }
@@ -126,7 +153,7 @@ GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams
 GlobalMatcher::~GlobalMatcher() = default;
 
 std::size_t GlobalMatcher::memory_bytes() const noexcept {
-  return grids_.capacity() + free_.capacity() + (px_.capacity() + py_.capacity()) * sizeof(float) +
+  return grids_.capacity() + free_.capacity() * sizeof(std::uint64_t) + (px_.capacity() + py_.capacity()) * sizeof(float) +
          (dx_.capacity() + dy_.capacity()) * sizeof(std::int32_t) + yaw_of_.capacity() * sizeof(double) +
          top_.capacity() * sizeof(Node);
 }
@@ -184,31 +211,34 @@ double GlobalMatcher::max_point_range() const noexcept {
 }
 
 void GlobalMatcher::prepare_angles(double yaw0, int n_angles, double step) noexcept {
-  for (int a = 0; a < n_angles; ++a) {
-    const double yaw = yaw0 + step * a;
-    yaw_of_[static_cast<std::size_t>(a)] = yaw;
-    const double c = std::cos(yaw);
-    const double s = std::sin(yaw);
-    const std::size_t base = static_cast<std::size_t>(a) * static_cast<std::size_t>(p_.max_points);
-    for (int i = 0; i < n_points_; ++i) {
-      const double x = px_[static_cast<std::size_t>(i)];
-      const double y = py_[static_cast<std::size_t>(i)];
-      // Robot at a cell centre: the point's cell is x_robot + floor(0.5 + offset).
-      dx_[base + static_cast<std::size_t>(i)] = static_cast<std::int32_t>(std::floor(0.5 + (c * x - s * y) / res_));
-      dy_[base + static_cast<std::size_t>(i)] = static_cast<std::int32_t>(std::floor(0.5 + (s * x + c * y) / res_));
-    }
+  for (int a = 0; a < n_angles; ++a) yaw_of_[static_cast<std::size_t>(a)] = yaw0 + step * a;
+  angle_ready_ = -1;
+}
+
+void GlobalMatcher::use_angle(int a) noexcept {
+  if (a == angle_ready_) return;
+  angle_ready_ = a;
+  const double yaw = yaw_of_[static_cast<std::size_t>(a)];
+  const double c = std::cos(yaw);
+  const double s = std::sin(yaw);
+  for (int i = 0; i < n_points_; ++i) {
+    const double x = px_[static_cast<std::size_t>(i)];
+    const double y = py_[static_cast<std::size_t>(i)];
+    // Robot at a cell centre: the point's cell is x_robot + floor(0.5 + offset).
+    dx_[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(std::floor(0.5 + (c * x - s * y) / res_));
+    dy_[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(std::floor(0.5 + (s * x + c * y) / res_));
   }
 }
 
-std::uint32_t GlobalMatcher::bound(int level, int a, int x, int y) const noexcept {
+std::uint32_t GlobalMatcher::bound(int level, int a, int x, int y) noexcept {
+  use_angle(a);
   const std::uint8_t* g = grids_.data() + static_cast<std::size_t>(pw_) * static_cast<std::size_t>(ph_) *
-                                              static_cast<std::size_t>(level);
-  const std::size_t base = static_cast<std::size_t>(a) * static_cast<std::size_t>(p_.max_points);
-  const std::int32_t* dx = dx_.data() + base;
-  const std::int32_t* dy = dy_.data() + base;
-  // A block [c, c + 2^level) with -2^level < c < 0 overlaps the grid only in
-  // [0, c + 2^level), which block 0 contains: its value is an upper bound.
-  const int lo = 1 - (1 << level);
+                                              static_cast<std::size_t>(plane_of_[static_cast<std::size_t>(level)]);
+  const std::int32_t* dx = dx_.data();
+  const std::int32_t* dy = dy_.data();
+  // A block [c, c + 2^L) with -2^L < c < 0 (L the stored level used) overlaps
+  // the grid only in [0, c + 2^L), which block 0 contains: an upper bound.
+  const int lo = 1 - (1 << eff_level_[static_cast<std::size_t>(level)]);
   std::uint32_t sum = 0;
   for (int i = 0; i < n_points_; ++i) {
     int cx = x + dx[i];
@@ -282,7 +312,8 @@ void GlobalMatcher::branch(int level, int a, int x, int y, std::uint32_t b) noex
   if (b < threshold()) return;
   if (level == 0) {
     if (x < x_lo_ || x > x_hi_ || y < y_lo_ || y > y_hi_) return;
-    if (free_[static_cast<std::size_t>(y) * static_cast<std::size_t>(w_) + static_cast<std::size_t>(x)] == 0) return;
+    const std::size_t cell = static_cast<std::size_t>(y) * static_cast<std::size_t>(w_) + static_cast<std::size_t>(x);
+    if (((free_[cell / 64] >> (cell % 64)) & 1U) == 0U) return;
     insert(a, x, y, b);
     return;
   }
@@ -299,7 +330,8 @@ void GlobalMatcher::branch(int level, int a, int x, int y, std::uint32_t b) noex
         return;
       }
       ++result_.nodes;
-      ch[static_cast<std::size_t>(n++)] = {cx, cy, a, bound(level - 1, a, cx, cy)};
+      ch[static_cast<std::size_t>(n++)] = {bound(level - 1, a, cx, cy), static_cast<std::int16_t>(cx),
+                                           static_cast<std::int16_t>(cy), static_cast<std::uint16_t>(a)};
     }
   }
   for (int i = 1; i < n; ++i) {  // insertion sort, best bound first
@@ -337,7 +369,8 @@ const SearchResult& GlobalMatcher::run(int x_lo, int x_hi, int y_lo, int y_hi, d
       for (int x = x_lo; x <= x_hi; x += s) {
         if (n_top >= top_.size()) break;
         ++result_.top_nodes;
-        top_[n_top++] = {x, y, a, bound(levels_, a, x, y)};
+        top_[n_top++] = {bound(levels_, a, x, y), static_cast<std::int16_t>(x), static_cast<std::int16_t>(y),
+                         static_cast<std::uint16_t>(a)};
       }
     }
   }

@@ -29,8 +29,8 @@
 //   set_scan(), the searches and score() are noexcept and allocation-free.
 // - Deterministic (no randomness). Not thread-safe: one owner thread.
 // - Memory: (levels + 1) bytes per search cell plus the top-level node list
-//   (16 B per node) and the rotated points (8 B x max_points x yaw steps);
-//   memory_bytes() reports it (paper-size map, defaults: about 6 MiB). levels
+//   (12 B per node); memory_bytes() reports it (paper-size map, defaults:
+//   5.0 MiB). levels
 //   is chosen so that the top level of a whole-map search has at most
 //   max_top_nodes nodes.
 
@@ -92,13 +92,15 @@ class GlobalMatcher {
   [[nodiscard]] const GlobalMatcherParams& params() const noexcept { return p_; }
 
  private:
-  struct Node {
-    std::int32_t x, y, a;
+  struct Node {  // 12 B: the top-level list is the largest search buffer
     std::uint32_t bound;
+    std::int16_t x, y;
+    std::uint16_t a;
   };
   const SearchResult& run(int x_lo, int x_hi, int y_lo, int y_hi, double yaw0, int n_angles, double step);
   void prepare_angles(double yaw0, int n_angles, double step) noexcept;
-  [[nodiscard]] std::uint32_t bound(int level, int a, int x, int y) const noexcept;
+  [[nodiscard]] std::uint32_t bound(int level, int a, int x, int y) noexcept;
+  void use_angle(int a) noexcept;  ///< fill dx_/dy_ for yaw step a (cached)
   void branch(int level, int a, int x, int y, std::uint32_t b) noexcept;
   void insert(int a, int x, int y, std::uint32_t s) noexcept;
   [[nodiscard]] std::uint32_t threshold() const noexcept;
@@ -112,14 +114,18 @@ class GlobalMatcher {
   int levels_{0};
   int pad_{0};           ///< low-side padding [cells] (0: blocks left of the grid clamp to column 0)
   int pw_{0}, ph_{0};    ///< padded size
-  std::vector<std::uint8_t> grids_;  ///< (levels + 1) padded grids, level-major
-  std::vector<std::uint8_t> free_;   ///< w x h, 1 = free robot cell
+  std::vector<std::uint8_t> grids_;  ///< stored levels, level-major
+  std::array<int, 16> stored_level_{};  ///< level held by each stored plane
+  std::array<int, 16> plane_of_{};      ///< per level: the stored plane bounding it
+  std::array<int, 16> eff_level_{};     ///< per level: that plane's level
+  std::vector<std::uint64_t> free_;  ///< w x h bits, 1 = free robot cell
   int max_angles_{0};
 
   // Per-search scratch.
   std::vector<float> px_, py_;            ///< selected points, base frame [m]
   int n_points_{0};
-  std::vector<std::int32_t> dx_, dy_;     ///< per angle x point cell offsets
+  std::vector<std::int32_t> dx_, dy_;     ///< point cell offsets at yaw step angle_ready_
+  int angle_ready_{-1};
   std::vector<double> yaw_of_;            ///< per angle yaw in the grid frame
   std::vector<Node> top_;
   int x_lo_{0}, x_hi_{0}, y_lo_{0}, y_hi_{0};
