@@ -202,6 +202,8 @@ localizer:
   lost_ndt_scans: 20
   # inlier fraction below which a rejected registration counts towards lost; range [0, 1]
   lost_max_inlier_fraction: 0.3
+  # travel after a false alarm before AMCL's kLost starts another search [m]; range [0, 1e+06]
+  lost_cooldown_m: 10.0
 
   search:
     # global localisation by multi-hypothesis search (else uniform particles); true or false
@@ -237,7 +239,7 @@ localizer:
     # a new hypothesis starts this far behind the best [nats]; range [0, 1e+06]
     evidence_penalty_nats: 15.0
     # prior bonus of the current pose in a lost search [nats]; range [0, 1e+06]
-    lost_prior_nats: 30.0
+    lost_prior_nats: 10.0
     # runner-up weight that makes the state kAmbiguous; range [0, 1]
     ambiguous_weight: 0.05
     # tracking start std after a decision [m]; range [0.001, 100]

@@ -192,12 +192,14 @@ RunResult run_one(const Condition& cond, std::uint64_t seed, double minutes,
     const bool confident = out.estimate.state == LocalizationState::kTracking && std_xy < kConfidentStdM;
     if (trace != nullptr) {
       const amcl::AmclEstimate& a = loc.amcl().estimate();
-      std::fprintf(trace, "%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%.4f,%.4f,%.4f,%.4f,%.3f,%.3f,%d,%d,%d,%.3f,%.3f\n",
+      std::fprintf(trace, "%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%.4f,%.4f,%.4f,%.4f,%.3f,%.3f,%d,%d,%d,%.3f,%.3f,%d,%d,%.1f,%d,%.3f\n",
                    t - t0, rec.map_T_base.x, rec.map_T_base.y, est.x, est.y, err, std_xy,
                    std::hypot(a.map_T_base.x - rec.map_T_base.x, a.map_T_base.y - rec.map_T_base.y),
                    static_cast<int>(out.estimate.state), a.mean_log_likelihood_per_beam, a.w_slow, a.w_fast,
                    out.ndt_fitness_m2, out.ndt_inlier_fraction, a.cluster_weight, a.particle_count,
-                   out.ndt_accepted ? 1 : 0, a.cluster_count, a.second_cluster_weight, dist);
+                   out.ndt_accepted ? 1 : 0, a.cluster_count, a.second_cluster_weight, dist,
+                   out.search_active ? 1 : 0, out.candidate_count, out.search_lead_nats,
+                   loc.search().status().conclusive ? 1 : 0, loc.search().status().best_score);
     }
     ++r.scans;
     if (confident && err > kWrongM) ++r.false_confident_scans;
@@ -312,7 +314,7 @@ int cmd_bench_robustness(int argc, char** argv) {
     trace = std::fopen(trace_path->c_str(), "w");
     if (trace == nullptr) throw std::runtime_error("cannot write " + *trace_path);
     std::fputs("t_s,true_x,true_y,est_x,est_y,err_m,std_m,amcl_err_m,state,ll_per_beam,w_slow,w_fast,"
-               "ndt_fitness,ndt_inliers,cluster_w,particles,ndt_accepted,clusters,second_w,dist_m\n", trace);
+               "ndt_fitness,ndt_inliers,cluster_w,particles,ndt_accepted,clusters,second_w,dist_m,search_active,candidates,lead_nats,conclusive,best_score\n", trace);
     jobs.resize(1);
   }
   std::atomic<std::size_t> next{0};

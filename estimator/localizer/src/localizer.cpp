@@ -246,20 +246,28 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
   o.amcl_std_dev = after.std_dev;
   o.amcl_cluster_weight = after.cluster_weight;
   o.particle_count = after.particle_count;
-  // Lost belief. NDT: registrations rejected with few inliers for
-  // lost_ndt_scans in a row; or AMCL's likelihood-drop detector confirmed by
-  // NDT rejecting half as many in a row, any inliers (AMCL alone raises
-  // false alarms in heavy clutter and at headlands while NDT still registers).
+  // Lost belief: NDT registrations rejected with few inliers for
+  // lost_ndt_scans in a row, or AMCL's likelihood-drop detector (kLost).
   if (o.ndt_ran) {
     const bool miss = !o.ndt_accepted && o.ndt_inlier_fraction < params_.lost_max_inlier_fraction;
     ndt_misses_in_row_ = miss ? ndt_misses_in_row_ + 1 : 0;
     ndt_rejects_in_row_ = o.ndt_accepted ? 0 : ndt_rejects_in_row_ + 1;
   }
-  const bool amcl_lost = updated && after.state == LocalizationState::kLost;
+  if (have_last_odom_) {
+    const Pose2 d = last_odom_.between(odom.odom_T_base);
+    travelled_m_ += std::hypot(d.x, d.y);
+  }
+  last_odom_ = odom.odom_T_base;
+  have_last_odom_ = true;
+  // AMCL's kLost alone is trusted again lost_cooldown_m after a search found
+  // the belief right (the search runs beside the tracker, so a false alarm
+  // costs only CPU).
+  const bool amcl_lost = updated && after.state == LocalizationState::kLost &&
+                         travelled_m_ - false_alarm_at_m_ >= params_.lost_cooldown_m;
   bool lost = amcl_lost;
   if (ndt_enabled_) {
     const std::int64_t n = params_.lost_ndt_scans;
-    lost = n > 0 && (ndt_misses_in_row_ >= n || (amcl_lost && ndt_rejects_in_row_ >= (n + 1) / 2));
+    lost = amcl_lost || (n > 0 && ndt_misses_in_row_ >= n);
   }
   if (search_->active()) {
     check_lost_belief(odom, scan, updated);
@@ -304,6 +312,7 @@ void Localizer::check_lost_belief(const OdometrySample& odom, const LaserScan& s
     o.cross_std_m = o.std_dev[1];
   } else if (st.decided || recovered) {
     search_->cancel();
+    false_alarm_at_m_ = travelled_m_;
   } else {
     o.estimate.state = st.state == LocalizationState::kAmbiguous ? LocalizationState::kAmbiguous
                                                                  : LocalizationState::kLost;

@@ -162,6 +162,10 @@ class Localizer {
   std::int64_t rejections_in_row_{0};
   std::int64_t ndt_misses_in_row_{0};   ///< rejected low-inlier registrations in a row (lost detector)
   std::int64_t ndt_rejects_in_row_{0};  ///< rejected registrations in a row
+  Pose2 last_odom_{};
+  bool have_last_odom_{false};
+  double travelled_m_{0.0};          ///< odometry distance since construction
+  double false_alarm_at_m_{-1e300};  ///< travelled_m_ when a lost search last found the belief right
   Pose2 tracked_map_T_base_{};
   Pose2 tracked_odom_T_base_{};
 };

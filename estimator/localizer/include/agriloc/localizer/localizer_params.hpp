@@ -41,7 +41,7 @@ struct SearchParams {
   double evidence_penalty_nats{15.0};
   /// A lost-belief search keeps the current pose as a hypothesis with this
   /// prior bonus: a kidnapping is rare, a false alarm (heavy clutter) common.
-  double lost_prior_nats{30.0};
+  double lost_prior_nats{10.0};
   double ambiguous_weight{0.05};
   /// Covariance the tracking filter starts with after a decision [m, rad].
   double decision_std_m{0.2};
@@ -131,12 +131,15 @@ struct LocalizerParams {
   double min_std_rad{0.002};
   /// Lost belief in mode amcl-ndt: this many registrations in a row rejected
   /// with an inlier fraction below lost_max_inlier_fraction (the scan does not
-  /// fit the map where we think we are), or AMCL's kLost while half as many
-  /// registrations in a row were rejected (any inlier fraction). The search
-  /// then runs beside the tracker (see Localizer::check_lost_belief). In mode amcl, AMCL's kLost. Starts
+  /// fit the map where we think we are), or AMCL's kLost (its likelihood-drop
+  /// detector, amcl.lost_ll_drop), except within lost_cooldown_m of travel
+  /// after a search found the belief right. The search then runs beside the
+  /// tracker (see Localizer::check_lost_belief), so a false alarm costs CPU
+  /// (one whole-map search, ~0.2 s on the paper map), not accuracy. In mode amcl, AMCL's kLost. Starts
   /// a search (search.on_lost). 0 = never (amcl-ndt).
   std::int64_t lost_ndt_scans{20};
   double lost_max_inlier_fraction{0.3};
+  double lost_cooldown_m{10.0};
   SearchParams search{};
 
   void visit(ParamVisitor& v) {
@@ -168,6 +171,8 @@ struct LocalizerParams {
               "rejected low-inlier registrations in a row that mean a lost belief, 0 = never");
     v.real("lost_max_inlier_fraction", lost_max_inlier_fraction, 0.0, 1.0,
            "inlier fraction below which a rejected registration counts towards lost");
+    v.real("lost_cooldown_m", lost_cooldown_m, 0.0, 1e6,
+           "travel after a false alarm before AMCL's kLost starts another search [m]");
     ParamSection s(v, "search");
     search.visit(v);
   }
