@@ -161,18 +161,36 @@ int HypothesisSearch::nearest_hypothesis(const Pose2& q, double scale) const noe
 }
 
 bool HypothesisSearch::conclusive(const global::SearchResult& r) const noexcept {
-  // The search of the current scan agrees with the tracked belief: its best
-  // candidate is the best hypothesis and no candidate left untracked explains
-  // the scan nearly as well (on an aliased grid an untracked alias could be
-  // the truth, so a lead over the tracked ones alone proves nothing).
+  // The search of the current scan agrees with the tracked belief: the best
+  // hypothesis explains this scan nearly as well as the search's best
+  // candidate, and every candidate nearly as good is tracked (on an aliased
+  // grid an alias that was never tracked could be the truth, so a lead over
+  // the tracked ones alone proves nothing).
   if (!r.complete || r.count == 0 || n_ == 0) return false;
-  if (nearest_hypothesis(r.candidates[0].map_T_base, 2.0) != 0) return false;
   const double bar = p_.conclusive_ratio * r.candidates[0].score;
-  for (int i = 1; i < r.count; ++i) {
+  if (hyp_[0].score < bar) return false;
+  if (r.saturated && r.candidates[static_cast<std::size_t>(r.count - 1)].score >= bar) return false;
+  for (int i = 0; i < r.count; ++i) {
     const global::Candidate& c = r.candidates[static_cast<std::size_t>(i)];
-    if (c.score >= bar && nearest_hypothesis(c.map_T_base, 2.0) < 0) return false;
+    if (c.score >= bar && nearest_hypothesis(c.map_T_base, 2.0) < 0 && !refuted(c.map_T_base)) return false;
   }
   return true;
+}
+
+void HypothesisSearch::remember_refuted(const Pose2& q) noexcept {
+  refuted_[static_cast<std::size_t>(refuted_head_)] = q;
+  refuted_head_ = (refuted_head_ + 1) % kMaxRefuted;
+  n_refuted_ = std::min(n_refuted_ + 1, kMaxRefuted);
+}
+
+bool HypothesisSearch::refuted(const Pose2& q) const noexcept {
+  for (int k = 0; k < n_refuted_; ++k) {
+    const Pose2& e = refuted_[static_cast<std::size_t>(k)];
+    if (std::hypot(q.x - e.x, q.y - e.y) < 2.0 * kMergeM && std::abs(angle_diff(q.yaw, e.yaw)) < 2.0 * kMergeRad) {
+      return true;
+    }
+  }
+  return false;
 }
 
 void HypothesisSearch::seed(const OdometrySample& odom, const LaserScan& scan) noexcept {
@@ -181,6 +199,8 @@ void HypothesisSearch::seed(const OdometrySample& odom, const LaserScan& scan) n
   shown_ = lost_pose_;
   shown_valid_ = mode_ == Pending::kLost;
   n_ = 0;
+  n_refuted_ = 0;
+  refuted_head_ = 0;
   odom_ref_ = odom.odom_T_base;
   since_search_m_ = 0.0;
   matcher_->set_scan(scan, laser_.base_T_laser_pose());
@@ -232,7 +252,10 @@ void HypothesisSearch::prune_and_merge() noexcept {
   int m = 0;
   for (int i = 0; i < n_; ++i) {
     const Hypothesis& h = hyp_[static_cast<std::size_t>(i)];
-    if (total(h.evidence, h.prior) < best - p_.drop_nats) break;  // sorted
+    if (total(h.evidence, h.prior) < best - p_.drop_nats) {  // sorted: the rest are dropped too
+      for (int k = i; k < n_; ++k) remember_refuted(hyp_[static_cast<std::size_t>(k)].pose);
+      break;
+    }
     int dup = -1;
     for (int j = 0; j < m && dup < 0; ++j) {
       const Pose2& e = hyp_[static_cast<std::size_t>(j)].pose;
@@ -329,6 +352,7 @@ const SearchStatus& HypothesisSearch::update(const OdometrySample& odom, const L
     }
     if (mode_ == Pending::kGaussian) prior_mean_ = prior_mean_ * motion;
     shown_ = shown_ * motion;
+    for (int k = 0; k < n_refuted_; ++k) refuted_[static_cast<std::size_t>(k)] = refuted_[static_cast<std::size_t>(k)] * motion;
     odom_ref_ = odom.odom_T_base;
     status_.travelled_m += moved;
     since_search_m_ += moved;

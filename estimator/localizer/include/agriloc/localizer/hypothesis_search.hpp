@@ -25,14 +25,15 @@
 //            behind the best, so they must earn their place);
 //   decide   once the best hypothesis leads every other by decide_nats after at
 //            least min_updates updates, explains the scan (matcher score >=
-//            min_decide_score), and the latest search was conclusive (its
-//            best candidate is the best hypothesis and no candidate left
-//            untracked scores conclusive_ratio of it: on an aliased grid an
-//            untracked alias may be the truth, so a lead over the tracked ones
-//            proves nothing; a confirming search runs at most every
-//            confirm_every_m once the lead is there), the caller starts
-//            tracking there. Until then the
-//            state is kAmbiguous when another hypothesis holds at least
+//            min_decide_score), and the latest search was conclusive: the best
+//            hypothesis scores at least conclusive_ratio of the search's best
+//            candidate, and every candidate scoring that much is tracked or
+//            was tracked and dropped (refuted). On an aliased grid an alias
+//            that was never tracked could be the truth, so a lead over the
+//            tracked ones alone proves nothing. A confirming search runs at
+//            most every confirm_every_m once the lead is there. Then the
+//            caller starts tracking at the best. Until then the state is
+//            kAmbiguous when another hypothesis holds at least
 //            ambiguous_weight of the softmax weight, else kGlobal, and the
 //            candidates are reported.
 //
@@ -140,6 +141,8 @@ class HypothesisSearch {
   void prune_and_merge() noexcept;
   [[nodiscard]] int nearest_hypothesis(const Pose2& q, double scale) const noexcept;
   [[nodiscard]] bool conclusive(const global::SearchResult& r) const noexcept;
+  void remember_refuted(const Pose2& q) noexcept;
+  [[nodiscard]] bool refuted(const Pose2& q) const noexcept;
   void report(const Pose2& motion) noexcept;
 
   SearchParams p_;
@@ -164,6 +167,10 @@ class HypothesisSearch {
   int max_n_{8};
   Pose2 odom_ref_{};           ///< odom_T_base the hypotheses refer to
   double since_search_m_{0.0};
+  static constexpr int kMaxRefuted = 32;
+  std::array<Pose2, kMaxRefuted> refuted_{};  ///< poses of dropped hypotheses (at odom_ref_), a ring
+  int n_refuted_{0};
+  int refuted_head_{0};
   Pose2 shown_{};          ///< hypothesis published last (at odom_ref_), for hysteresis
   bool shown_valid_{false};
   bool complete_{false};  ///< the latest search was conclusive (see conclusive())
