@@ -47,9 +47,10 @@ constexpr std::int64_t kEstimatorSpinNs = 100'000;       ///< spin before sleepi
 // kPreSpinNs before the next scan is due (last arrival + the mean period) and
 // spins from then until kPostSpinNs after it. A sleeping (virtual) CPU can take
 // a millisecond to wake; a spinning one takes the scan at once. Costs about
-// (pre + post) / period of the estimator's CPU (8 % at 40 Hz).
+// (pre + post) / period of the estimator's CPU (12 % at 40 Hz). Arrivals
+// measured against the prediction: p99 0.9 ms, p99.9 1.7 ms late.
 constexpr std::int64_t kPreSpinNs = 1 * kMs;
-constexpr std::int64_t kPostSpinNs = 1 * kMs;
+constexpr std::int64_t kPostSpinNs = 2 * kMs;
 constexpr std::int64_t kMinScanPeriodNs = 5 * kMs;       ///< periods outside [5, 200] ms: no prediction
 constexpr std::int64_t kMaxScanPeriodNs = 200 * kMs;
 constexpr std::int64_t kPublishIdleWaitNs = 10 * kMs;    ///< publish doorbell wait (also polls /initialpose)
@@ -291,7 +292,9 @@ struct Daemon::Impl {
   // Scan arrival prediction (estimator thread).
   std::int64_t last_arrival_ns{0};
   double period_ewma_ns{0.0};
+  Histogram arrival_jitter;  // |arrival - predicted arrival|
   void note_arrival(std::int64_t t) noexcept {
+    if (const std::int64_t due = predicted_arrival_ns(); due > 0) arrival_jitter.add(std::llabs(t - due));
     if (last_arrival_ns > 0) {
       const auto dt = static_cast<double>(t - last_arrival_ns);
       if (dt >= static_cast<double>(kMinScanPeriodNs) && dt <= static_cast<double>(kMaxScanPeriodNs))
@@ -1255,6 +1258,7 @@ DaemonReport Daemon::Impl::supervise() {
   r.stage_handoff = stage_handoff.report();
   r.stage_merge = stage_merge.report();
   r.stage_publish = stage_publish.report();
+  r.arrival_jitter = arrival_jitter.report();
   r.end_to_end = end_to_end.report();
   r.slow = slow;
   if (slow.count > 0) {
@@ -1341,6 +1345,7 @@ std::string format_report(const DaemonReport& r) {
   lat("    without:", r.compute_no_filter_update);
   lat("  stage publish [ms]:", r.stage_publish);
   lat("first byte to published [ms]:", r.end_to_end);
+  lat("scan arrival vs predicted [ms]:", r.arrival_jitter);
   line("slow scans (> 1 ms): %llu, mean handoff %.3f merge %.3f compute %.3f ms; %llu filter updates, %llu NDT\n",
        static_cast<ull>(r.slow.count), r.slow.handoff_ms, r.slow.merge_ms, r.slow.compute_ms,
        static_cast<ull>(r.slow.filter_updates), static_cast<ull>(r.slow.ndt_runs));

@@ -94,6 +94,19 @@ DaemonReport run_replay(const ReplayOptions& o) {
       if (on) pthread_setaffinity_np(pthread_self(), sizeof(mask), &mask);
     }
   } restore{pin, caller_mask};
+  // With realtime the fake (standing in for the sensor, which has its own
+  // clock) emits at the drivers' SCHED_FIFO priority, so its frames are not
+  // delayed by other processes; its thread inherits the caller's policy.
+  int caller_policy = SCHED_OTHER;
+  sched_param caller_param{};
+  const bool fifo = direct.daemon.realtime &&
+                    pthread_getschedparam(pthread_self(), &caller_policy, &caller_param) == 0;
+  if (fifo) {
+    sched_param sp{};
+    sp.sched_priority = static_cast<int>(direct.daemon.driver_priority);
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0)
+      runtime::log(runtime::LogLevel::kWarning, "replay: the fake runs with normal scheduling (no SCHED_FIFO)");
+  }
   ServedScanQueue served(kServedQueueCapacity);
   CarmenScanProvider provider((fs::path(o.dir) / "run.clf").string(),
                               o.config ? o.config->log : io::LogParams{}, &served);
@@ -107,7 +120,9 @@ DaemonReport run_replay(const ReplayOptions& o) {
   sc.port = 0;
   scip::FakeServer server(fake, sc);
   std::string err;
-  if (!server.start(err)) throw std::runtime_error("fake Hokuyo: " + err);
+  const auto started = server.start(err);
+  if (fifo) pthread_setschedparam(pthread_self(), caller_policy, &caller_param);  // the daemon's main thread: normal
+  if (!started) throw std::runtime_error("fake Hokuyo: " + err);
   const config::Config cfg =
       replay_config(o, "127.0.0.1", server.port(), o.use_pty ? server.device_path() : std::string());
   DaemonReport r;

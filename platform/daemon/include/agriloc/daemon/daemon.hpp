@@ -34,7 +34,7 @@
 // Latency stages (monotonic clock, per scan; DaemonReport::stage_*): first
 // byte at the driver -> queued by the scip thread (driver) -> taken by the
 // estimator (handoff: it sleeps on its doorbell until 1 ms before the next
-// scan is due by the measured period and spins through a 2 ms window) ->
+// scan is due by the measured period and spins until 2 ms after it) ->
 // released by the merger (merge: waiting for odometry to cover the stamp) ->
 // pose computed and queued (compute) -> written by the publish thread
 // (publish: it sleeps on its own doorbell, rung by the estimator).
@@ -167,6 +167,8 @@ struct DaemonReport {
   LatencyReport stage_merge{};            ///< taken -> released by the merger
   LatencyReport stage_publish{};          ///< pose queued -> written by the publish thread
   LatencyReport end_to_end{};             ///< first byte -> pose written (DDS when enabled)
+  /// |scan queued - predicted| (the spin window is +-1 ms around the prediction).
+  LatencyReport arrival_jitter{};
   SlowScans slow{};
   /// Estimator thread after its start-up (getrusage RUSAGE_THREAD).
   std::uint64_t estimator_minor_faults{0};
