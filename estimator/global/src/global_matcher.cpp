@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -144,6 +145,8 @@ GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams
   const auto mp = static_cast<std::size_t>(p.max_points);
   px_.assign(mp, 0.0F);
   py_.assign(mp, 0.0F);
+  qx_.assign(mp, 0.0F);
+  qy_.assign(mp, 0.0F);
   dx_.assign(mp, 0);
   dy_.assign(mp, 0);
   yaw_of_.assign(static_cast<std::size_t>(max_angles_), 0.0);
@@ -221,9 +224,9 @@ void GlobalMatcher::use_angle(int a) noexcept {
   const double yaw = yaw_of_[static_cast<std::size_t>(a)];
   const double c = std::cos(yaw);
   const double s = std::sin(yaw);
-  for (int i = 0; i < n_points_; ++i) {
-    const double x = px_[static_cast<std::size_t>(i)];
-    const double y = py_[static_cast<std::size_t>(i)];
+  for (int i = 0; i < n_search_points_; ++i) {
+    const double x = qx_[static_cast<std::size_t>(i)];
+    const double y = qy_[static_cast<std::size_t>(i)];
     // Robot at a cell centre: the point's cell is x_robot + floor(0.5 + offset).
     dx_[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(std::floor(0.5 + (c * x - s * y) / res_));
     dy_[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(std::floor(0.5 + (s * x + c * y) / res_));
@@ -240,7 +243,7 @@ std::uint32_t GlobalMatcher::bound(int level, int a, int x, int y) noexcept {
   // the grid only in [0, c + 2^L), which block 0 contains: an upper bound.
   const int lo = 1 - (1 << eff_level_[static_cast<std::size_t>(level)]);
   std::uint32_t sum = 0;
-  for (int i = 0; i < n_points_; ++i) {
+  for (int i = 0; i < n_search_points_; ++i) {
     int cx = x + dx[i];
     int cy = y + dy[i];
     if (cx >= pw_ || cy >= ph_ || cx < lo || cy < lo) continue;
@@ -348,50 +351,82 @@ void GlobalMatcher::branch(int level, int a, int x, int y, std::uint32_t b) noex
   }
 }
 
-const SearchResult& GlobalMatcher::run(int x_lo, int x_hi, int y_lo, int y_hi, double yaw0, int n_angles,
-                                       double step) {
+void GlobalMatcher::begin_run(int x_lo, int x_hi, int y_lo, int y_hi, double yaw0, int n_angles,
+                              double step) noexcept {
+  // The search works on its own copy of the scan points, so score() and
+  // set_scan() stay usable (on newer scans) while an incremental search runs.
+  n_search_points_ = n_points_;
+  for (int i = 0; i < n_points_; ++i) {
+    qx_[static_cast<std::size_t>(i)] = px_[static_cast<std::size_t>(i)];
+    qy_[static_cast<std::size_t>(i)] = py_[static_cast<std::size_t>(i)];
+  }
   result_ = SearchResult{};
-  result_.points = n_points_;
+  result_.points = n_search_points_;
   result_.angles = n_angles;
   result_.yaw_step_rad = step;
-  if (n_points_ < 3 || x_lo > x_hi || y_lo > y_hi) return result_;
   x_lo_ = x_lo;
   x_hi_ = x_hi;
   y_lo_ = y_lo;
   y_hi_ = y_hi;
-  min_sum_ = static_cast<std::uint32_t>(std::ceil(p_.min_score * 255.0 * n_points_));
+  n_angles_ = n_angles;
+  next_angle_ = 0;
+  n_top_ = 0;
+  next_top_ = 0;
+  phase_ = Phase::kTop;
+  running_ = !(n_search_points_ < 3 || x_lo > x_hi || y_lo > y_hi);
+  min_sum_ = static_cast<std::uint32_t>(std::ceil(p_.min_score * 255.0 * n_search_points_));
   prepare_angles(yaw0, n_angles, step);
-  const int s = 1 << levels_;
-  // Top-level tiles aligned on the window's low corner.
-  std::size_t n_top = 0;
-  for (int a = 0; a < n_angles; ++a) {
-    for (int y = y_lo; y <= y_hi; y += s) {
-      for (int x = x_lo; x <= x_hi; x += s) {
-        if (n_top >= top_.size()) break;
-        ++result_.top_nodes;
-        top_[n_top++] = {bound(levels_, a, x, y), static_cast<std::int16_t>(x), static_cast<std::int16_t>(y),
-                         static_cast<std::uint16_t>(a)};
+}
+
+bool GlobalMatcher::step(std::int64_t node_budget) noexcept {
+  if (!running_) return true;
+  const std::int64_t stop_at = result_.nodes + result_.top_nodes + std::max<std::int64_t>(node_budget, 1);
+  auto spent = [&] { return result_.nodes + result_.top_nodes >= stop_at; };
+  if (phase_ == Phase::kTop) {
+    // Top-level tiles aligned on the window's low corner, one yaw step at a time.
+    const int s = 1 << levels_;
+    while (next_angle_ < n_angles_) {
+      const int a = next_angle_++;
+      for (int y = y_lo_; y <= y_hi_; y += s) {
+        for (int x = x_lo_; x <= x_hi_ && n_top_ < top_.size(); x += s) {
+          ++result_.top_nodes;
+          top_[n_top_++] = {bound(levels_, a, x, y), static_cast<std::int16_t>(x), static_cast<std::int16_t>(y),
+                            static_cast<std::uint16_t>(a)};
+        }
       }
+      if (spent()) return false;
     }
+    std::sort(top_.begin(), top_.begin() + static_cast<std::ptrdiff_t>(n_top_), [](const Node& l, const Node& r) {
+      return l.bound > r.bound ||
+             (l.bound == r.bound && (l.a < r.a || (l.a == r.a && (l.y < r.y || (l.y == r.y && l.x < r.x)))));
+    });
+    phase_ = Phase::kBranch;
+    if (spent()) return false;
   }
-  std::sort(top_.begin(), top_.begin() + static_cast<std::ptrdiff_t>(n_top),
-            [](const Node& l, const Node& r) { return l.bound > r.bound || (l.bound == r.bound && (l.a < r.a || (l.a == r.a && (l.y < r.y || (l.y == r.y && l.x < r.x))))); });
-  for (std::size_t i = 0; i < n_top; ++i) {
-    const Node& t = top_[i];
+  while (next_top_ < n_top_) {
+    const Node t = top_[next_top_];
     if (t.bound < threshold()) break;  // sorted: nothing below can pass
     if (result_.nodes >= p_.max_nodes) {
       result_.complete = false;
       break;
     }
     branch(levels_, t.a, t.x, t.y, t.bound);
+    ++next_top_;
+    if (spent() && next_top_ < n_top_) return false;
   }
+  finish();
+  return true;
+}
+
+void GlobalMatcher::finish() noexcept {
+  running_ = false;
   // Best first.
   std::array<int, kMaxCandidates> order{};
   for (int i = 0; i < result_.count; ++i) order[static_cast<std::size_t>(i)] = i;
   std::sort(order.begin(), order.begin() + result_.count, [this](int l, int r) {
     return cand_sum_[static_cast<std::size_t>(l)] > cand_sum_[static_cast<std::size_t>(r)];
   });
-  const double norm = 1.0 / (255.0 * n_points_);
+  const double norm = 1.0 / (255.0 * std::max(n_search_points_, 1));
   // Drop candidates below the final ratio to the best.
   const std::uint32_t best = result_.count > 0 ? cand_sum_[static_cast<std::size_t>(order[0])] : 0;
   int kept = 0;
@@ -402,19 +437,18 @@ const SearchResult& GlobalMatcher::run(int x_lo, int x_hi, int y_lo, int y_hi, d
                                                             cand_sum_[k] * norm};
   }
   result_.count = kept;
-  return result_;
 }
 
-const SearchResult& GlobalMatcher::search_global() noexcept {
+void GlobalMatcher::begin_global() noexcept {
   const double step0 = yaw_step(res_, max_point_range());
   const int n = std::clamp(static_cast<int>(std::ceil(kTwoPi / step0)), 1, max_angles_);
-  return run(0, w_ - 1, 0, h_ - 1, -std::numbers::pi, n, kTwoPi / n);
+  begin_run(0, w_ - 1, 0, h_ - 1, -std::numbers::pi, n, kTwoPi / n);
 }
 
-const SearchResult& GlobalMatcher::search_window(const Pose2& centre, double half_xy_m, double half_yaw_rad) noexcept {
+void GlobalMatcher::begin_window(const Pose2& centre, double half_xy_m, double half_yaw_rad) noexcept {
   if (!finite_pose(centre) || !std::isfinite(half_xy_m) || !std::isfinite(half_yaw_rad)) {
-    result_ = SearchResult{};
-    return result_;
+    begin_run(0, -1, 0, -1, 0.0, 1, 1.0);  // empty window: finishes at once with no candidate
+    return;
   }
   const Pose2 g = origin_.inverse() * centre;
   const int cx = static_cast<int>(std::floor(g.x / res_));
@@ -424,8 +458,20 @@ const SearchResult& GlobalMatcher::search_window(const Pose2& centre, double hal
   const double half = std::clamp(half_yaw_rad, 0.0, std::numbers::pi);
   int n_half = static_cast<int>(std::ceil(half / step0));
   n_half = std::min(n_half, (max_angles_ - 1) / 2);
-  return run(std::max(0, cx - hw), std::min(w_ - 1, cx + hw), std::max(0, cy - hw), std::min(h_ - 1, cy + hw),
-             g.yaw - n_half * step0, 2 * n_half + 1, step0);
+  begin_run(std::max(0, cx - hw), std::min(w_ - 1, cx + hw), std::max(0, cy - hw), std::min(h_ - 1, cy + hw),
+            g.yaw - n_half * step0, 2 * n_half + 1, step0);
+}
+
+const SearchResult& GlobalMatcher::search_global() noexcept {
+  begin_global();
+  step(std::numeric_limits<std::int64_t>::max() / 4);
+  return result_;
+}
+
+const SearchResult& GlobalMatcher::search_window(const Pose2& centre, double half_xy_m, double half_yaw_rad) noexcept {
+  begin_window(centre, half_xy_m, half_yaw_rad);
+  step(std::numeric_limits<std::int64_t>::max() / 4);
+  return result_;
 }
 
 double GlobalMatcher::score(const Pose2& map_T_base) const noexcept {

@@ -95,6 +95,35 @@ TEST(GlobalMatcher, WindowSearchAndExactPruning) {
   EXPECT_GT(r.nodes, 0);
 }
 
+TEST(GlobalMatcher, IncrementalSearchEqualsOneShotAndIgnoresNewerScans) {
+  const testing::World w = testing::plantation(60.0, 40.0, 9.0, 0.75, 0.3, 7);
+  const OccupancyGrid g = testing::rasterize(w, 0.05);
+  GlobalMatcher m(g, GlobalMatcherParams{});
+  const Pose2 truth{22.0, 17.5, -1.1};
+  m.set_scan(scan_at(w, truth), Pose2{});
+  const SearchResult once = m.search_global();
+  m.begin_global();
+  // A newer scan elsewhere arrives while the search runs: score() uses it,
+  // the running search keeps its snapshot.
+  m.set_scan(scan_at(w, Pose2{40.0, 10.0, 0.3}), Pose2{});
+  int steps = 0;
+  const test::AllocCounter c;
+  while (!m.step(5000)) ++steps;
+  EXPECT_EQ(c.thread_allocations(), 0u);
+  EXPECT_GT(steps, 10);
+  EXPECT_FALSE(m.searching());
+  const SearchResult& inc = m.result();
+  ASSERT_EQ(inc.count, once.count);
+  for (int i = 0; i < once.count; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    EXPECT_EQ(inc.candidates[k].map_T_base.x, once.candidates[k].map_T_base.x);
+    EXPECT_EQ(inc.candidates[k].map_T_base.yaw, once.candidates[k].map_T_base.yaw);
+    EXPECT_EQ(inc.candidates[k].score, once.candidates[k].score);
+  }
+  EXPECT_EQ(inc.nodes, once.nodes);
+  EXPECT_GT(m.score(Pose2{40.0, 10.0, 0.3}), 0.8);  // the newer scan
+}
+
 TEST(GlobalMatcher, NodeBudgetBoundsTheSearch) {
   const testing::World w = testing::plantation(60.0, 40.0, 9.0, 0.75, 0.3, 7);
   const OccupancyGrid g = testing::rasterize(w, 0.05);

@@ -81,6 +81,19 @@ class GlobalMatcher {
   /// half_yaw_rad of centre's (clamped to a full turn).
   const SearchResult& search_window(const Pose2& centre, double half_xy_m, double half_yaw_rad) noexcept;
 
+  /// Incremental form of the same searches, for a caller with a time budget:
+  /// begin_*() snapshots the current scan points and prepares the search;
+  /// each step(node_budget) evaluates about node_budget more nodes (the
+  /// top-level pass goes one yaw step at a time, the branch pass one top node
+  /// at a time) and returns true once the search is finished and result() is
+  /// valid. set_scan() and score() may be used in between (they work on the
+  /// current scan, the search on its snapshot); starting another search
+  /// abandons the running one. search_global() = begin_global() + step(all).
+  void begin_global() noexcept;
+  void begin_window(const Pose2& centre, double half_xy_m, double half_yaw_rad) noexcept;
+  bool step(std::int64_t node_budget) noexcept;
+  [[nodiscard]] bool searching() const noexcept { return running_; }
+
   /// Exact score of the current scan at a continuous pose (nearest cells), in [0, 1].
   [[nodiscard]] double score(const Pose2& map_T_base) const noexcept;
 
@@ -97,7 +110,9 @@ class GlobalMatcher {
     std::int16_t x, y;
     std::uint16_t a;
   };
-  const SearchResult& run(int x_lo, int x_hi, int y_lo, int y_hi, double yaw0, int n_angles, double step);
+  enum class Phase : std::uint8_t { kTop, kBranch };
+  void begin_run(int x_lo, int x_hi, int y_lo, int y_hi, double yaw0, int n_angles, double step) noexcept;
+  void finish() noexcept;
   void prepare_angles(double yaw0, int n_angles, double step) noexcept;
   [[nodiscard]] std::uint32_t bound(int level, int a, int x, int y) noexcept;
   void use_angle(int a) noexcept;  ///< fill dx_/dy_ for yaw step a (cached)
@@ -122,8 +137,16 @@ class GlobalMatcher {
   int max_angles_{0};
 
   // Per-search scratch.
-  std::vector<float> px_, py_;            ///< selected points, base frame [m]
+  std::vector<float> px_, py_;            ///< selected points of the current scan, base frame [m]
   int n_points_{0};
+  std::vector<float> qx_, qy_;            ///< the running search's snapshot of them
+  int n_search_points_{0};
+  bool running_{false};
+  Phase phase_{Phase::kTop};
+  int n_angles_{0};
+  int next_angle_{0};
+  std::size_t n_top_{0};
+  std::size_t next_top_{0};
   std::vector<std::int32_t> dx_, dy_;     ///< point cell offsets at yaw step angle_ready_
   int angle_ready_{-1};
   std::vector<double> yaw_of_;            ///< per angle yaw in the grid frame
