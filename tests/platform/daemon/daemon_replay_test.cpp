@@ -199,7 +199,7 @@ TEST(DaemonReplay, SensorLossAndReturnIsReportedAndRecovered) {
   // Every scan the driver delivered was processed or counted as dropped (a
   // re-localisation after the gap may take one long step: its overflow is counted).
   EXPECT_EQ(r.scans_processed + r.scan_queue_dropped + r.merger_late_scans, r.scans_received);
-  EXPECT_GE(r.scans_processed + 20, r.scans_received);
+  EXPECT_GE(static_cast<double>(r.scans_processed), 0.9 * static_cast<double>(r.scans_received));
   EXPECT_LT(static_cast<double>(r.scans_processed), 0.9 * static_cast<double>(s.run.scans.size()));
   EXPECT_GT(sink.pings, 0);  // a lost sensor does not stop the watchdog
   // Scans after the last stall were processed and the robot is still localised.
