@@ -391,9 +391,18 @@ ReplayOptions direct_options(const fs::path& dir, const std::string& out, FakeNo
 // same trajectory bit for bit (same estimator calls in the same order).
 TEST(DaemonReplay, DirectLogUnpacedIsCompleteAndDeterministic) {
   Sim& s = shared_sim();
+  // Degradation reacts to wall-clock compute time (a loaded CI machine could
+  // trigger it in one run and not the other): off, so only the order matters.
+  config::Config base;
+  base.daemon.adaptive_degradation = false;
+  auto opts = [&](const std::string& out, FakeNotifySink& k) {
+    ReplayOptions o = direct_options(s.dir, (s.dir / out).string(), k, true);
+    o.config = base;
+    return o;
+  };
   runtime::set_allocation_probe(&test::thread_allocation_count);
   FakeNotifySink sink;
-  const DaemonReport r = run_replay(direct_options(s.dir, (s.dir / "est_direct1.tum").string(), sink, true));
+  const DaemonReport r = run_replay(opts("est_direct1.tum", sink));
   runtime::set_allocation_probe(nullptr);
   std::printf("%s", format_report(r).c_str());
   EXPECT_EQ(r.exit_code, 0);
@@ -411,7 +420,7 @@ TEST(DaemonReplay, DirectLogUnpacedIsCompleteAndDeterministic) {
   EXPECT_EQ(r.allocations_after_start[2], 0u) << "estimator";
 
   FakeNotifySink sink2;
-  const DaemonReport r2 = run_replay(direct_options(s.dir, (s.dir / "est_direct2.tum").string(), sink2, true));
+  const DaemonReport r2 = run_replay(opts("est_direct2.tum", sink2));
   const auto a = io::read_tum((s.dir / "est_direct1.tum").string());
   const auto b = io::read_tum((s.dir / "est_direct2.tum").string());
   ASSERT_EQ(a.size(), b.size());
@@ -419,9 +428,9 @@ TEST(DaemonReplay, DirectLogUnpacedIsCompleteAndDeterministic) {
   for (std::size_t i = 0; i < a.size(); ++i)
     if (a[i].stamp_ns != b[i].stamp_ns || a[i].pose().x != b[i].pose().x || a[i].pose().y != b[i].pose().y) ++differ;
   EXPECT_EQ(differ, 0u);
-  EXPECT_EQ(r2.degraded_scans + r.degraded_scans, 0u);  // a degraded scan would make the runs differ legitimately
+  EXPECT_EQ(r2.scans_processed, r.scans_processed);
 
-  const config::Config cfg = replay_config(direct_options(s.dir, "", sink, true), "127.0.0.1", 1, "");
+  const config::Config cfg = replay_config(opts("", sink), "127.0.0.1", 1, "");
   const Ape d = ape(a, s.run);
   const Ape off = ape(offline(s.run, cfg), s.run);
   std::printf("APE RMSE: direct unpaced daemon %.4f m, offline %.4f m\n", d.rmse_m, off.rmse_m);
