@@ -9,6 +9,8 @@ namespace agriloc::dds {
 namespace {
 
 constexpr dds_duration_t kPollPeriod = DDS_MSECS(100);
+constexpr unsigned kCandidateSlots =
+    sizeof(agriloc_msgs_msg_dds__LocalizationDiagnostics_::candidate_x_m) / sizeof(float);
 
 struct Line {
   char* buf;
@@ -143,6 +145,15 @@ std::size_t format_sample(Topic t, const void* sample, char* buf, std::size_t si
             static_cast<double>(m.std_along_m), static_cast<double>(m.std_across_m),
             static_cast<double>(m.observability_along), static_cast<double>(m.observability_across),
             static_cast<unsigned>(m.initial_pose_accepted), static_cast<unsigned>(m.initial_pose_rejected));
+      // A foreign writer may send a count beyond the arrays: print at most what they hold.
+      const unsigned n = std::min<unsigned>(m.candidate_count, kCandidateSlots);
+      l.add(" search=%s lead_nats=%.2f candidates=%u", m.search_active ? "active" : "off",
+            static_cast<double>(m.search_lead_nats), static_cast<unsigned>(m.candidate_count));
+      for (unsigned i = 0; i < n; ++i) {
+        l.add(" [x=%.3f y=%.3f yaw=%.4f w=%.3f]", static_cast<double>(m.candidate_x_m[i]),
+              static_cast<double>(m.candidate_y_m[i]), static_cast<double>(m.candidate_yaw_rad[i]),
+              static_cast<double>(m.candidate_weight[i]));
+      }
       break;
     }
   }

@@ -1,5 +1,6 @@
 #include "agriloc/dds/publisher.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdarg>
@@ -22,6 +23,11 @@ bool finite_cov(const Cov3& c) noexcept {
 }
 char* c_str(const std::string& s) noexcept { return const_cast<char*>(s.c_str()); }
 bool is_power_of_two(std::uint64_t n) noexcept { return n != 0 && (n & (n - 1)) == 0; }
+
+// The wire arrays and the plain struct's arrays have the same length.
+using DiagMsg = agriloc_msgs_msg_dds__LocalizationDiagnostics_;
+static_assert(sizeof(DiagMsg::candidate_x_m) / sizeof(float) == kMaxDiagnosticsCandidates);
+static_assert(sizeof(DiagMsg::candidate_weight) / sizeof(float) == kMaxDiagnosticsCandidates);
 
 constexpr int kMaxInitialPoseTakesPerPoll = 10;  // = the initialpose reader's history depth
 
@@ -323,6 +329,18 @@ void Publisher::publish_diagnostics(const LocalizationDiagnostics& d) noexcept {
   msg.observability_across = d.observability_across;
   msg.initial_pose_accepted = static_cast<std::uint32_t>(m.filter.stats().accepted());
   msg.initial_pose_rejected = static_cast<std::uint32_t>(m.filter.stats().rejected());
+  // Clamped: a hand-filled struct with a count beyond the arrays must not index past them.
+  const std::size_t n = std::min<std::size_t>(d.candidate_count, kMaxDiagnosticsCandidates);
+  msg.candidate_count = static_cast<std::uint8_t>(n);
+  for (std::size_t i = 0; i < kMaxDiagnosticsCandidates; ++i) {
+    const bool listed = i < n;
+    msg.candidate_x_m[i] = listed ? d.candidate_x_m[i] : 0.0F;
+    msg.candidate_y_m[i] = listed ? d.candidate_y_m[i] : 0.0F;
+    msg.candidate_yaw_rad[i] = listed ? d.candidate_yaw_rad[i] : 0.0F;
+    msg.candidate_weight[i] = listed ? d.candidate_weight[i] : 0.0F;
+  }
+  msg.search_active = d.search_active;
+  msg.search_lead_nats = d.search_lead_nats;
   m.write(m.w_diag, &msg, m.stats.diagnostics_written, "agriloc/diagnostics");
 }
 

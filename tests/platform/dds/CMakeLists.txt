@@ -3,6 +3,8 @@
 agriloc_add_test(NAME dds_publisher_test SOURCES dds_publisher_test.cpp
   LIBS agriloc_dds TIMEOUT 120 LABELS dds)
 agriloc_add_test(NAME dds_wire_test SOURCES dds_wire_test.cpp LIBS agriloc_dds LABELS dds)
+agriloc_add_test(NAME dds_diagnostics_test SOURCES dds_diagnostics_test.cpp
+  LIBS agriloc_dds agriloc_test_alloc LABELS dds)
 agriloc_add_test(NAME dds_initial_pose_test SOURCES dds_initial_pose_test.cpp LIBS agriloc_dds LABELS dds)
 agriloc_add_test(NAME dds_alloc_test SOURCES dds_alloc_test.cpp
   LIBS agriloc_dds agriloc_test_alloc TIMEOUT 60 LABELS dds)

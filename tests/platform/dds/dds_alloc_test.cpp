@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <vector>
@@ -50,6 +51,9 @@ struct Fixture {
   std::vector<WeightedPose> cloud = std::vector<WeightedPose>(kParticles, WeightedPose{{1.0, 2.0, 0.1}, 1.0 / kParticles});
   LaserScan scan{};
   StampNs stamp{kNsPerSecond};
+  // Search candidates (16, the estimator's maximum; 8 go on the wire).
+  std::array<Pose2, 16> candidates{};
+  std::array<double, 16> candidate_weights{};
 
   explicit Fixture(const std::string& ns) {
     DdsParams p;
@@ -63,6 +67,10 @@ struct Fixture {
     scan.angle_increment_rad = 0.004;
     scan.has_intensities = true;
     for (auto& v : scan.ranges_m) v = 5.0F;
+    for (std::size_t i = 0; i < candidates.size(); ++i) {
+      candidates[i] = {2.0 * static_cast<double>(i), 5.0, 0.1};
+      candidate_weights[i] = 1.0 / 16.0;
+    }
   }
   void iteration() {
     stamp += kPeriodNs;
@@ -80,6 +88,8 @@ struct Fixture {
     pub->publish_particle_cloud(stamp, cloud);
     LocalizationDiagnostics d;
     d.stamp_ns = stamp;
+    d.state = LocalizationState::kAmbiguous;
+    set_candidates(d, candidates, candidate_weights, true, 2.5);  // the daemon's call, per diagnostics
     pub->publish_diagnostics(d);
     InitialPoseRequest req;
     pub->poll_initial_pose(req);

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <cstdio>
 #include <string>
@@ -114,7 +115,48 @@ TEST(DdsEcho, LineFormats) {
   EXPECT_EQ(fmt(Topic::kDiagnostics, &d),
             "diagnostics t=0.000000000 state=tracking scan_hz=40.00 odom_hz=50.00 processed=100 dropped=0 "
             "deadline_misses=1 ndt_score=0.875 std_along=0.250 std_across=0.062 obs_along=0.50 obs_across=1.00 "
-            "initialpose=2/3");
+            "initialpose=2/3 search=off lead_nats=0.00 candidates=0");
+}
+
+TEST(DdsEcho, DiagnosticsListTheSearchCandidates) {
+  agriloc_msgs_msg_dds__LocalizationDiagnostics_ d{};
+  d.header.frame_id = const_cast<char*>("map");
+  d.state = 3;
+  d.candidate_count = 3;
+  const float xs[3] = {12.5F, 40.0F, -8.0F}, ys[3] = {-3.25F, 7.75F, 0.5F}, yaws[3] = {1.5F, -2.0F, 3.0F},
+              ws[3] = {0.625F, 0.25F, 0.125F};
+  for (int i = 0; i < 3; ++i) {
+    d.candidate_x_m[i] = xs[i];
+    d.candidate_y_m[i] = ys[i];
+    d.candidate_yaw_rad[i] = yaws[i];
+    d.candidate_weight[i] = ws[i];
+  }
+  d.candidate_x_m[3] = 99.0F;  // beyond the count: not printed
+  d.search_active = true;
+  d.search_lead_nats = 3.5F;
+  const std::string line = fmt(Topic::kDiagnostics, &d);
+  EXPECT_NE(line.find("state=ambiguous"), std::string::npos) << line;
+  const std::string tail =
+      " search=active lead_nats=3.50 candidates=3 [x=12.500 y=-3.250 yaw=1.5000 w=0.625] [x=40.000 y=7.750 "
+      "yaw=-2.0000 w=0.250] [x=-8.000 y=0.500 yaw=3.0000 w=0.125]";
+  ASSERT_GE(line.size(), tail.size());
+  EXPECT_EQ(line.substr(line.size() - tail.size()), tail);
+
+  // A foreign writer claiming 200 candidates: the count is shown, only the 8 slots are printed.
+  d.candidate_count = 200;
+  const std::string many = fmt(Topic::kDiagnostics, &d);
+  EXPECT_NE(many.find("candidates=200 "), std::string::npos) << many;
+  std::size_t brackets = 0;
+  for (char c : many) brackets += c == '[' ? 1U : 0U;
+  EXPECT_EQ(brackets, 8U) << many;
+  EXPECT_NE(many.find("[x=99.000 "), std::string::npos) << many;
+  // The whole line (8 candidates, wide values) fits run_echo's 1024-byte buffer.
+  for (int i = 0; i < 8; ++i) {
+    d.candidate_x_m[i] = -12345.678F;
+    d.candidate_y_m[i] = -12345.678F;
+  }
+  d.scan_rate_hz = -1e6F;
+  EXPECT_LT(fmt(Topic::kDiagnostics, &d).size(), 1023U);
 }
 
 TEST(DdsEcho, TruncatesToTheBuffer) {
@@ -169,6 +211,53 @@ TEST(DdsEcho, RunEchoPrintsWhatThePublisherSends) {
   std::rewind(err);
   ASSERT_TRUE(std::fgets(line, sizeof line, err) != nullptr);
   EXPECT_EQ(std::string(line), "waiting for rt/" + ns + "/tf [tf2_msgs::msg::dds_::TFMessage_] on domain 20\n");
+  std::fclose(out);
+  std::fclose(err);
+}
+
+TEST(DdsEcho, RunEchoPrintsTheDiagnosticsCandidates) {
+  const std::string ns = test::unique_ns("echo_diag");
+  DdsParams p;
+  p.domain_id = kDomain;
+  p.ros_namespace = ns;
+  auto pub = Publisher::create(p, MapBounds{0, 0, 10, 10}, 10);
+  ASSERT_TRUE(pub) << pub.error();
+  std::FILE* out = std::tmpfile();
+  std::FILE* err = std::tmpfile();
+  ASSERT_TRUE(out != nullptr && err != nullptr);
+  EchoOptions o;
+  o.topic = Topic::kDiagnostics;
+  o.domain_id = kDomain;
+  o.ros_namespace = ns;
+  o.count = 1;
+  o.timeout_s = 8.0;
+  std::atomic<bool> done{false};
+  tl::expected<std::int64_t, std::string> result = 0;
+  std::thread t([&] {
+    result = run_echo(o, out, err);
+    done = true;
+  });
+  const std::array<Pose2, 2> poses{{{3.0, 4.0, 0.25}, {7.0, 1.0, -1.25}}};
+  const std::array<double, 2> weights{3.0, 1.0};  // renormalised to 0.75 / 0.25
+  LocalizationDiagnostics d;
+  d.state = LocalizationState::kGlobal;
+  set_candidates(d, poses, weights, true, 1.25);
+  for (int i = 0; !done && i < 400; ++i) {  // volatile: publish until the echo reader has one
+    (*pub)->publish_diagnostics(d);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  t.join();
+  ASSERT_TRUE(result) << result.error();
+  EXPECT_EQ(*result, 1);
+  std::rewind(out);
+  char line[1024];
+  ASSERT_TRUE(std::fgets(line, sizeof line, out) != nullptr);
+  const std::string s(line);
+  EXPECT_NE(s.find("state=global"), std::string::npos) << s;
+  EXPECT_NE(s.find(" search=active lead_nats=1.25 candidates=2 [x=3.000 y=4.000 yaw=0.2500 w=0.750] "
+                   "[x=7.000 y=1.000 yaw=-1.2500 w=0.250]\n"),
+            std::string::npos)
+      << s;
   std::fclose(out);
   std::fclose(err);
 }

@@ -2,14 +2,20 @@
 // through InitialPoseFilter (any bit pattern of doubles, any frame id, any receive time),
 // and ROS namespaces through normalize_ros_namespace. Invariants: an accepted pose is finite,
 // inside the bounds, with non-negative variances; a normalised namespace never starts or
-// ends with '/' and normalises to itself.
+// ends with '/' and normalises to itself. Also: search candidates of any bit pattern through
+// set_candidates (at most 8 listed, all finite, weights in [0, 1] summing to 1, unused slots 0)
+// and a diagnostics sample with any candidate bytes (e.g. a count of 255) through the echo
+// formatter (bounded line, no read past the arrays).
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <span>
 #include <string>
 #include <string_view>
 
+#include "agriloc/dds/diagnostics.hpp"
+#include "agriloc/dds/echo.hpp"
 #include "agriloc/dds/initial_pose.hpp"
 #include "agriloc/dds/wire.hpp"
 
@@ -72,5 +78,47 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     check(out.cov[0] >= 0.0 && out.cov[4] >= 0.0 && out.cov[8] >= 0.0);
     check(std::abs(out.map_T_base.yaw) <= 3.14159266);
   }
+
+  // Candidates: the same bytes as (x, y, yaw, weight) quadruples, up to 16 like the estimator.
+  Pose2 poses[16] = {};
+  double weights[16] = {};
+  std::size_t n = 0;
+  for (off = 0; n < 16 && off + 4 * sizeof(double) <= size; ++n, off += 4 * sizeof(double)) {
+    std::memcpy(&poses[n].x, data + off, sizeof(double));
+    std::memcpy(&poses[n].y, data + off + 8, sizeof(double));
+    std::memcpy(&poses[n].yaw, data + off + 16, sizeof(double));
+    std::memcpy(&weights[n], data + off + 24, sizeof(double));
+  }
+  LocalizationDiagnostics d;
+  set_candidates(d, std::span<const Pose2>(poses, n), std::span<const double>(weights, n), (data[0] & 2U) != 0U,
+                 values[0]);
+  check(d.candidate_count <= kMaxDiagnosticsCandidates && d.candidate_count <= n);
+  double sum = 0.0;
+  for (std::size_t i = 0; i < kMaxDiagnosticsCandidates; ++i) {
+    const float w = d.candidate_weight[i];
+    if (i < d.candidate_count) {
+      // Finite doubles beyond float range become inf in float: a range fact, not a fault.
+      check(!std::isnan(d.candidate_x_m[i]) && !std::isnan(d.candidate_y_m[i]));
+      check(std::abs(d.candidate_yaw_rad[i]) <= 3.1415927F);
+      check(w >= 0.0F && w <= 1.0F);
+      sum += static_cast<double>(w);
+    } else {
+      check(w == 0.0F && d.candidate_x_m[i] == 0.0F && d.candidate_y_m[i] == 0.0F && d.candidate_yaw_rad[i] == 0.0F);
+    }
+  }
+  check(d.candidate_count == 0 || std::abs(sum - 1.0) < 1e-5);
+  check(!std::isnan(d.search_lead_nats));
+
+  agriloc_msgs_msg_dds__LocalizationDiagnostics_ wire{};
+  wire.header.frame_id = const_cast<char*>("map");
+  const std::size_t raw = std::min(size, sizeof wire.candidate_x_m);
+  std::memcpy(wire.candidate_x_m, data, raw);
+  std::memcpy(wire.candidate_weight, data, raw);
+  wire.candidate_count = data[size - 1];
+  wire.search_active = (data[0] & 4U) != 0U;
+  std::memcpy(&wire.search_lead_nats, data, std::min(size, sizeof(float)));
+  char line[1024];
+  const std::size_t len = format_sample(Topic::kDiagnostics, &wire, line, sizeof line);
+  check(len < sizeof line && len == std::strlen(line));
   return 0;
 }

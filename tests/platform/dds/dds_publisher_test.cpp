@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <mutex>
@@ -694,6 +695,53 @@ TEST(DdsPublisher, DiagnosticsCarryValuesAndInitialPoseCounters) {
     EXPECT_EQ(m.initial_pose_accepted, 0U);
     EXPECT_EQ(m.header.stamp.sec, 9);
   }));
+}
+
+TEST(DdsPublisher, DiagnosticsCarryTheSearchCandidates) {
+  const std::string ns = unique_ns("diag_cand");
+  auto pub = make_publisher(params_for(ns));
+  ASSERT_TRUE(pub);
+  auto r = make_reader(kDomain, ns, Topic::kDiagnostics, {true, false, 10});
+  ASSERT_TRUE(wait_until([&] { return reader_matches(r.reader) == 1; }));
+  const std::array<Pose2, 3> poses{{{12.5, -3.25, 1.5}, {40.0, 7.75, -2.0}, {-8.0, 0.5, 3.0}}};
+  const std::array<double, 3> weights{0.6, 0.3, 0.1};
+  LocalizationDiagnostics diag;
+  diag.stamp_ns = 11 * kNsPerSecond;
+  diag.state = LocalizationState::kAmbiguous;
+  diag.std_x_m = 2.0F;
+  set_candidates(diag, poses, weights, true, 3.5);
+  pub->publish_diagnostics(diag);
+  ASSERT_TRUE(take_one<agriloc_msgs_msg_dds__LocalizationDiagnostics_>(r.reader, [&](const auto& m) {
+    EXPECT_EQ(m.state, 3U);
+    EXPECT_EQ(m.header.stamp.sec, 11);
+    EXPECT_FLOAT_EQ(m.std_x_m, 2.0F);  // the old fields still decode in place
+    ASSERT_EQ(m.candidate_count, 3U);
+    for (std::size_t i = 0; i < 3; ++i) {
+      EXPECT_FLOAT_EQ(m.candidate_x_m[i], static_cast<float>(poses[i].x)) << i;
+      EXPECT_FLOAT_EQ(m.candidate_y_m[i], static_cast<float>(poses[i].y)) << i;
+      EXPECT_FLOAT_EQ(m.candidate_yaw_rad[i], static_cast<float>(poses[i].yaw)) << i;
+      EXPECT_FLOAT_EQ(m.candidate_weight[i], static_cast<float>(weights[i])) << i;
+    }
+    for (std::size_t i = 3; i < 8; ++i) EXPECT_EQ(m.candidate_x_m[i], 0.0F) << i;
+    EXPECT_TRUE(m.search_active);
+    EXPECT_FLOAT_EQ(m.search_lead_nats, 3.5F);
+  }));
+
+  // Tracking again: the reused struct is cleared; a hand-set count beyond the arrays is clamped.
+  set_candidates(diag, {}, {}, false, 0.0);
+  diag.state = LocalizationState::kTracking;
+  pub->publish_diagnostics(diag);
+  ASSERT_TRUE(take_one<agriloc_msgs_msg_dds__LocalizationDiagnostics_>(r.reader, [&](const auto& m) {
+    EXPECT_EQ(m.candidate_count, 0U);
+    EXPECT_EQ(m.candidate_x_m[0], 0.0F);
+    EXPECT_EQ(m.candidate_weight[0], 0.0F);
+    EXPECT_FALSE(m.search_active);
+    EXPECT_EQ(m.search_lead_nats, 0.0F);
+  }));
+  diag.candidate_count = 200;
+  pub->publish_diagnostics(diag);
+  ASSERT_TRUE(take_one<agriloc_msgs_msg_dds__LocalizationDiagnostics_>(
+      r.reader, [&](const auto& m) { EXPECT_EQ(m.candidate_count, 8U); }));
 }
 
 TEST(DdsPublisher, NonFiniteInputsAreNotWritten) {

@@ -21,6 +21,8 @@
 //   odom t=<stamp> <frame>-><child> x= y= yaw= vx=<m/s> wz=<rad/s>
 //   diagnostics t=<stamp> state=<name> scan_hz= odom_hz= processed= dropped= deadline_misses=
 //               ndt_score= std_along= std_across= obs_along= obs_across= initialpose=<acc>/<rej>
+//               search=<active|off> lead_nats=<nats> candidates=<n> [x=<m> y=<m> yaw=<rad> w=<weight>]...
+//               (one [...] per listed candidate, best first; at most 8 even if n claims more)
 
 #include <atomic>
 #include <cstddef>
