@@ -1,6 +1,6 @@
 // The diagnostics message's search candidates: set_candidates (clamp, skip, renormalise,
-// allocation-free) and the XCDR1 layout a ROS 2 decoder of the README's .msg expects.
-// No network.
+// allocation-free), the XCDR1 layout a ROS 2 decoder of the README's .msg expects, and that
+// the README's .msg declares the IDL's fields in order. No network.
 
 #include "agriloc/dds/diagnostics.hpp"
 
@@ -9,9 +9,13 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <regex>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "agriloc/dds/wire.hpp"
@@ -232,6 +236,77 @@ TEST(DdsDiagnostics, Xcdr1LayoutOfTheCandidateFields) {
   dds_free(back.header.frame_id);
   dds_istream_fini(&is);
   dds_ostream_fini(&os);
+}
+
+// ---- the README's .msg against the IDL ----------------------------------------------------
+
+struct Field {
+  std::string type;  // in .msg spelling: "float32", "float32[8]", "std_msgs/Header", ...
+  std::string name;
+  bool operator==(const Field&) const = default;
+};
+
+std::string slurp(const char* path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// Members of `struct LocalizationDiagnostics_ { ... };`, IDL types mapped the way rosidl maps
+// .msg types to IDL (float32 <-> float, bool <-> boolean, T[N] name <-> T name[N]).
+std::vector<Field> idl_fields(const std::string& idl) {
+  std::vector<Field> out;
+  const std::size_t open = idl.find('{', idl.find("struct LocalizationDiagnostics_"));
+  const std::size_t close = idl.find("};", open);
+  std::istringstream body(idl.substr(open + 1, close - open - 1));
+  const std::regex member(R"(^\s*([A-Za-z_:0-9]+)\s+([A-Za-z_0-9]+)(\[([0-9]+)\])?\s*;)");
+  std::string line;
+  while (std::getline(body, line)) {
+    std::smatch m;
+    if (!std::regex_search(line, m, member)) continue;
+    std::string t = m[1];
+    if (t == "float") t = "float32";
+    if (t == "double") t = "float64";
+    if (t == "boolean") t = "bool";
+    if (t == "std_msgs::msg::dds_::Header_") t = "std_msgs/Header";
+    if (m[3].matched) t += "[" + m[4].str() + "]";
+    out.push_back({t, m[2]});
+  }
+  return out;
+}
+
+// The ``` block after "msg/LocalizationDiagnostics.msg" in the README (comments stripped).
+std::vector<Field> readme_msg_fields(const std::string& readme) {
+  std::vector<Field> out;
+  const std::size_t at = readme.find("msg/LocalizationDiagnostics.msg");
+  if (at == std::string::npos) return out;
+  const std::size_t open = readme.find("```", at);
+  const std::size_t start = readme.find('\n', open) + 1;
+  const std::size_t close = readme.find("```", start);
+  std::istringstream block(readme.substr(start, close - start));
+  std::string line;
+  while (std::getline(block, line)) {
+    line = line.substr(0, line.find('#'));
+    std::istringstream ls(line);
+    Field f;
+    if (ls >> f.type >> f.name) out.push_back(f);
+  }
+  return out;
+}
+
+TEST(DdsDiagnostics, ReadmeMsgDeclaresTheIdlFieldsInOrder) {
+  const std::vector<Field> idl = idl_fields(slurp(AGRILOC_DIAG_IDL));
+  const std::vector<Field> msg = readme_msg_fields(slurp(AGRILOC_README));
+  ASSERT_EQ(idl.size(), 24U);  // 17 fields before the search, 7 for it
+  EXPECT_EQ(idl.back(), (Field{"float32", "search_lead_nats"}));
+  EXPECT_EQ(idl[17], (Field{"uint8", "candidate_count"}));
+  EXPECT_EQ(idl[18], (Field{"float32[8]", "candidate_x_m"}));
+  ASSERT_EQ(msg.size(), idl.size());
+  for (std::size_t i = 0; i < idl.size(); ++i) {
+    EXPECT_EQ(msg[i].type, idl[i].type) << i << " " << idl[i].name;
+    EXPECT_EQ(msg[i].name, idl[i].name) << i;
+  }
 }
 
 }  // namespace
