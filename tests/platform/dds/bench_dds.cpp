@@ -2,6 +2,7 @@
 // subscriber and with one in-process rmw-like subscriber per topic. Domain 24, loopback.
 #include <benchmark/benchmark.h>
 
+#include <array>
 #include <vector>
 
 #include "agriloc/dds/publisher.hpp"
@@ -74,6 +75,40 @@ void BM_PublishParticleCloud2000(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_PublishParticleCloud2000)->Arg(0)->Arg(1)->ArgName("subscribed");
+
+// The daemon's diagnostics tick while the search runs: 16 candidates -> 8 on the wire.
+void BM_SetCandidates16(benchmark::State& state) {
+  std::array<Pose2, 16> poses{};
+  std::array<double, 16> weights{};
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    poses[i] = {static_cast<double>(i), 3.0, 0.25};
+    weights[i] = 1.0 / 16.0;
+  }
+  LocalizationDiagnostics d;
+  for (auto _ : state) {
+    set_candidates(d, poses, weights, true, 4.0);
+    benchmark::DoNotOptimize(d);
+  }
+}
+BENCHMARK(BM_SetCandidates16);
+
+void BM_PublishDiagnosticsWithCandidates(benchmark::State& state) {
+  Bench b("bench_diag", false);
+  std::array<Pose2, 8> poses{};
+  std::array<double, 8> weights{};
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    poses[i] = {static_cast<double>(i), 3.0, 0.25};
+    weights[i] = 0.125;
+  }
+  LocalizationDiagnostics d;
+  d.state = LocalizationState::kAmbiguous;
+  set_candidates(d, poses, weights, true, 4.0);
+  for (auto _ : state) {
+    d.stamp_ns += 1'000'000'000;
+    b.pub->publish_diagnostics(d);
+  }
+}
+BENCHMARK(BM_PublishDiagnosticsWithCandidates);
 
 void BM_PollInitialPoseEmpty(benchmark::State& state) {
   Bench b("bench_poll", false);
