@@ -239,13 +239,15 @@ localizer:
     # a new hypothesis starts this far behind the best [nats]; range [0, 1e+06]
     evidence_penalty_nats: 15.0
     # prior bonus of the current pose in a lost search [nats]; range [0, 1e+06]
-    lost_prior_nats: 10.0
+    lost_prior_nats: 40.0
     # runner-up weight that makes the state kAmbiguous; range [0, 1]
     ambiguous_weight: 0.05
     # tracking start std after a decision [m]; range [0.001, 100]
     decision_std_m: 0.2
     # tracking start yaw std after a decision [rad]; range [1e-04, 10]
     decision_std_rad: 0.05
+    # matcher nodes a running search evaluates per scan, 0 = all at once; range [0, 2000000000]
+    step_nodes: 20000
     # search grid cell size (>= map resolution) [m]; range [0.01, 2]
     resolution_m: 0.15
     # score kernel width [m]; range [0.01, 5]

@@ -130,7 +130,9 @@ void HypothesisSearch::refine_and_score(Hypothesis& h, double moved_m, double tu
       refined = true;
     }
   }
-  if (!refined && ndt_ == nullptr) {  // mode "amcl": a small window search instead
+  // Mode "amcl": a small window search instead (not while a global search
+  // runs on the matcher: it would abandon it; odometry only meanwhile).
+  if (!refined && ndt_ == nullptr && !matcher_->searching()) {
     const global::SearchResult& r = matcher_->search_window(h.pose, std::min(gate_m, 0.5), std::min(gate_rad, 0.2));
     if (r.count > 0) h.pose = r.candidates[0].map_T_base;
   }
@@ -203,36 +205,79 @@ void HypothesisSearch::seed(const OdometrySample& odom, const LaserScan& scan) n
   refuted_head_ = 0;
   odom_ref_ = odom.odom_T_base;
   since_search_m_ = 0.0;
+  complete_ = false;
+  seeding_ = true;
+  search_ready_ = false;
   matcher_->set_scan(scan, laser_.base_T_laser_pose());
+  set_beams(scan);
+  if (ndt_ != nullptr) ndt_->set_scan(scan, laser_.base_T_laser_pose());
   if (mode_ == Pending::kLost) {
     Hypothesis h;
     h.pose = incumbent_pose_;
     h.prior = p_.lost_prior_nats;
     h.incumbent = true;
+    h.score = matcher_->score(h.pose);
+    h.evidence = p_.effective_beams * mean_log_likelihood(h.pose);
     hyp_[0] = h;
     n_ = 1;
   }
-  // A copy: refinement in mode "amcl" runs window searches on the matcher.
-  const global::SearchResult r = mode_ == Pending::kGaussian
-                                     ? matcher_->search_window(prior_mean_, prior_half_xy_m_, prior_half_yaw_rad_)
-                                     : matcher_->search_global();
+  begin_search(odom);
+  if (search_ready_) integrate_search();
+}
+
+void HypothesisSearch::begin_search(const OdometrySample& odom) noexcept {
+  if (mode_ == Pending::kGaussian) {
+    matcher_->begin_window(prior_mean_, prior_half_xy_m_, prior_half_yaw_rad_);
+  } else {
+    matcher_->begin_global();
+  }
+  search_odom_ = odom.odom_T_base;
+  since_search_m_ = 0.0;
   ++status_.searches;
-  add_candidates(r, std::numeric_limits<double>::quiet_NaN());
-  // First evidence: refine each candidate and score it.
-  set_beams(scan);
-  if (ndt_ != nullptr) ndt_->set_scan(scan, laser_.base_T_laser_pose());
-  for (int i = 0; i < n_; ++i) {
-    Hypothesis& h = hyp_[static_cast<std::size_t>(i)];
-    if (h.incumbent) {
-      h.score = matcher_->score(h.pose);
-    } else {
+  step_search();
+}
+
+void HypothesisSearch::step_search() noexcept {
+  if (!matcher_->searching()) return;
+  const std::int64_t budget = p_.step_nodes > 0 ? p_.step_nodes : std::numeric_limits<std::int64_t>::max() / 4;
+  if (matcher_->step(budget)) search_ready_ = true;
+}
+
+void HypothesisSearch::integrate_search() noexcept {
+  // Candidates refer to the odometry of the scan the search ran on: move them
+  // to odom_ref_ (the current scan, which the matcher, NDT and beams hold).
+  global::SearchResult r = matcher_->result();
+  search_ready_ = false;
+  const Pose2 since = search_odom_.between(odom_ref_);
+  for (int i = 0; i < r.count; ++i) {
+    global::Candidate& c = r.candidates[static_cast<std::size_t>(i)];
+    c.map_T_base = c.map_T_base * since;
+    c.map_T_base.yaw = normalize_angle(c.map_T_base.yaw);
+  }
+  const int before = n_;
+  if (seeding_) {
+    seeding_ = false;
+    add_candidates(r, std::numeric_limits<double>::quiet_NaN());
+    for (int i = before; i < n_; ++i) {
+      Hypothesis& h = hyp_[static_cast<std::size_t>(i)];
       refine_and_score(h, 0.0, 0.0);
       h.prior = log_prior(h.pose);
+      h.evidence = p_.effective_beams * mean_log_likelihood(h.pose);
     }
-    h.evidence = p_.effective_beams * mean_log_likelihood(h.pose);
+    prune_and_merge();
+    complete_ = conclusive(r);
+    return;
+  }
+  complete_ = conclusive(r);
+  const double best = n_ > 0 ? total(hyp_[0].evidence, hyp_[0].prior) - p_.evidence_penalty_nats
+                             : std::numeric_limits<double>::quiet_NaN();
+  add_candidates(r, best);
+  for (int i = before; i < n_; ++i) {
+    Hypothesis& h = hyp_[static_cast<std::size_t>(i)];
+    refine_and_score(h, 0.0, 0.0);
+    if (before == 0) h.evidence = p_.effective_beams * mean_log_likelihood(h.pose);
   }
   prune_and_merge();
-  complete_ = conclusive(r);
 }
 
 void HypothesisSearch::prune_and_merge() noexcept {
@@ -332,71 +377,59 @@ const SearchStatus& HypothesisSearch::update(const OdometrySample& odom, const L
     return status_;
   }
   if (!status_.active) return status_;
+  step_search();  // a running search advances on every scan, step_nodes at a time
   const Pose2 motion = odom_ref_.between(odom.odom_T_base);
   const double moved = std::hypot(motion.x, motion.y);
   const double turned = std::abs(motion.yaw);
-  if (moved >= update_min_d_ || turned >= update_min_a_) {
-    matcher_->set_scan(scan, laser_.base_T_laser_pose());
-    set_beams(scan);
-    if (ndt_ != nullptr) ndt_->set_scan(scan, laser_.base_T_laser_pose());
-    for (int i = 0; i < n_; ++i) {
-      Hypothesis& h = hyp_[static_cast<std::size_t>(i)];
-      if (h.incumbent) {
-        h.pose = incumbent_pose_;  // tracked by the caller
-        h.score = matcher_->score(h.pose);
-      } else {
-        h.pose = h.pose * motion;
-        refine_and_score(h, moved, turned);
-      }
-      h.evidence = p_.evidence_decay * h.evidence + p_.effective_beams * mean_log_likelihood(h.pose);
-    }
-    if (mode_ == Pending::kGaussian) prior_mean_ = prior_mean_ * motion;
-    shown_ = shown_ * motion;
-    for (int k = 0; k < n_refuted_; ++k) refuted_[static_cast<std::size_t>(k)] = refuted_[static_cast<std::size_t>(k)] * motion;
-    odom_ref_ = odom.odom_T_base;
-    status_.travelled_m += moved;
-    since_search_m_ += moved;
-    ++status_.updates;
-    prune_and_merge();
-    report(Pose2{});
-    const bool lead_ok = n_ > 0 && status_.updates >= p_.min_updates && status_.lead_nats >= p_.decide_nats;
-    const bool periodic = p_.research_every_m > 0.0 && since_search_m_ >= p_.research_every_m;
-    const bool confirm = lead_ok && !complete_ && since_search_m_ >= p_.confirm_every_m;
-    if (periodic || confirm || n_ == 0) {
-      const global::SearchResult& r = mode_ == Pending::kGaussian
-                                          ? matcher_->search_window(prior_mean_, prior_half_xy_m_, prior_half_yaw_rad_)
-                                          : matcher_->search_global();
-      ++status_.searches;
-      since_search_m_ = 0.0;
-      const int before = n_;
-      const double best = n_ > 0 ? total(hyp_[0].evidence, hyp_[0].prior) - p_.evidence_penalty_nats
-                                 : std::numeric_limits<double>::quiet_NaN();
-      complete_ = conclusive(r);
-      add_candidates(r, best);
-      for (int i = before; i < n_; ++i) {
-        Hypothesis& h = hyp_[static_cast<std::size_t>(i)];
-        refine_and_score(h, 0.0, 0.0);
-        if (before == 0) h.evidence = p_.effective_beams * mean_log_likelihood(h.pose);
-      }
-      prune_and_merge();
-    }
-    report(Pose2{});
-    status_.conclusive = complete_;
-    if (n_ > 0 && complete_ && status_.updates >= p_.min_updates && status_.lead_nats >= p_.decide_nats &&
-        hyp_[0].score >= p_.min_decide_score) {
-      status_.decided = true;
-      status_.decided_incumbent = hyp_[0].incumbent;
-      status_.active = false;
-      status_.decision.stamp_ns = scan.stamp_ns;
-      status_.decision.map_T_base = hyp_[0].pose;
-      const double sm = p_.decision_std_m * p_.decision_std_m;
-      const double sr = p_.decision_std_rad * p_.decision_std_rad;
-      status_.decision.cov = {sm, 0, 0, 0, sm, 0, 0, 0, sr};
-      status_.decision.state = LocalizationState::kTracking;
-    }
+  if (!(moved >= update_min_d_ || turned >= update_min_a_)) {
+    report(motion);
     return status_;
   }
-  report(motion);
+  matcher_->set_scan(scan, laser_.base_T_laser_pose());
+  set_beams(scan);
+  if (ndt_ != nullptr) ndt_->set_scan(scan, laser_.base_T_laser_pose());
+  for (int i = 0; i < n_; ++i) {
+    Hypothesis& h = hyp_[static_cast<std::size_t>(i)];
+    if (h.incumbent) {
+      h.pose = incumbent_pose_;  // tracked by the caller
+      h.score = matcher_->score(h.pose);
+    } else {
+      h.pose = h.pose * motion;
+      refine_and_score(h, moved, turned);
+    }
+    h.evidence = p_.evidence_decay * h.evidence + p_.effective_beams * mean_log_likelihood(h.pose);
+  }
+  if (mode_ == Pending::kGaussian) prior_mean_ = prior_mean_ * motion;
+  shown_ = shown_ * motion;
+  for (int k = 0; k < n_refuted_; ++k) refuted_[static_cast<std::size_t>(k)] = refuted_[static_cast<std::size_t>(k)] * motion;
+  odom_ref_ = odom.odom_T_base;
+  status_.travelled_m += moved;
+  since_search_m_ += moved;
+  ++status_.updates;
+  prune_and_merge();
+  if (search_ready_) integrate_search();
+  report(Pose2{});
+  const bool lead_ok = n_ > 0 && status_.updates >= p_.min_updates && status_.lead_nats >= p_.decide_nats;
+  const bool periodic = p_.research_every_m > 0.0 && since_search_m_ >= p_.research_every_m;
+  const bool confirm = lead_ok && !complete_ && since_search_m_ >= p_.confirm_every_m;
+  if (!matcher_->searching() && !search_ready_ && !seeding_ && (periodic || confirm || n_ == 0)) {
+    begin_search(odom);
+    if (search_ready_) integrate_search();
+  }
+  report(Pose2{});
+  status_.conclusive = complete_;
+  if (n_ > 0 && complete_ && status_.updates >= p_.min_updates && status_.lead_nats >= p_.decide_nats &&
+      hyp_[0].score >= p_.min_decide_score) {
+    status_.decided = true;
+    status_.decided_incumbent = hyp_[0].incumbent;
+    status_.active = false;
+    status_.decision.stamp_ns = scan.stamp_ns;
+    status_.decision.map_T_base = hyp_[0].pose;
+    const double sm = p_.decision_std_m * p_.decision_std_m;
+    const double sr = p_.decision_std_rad * p_.decision_std_rad;
+    status_.decision.cov = {sm, 0, 0, 0, sm, 0, 0, 0, sr};
+    status_.decision.state = LocalizationState::kTracking;
+  }
   return status_;
 }
 

@@ -38,10 +38,11 @@
 //            candidates are reported.
 //
 // Contract: the constructor allocates; start_*() and update() are noexcept and
-// allocation-free (one whole-map search is bounded by the matcher's node
-// budget and takes tens to hundreds of milliseconds: it runs once per start
-// and every research_every_m metres, not per scan). Deterministic. Not
-// thread-safe.
+// allocation-free. A search is incremental: it advances step_nodes matcher
+// nodes per scan (a whole-map search on the paper map is ~1.1 M nodes, 0.2 s
+// in one piece), so no scan pays for more than one step; its candidates join
+// at the next hypothesis update, moved by the odometry since its scan.
+// Deterministic. Not thread-safe.
 
 #include <array>
 #include <cstdint>
@@ -133,6 +134,9 @@ class HypothesisSearch {
     bool incumbent{false}; ///< the caller's own belief (lost searches)
   };
   void seed(const OdometrySample& odom, const LaserScan& scan) noexcept;
+  void begin_search(const OdometrySample& odom) noexcept;
+  void step_search() noexcept;
+  void integrate_search() noexcept;
   void set_beams(const LaserScan& scan) noexcept;
   void add_candidates(const global::SearchResult& r, double evidence) noexcept;
   void refine_and_score(Hypothesis& h, double moved_m, double turned_rad) noexcept;
@@ -174,6 +178,9 @@ class HypothesisSearch {
   Pose2 shown_{};          ///< hypothesis published last (at odom_ref_), for hysteresis
   bool shown_valid_{false};
   bool complete_{false};  ///< the latest search was conclusive (see conclusive())
+  bool seeding_{false};       ///< the first search has not been integrated yet
+  bool search_ready_{false};  ///< a finished search waits for the next update to be integrated
+  Pose2 search_odom_{};       ///< odom_T_base of the scan the running search uses
   // Beams of the current scan for the likelihood (base-frame endpoints).
   std::array<float, kMaxBeams> bx_{};
   std::array<float, kMaxBeams> by_{};

@@ -41,11 +41,14 @@ struct SearchParams {
   double evidence_penalty_nats{15.0};
   /// A lost-belief search keeps the current pose as a hypothesis with this
   /// prior bonus: a kidnapping is rare, a false alarm (heavy clutter) common.
-  double lost_prior_nats{10.0};
+  double lost_prior_nats{40.0};
   double ambiguous_weight{0.05};
   /// Covariance the tracking filter starts with after a decision [m, rad].
   double decision_std_m{0.2};
   double decision_std_rad{0.05};
+  /// Matcher nodes a running search evaluates per scan (bounded time per scan:
+  /// 20000 nodes ~ 4 ms on a quiet core here, 8 ms loaded); 0 = a whole search at once.
+  std::int64_t step_nodes{20000};
   global::GlobalMatcherParams matcher{};
 
   void visit(ParamVisitor& v) {
@@ -74,6 +77,7 @@ struct SearchParams {
            "runner-up weight that makes the state kAmbiguous");
     v.real("decision_std_m", decision_std_m, 0.001, 100.0, "tracking start std after a decision [m]");
     v.real("decision_std_rad", decision_std_rad, 0.0001, 10.0, "tracking start yaw std after a decision [rad]");
+    v.integer("step_nodes", step_nodes, 0, 2000000000, "matcher nodes a running search evaluates per scan, 0 = all at once");
     matcher.visit(v);
   }
 };
