@@ -129,6 +129,12 @@ struct PoseMsg {
   double eig_cross{0.0};
   bool ndt_ran{false};
   std::int32_t particles{0};
+  // Multi-hypothesis search (global localisation, lost belief): the candidate
+  // poses for the diagnostics topic, best first (at most 8 travel).
+  std::array<localizer::PoseCandidate, dds::kMaxDiagnosticsCandidates> candidates{};
+  std::int32_t candidate_count{0};
+  bool search_active{false};
+  double search_lead_nats{0.0};
   std::int64_t received_ns{0};  ///< monotonic: the scan's first byte
   std::int64_t queued_ns{0};    ///< monotonic: pose queued for publishing
 };
@@ -830,6 +836,13 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   pm.eig_cross = out.eig_cross;
   pm.ndt_ran = out.ndt_ran;
   pm.particles = out.particle_count;
+  {
+    const auto nc = std::min<std::size_t>(static_cast<std::size_t>(std::max(out.candidate_count, 0)), pm.candidates.size());
+    std::copy_n(out.candidates.begin(), nc, pm.candidates.begin());
+    pm.candidate_count = static_cast<std::int32_t>(nc);
+    pm.search_active = out.search_active;
+    pm.search_lead_nats = out.search_lead_nats;
+  }
   pm.received_ns = tm.received_ns > 0 ? tm.received_ns : t0;
   pm.queued_ns = t1;
   pose_q->push_drop_oldest(pm);
@@ -1008,9 +1021,12 @@ void Daemon::Impl::publish_thread() noexcept {
       diag_odom0 = n_odom;
       if (have_pose) {
         dds::set_pose_fields(diag, last.estimate);
+        dds::set_candidates(diag, std::span(last.candidates.data(), static_cast<std::size_t>(last.candidate_count)),
+                            last.search_active, last.search_lead_nats);
       } else {
         diag.stamp_ns = runtime::wall_ns();
         diag.state = LocalizationState::kUninitialized;
+        dds::set_candidates(diag, std::span<const Pose2>{}, std::span<const double>{}, false, 0.0);
       }
       diag.scans_processed = static_cast<std::uint32_t>(scans_processed.load(std::memory_order_relaxed));
       diag.scans_dropped = static_cast<std::uint32_t>(scan_q->dropped() + scan_q->rejected());
