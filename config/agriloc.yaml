@@ -176,6 +176,8 @@ localizer:
   max_tracking_correction_m: 0.1
   # largest accepted NDT correction of a tracked guess [rad]; range [0, 3.1416]
   max_tracking_correction_rad: 0.05
+  # inlier fraction that accepts a converged tracked registration above the fitness threshold, > 1 = off; range [0, 2]
+  robust_accept_inliers: 0.3
   # tracked-guess correction gate growth per unit of odometry motion; range [0, 10]
   tracking_gate_motion_fraction: 0.5
   # tracking vs AMCL distance that re-seeds NDT [m]; range [0, 100]

@@ -177,7 +177,10 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
         gate_m = params_.max_tracking_correction_m + k * d;
         gate_rad = params_.max_tracking_correction_rad + k * std::abs(motion.yaw) + kGateRadPerM * d;
       }
-      const bool accepted = r.accepted && std::hypot(corr.x, corr.y) <= gate_m && std::abs(corr.yaw) <= gate_rad;
+      // Outlier-tolerant acceptance of a tracked registration: heavy clutter
+      // inflates the mean-squared fitness while the trunks still match.
+      const bool robust_ok = !reseed && r.ran && r.converged && r.inlier_fraction >= params_.robust_accept_inliers;
+      const bool accepted = (r.accepted || robust_ok) && std::hypot(corr.x, corr.y) <= gate_m && std::abs(corr.yaw) <= gate_rad;
       o.ndt_ran = r.ran;
       o.ndt_accepted = accepted;
       o.ndt_converged = r.converged;

@@ -111,6 +111,12 @@ struct LocalizerParams {
   double max_correction_rad{0.2};
   double max_tracking_correction_m{0.1};
   double max_tracking_correction_rad{0.05};
+  /// A registration from a tracked guess whose fitness is above the NDT
+  /// threshold is still accepted when it converged with at least this inlier
+  /// fraction (and passes the tracking gate): 18 % short beams push the
+  /// mean-squared fitness over 2.0 m^2 while the trunks still match (worst
+  /// clutter run 0.103 -> 0.007 m; MIT unchanged). Above 1 = off (the paper's test only).
+  double robust_accept_inliers{0.3};
   double tracking_gate_motion_fraction{0.5};
   /// The tracked pose is abandoned (the guess comes from AMCL) when it is
   /// farther than max(reseed_min_m, reseed_sigmas * AMCL std) from AMCL's
@@ -158,6 +164,8 @@ struct LocalizerParams {
            "largest accepted NDT correction of a tracked guess [m]");
     v.real("max_tracking_correction_rad", max_tracking_correction_rad, 0.0, 3.1416,
            "largest accepted NDT correction of a tracked guess [rad]");
+    v.real("robust_accept_inliers", robust_accept_inliers, 0.0, 2.0,
+           "inlier fraction that accepts a converged tracked registration above the fitness threshold, > 1 = off");
     v.real("tracking_gate_motion_fraction", tracking_gate_motion_fraction, 0.0, 10.0,
            "tracked-guess correction gate growth per unit of odometry motion");
     v.real("reseed_min_m", reseed_min_m, 0.0, 100.0, "tracking vs AMCL distance that re-seeds NDT [m]");
