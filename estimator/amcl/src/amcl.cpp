@@ -916,7 +916,9 @@ std::size_t AmclImpl::kld_target() const noexcept {
   // from max_particles down to the largest fixed point.
   // Global localisation: keep every particle (diversity) until the first kTracking.
   if (global_mode_) return cap_n_;
-  const std::size_t top = limit_n_ > 0 ? std::clamp(limit_n_, min_n_, max_n_) : max_n_;
+  // A run-time cap may go below min_particles (the budget wins over quality).
+  const std::size_t top = limit_n_ > 0 ? std::clamp<std::size_t>(limit_n_, 1, max_n_) : max_n_;
+  const std::size_t lo = std::min(min_n_, top);
   std::size_t n = top;
   for (int it = 0; it < kKldIterations; ++it) {
     double k = 0.0;
@@ -926,7 +928,7 @@ std::size_t AmclImpl::kld_target() const noexcept {
     }
     const auto ki = static_cast<std::int64_t>(std::ceil(k - 1e-9));
     const auto want = static_cast<std::size_t>(std::max<std::int64_t>(kld_sample_count(ki, p_.pf_err, kld_z_), 0));
-    const std::size_t next = std::clamp(want, min_n_, top);
+    const std::size_t next = std::clamp(want, lo, top);
     if (next >= n) break;
     n = next;
   }

@@ -183,6 +183,32 @@ TEST(Localizer, BudgetSkipsNdtAndCapsParticlesThenRestores) {
   EXPECT_EQ(loc.amcl().particle_limit(), 0u);
 }
 
+TEST(Localizer, BudgetParticleCapGoesBelowMinParticles) {
+  // min = max (the daemon's 5000 / 5000 style): the cap must still bite.
+  const Fixture& f = fixture();
+  amcl::AmclParams ap;
+  ap.min_particles = 2000;
+  ap.max_particles = 2000;
+  Localizer loc(f.grid, ap, ndt::NdtParams{}, LocalizerParams{}, LaserParams{});
+  loc.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+  std::size_t i = 0;
+  for (; i < 20; ++i) loc.process(f.steps[i].odom, f.steps[i].scan);
+  EXPECT_EQ(loc.output().particle_count, 2000);
+  loc.set_budget(Budget{false, 500});
+  int capped_updates = 0;
+  for (; i < 80; ++i) {
+    const LocalizerOutput& o = loc.process(f.steps[i].odom, f.steps[i].scan);
+    if (o.filter_updated && i > 40) {
+      EXPECT_LE(o.particle_count, 500);
+      ++capped_updates;
+    }
+  }
+  EXPECT_GT(capped_updates, 3);
+  loc.set_budget(Budget{});
+  for (; i < 140; ++i) loc.process(f.steps[i].odom, f.steps[i].scan);
+  EXPECT_EQ(loc.output().particle_count, 2000);
+}
+
 TEST(Localizer, BadConfigurationThrows) {
   const Fixture& f = fixture();
   LocalizerParams lp;

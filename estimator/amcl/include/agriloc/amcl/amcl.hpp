@@ -181,9 +181,10 @@ class Amcl {
   void request_update() noexcept;
   /// Run-time cap on the particle count, for a caller short of time budget
   /// (the daemon's degradation): KLD sampling keeps at most
-  /// clamp(limit, min_particles, max_particles) particles from the next
-  /// resample on (so the set shrinks one filter update later). 0 removes the
-  /// cap. Ignored while in global localisation (kGlobal keeps its set).
+  /// clamp(limit, 1, max_particles) particles from the next resample on (so
+  /// the set shrinks one filter update later), below min_particles if need be
+  /// (the budget wins). 0 removes the cap. Ignored while in global
+  /// localisation (kGlobal keeps its set).
   void set_particle_limit(std::size_t limit) noexcept;
   [[nodiscard]] std::size_t particle_limit() const noexcept;
 
