@@ -21,10 +21,16 @@ double total(double evidence, double prior) { return evidence + prior; }
 HypothesisSearch::HypothesisSearch(const OccupancyGrid& map, const SearchParams& p,
                                    const amcl::LikelihoodField& field, ndt::NdtMatcher* ndt,
                                    const LaserParams& laser, double update_min_d, double update_min_a)
+    : HypothesisSearch(std::make_unique<global::GlobalMatcher>(map, p.matcher), map, p, field, ndt, laser,
+                       update_min_d, update_min_a) {}
+
+HypothesisSearch::HypothesisSearch(std::unique_ptr<global::GlobalMatcher> matcher, const OccupancyGrid& map,
+                                   const SearchParams& p, const amcl::LikelihoodField& field, ndt::NdtMatcher* ndt,
+                                   const LaserParams& laser, double update_min_d, double update_min_a)
     : p_(p), field_(field), ndt_(ndt), laser_(laser), update_min_d_(update_min_d), update_min_a_(update_min_a),
-      map_origin_(map.origin()), map_res_(map.resolution()),
-      matcher_(std::make_unique<global::GlobalMatcher>(map, p.matcher)),
+      map_origin_(map.origin()), map_res_(map.resolution()), matcher_(std::move(matcher)),
       max_n_(static_cast<int>(std::clamp<std::int64_t>(p.max_hypotheses, 1, kMaxHypotheses))) {
+  if (!matcher_) throw std::invalid_argument("localizer.search: no global matcher");
   if (p.on_lost != "search" && p.on_lost != "none") {
     throw std::invalid_argument("localizer.search.on_lost: '" + p.on_lost + "' is not one of search, none");
   }

@@ -27,6 +27,7 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
                      const ndt::NdtParams& ndt_params, const LocalizerParams& params,
                      const LaserParams& laser)
     : params_(params), ndt_params_(ndt_params), laser_(laser), fusion_(parse_fusion(params.fusion)),
+      early_matcher_(std::make_unique<global::GlobalMatcher>(map, params.search.matcher)),
       amcl_(map, amcl_params, laser) {
   if (params.mode == "amcl") {
     ndt_enabled_ = false;
@@ -42,8 +43,8 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
     ndt_map_ = std::make_unique<ndt::NdtMap>(map, ndt_params);
     matcher_ = std::make_unique<ndt::NdtMatcher>(*ndt_map_, ndt_params);
   }
-  search_ = std::make_unique<HypothesisSearch>(map, params.search, amcl_.likelihood_field(), matcher_.get(), laser,
-                                               amcl_params.update_min_d, amcl_params.update_min_a);
+  search_ = std::make_unique<HypothesisSearch>(std::move(early_matcher_), map, params.search, amcl_.likelihood_field(),
+                                               matcher_.get(), laser, amcl_params.update_min_d, amcl_params.update_min_a);
 }
 
 Localizer::~Localizer() = default;

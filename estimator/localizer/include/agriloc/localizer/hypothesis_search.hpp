@@ -94,6 +94,12 @@ class HypothesisSearch {
   /// std::invalid_argument on a bad configuration.
   HypothesisSearch(const OccupancyGrid& map, const SearchParams& p, const amcl::LikelihoodField& field,
                    ndt::NdtMatcher* ndt, const LaserParams& laser, double update_min_d, double update_min_a);
+  /// The same with a matcher built beforehand from `map` and p.matcher (the
+  /// Localizer builds it first, so its start-up temporaries are freed before
+  /// the large AMCL/NDT tables are allocated: lower peak memory).
+  HypothesisSearch(std::unique_ptr<global::GlobalMatcher> matcher, const OccupancyGrid& map, const SearchParams& p,
+                   const amcl::LikelihoodField& field, ndt::NdtMatcher* ndt, const LaserParams& laser,
+                   double update_min_d, double update_min_a);
   ~HypothesisSearch();
   HypothesisSearch(const HypothesisSearch&) = delete;
   HypothesisSearch& operator=(const HypothesisSearch&) = delete;

@@ -150,6 +150,9 @@ class Localizer {
   Fusion fusion_{Fusion::kInject};
   bool ndt_enabled_{true};
   bool guess_tracking_{true};
+  /// Built before amcl_ (declaration order) so its start-up temporaries are
+  /// reused by the AMCL/NDT tables; moved into search_ in the constructor.
+  std::unique_ptr<global::GlobalMatcher> early_matcher_;
   amcl::Amcl amcl_;
   std::unique_ptr<ndt::NdtMap> ndt_map_;
   std::unique_ptr<ndt::NdtMatcher> matcher_;
