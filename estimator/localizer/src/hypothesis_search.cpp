@@ -16,6 +16,11 @@ constexpr double kMinInliers = 0.3;    // a rejected NDT result still refines a 
 
 double total(double evidence, double prior) { return evidence + prior; }
 
+/// Two poses within scale x (kMergeM, kMergeRad) of each other count as one.
+bool same_pose(const Pose2& a, const Pose2& b, double scale) noexcept {
+  return std::hypot(a.x - b.x, a.y - b.y) < kMergeM * scale && std::abs(angle_diff(a.yaw, b.yaw)) < kMergeRad * scale;
+}
+
 }  // namespace
 
 HypothesisSearch::HypothesisSearch(const OccupancyGrid& map, const SearchParams& p,
@@ -70,7 +75,6 @@ void HypothesisSearch::start_gaussian(const Pose2& mean, const Cov3& cov) noexce
 
 void HypothesisSearch::start_lost(const Pose2& current) noexcept {
   pending_ = Pending::kLost;
-  lost_pose_ = current;
   incumbent_pose_ = current;
   status_ = SearchStatus{};
   status_.active = true;
@@ -160,10 +164,7 @@ void HypothesisSearch::add_candidates(const global::SearchResult& r, double tota
 
 int HypothesisSearch::nearest_hypothesis(const Pose2& q, double scale) const noexcept {
   for (int j = 0; j < n_; ++j) {
-    const Pose2& e = hyp_[static_cast<std::size_t>(j)].pose;
-    if (std::hypot(q.x - e.x, q.y - e.y) < kMergeM * scale && std::abs(angle_diff(q.yaw, e.yaw)) < kMergeRad * scale) {
-      return j;
-    }
+    if (same_pose(q, hyp_[static_cast<std::size_t>(j)].pose, scale)) return j;
   }
   return -1;
 }
@@ -193,10 +194,7 @@ void HypothesisSearch::remember_refuted(const Pose2& q) noexcept {
 
 bool HypothesisSearch::refuted(const Pose2& q) const noexcept {
   for (int k = 0; k < n_refuted_; ++k) {
-    const Pose2& e = refuted_[static_cast<std::size_t>(k)];
-    if (std::hypot(q.x - e.x, q.y - e.y) < 2.0 * kMergeM && std::abs(angle_diff(q.yaw, e.yaw)) < 2.0 * kMergeRad) {
-      return true;
-    }
+    if (same_pose(q, refuted_[static_cast<std::size_t>(k)], 2.0)) return true;
   }
   return false;
 }
@@ -204,7 +202,7 @@ bool HypothesisSearch::refuted(const Pose2& q) const noexcept {
 void HypothesisSearch::seed(const OdometrySample& odom, const LaserScan& scan) noexcept {
   mode_ = pending_;
   pending_ = Pending::kNone;
-  shown_ = lost_pose_;
+  shown_ = incumbent_pose_;
   shown_valid_ = mode_ == Pending::kLost;
   n_ = 0;
   n_refuted_ = 0;
@@ -309,10 +307,7 @@ void HypothesisSearch::prune_and_merge() noexcept {
     }
     int dup = -1;
     for (int j = 0; j < m && dup < 0; ++j) {
-      const Pose2& e = hyp_[static_cast<std::size_t>(j)].pose;
-      if (std::hypot(h.pose.x - e.x, h.pose.y - e.y) < kMergeM && std::abs(angle_diff(h.pose.yaw, e.yaw)) < kMergeRad) {
-        dup = j;
-      }
+      if (same_pose(h.pose, hyp_[static_cast<std::size_t>(j)].pose, 1.0)) dup = j;
     }
     if (dup < 0) {
       hyp_[static_cast<std::size_t>(m++)] = h;

@@ -21,6 +21,31 @@ std::array<double, 3> std_of(const Cov3& c) noexcept {
   return {std::sqrt(std::max(0.0, c[0])), std::sqrt(std::max(0.0, c[4])), std::sqrt(std::max(0.0, c[8]))};
 }
 
+// The per-scan registration and feedback fields, cleared before each scan.
+void clear_scan_fields(LocalizerOutput& o) noexcept {
+  o.ndt_ran = o.ndt_accepted = o.ndt_converged = o.ndt_reseeded = o.feedback_applied = o.ndt_skipped = false;
+  o.ndt_score = o.ndt_fitness_m2 = o.ndt_inlier_fraction = 0.0;
+  o.ndt_iterations = o.ndt_points = o.shifted_particles = 0;
+  o.ndt_weak_mask = 0;
+  o.ndt_correction = Pose2{};
+}
+
+void copy_amcl_fields(LocalizerOutput& o, const amcl::AmclEstimate& a) noexcept {
+  o.amcl_map_T_base = a.map_T_base;
+  o.amcl_std_dev = a.std_dev;
+  o.amcl_cluster_weight = a.cluster_weight;
+  o.particle_count = a.particle_count;
+}
+
+void copy_search_fields(LocalizerOutput& o, const SearchStatus& st) noexcept {
+  o.search_active = true;
+  o.search_decided = st.decided;
+  o.candidate_count = st.count;
+  o.candidates = st.candidates;
+  o.search_lead_nats = st.lead_nats;
+  o.search_travelled_m = st.travelled_m;
+}
+
 }  // namespace
 
 Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_params,
@@ -82,36 +107,31 @@ const LocalizerOutput& Localizer::process_search(const OdometrySample& odom, con
   const SearchStatus& st = search_->update(odom, scan);
   ++o.scans;
   o.filter_updated = false;
-  o.ndt_ran = o.ndt_accepted = o.ndt_converged = o.ndt_reseeded = o.feedback_applied = o.ndt_skipped = false;
-  o.ndt_score = o.ndt_fitness_m2 = o.ndt_inlier_fraction = 0.0;
-  o.ndt_iterations = o.ndt_points = o.shifted_particles = 0;
-  o.ndt_weak_mask = 0;
-  o.ndt_correction = Pose2{};
-  o.search_active = true;
-  o.search_decided = st.decided;
-  o.candidate_count = st.count;
-  o.candidates = st.candidates;
-  o.search_lead_nats = st.lead_nats;
-  o.search_travelled_m = st.travelled_m;
-  PoseEstimate pub{scan.stamp_ns, st.best, st.cov, st.state};
+  clear_scan_fields(o);
+  copy_search_fields(o, st);
   if (st.decided) {
-    amcl_.init_gaussian(st.decision.map_T_base, st.decision.cov);
-    tracking_ = false;
-    rejections_in_row_ = 0;
-    pub.map_T_base = st.decision.map_T_base;
-    pub.cov = st.decision.cov;
-    pub.state = LocalizationState::kGlobal;  // tracking is reported once AMCL has updated
+    start_tracking_at(st.decision, scan.stamp_ns);
+  } else {
+    publish_search_pose({scan.stamp_ns, st.best, st.cov, st.state});
   }
-  o.estimate = pub;
-  o.std_dev = std_of(pub.cov);
-  o.along_std_m = o.std_dev[0];
-  o.cross_std_m = o.std_dev[1];
-  const amcl::AmclEstimate& after = amcl_.estimate();
-  o.amcl_map_T_base = after.map_T_base;
-  o.amcl_std_dev = after.std_dev;
-  o.amcl_cluster_weight = after.cluster_weight;
-  o.particle_count = after.particle_count;
+  copy_amcl_fields(o, amcl_.estimate());
   return o;
+}
+
+void Localizer::publish_search_pose(const PoseEstimate& pub) noexcept {
+  out_.estimate = pub;
+  out_.std_dev = std_of(pub.cov);
+  out_.along_std_m = out_.std_dev[0];
+  out_.cross_std_m = out_.std_dev[1];
+}
+
+// A search decided: AMCL starts at the decision; the pose is published as
+// kGlobal until AMCL has updated (then tracking is reported).
+void Localizer::start_tracking_at(const PoseEstimate& decision, StampNs stamp_ns) noexcept {
+  amcl_.init_gaussian(decision.map_T_base, decision.cov);
+  tracking_ = false;
+  rejections_in_row_ = 0;
+  publish_search_pose({stamp_ns, decision.map_T_base, decision.cov, LocalizationState::kGlobal});
 }
 
 void Localizer::set_budget(const Budget& b) noexcept {
@@ -128,12 +148,7 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
   ++o.scans;
   if (updated) ++o.filter_updates;
   o.filter_updated = updated;
-  o.ndt_ran = o.ndt_accepted = o.ndt_converged = o.ndt_reseeded = o.feedback_applied = false;
-  o.ndt_skipped = false;
-  o.ndt_score = o.ndt_fitness_m2 = o.ndt_inlier_fraction = 0.0;
-  o.ndt_iterations = o.ndt_points = o.shifted_particles = 0;
-  o.ndt_weak_mask = 0;
-  o.ndt_correction = Pose2{};
+  clear_scan_fields(o);
 
   const amcl::AmclEstimate& e = amcl_.estimate();
   PoseEstimate pub = e.to_pose_estimate();
@@ -246,10 +261,7 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
     o.cross_std_m = std::sqrt(std::max(0.0, sn * sn * sxx - 2.0 * c * sn * sxy + c * c * syy));
   }
   const amcl::AmclEstimate& after = amcl_.estimate();
-  o.amcl_map_T_base = after.map_T_base;
-  o.amcl_std_dev = after.std_dev;
-  o.amcl_cluster_weight = after.cluster_weight;
-  o.particle_count = after.particle_count;
+  copy_amcl_fields(o, after);
   // Lost belief: NDT registrations rejected with few inliers for
   // lost_ndt_scans in a row, or AMCL's likelihood-drop detector (kLost).
   if (o.ndt_ran) {
@@ -296,24 +308,11 @@ void Localizer::check_lost_belief(const OdometrySample& odom, const LaserScan& s
   LocalizerOutput& o = out_;
   search_->set_incumbent(o.estimate.map_T_base);
   const SearchStatus& st = search_->update(odom, scan);
-  o.search_active = true;
-  o.search_decided = st.decided;
-  o.candidate_count = st.count;
-  o.candidates = st.candidates;
-  o.search_lead_nats = st.lead_nats;
-  o.search_travelled_m = st.travelled_m;
+  copy_search_fields(o, st);
   const bool recovered = st.incumbent_best && st.updates >= params_.search.min_updates && updated &&
                          amcl_.estimate().state == LocalizationState::kTracking && (!ndt_enabled_ || o.ndt_accepted);
   if (st.decided && !st.decided_incumbent) {
-    amcl_.init_gaussian(st.decision.map_T_base, st.decision.cov);
-    tracking_ = false;
-    rejections_in_row_ = 0;
-    o.estimate.map_T_base = st.decision.map_T_base;
-    o.estimate.cov = st.decision.cov;
-    o.estimate.state = LocalizationState::kGlobal;  // tracking is reported once AMCL has updated
-    o.std_dev = std_of(o.estimate.cov);
-    o.along_std_m = o.std_dev[0];
-    o.cross_std_m = o.std_dev[1];
+    start_tracking_at(st.decision, o.estimate.stamp_ns);
   } else if (st.decided || recovered) {
     search_->cancel();
     false_alarm_at_m_ = travelled_m_;

@@ -170,7 +170,6 @@ class HypothesisSearch {
   double prior_half_xy_m_{0.0};
   double prior_half_yaw_rad_{0.0};
   std::array<double, 9> prior_info_{};  ///< inverse of the prior covariance
-  Pose2 lost_pose_{};
   Pose2 incumbent_pose_{};
   std::array<Hypothesis, kMaxHypotheses> hyp_{};
   int n_{0};

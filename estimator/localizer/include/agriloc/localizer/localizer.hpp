@@ -159,6 +159,8 @@ class Localizer {
   std::unique_ptr<HypothesisSearch> search_;
   const LocalizerOutput& process_search(const OdometrySample& odom, const LaserScan& scan) noexcept;
   void check_lost_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept;
+  void start_tracking_at(const PoseEstimate& decision, StampNs stamp_ns) noexcept;
+  void publish_search_pose(const PoseEstimate& pub) noexcept;
   LocalizerOutput out_{};
   Budget budget_{};
   bool tracking_{false};
