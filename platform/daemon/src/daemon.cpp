@@ -66,7 +66,6 @@ constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate 
 constexpr std::size_t kReinitQueueCapacity = 4;
 constexpr std::size_t kRecordQueueCapacity = 4096;      ///< estimator -> supervisor (TUM, state)
 constexpr std::size_t kArrivalRing = 64;                ///< scan arrival times by sequence
-constexpr std::size_t kThreadStackBytes = 1u << 20;    ///< 1 MiB per worker thread
 constexpr std::size_t kServedRing = 256;                ///< recent served scans (in-process replay)
 constexpr StampNs kServedMatchSlackNs = 2'000'000;      ///< fetch-to-first-byte slack of the in-process fake
 // Degradation ladder: each level sheds more work; the estimator climbs one
@@ -537,15 +536,11 @@ void Daemon::Impl::build() {
   }
 
   // Publisher.
-  if (cfg.dds.enabled && d.realtime) {
-    // mlockall faults in every page of every thread stack mapped before it:
+  if (d.realtime) {
+    // mlockall faults in every page of every thread stack mapped after it:
     // Cyclone's threads would each lock the default 8 MiB (RLIMIT_STACK).
-    pthread_attr_t attr;
-    pthread_attr_init(&attr);
-    pthread_attr_setstacksize(&attr, kThreadStackBytes);
-    if (const int e = pthread_setattr_default_np(&attr); e != 0)
-      runtime::log(LogLevel::kWarning, "default thread stack size not set: %s", std::strerror(e));
-    pthread_attr_destroy(&attr);
+    const runtime::ApplyResult st = runtime::set_default_thread_stack(runtime::kThreadStackBytes);
+    if (!st.ok) runtime::log(LogLevel::kWarning, "%s", st.message);
   }
   if (cfg.dds.enabled) {
     auto p = dds::Publisher::create(cfg.dds, map_bounds,
@@ -1074,7 +1069,7 @@ DaemonReport Daemon::Impl::supervise() {
     pthread_attr_t attr;
     pthread_attr_init(&attr);
     // A small fixed stack: with mlockall(MCL_FUTURE) every stack page is resident.
-    pthread_attr_setstacksize(&attr, kThreadStackBytes);
+    pthread_attr_setstacksize(&attr, runtime::kThreadStackBytes);
     const int e = pthread_create(&threads[static_cast<std::size_t>(id)], &attr, &worker_main, &w);
     pthread_attr_destroy(&attr);
     if (e != 0) throw std::runtime_error(std::string("cannot start thread ") + runtime::thread_spec(id).name + ": " + std::strerror(e));

@@ -107,6 +107,11 @@ DaemonReport run_replay(const ReplayOptions& o) {
     if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0)
       runtime::log(runtime::LogLevel::kWarning, "replay: the fake runs with normal scheduling (no SCHED_FIFO)");
   }
+  if (direct.daemon.realtime) {
+    // The fake's threads are locked by the daemon's mlockall too: small stacks.
+    const runtime::ApplyResult st = runtime::set_default_thread_stack(runtime::kThreadStackBytes);
+    if (!st.ok) runtime::log(runtime::LogLevel::kWarning, "replay: %s", st.message);
+  }
   ServedScanQueue served(kServedQueueCapacity);
   CarmenScanProvider provider((fs::path(o.dir) / "run.clf").string(),
                               o.config ? o.config->log : io::LogParams{}, &served);

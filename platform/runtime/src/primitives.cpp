@@ -156,6 +156,21 @@ ApplyResult apply_thread_settings(const ThreadSpec& spec, const RuntimeParams& p
   return r;
 }
 
+ApplyResult set_default_thread_stack(std::size_t bytes) noexcept {
+  ApplyResult r;
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  int e = pthread_attr_setstacksize(&attr, bytes);
+  if (e == 0) e = pthread_setattr_default_np(&attr);
+  pthread_attr_destroy(&attr);
+  if (e != 0) {
+    r.ok = false;
+    std::snprintf(r.message, sizeof(r.message), "default thread stack size of %zu bytes not set (%s)", bytes,
+                  std::strerror(e));
+  }
+  return r;
+}
+
 ApplyResult lock_memory(const RuntimeParams& p) noexcept {
   ApplyResult r;
   if (!p.realtime) return r;

@@ -78,8 +78,20 @@ ApplyResult apply_thread_settings(const ThreadSpec& spec, const RuntimeParams& p
 /// Pin the calling thread to one CPU (cpu < 0: leave it). Failure is a warning.
 ApplyResult set_cpu_affinity(std::int64_t cpu, const char* who) noexcept;
 
+/// Stack size of every agriloc worker thread and, in realtime mode, the
+/// process-wide default for threads others create (Cyclone DDS, the replay
+/// fakes). With mlockall(MCL_FUTURE) a thread's whole stack is resident, so
+/// it is kept small: the deepest worker (estimator, global search included)
+/// uses under 32 KiB (measured with -fstack-usage and the resident stack
+/// pages of a realtime-off replay), Cyclone's threads under 24 KiB.
+inline constexpr std::size_t kThreadStackBytes = 256u * 1024u;
 /// Stack bytes touched by prefault_stack() (below the caller's frame).
-inline constexpr std::size_t kStackPrefaultBytes = 256u * 1024u;
+inline constexpr std::size_t kStackPrefaultBytes = 64u * 1024u;
+
+/// Make `bytes` the stack size of threads created later without an explicit
+/// attribute (pthread_setattr_default_np; std::thread and Cyclone use it).
+/// Failure is a warning.
+ApplyResult set_default_thread_stack(std::size_t bytes) noexcept;
 /// Write kStackPrefaultBytes of the calling thread's stack so those pages are
 /// resident before the thread's loop starts (no page fault on a deep call).
 void prefault_stack() noexcept;
