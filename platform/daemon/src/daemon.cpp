@@ -51,6 +51,7 @@ constexpr std::int64_t kEstimatorSpinNs = 100'000;       ///< spin before sleepi
 // measured against the prediction: p99 0.9 ms, p99.9 1.7 ms late.
 constexpr std::int64_t kPreSpinNs = 1 * kMs;
 constexpr std::int64_t kPostSpinNs = 2 * kMs;
+constexpr std::int64_t kSpinStallNs = kMs / 2;             ///< taken this late while spinning: the CPU did not run
 constexpr std::int64_t kMinScanPeriodNs = 5 * kMs;       ///< periods outside [5, 200] ms: no prediction
 constexpr std::int64_t kMaxScanPeriodNs = 200 * kMs;
 constexpr std::int64_t kPublishIdleWaitNs = 10 * kMs;    ///< publish doorbell wait (also polls /initialpose)
@@ -312,6 +313,12 @@ struct Daemon::Impl {
     if (period_ewma_ns == 0.0 || last_arrival_ns == 0) return 0;
     return last_arrival_ns + static_cast<std::int64_t>(period_ewma_ns);
   }
+  // Steal evidence: a scan that arrived while the estimator was spinning for
+  // it yet was taken late means the estimator's CPU did not run (the guest
+  // saw no preemption: the hypervisor did not run the virtual CPU).
+  std::int64_t spin_start_ns{0};  // start of the current / last spin, 0 = it slept
+  std::uint64_t spin_stalls{0};
+  std::int64_t spin_stall_max_ns{0};
   rusage est_ru0{};
   rusage est_ru1{};
 
@@ -943,6 +950,13 @@ void Daemon::Impl::estimator_thread() noexcept {
       times[scan_in->scan.sequence % kArrivalRing] =
           ScanTimes{scan_in->received_ns, scan_in->arrival_ns, runtime::monotonic_ns()};
       note_arrival(scan_in->arrival_ns);
+      if (spin_start_ns != 0 && scan_in->arrival_ns >= spin_start_ns) {
+        const std::int64_t late = times[scan_in->scan.sequence % kArrivalRing].popped_ns - scan_in->arrival_ns;
+        if (late > kSpinStallNs) {
+          ++spin_stalls;
+          spin_stall_max_ns = std::max(spin_stall_max_ns, late);
+        }
+      }
       merger->add_scan(scan_in->scan);
       work = true;
     }
@@ -963,9 +977,16 @@ void Daemon::Impl::estimator_thread() noexcept {
     if (!work) {
       const std::int64_t now = runtime::monotonic_ns();
       const std::int64_t due = predicted_arrival_ns();
-      if (due == 0 || now > due + kPostSpinNs) bell.wait(seen, kEstimatorIdleWaitNs, kEstimatorSpinNs);
-      else if (now < due - kPreSpinNs) bell.wait(seen, due - kPreSpinNs - now, 0);  // odometry may ring earlier
-      else bell.wait(seen, due + kPostSpinNs - now, due + kPostSpinNs - now);    // spin through the window
+      spin_start_ns = 0;
+      if (due == 0 || now > due + kPostSpinNs) {
+        bell.wait(seen, kEstimatorIdleWaitNs, kEstimatorSpinNs);
+      } else if (now < due - kPreSpinNs) {
+        bell.wait(seen, due - kPreSpinNs - now, 0);  // odometry may ring earlier
+      } else {
+        spin_start_ns = now;
+        bell.wait(seen, due + kPostSpinNs - now, due + kPostSpinNs - now);  // spin through the window
+        if (runtime::monotonic_ns() >= due + kPostSpinNs) spin_start_ns = 0;  // window over: a later scan waited for a wake
+      }
     }
   }
   getrusage(RUSAGE_THREAD, &est_ru1);
@@ -1270,6 +1291,8 @@ DaemonReport Daemon::Impl::supervise() {
   r.stage_merge = stage_merge.report();
   r.stage_publish = stage_publish.report();
   r.arrival_jitter = arrival_jitter.report();
+  r.spin_stalls = spin_stalls;
+  r.spin_stall_max_ms = static_cast<double>(spin_stall_max_ns) / 1e6;
   r.end_to_end = end_to_end.report();
   r.slow = slow;
   if (slow.count > 0) {
@@ -1357,6 +1380,9 @@ std::string format_report(const DaemonReport& r) {
   lat("  stage publish [ms]:", r.stage_publish);
   lat("first byte to published [ms]:", r.end_to_end);
   lat("scan arrival vs predicted [ms]:", r.arrival_jitter);
+  line("scans taken > 0.5 ms after arriving while the estimator spun for them (its CPU did not run: host steal): "
+       "%llu, worst %.3f ms\n",
+       static_cast<ull>(r.spin_stalls), r.spin_stall_max_ms);
   line("slow scans (> 1 ms): %llu, mean handoff %.3f merge %.3f compute %.3f ms; %llu filter updates, %llu NDT\n",
        static_cast<ull>(r.slow.count), r.slow.handoff_ms, r.slow.merge_ms, r.slow.compute_ms,
        static_cast<ull>(r.slow.filter_updates), static_cast<ull>(r.slow.ndt_runs));

@@ -6,7 +6,8 @@
 // process so its memory does not count in VmHWM.
 //
 //   bench_daemon [--benchmark_filter=...]      env: AGRILOC_BENCH_MINUTES (default 1),
-//                                              AGRILOC_BENCH_PARTICLES (default 5000),
+//                                              AGRILOC_BENCH_PARTICLES (default 5000: max_particles),
+//                                              AGRILOC_BENCH_MIN_PARTICLES (default: = max, KLD pinned),
 //                                              AGRILOC_BENCH_REALTIME (default 1: SCHED_FIFO + mlockall),
 //                                              AGRILOC_BENCH_CPU / AGRILOC_BENCH_IO_CPU (default -1: the
 //                                              estimator's / the other threads' CPU, e.g. 1 and 0),
@@ -52,7 +53,8 @@ void BM_DaemonReplay40Hz(benchmark::State& state) {
   const fs::path dir = make_sim(env_or("AGRILOC_BENCH_MINUTES", 1.0));
   agriloc::config::Config cfg;
   cfg.amcl.max_particles = static_cast<std::int64_t>(env_or("AGRILOC_BENCH_PARTICLES", 5000));
-  cfg.amcl.min_particles = cfg.amcl.max_particles;
+  cfg.amcl.min_particles = static_cast<std::int64_t>(
+      env_or("AGRILOC_BENCH_MIN_PARTICLES", static_cast<double>(cfg.amcl.max_particles)));
   cfg.daemon.realtime = env_or("AGRILOC_BENCH_REALTIME", 1.0) != 0.0;
   cfg.daemon.cpu_affinity = static_cast<std::int64_t>(env_or("AGRILOC_BENCH_CPU", -1.0));
   cfg.daemon.deadline_ms = env_or("AGRILOC_BENCH_DEADLINE_MS", 10.0);
@@ -79,6 +81,7 @@ void BM_DaemonReplay40Hz(benchmark::State& state) {
   state.counters["handoff_p999_ms"] = r.stage_handoff.p999_ms;
   state.counters["merge_p999_ms"] = r.stage_merge.p999_ms;
   state.counters["e2e_p999_ms"] = r.end_to_end.p999_ms;
+  state.counters["spin_stalls"] = static_cast<double>(r.spin_stalls);
   state.counters["est_preemptions"] = static_cast<double>(r.estimator_involuntary_switches);
   state.counters["deadline_misses"] = static_cast<double>(r.deadline_misses);
   state.counters["scan_drops"] = static_cast<double>(r.scan_queue_dropped);

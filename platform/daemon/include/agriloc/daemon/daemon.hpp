@@ -169,6 +169,10 @@ struct DaemonReport {
   LatencyReport end_to_end{};             ///< first byte -> pose written (DDS when enabled)
   /// |scan queued - predicted| (the spin window is +-1 ms around the prediction).
   LatencyReport arrival_jitter{};
+  /// Scans that arrived while the estimator spun for them but were taken more
+  /// than 0.5 ms later: its CPU did not run (a virtual machine's steal).
+  std::uint64_t spin_stalls{0};
+  double spin_stall_max_ms{0.0};
   SlowScans slow{};
   /// Estimator thread after its start-up (getrusage RUSAGE_THREAD).
   std::uint64_t estimator_minor_faults{0};
