@@ -5,7 +5,8 @@ add_library(agriloc_runtime STATIC
   src/log.cpp
   src/supervisor.cpp
   src/state_file.cpp
-  src/merger.cpp)
+  src/merger.cpp
+  src/chunk_helper.cpp)
 target_include_directories(agriloc_runtime PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(agriloc_runtime

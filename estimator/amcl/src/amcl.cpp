@@ -139,12 +139,16 @@ class AmclImpl {
   bool force_{false};
   Pose2 odom_ref_{};  ///< odom_T_base at the last filter update (particles' frame)
   std::size_t limit_n_{0};  ///< run-time cap (set_particle_limit), 0 = none
+  ParallelRunner* parallel_{nullptr};  ///< set_parallel; nullptr = this thread only
+  static constexpr std::size_t kParallelChunk = 256;  ///< particles per chunk (~30 us at 100 beams)
 
  private:
   // Pipeline steps.
   void propagate(const OdometryDelta& d) noexcept;
   int prepare_beams(const LaserScan& scan) noexcept;
   void reweight_likelihood_field(int m) noexcept;
+  void score_particles(std::size_t first, std::size_t last, std::size_t beams) noexcept;
+  void to_grid_frame(std::size_t first, std::size_t last) noexcept;
   void reweight_beam_model(int m) noexcept;
   void normalize(int beams_for_tempering) noexcept;
   void compute_estimate() noexcept;
@@ -181,7 +185,6 @@ class AmclImpl {
 
   // Beams of the current scan (selected subset).
   std::vector<float> beam_bx_, beam_by_;   // base-frame endpoint / resolution [cells]
-  std::vector<std::int32_t> beam_idx_;     // endpoint cell indices of one particle
   std::vector<double> beam_range_m_;       // measured range (range_max for no return)
   std::vector<double> beam_angle_rad_;     // angle in the laser frame
   std::vector<int> eligible_;
@@ -277,7 +280,6 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
   const auto nb = static_cast<std::size_t>(kMaxBeams);
   beam_bx_.assign(nb, 0.0F);
   beam_by_.assign(nb, 0.0F);
-  beam_idx_.assign(nb, 0);
   beam_range_m_.assign(nb, 0.0);
   beam_angle_rad_.assign(nb, 0.0);
   eligible_.assign(nb, 0);
@@ -526,16 +528,68 @@ int AmclImpl::prepare_beams(const LaserScan& scan) noexcept {
   return m;
 }
 
-void AmclImpl::reweight_likelihood_field(int m) noexcept {
-  // Particle poses in the padded grid frame (cell units; +1 for the padding):
-  // rotate by -origin.yaw about the origin, using the cached particle trig.
-  ensure_trig();
+// The likelihood-field log weight of particles [first, last) over the mu
+// prepared beams, into acc_ (log p per cell = ll_of_key[key[cell]]: a 2-byte
+// gather from the map-size key table, then a hit in the few-KB per-key table,
+// L1 resident). Particle-outer: the endpoint cell indices of all
+// beams of one particle are computed in a branch-free, vectorisable loop
+// (floor in float is exact: indices < 2^24), then gathered and summed. Reads
+// the per-scan tables only and writes acc_[first, last): safe to run for
+// disjoint ranges on several threads, and the result of a particle does not
+// depend on the split.
+void AmclImpl::score_particles(std::size_t first, std::size_t last, std::size_t mu) noexcept {
+  const std::uint16_t* __restrict keys = field_.key_table().data();
+  const float* __restrict tab = field_.log_likelihood_of_key().data();
+  const auto pwf = static_cast<float>(field_.padded_width());
+  const auto xmax = static_cast<float>(field_.padded_width() - 1);
+  const auto ymax = static_cast<float>(field_.padded_height() - 1);
+  const float* __restrict px = gx_.data();
+  const float* __restrict py = gy_.data();
+  const float* __restrict pc = gc_.data();
+  const float* __restrict ps = gs_.data();
+  const float* __restrict bxs = beam_bx_.data();
+  const float* __restrict bys = beam_by_.data();
+  float* __restrict acc = acc_.data();
+  std::int32_t idx[kMaxBeams];  // per call: threads never share it
+  for (std::size_t i = first; i < last; ++i) {
+    const float x0 = px[i];
+    const float y0 = py[i];
+    const float c = pc[i];
+    const float s = ps[i];
+    for (std::size_t j = 0; j < mu; ++j) {
+      const float x = std::min(std::max(x0 + c * bxs[j] - s * bys[j], 0.0F), xmax);
+      const float y = std::min(std::max(y0 + s * bxs[j] + c * bys[j], 0.0F), ymax);
+      const auto fx = static_cast<float>(static_cast<std::int32_t>(x));
+      const auto fy = static_cast<float>(static_cast<std::int32_t>(y));
+      idx[j] = static_cast<std::int32_t>(fy * pwf + fx);
+    }
+    // Four partial sums break the add-latency chain (no -ffast-math needed).
+    float s0 = 0.0F;
+    float s1 = 0.0F;
+    float s2 = 0.0F;
+    float s3 = 0.0F;
+    std::size_t j = 0;
+    for (; j + 4 <= mu; j += 4) {
+      s0 += tab[keys[idx[j]]];
+      s1 += tab[keys[idx[j + 1]]];
+      s2 += tab[keys[idx[j + 2]]];
+      s3 += tab[keys[idx[j + 3]]];
+    }
+    for (; j < mu; ++j) s0 += tab[keys[idx[j]]];
+    acc[i] = (s0 + s1) + (s2 + s3);
+  }
+}
+
+// Particles [first, last) in the padded grid frame (cell units; +1 for the
+// padding): rotate by -origin.yaw about the origin, using the cached particle
+// trig. Writes gx_..gs_ and clears acc_ for those particles only.
+void AmclImpl::to_grid_frame(std::size_t first, std::size_t last) noexcept {
   const Pose2& o = map_.origin();
   const double co = std::cos(o.yaw);
   const double so = std::sin(o.yaw);
   const double inv_res = 1.0 / map_.resolution();
   const auto& set = buf_[cur_];
-  for (std::size_t i = 0; i < n_; ++i) {
+  for (std::size_t i = first; i < last; ++i) {
     const Pose2& q = set[i].pose;
     acc_[i] = 0.0F;
     if (!finite_pose(q)) {
@@ -549,9 +603,38 @@ void AmclImpl::reweight_likelihood_field(int m) noexcept {
     gc_[i] = static_cast<float>(cos_yaw_[i] * co + sin_yaw_[i] * so);
     gs_[i] = static_cast<float>(sin_yaw_[i] * co - cos_yaw_[i] * so);
   }
+}
 
-  // log p per cell = ll_of_key[key[cell]]: a 2-byte gather from the map-size
-  // key table, then a hit in the few-KB per-key table (L1 resident).
+void AmclImpl::reweight_likelihood_field(int m) noexcept {
+  ensure_trig();
+  const auto n = n_;
+  // Beam skipping (nav2's likelihood_field_prob idea) only once converged.
+  const bool skip = p_.do_beamskip && est_.state == LocalizationState::kTracking;
+  if (!skip) {
+    const auto mu = static_cast<std::size_t>(m);
+    if (parallel_ != nullptr && n >= 2 * kParallelChunk) {
+      struct Ctx {
+        AmclImpl* self;
+        std::size_t m;
+      } ctx{this, mu};
+      parallel_->run((n + kParallelChunk - 1) / kParallelChunk,
+                     [](void* c, std::size_t chunk) noexcept {
+                       auto* x = static_cast<Ctx*>(c);
+                       const std::size_t b = chunk * kParallelChunk;
+                       const std::size_t e = std::min(b + kParallelChunk, x->self->n_);
+                       x->self->to_grid_frame(b, e);
+                       x->self->score_particles(b, e, x->m);
+                     },
+                     &ctx);
+    } else {
+      to_grid_frame(0, n);
+      score_particles(0, n, mu);
+    }
+    return;
+  }
+  to_grid_frame(0, n);
+
+  // Beam-outer: count per beam how many particles explain it.
   const std::uint16_t* __restrict keys = field_.key_table().data();
   const float* __restrict tab = field_.log_likelihood_of_key().data();
   const int pw = field_.padded_width();
@@ -561,49 +644,6 @@ void AmclImpl::reweight_likelihood_field(int m) noexcept {
   const float* __restrict py = gy_.data();
   const float* __restrict pc = gc_.data();
   const float* __restrict ps = gs_.data();
-  const auto n = n_;
-
-  // Beam skipping (nav2's likelihood_field_prob idea) only once converged.
-  const bool skip = p_.do_beamskip && est_.state == LocalizationState::kTracking;
-  if (!skip) {
-    // Particle-outer: the endpoint cell indices of all beams of one particle
-    // are computed in a branch-free, vectorisable loop (floor in float is
-    // exact: indices < 2^24), then gathered and summed.
-    const float* __restrict bxs = beam_bx_.data();
-    const float* __restrict bys = beam_by_.data();
-    std::int32_t* __restrict idx = beam_idx_.data();
-    const auto pwf = static_cast<float>(pw);
-    const auto mu = static_cast<std::size_t>(m);
-    for (std::size_t i = 0; i < n; ++i) {
-      const float x0 = px[i];
-      const float y0 = py[i];
-      const float c = pc[i];
-      const float s = ps[i];
-      for (std::size_t j = 0; j < mu; ++j) {
-        const float x = std::min(std::max(x0 + c * bxs[j] - s * bys[j], 0.0F), xmax);
-        const float y = std::min(std::max(y0 + s * bxs[j] + c * bys[j], 0.0F), ymax);
-        const auto fx = static_cast<float>(static_cast<std::int32_t>(x));
-        const auto fy = static_cast<float>(static_cast<std::int32_t>(y));
-        idx[j] = static_cast<std::int32_t>(fy * pwf + fx);
-      }
-      // Four partial sums break the add-latency chain (no -ffast-math needed).
-      float s0 = 0.0F;
-      float s1 = 0.0F;
-      float s2 = 0.0F;
-      float s3 = 0.0F;
-      std::size_t j = 0;
-      for (; j + 4 <= mu; j += 4) {
-        s0 += tab[keys[idx[j]]];
-        s1 += tab[keys[idx[j + 1]]];
-        s2 += tab[keys[idx[j + 2]]];
-        s3 += tab[keys[idx[j + 3]]];
-      }
-      for (; j < mu; ++j) s0 += tab[keys[idx[j]]];
-      acc_[i] = (s0 + s1) + (s2 + s3);
-    }
-    return;
-  }
-
   const float hit_ll = field_.log_likelihood_of_distance(p_.beam_skip_distance);
   const auto min_hits = static_cast<std::size_t>(p_.beam_skip_threshold * static_cast<double>(n));
   float* __restrict acc = acc_.data();
@@ -1045,6 +1085,7 @@ bool Amcl::update(const OdometrySample& odom, const LaserScan& scan, bool force)
 void Amcl::update_odometry(const OdometrySample& odom) noexcept { impl_->update_odometry(odom); }
 void Amcl::request_update() noexcept { impl_->force_ = true; }
 void Amcl::set_particle_limit(std::size_t limit) noexcept { impl_->limit_n_ = limit; }
+void Amcl::set_parallel(ParallelRunner* runner) noexcept { impl_->parallel_ = runner; }
 std::size_t Amcl::particle_limit() const noexcept { return impl_->limit_n_; }
 const AmclEstimate& Amcl::estimate() const noexcept { return impl_->est_; }
 const AmclStats& Amcl::stats() const noexcept { return impl_->stats_; }

@@ -23,6 +23,7 @@
 #include "agriloc/io/map_loader.hpp"
 #include "agriloc/io/tum.hpp"
 #include "agriloc/localizer/localizer.hpp"
+#include "agriloc/runtime/chunk_helper.hpp"
 #include "agriloc/runtime/clock.hpp"
 #include "agriloc/runtime/doorbell.hpp"
 #include "agriloc/runtime/heartbeat.hpp"
@@ -266,6 +267,7 @@ struct Daemon::Impl {
   OccupancyGrid map;
   dds::MapBounds map_bounds{};
   std::unique_ptr<localizer::Localizer> loc;
+  runtime::ChunkHelper helper;  // after loc: stopped before loc goes
   runtime::StartPose start;
   std::unique_ptr<runtime::Merger> merger;
   std::unique_ptr<LaserScan> degraded_scan = std::make_unique<LaserScan>();
@@ -387,6 +389,27 @@ struct Daemon::Impl {
     (w->self->*(w->fn))();
     runtime::log_detach();
     return nullptr;
+  }
+  // est-helper: shares AMCL's per-particle scoring with the estimator.
+  void start_helper() {
+    const runtime::RuntimeParams& d = cfg.daemon;
+    const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+    if (cpus < 2) {
+      runtime::log(LogLevel::kNotice, "estimator_helper: %ld CPU online, AMCL's sensor update stays on the estimator", cpus);
+      return;
+    }
+    if (d.cpu_affinity >= 0 && d.cpu_affinity == d.io_cpu_affinity) {
+      runtime::log(LogLevel::kNotice, "estimator_helper: cpu_affinity == io_cpu_affinity, no helper thread");
+      return;
+    }
+    std::string err;
+    std::string warning;
+    if (!helper.start(runtime::kEstimatorHelperSpec, d, err, warning)) {
+      runtime::log(LogLevel::kWarning, "estimator_helper: %s; AMCL's sensor update stays on the estimator", err.c_str());
+      return;
+    }
+    if (!warning.empty()) runtime::log(LogLevel::kWarning, "%s", warning.c_str());
+    loc->amcl().set_parallel(&helper);
   }
   void join_threads() noexcept {
     for (std::size_t i = 0; i < threads.size(); ++i)
@@ -1096,6 +1119,7 @@ DaemonReport Daemon::Impl::supervise() {
     if (e != 0) throw std::runtime_error(std::string("cannot start thread ") + runtime::thread_spec(id).name + ": " + std::strerror(e));
     thread_running[static_cast<std::size_t>(id)] = true;
   };
+  if (d.estimator_helper) start_helper();
   std::int64_t now = runtime::monotonic_ns();
   last_scan_ns.store(now);
   last_odom_ns.store(now);
@@ -1282,6 +1306,11 @@ DaemonReport Daemon::Impl::supervise() {
   r.watchdog_pings = sup.pings();
   r.state_file_writes = state_writes;
   for (std::size_t i = 0; i < hb.size(); ++i) r.allocations_after_start[i] = hb[i].allocations_after_start();
+  r.helper_running = helper.running();
+  r.helper_jobs = helper.jobs();
+  r.helper_chunks_total = helper.chunks_total();
+  r.helper_chunks = helper.helper_chunks();
+  r.helper_allocations_after_start = helper.heartbeat().allocations_after_start();
   r.latency = latency.report();
   r.compute = compute.report();
   r.compute_filter_update = compute_update.report();
@@ -1409,6 +1438,12 @@ std::string format_report(const DaemonReport& r) {
   line("allocations after start-up: scip %llu, can %llu, estimator %llu, publish %llu\n",
        static_cast<ull>(r.allocations_after_start[0]), static_cast<ull>(r.allocations_after_start[1]),
        static_cast<ull>(r.allocations_after_start[2]), static_cast<ull>(r.allocations_after_start[3]));
+  if (r.helper_running)
+    line("est-helper: %llu sensor updates shared, it ran %llu of %llu chunks; allocations after start-up %llu\n",
+         static_cast<ull>(r.helper_jobs), static_cast<ull>(r.helper_chunks), static_cast<ull>(r.helper_chunks_total),
+         static_cast<ull>(r.helper_allocations_after_start));
+  else
+    line("est-helper: off (AMCL's sensor update on the estimator)\n");
   line("peak RSS (VmHWM) %.1f MiB\n", static_cast<double>(r.vm_hwm_kib) / 1024.0);
   line("dds: particle clouds published %llu, dropped %llu; diagnostics %llu\n",
        static_cast<ull>(r.particle_clouds_published), static_cast<ull>(r.particle_clouds_dropped),

@@ -5,8 +5,11 @@ agriloc_add_test(NAME amcl_unit_test
 agriloc_add_test(NAME amcl_filter_test
   SOURCES filter_test.cpp
   LIBS agriloc_amcl agriloc_test_alloc)
+agriloc_add_test(NAME amcl_parallel_test
+  SOURCES parallel_test.cpp
+  LIBS agriloc_amcl agriloc_runtime agriloc_test_alloc)
 
 if(AGRILOC_BUILD_BENCHMARKS)
   add_executable(bench_amcl bench_amcl.cpp)
-  target_link_libraries(bench_amcl PRIVATE agriloc_amcl benchmark::benchmark agriloc_warnings)
+  target_link_libraries(bench_amcl PRIVATE agriloc_amcl agriloc_runtime benchmark::benchmark agriloc_warnings)
 endif()

@@ -6,13 +6,15 @@
 // palm trunks of 1.5 m diameter on a 9 m triangular grid, border walls.
 // BM_FullUpdate/<particles>/<beams> times one complete filter update (motion +
 // sensor + normalize + cluster estimate + systematic resample) with the
-// particle count pinned (min = max). The sensor model's marginal cost per
+// particle count pinned (min = max); /1 as third argument shares the sensor
+// update with the daemon's helper thread (runtime::ChunkHelper). The sensor model's marginal cost per
 // particle-beam is the slope between the 100- and 400-beam runs.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
 
 #include "agriloc/amcl/amcl.hpp"
+#include "agriloc/runtime/chunk_helper.hpp"
 #include "test_world.hpp"
 
 namespace agriloc::amcl {
@@ -78,6 +80,18 @@ void BM_FullUpdate(benchmark::State& state) {
   p.recovery_alpha_slow = 0.001;  // augmented MCL on: its bookkeeping is part of the cost
   p.recovery_alpha_fast = 0.1;
   Amcl f(g, p, laser());
+  // Third argument 1: the sensor update shared with a runtime::ChunkHelper
+  // thread (the daemon's est-helper), as the daemon runs it.
+  runtime::ChunkHelper helper;
+  if (state.range(2) != 0) {
+    std::string err;
+    std::string warning;
+    if (!helper.start(runtime::kEstimatorHelperSpec, runtime::RuntimeParams{}, err, warning)) {
+      state.SkipWithError(err.c_str());
+      return;
+    }
+    f.set_parallel(&helper);
+  }
   const LaserScan scan = test::simulate_scan(g, kTruth, laser());
   f.update_odometry(test::odom_at({}));
   f.init_gaussian(kTruth, test::diag_cov(0.3, 0.3, 0.1));
@@ -102,10 +116,14 @@ void BM_FullUpdate(benchmark::State& state) {
   state.counters["particles_final"] = f.estimate().particle_count;
 }
 BENCHMARK(BM_FullUpdate)
-    ->Args({2000, 100})
-    ->Args({2000, 400})
-    ->Args({10000, 100})
-    ->Args({10000, 400})
+    ->Args({2000, 100, 0})
+    ->Args({2000, 400, 0})
+    ->Args({10000, 100, 0})
+    ->Args({10000, 400, 0})
+    ->Args({2000, 100, 1})
+    ->Args({5000, 100, 0})
+    ->Args({5000, 100, 1})
+    ->Args({10000, 100, 1})
     ->Unit(benchmark::kMicrosecond);
 
 }  // namespace

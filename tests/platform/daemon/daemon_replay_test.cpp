@@ -161,6 +161,12 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   EXPECT_EQ(r.allocations_after_start[0], 0u) << "scip";
   EXPECT_EQ(r.allocations_after_start[1], 0u) << "can";
   EXPECT_EQ(r.allocations_after_start[2], 0u) << "estimator";
+  // est-helper (on by default with >= 2 CPUs) shares AMCL's sensor update.
+  if (sysconf(_SC_NPROCESSORS_ONLN) >= 2) {
+    EXPECT_TRUE(r.helper_running);
+    EXPECT_GT(r.helper_jobs, 0u);
+  }
+  EXPECT_EQ(r.helper_allocations_after_start, 0u) << "est-helper";
   // DDS off: no particle snapshot is taken, nothing is published.
   EXPECT_EQ(r.particle_clouds_published + r.particle_clouds_dropped, 0u);
   EXPECT_EQ(r.diagnostics_published, 0u);

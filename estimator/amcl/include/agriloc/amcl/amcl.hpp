@@ -45,6 +45,7 @@
 #include "agriloc/amcl/likelihood_field.hpp"
 #include "agriloc/core/laser_params.hpp"
 #include "agriloc/core/occupancy_grid.hpp"
+#include "agriloc/core/parallel.hpp"
 #include "agriloc/core/se2.hpp"
 #include "agriloc/core/time.hpp"
 #include "agriloc/core/types.hpp"
@@ -187,6 +188,12 @@ class Amcl {
   /// localisation (kGlobal keeps its set).
   void set_particle_limit(std::size_t limit) noexcept;
   [[nodiscard]] std::size_t particle_limit() const noexcept;
+  /// Share the likelihood-field sensor update (the per-particle scoring, about
+  /// half of a filter update) with `runner`'s threads, in chunks of 256
+  /// particles, for sets of at least 512. The weights, and so the whole
+  /// filter, are bit-identical to a single-threaded run. nullptr (the default)
+  /// runs it on the caller's thread. The runner must outlive its use.
+  void set_parallel(ParallelRunner* runner) noexcept;
 
   // ---- outputs ------------------------------------------------------------
 

@@ -158,6 +158,13 @@ struct DaemonReport {
   /// Heap allocations per worker thread after its start-up (needs
   /// runtime::set_allocation_probe, i.e. a test linking agriloc_test_alloc).
   std::array<std::uint64_t, 4> allocations_after_start{};  ///< scip, can, estimator, publish
+  // est-helper (daemon.estimator_helper): AMCL sensor updates it shared, the
+  // chunks it ran of all chunks of those updates, its allocations.
+  bool helper_running{false};
+  std::uint64_t helper_jobs{0};
+  std::uint64_t helper_chunks{0};
+  std::uint64_t helper_chunks_total{0};
+  std::uint64_t helper_allocations_after_start{0};
   LatencyReport latency{};                ///< queued by the scip thread -> pose queued
   LatencyReport compute{};                ///< Localizer::process time alone
   LatencyReport compute_filter_update{};  ///< ... on scans with an AMCL sensor update

@@ -27,6 +27,7 @@ struct RuntimeParams {
   std::int64_t driver_priority{50};
   std::int64_t cpu_affinity{-1};         ///< CPU of the estimator thread, -1 = any CPU
   std::int64_t io_cpu_affinity{-1};      ///< CPU of scip, can, publish, main (and DDS's threads), -1 = any
+  bool estimator_helper{true};           ///< est-helper thread shares AMCL's sensor update (>= 2 CPUs)
   // Queues (capacities fixed at start-up; overflow policies in README "daemon").
   std::int64_t scan_queue_capacity{4};   ///< scip -> estimator, drop oldest
   std::int64_t odom_queue_capacity{256}; ///< can -> estimator, reject newest
@@ -69,6 +70,8 @@ struct RuntimeParams {
     v.integer("cpu_affinity", cpu_affinity, -1, 1023, "CPU for the estimator thread, -1 = any");
     v.integer("io_cpu_affinity", io_cpu_affinity, -1, 1023,
               "CPU for the scip, can, publish and main threads (and DDS's), -1 = any");
+    v.boolean("estimator_helper", estimator_helper,
+              "a helper thread (est-helper, on io_cpu_affinity) shares AMCL's sensor update; needs >= 2 CPUs");
     v.integer("scan_queue_capacity", scan_queue_capacity, 1, 1024, "scans queued for the estimator (drop oldest)");
     v.integer("odom_queue_capacity", odom_queue_capacity, 2, 65536, "odometry samples queued (reject newest)");
     v.integer("pose_queue_capacity", pose_queue_capacity, 1, 1024, "poses queued for publishing (drop oldest)");

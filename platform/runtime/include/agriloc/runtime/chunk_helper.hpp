@@ -1,0 +1,92 @@
+#pragma once
+// ChunkHelper: the estimator's helper thread, a ParallelRunner (see
+// agriloc/core/parallel.hpp) with one extra thread. The estimator calls run();
+// the helper, woken by a doorbell, claims chunks beside it until none is left.
+//
+// Claiming: one 64-bit word holds (job number << 32 | next chunk); the caller
+// publishes a job's function, context and chunk count, then the word with the
+// next job number and chunk 0 (release), and rings. Both threads claim by
+// advancing the word (the helper with a compare-exchange that also checks the
+// job number, so a helper that read an older job's parameters never runs
+// them). The caller returns once every chunk it did not run itself is
+// reported done by the helper. A helper that wakes late finds no chunk left
+// and sleeps again: the caller never waits for a wake-up, only for a chunk in
+// progress (~30 us for 256 particles x 100 beams): it spins 0.2 ms for it,
+// then sleeps on a second doorbell, so the two can even share one CPU.
+//
+// Threading: run() from one thread only (the owner). start() allocates the
+// thread (start-up); run() and the helper's loop are noexcept and never
+// allocate. The helper has a Heartbeat for the allocation probe; its progress
+// is implied by the owner's (a helper stuck in a chunk stalls the owner,
+// whose heartbeat the supervisor watches).
+
+#include <pthread.h>
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+#include "agriloc/core/parallel.hpp"
+#include "agriloc/runtime/doorbell.hpp"
+#include "agriloc/runtime/heartbeat.hpp"
+#include "agriloc/runtime/runtime_params.hpp"
+#include "agriloc/runtime/threads.hpp"
+
+namespace agriloc::runtime {
+
+/// The helper's thread: named "est-helper", estimator priority, on the I/O CPU
+/// (io_cpu_affinity), so it shares the CPU the drivers mostly leave idle.
+inline constexpr ThreadSpec kEstimatorHelperSpec{ThreadId::kEstimator, "est-helper", PriorityClass::kEstimator, 40,
+                                                 false};
+
+class ChunkHelper final : public ParallelRunner {
+ public:
+  ChunkHelper() = default;
+  ChunkHelper(const ChunkHelper&) = delete;
+  ChunkHelper& operator=(const ChunkHelper&) = delete;
+  ~ChunkHelper() override { stop(); }
+
+  /// Start the helper thread with `spec`'s name, priority and affinity (from
+  /// `p`; failures to apply them are returned in `warning`, not errors).
+  /// Returns false with `err` set when the thread cannot be created.
+  [[nodiscard]] bool start(const ThreadSpec& spec, const RuntimeParams& p, std::string& err, std::string& warning);
+  /// Stop and join the helper (idempotent). run() then works alone.
+  void stop() noexcept;
+  [[nodiscard]] bool running() const noexcept { return running_; }
+
+  void run(std::size_t chunks, ChunkFn fn, void* ctx) noexcept override;
+
+  [[nodiscard]] std::uint64_t jobs() const noexcept { return jobs_.load(std::memory_order_relaxed); }
+  [[nodiscard]] std::uint64_t chunks_total() const noexcept { return chunks_total_.load(std::memory_order_relaxed); }
+  /// Chunks the helper ran (the rest ran on the caller).
+  [[nodiscard]] std::uint64_t helper_chunks() const noexcept { return helper_chunks_.load(std::memory_order_relaxed); }
+  [[nodiscard]] const Heartbeat& heartbeat() const noexcept { return hb_; }
+
+ private:
+  static void* thread_main(void* self) noexcept;
+  void loop() noexcept;
+  bool help_once() noexcept;  ///< claim and run one chunk of the current job; false if none
+
+  static constexpr std::uint64_t kIndexMask = 0xffffffffULL;
+  std::atomic<std::uint64_t> claim_{0};
+  std::atomic<ChunkFn> fn_{nullptr};
+  std::atomic<void*> ctx_{nullptr};
+  std::atomic<std::uint64_t> chunks_{0};
+  std::atomic<std::uint64_t> done_{0};  ///< chunks of the current job finished by the helper
+  std::uint32_t job_{0};                ///< owner only
+  Doorbell bell_;       ///< owner -> helper: a job is published
+  Doorbell done_bell_;  ///< helper -> owner: a chunk is done
+  std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> jobs_{0};
+  std::atomic<std::uint64_t> chunks_total_{0};
+  std::atomic<std::uint64_t> helper_chunks_{0};
+  Heartbeat hb_;
+  pthread_t thread_{};
+  bool running_{false};
+  ThreadSpec spec_{kEstimatorHelperSpec};
+  RuntimeParams params_{};
+  ApplyResult applied_{};
+  std::atomic<bool> applied_ready_{false};
+};
+
+}  // namespace agriloc::runtime

@@ -1,0 +1,122 @@
+#include "agriloc/runtime/chunk_helper.hpp"
+
+#include <sched.h>
+
+#include <cstring>
+
+#include "agriloc/runtime/clock.hpp"
+
+namespace agriloc::runtime {
+
+namespace {
+constexpr std::int64_t kIdleWaitNs = 100'000'000;  ///< re-check stop_ this often when idle
+constexpr std::int64_t kDoneSpinNs = 200'000;      ///< owner spins this long for the helper's chunks
+constexpr std::int64_t kDoneWaitNs = 1'000'000;    ///< then sleeps in steps of this
+}
+
+bool ChunkHelper::start(const ThreadSpec& spec, const RuntimeParams& p, std::string& err, std::string& warning) {
+  if (running_) return true;
+  spec_ = spec;
+  params_ = p;
+  stop_.store(false, std::memory_order_relaxed);
+  applied_ready_.store(false, std::memory_order_relaxed);
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  pthread_attr_setstacksize(&attr, kThreadStackBytes);
+  const int e = pthread_create(&thread_, &attr, &ChunkHelper::thread_main, this);
+  pthread_attr_destroy(&attr);
+  if (e != 0) {
+    err = std::string("cannot start thread ") + spec.name + ": " + std::strerror(e);
+    return false;
+  }
+  running_ = true;
+  while (!applied_ready_.load(std::memory_order_acquire)) sched_yield();  // start-up only
+  if (!applied_.ok) warning = applied_.message;
+  return true;
+}
+
+void ChunkHelper::stop() noexcept {
+  if (!running_) return;
+  stop_.store(true, std::memory_order_release);
+  bell_.ring();
+  pthread_join(thread_, nullptr);
+  running_ = false;
+}
+
+void* ChunkHelper::thread_main(void* self) noexcept {
+  auto* h = static_cast<ChunkHelper*>(self);
+  h->applied_ = apply_thread_settings(h->spec_, h->params_);
+  h->applied_ready_.store(true, std::memory_order_release);
+  h->hb_.mark_started();
+  h->loop();
+  h->hb_.mark_finished();
+  return nullptr;
+}
+
+void ChunkHelper::loop() noexcept {
+  while (!stop_.load(std::memory_order_acquire)) {
+    const std::uint32_t seen = bell_.value();
+    while (help_once()) {
+    }
+    hb_.beat();
+    bell_.wait(seen, kIdleWaitNs);
+  }
+}
+
+bool ChunkHelper::help_once() noexcept {
+  const std::uint64_t w0 = claim_.load(std::memory_order_acquire);
+  // Parameters of the job named in w0, or (if the owner has moved on) of a
+  // later one, which the compare-exchange then refuses.
+  const ChunkFn fn = fn_.load(std::memory_order_relaxed);
+  void* const ctx = ctx_.load(std::memory_order_relaxed);
+  const std::uint64_t chunks = chunks_.load(std::memory_order_relaxed);
+  std::uint64_t w = w0;
+  for (;;) {
+    if ((w & ~kIndexMask) != (w0 & ~kIndexMask)) return true;  // a new job: reload its parameters
+    if (fn == nullptr || (w & kIndexMask) >= chunks) return false;
+    if (claim_.compare_exchange_weak(w, w + 1, std::memory_order_acq_rel, std::memory_order_acquire)) break;
+  }
+  fn(ctx, w & kIndexMask);
+  helper_chunks_.fetch_add(1, std::memory_order_relaxed);
+  done_.fetch_add(1, std::memory_order_release);
+  done_bell_.ring();  // an atomic add unless the owner sleeps on it
+  return true;
+}
+
+void ChunkHelper::run(std::size_t chunks, ChunkFn fn, void* ctx) noexcept {
+  if (!running_ || chunks < 2) {
+    for (std::size_t c = 0; c < chunks; ++c) fn(ctx, c);
+    return;
+  }
+  jobs_.fetch_add(1, std::memory_order_relaxed);
+  chunks_total_.fetch_add(chunks, std::memory_order_relaxed);
+  const std::uint64_t job = static_cast<std::uint64_t>(++job_) << 32;
+  done_.store(0, std::memory_order_relaxed);
+  fn_.store(fn, std::memory_order_relaxed);
+  ctx_.store(ctx, std::memory_order_relaxed);
+  chunks_.store(chunks, std::memory_order_relaxed);
+  claim_.store(job, std::memory_order_release);
+  bell_.ring();
+  std::uint64_t mine = 0;
+  for (;;) {
+    const std::uint64_t idx = claim_.fetch_add(1, std::memory_order_acq_rel) & kIndexMask;
+    if (idx >= chunks) break;
+    fn(ctx, idx);
+    ++mine;
+  }
+  // Chunks the helper took: wait until it reports them done. Spin briefly (a
+  // chunk takes tens of microseconds), then sleep on the done bell, so a
+  // helper sharing this CPU (same priority, or a lower one) gets to finish.
+  const std::int64_t t0 = monotonic_ns();
+  for (;;) {
+    const std::uint32_t seen = done_bell_.value();
+    if (done_.load(std::memory_order_acquire) + mine >= chunks) break;
+    if (monotonic_ns() - t0 < kDoneSpinNs) {
+      __builtin_ia32_pause();
+    } else {
+      done_bell_.wait(seen, kDoneWaitNs);
+    }
+  }
+}
+
+}  // namespace agriloc::runtime

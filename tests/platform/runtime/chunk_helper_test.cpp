@@ -1,0 +1,140 @@
+// runtime::ChunkHelper: every chunk runs exactly once per job, the helper
+// takes part, nothing allocates after start-up, a late or absent helper only
+// means the caller works alone, and the two can share one CPU.
+#include "agriloc/runtime/chunk_helper.hpp"
+
+#include <gtest/gtest.h>
+#include <pthread.h>
+#include <sched.h>
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+#include "agriloc/runtime/clock.hpp"
+#include "agriloc/runtime/heartbeat.hpp"
+#include "alloc_counter.hpp"
+
+namespace agriloc::runtime {
+namespace {
+
+constexpr std::size_t kMaxChunks = 64;
+
+struct Job {
+  std::array<std::atomic<int>, kMaxChunks> runs{};
+  std::array<std::atomic<std::uint64_t>, kMaxChunks> by_thread{};
+  std::int64_t work_ns{0};
+};
+
+void count_chunk(void* ctx, std::size_t c) noexcept {
+  auto* j = static_cast<Job*>(ctx);
+  j->runs[c].fetch_add(1, std::memory_order_relaxed);
+  j->by_thread[c].store(static_cast<std::uint64_t>(pthread_self()), std::memory_order_relaxed);
+  if (j->work_ns > 0) {
+    const std::int64_t until = monotonic_ns() + j->work_ns;
+    while (monotonic_ns() < until) {
+    }
+  }
+}
+
+ChunkHelper& started(ChunkHelper& h, const RuntimeParams& p = RuntimeParams{}) {
+  std::string err;
+  std::string warning;
+  EXPECT_TRUE(h.start(kEstimatorHelperSpec, p, err, warning)) << err;
+  EXPECT_TRUE(h.running());
+  return h;
+}
+
+TEST(ChunkHelper, EveryChunkRunsExactlyOnceOverManyJobs) {
+  ChunkHelper h;
+  started(h);
+  const auto me = static_cast<std::uint64_t>(pthread_self());
+  std::uint64_t helper_ran = 0;
+  for (int job = 0; job < 3000; ++job) {
+    Job j;
+    j.work_ns = job % 3 == 0 ? 20'000 : 0;  // some jobs long enough for the helper to wake
+    const std::size_t chunks = 1 + static_cast<std::size_t>(job % static_cast<int>(kMaxChunks));
+    h.run(chunks, &count_chunk, &j);
+    for (std::size_t c = 0; c < kMaxChunks; ++c) {
+      ASSERT_EQ(j.runs[c].load(), c < chunks ? 1 : 0) << "job " << job << " chunk " << c;
+      if (c < chunks && j.by_thread[c].load() != me) ++helper_ran;
+    }
+  }
+  EXPECT_GT(helper_ran, 0u);
+  EXPECT_EQ(helper_ran, h.helper_chunks());
+  EXPECT_GT(h.jobs(), 0u);
+}
+
+TEST(ChunkHelper, NotStartedOrStoppedRunsOnTheCaller) {
+  ChunkHelper h;
+  Job j;
+  h.run(10, &count_chunk, &j);
+  for (std::size_t c = 0; c < 10; ++c) EXPECT_EQ(j.runs[c].load(), 1);
+  started(h);
+  h.stop();
+  h.stop();  // idempotent
+  EXPECT_FALSE(h.running());
+  Job k;
+  h.run(10, &count_chunk, &k);
+  for (std::size_t c = 0; c < 10; ++c) EXPECT_EQ(k.runs[c].load(), 1);
+  EXPECT_EQ(h.helper_chunks(), 0u);
+}
+
+TEST(ChunkHelper, NoAllocationAfterStartOnEitherThread) {
+  ChunkHelper h;
+  set_allocation_probe(&test::thread_allocation_count);
+  started(h);
+  test::AllocCounter a;
+  for (int job = 0; job < 500; ++job) {
+    Job j;
+    j.work_ns = 10'000;
+    h.run(16, &count_chunk, &j);
+  }
+  EXPECT_EQ(a.thread_allocations(), 0u);
+  EXPECT_GT(h.helper_chunks(), 0u);
+  // The helper beats after every batch of chunks it ran: its count is current.
+  const std::int64_t until = monotonic_ns() + 500'000'000;
+  while (h.heartbeat().beats() < 2 && monotonic_ns() < until) sched_yield();
+  EXPECT_EQ(h.heartbeat().allocations_after_start(), 0u);
+  h.stop();
+  set_allocation_probe(nullptr);
+}
+
+// Both threads on CPU 0: the caller must not spin forever on a chunk the
+// helper took but cannot run while the caller holds the CPU.
+TEST(ChunkHelper, CallerAndHelperShareOneCpu) {
+  cpu_set_t old;
+  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof(old), &old), 0);
+  RuntimeParams p;
+  p.io_cpu_affinity = 0;  // the helper's CPU
+  ChunkHelper h;
+  started(h, p);
+  cpu_set_t one;
+  CPU_ZERO(&one);
+  CPU_SET(0, &one);
+  ASSERT_EQ(pthread_setaffinity_np(pthread_self(), sizeof(one), &one), 0);
+  // With SCHED_FIFO at the helper's priority (when permitted), the helper
+  // never preempts the caller: the caller has to sleep for it.
+  sched_param sp{};
+  sp.sched_priority = static_cast<int>(p.estimator_priority);
+  const bool fifo = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
+  const std::int64_t t0 = monotonic_ns();
+  for (int job = 0; job < 200; ++job) {
+    Job j;
+    j.work_ns = 50'000;
+    h.run(8, &count_chunk, &j);
+    for (std::size_t c = 0; c < 8; ++c) ASSERT_EQ(j.runs[c].load(), 1);
+  }
+  const double s = static_cast<double>(monotonic_ns() - t0) / 1e9;
+  sched_param normal{};
+  if (fifo) pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
+  pthread_setaffinity_np(pthread_self(), sizeof(old), &old);
+  h.stop();
+  // 200 x 8 x 50 us = 80 ms of work; a caller stuck on a chunk would take
+  // seconds (or forever).
+  EXPECT_LT(s, 5.0) << (fifo ? "SCHED_FIFO" : "SCHED_OTHER");
+}
+
+}  // namespace
+}  // namespace agriloc::runtime
