@@ -140,7 +140,7 @@ class AmclImpl {
   Pose2 odom_ref_{};  ///< odom_T_base at the last filter update (particles' frame)
   std::size_t limit_n_{0};  ///< run-time cap (set_particle_limit), 0 = none
   ParallelRunner* parallel_{nullptr};  ///< set_parallel; nullptr = this thread only
-  static constexpr std::size_t kParallelChunk = 256;  ///< particles per chunk (~30 us at 100 beams)
+  static constexpr std::size_t kParallelChunk = Amcl::kParallelChunk;  ///< ~30 us at 100 beams
 
  private:
   // Pipeline steps.
@@ -612,7 +612,7 @@ void AmclImpl::reweight_likelihood_field(int m) noexcept {
   const bool skip = p_.do_beamskip && est_.state == LocalizationState::kTracking;
   if (!skip) {
     const auto mu = static_cast<std::size_t>(m);
-    if (parallel_ != nullptr && n >= 2 * kParallelChunk) {
+    if (parallel_ != nullptr && n >= Amcl::kParallelMinParticles) {
       struct Ctx {
         AmclImpl* self;
         std::size_t m;

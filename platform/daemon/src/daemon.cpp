@@ -52,6 +52,8 @@ constexpr std::int64_t kEstimatorSpinNs = 100'000;       ///< spin before sleepi
 // measured against the prediction: p99 0.9 ms, p99.9 1.7 ms late.
 constexpr std::int64_t kPreSpinNs = 1 * kMs;
 constexpr std::int64_t kPostSpinNs = 2 * kMs;
+constexpr std::int64_t kHelperLeadNs = 3 * kMs / 2;  ///< est-helper awake this long before a scan is due
+constexpr std::int64_t kHelperTailNs = kMs;          ///< ... and until this long after the estimator's window
 constexpr std::int64_t kSpinStallNs = kMs / 2;             ///< taken this late while spinning: the CPU did not run
 constexpr std::int64_t kMinScanPeriodNs = 5 * kMs;       ///< periods outside [5, 200] ms: no prediction
 constexpr std::int64_t kMaxScanPeriodNs = 200 * kMs;
@@ -985,9 +987,19 @@ void Daemon::Impl::estimator_thread() noexcept {
     }
     const bool ended = input_ended.load(std::memory_order_acquire);
     if (ended) merger->flush();
+    bool processed = false;
     while (merger->next(in)) {
       process(in);
-      work = true;
+      work = processed = true;
+    }
+    if (processed && helper.running()) {
+      // Tell est-helper when the next filter update may come (around the next
+      // scan) so it is awake then: run() itself never wakes it.
+      const std::int64_t due = predicted_arrival_ns();
+      if (due > 0 && loc->amcl().particles().size() >= amcl::Amcl::kParallelMinParticles)
+        helper.expect(due - kHelperLeadNs, due + kPostSpinNs + kHelperTailNs, static_cast<std::int64_t>(period_ewma_ns));
+      else
+        helper.expect(0, 0, 0);
     }
     if (ended && !work && scan_q->empty()) estimator_drained.store(true, std::memory_order_release);
     if (hooks.stall_estimator_ms > 0 && !injected_stall_done &&
@@ -1311,6 +1323,8 @@ DaemonReport Daemon::Impl::supervise() {
   r.helper_chunks_total = helper.chunks_total();
   r.helper_chunks = helper.helper_chunks();
   r.helper_allocations_after_start = helper.heartbeat().allocations_after_start();
+  r.helper_long_waits = helper.long_waits();
+  r.helper_max_wait_ms = static_cast<double>(helper.max_wait_ns()) / 1e6;
   r.latency = latency.report();
   r.compute = compute.report();
   r.compute_filter_update = compute_update.report();
@@ -1439,9 +1453,10 @@ std::string format_report(const DaemonReport& r) {
        static_cast<ull>(r.allocations_after_start[0]), static_cast<ull>(r.allocations_after_start[1]),
        static_cast<ull>(r.allocations_after_start[2]), static_cast<ull>(r.allocations_after_start[3]));
   if (r.helper_running)
-    line("est-helper: %llu sensor updates shared, it ran %llu of %llu chunks; allocations after start-up %llu\n",
+    line("est-helper: %llu sensor updates shared, it ran %llu of %llu chunks; estimator waited > 0.1 ms for it "
+         "%llu times, longest %.3f ms; allocations after start-up %llu\n",
          static_cast<ull>(r.helper_jobs), static_cast<ull>(r.helper_chunks), static_cast<ull>(r.helper_chunks_total),
-         static_cast<ull>(r.helper_allocations_after_start));
+         static_cast<ull>(r.helper_long_waits), r.helper_max_wait_ms, static_cast<ull>(r.helper_allocations_after_start));
   else
     line("est-helper: off (AMCL's sensor update on the estimator)\n");
   line("peak RSS (VmHWM) %.1f MiB\n", static_cast<double>(r.vm_hwm_kib) / 1024.0);

@@ -9,9 +9,10 @@
 namespace agriloc::runtime {
 
 namespace {
-constexpr std::int64_t kIdleWaitNs = 100'000'000;  ///< re-check stop_ this often when idle
+constexpr std::int64_t kIdleWaitNs = 1'000'000'000;  ///< idle sleep (stop() and expect() wake it)
 constexpr std::int64_t kDoneSpinNs = 200'000;      ///< owner spins this long for the helper's chunks
 constexpr std::int64_t kDoneWaitNs = 1'000'000;    ///< then sleeps in steps of this
+constexpr std::int64_t kLongWaitNs = 100'000;      ///< a wait for the helper longer than this is counted
 }
 
 bool ChunkHelper::start(const ThreadSpec& spec, const RuntimeParams& p, std::string& err, std::string& warning) {
@@ -38,6 +39,7 @@ bool ChunkHelper::start(const ThreadSpec& spec, const RuntimeParams& p, std::str
 void ChunkHelper::stop() noexcept {
   if (!running_) return;
   stop_.store(true, std::memory_order_release);
+  win_end_.store(0, std::memory_order_relaxed);
   bell_.ring();
   pthread_join(thread_, nullptr);
   running_ = false;
@@ -59,7 +61,38 @@ void ChunkHelper::loop() noexcept {
     while (help_once()) {
     }
     hb_.beat();
-    bell_.wait(seen, kIdleWaitNs);
+    const std::int64_t now = monotonic_ns();
+    const std::int64_t told_end = win_end_.load(std::memory_order_acquire);
+    std::int64_t ws = win_start_.load(std::memory_order_acquire);
+    std::int64_t we = told_end;
+    const std::int64_t period = win_period_.load(std::memory_order_acquire);
+    if (we > 0 && we <= now && period > 0) {  // not told again yet: the next period's window
+      const std::int64_t k = (now - we) / period + 1;
+      if (k <= kMaxRollPeriods) {
+        ws += k * period;
+        we += k * period;
+      }
+    }
+    if (we <= now) {
+      idle_.store(true, std::memory_order_seq_cst);
+      if (win_end_.load(std::memory_order_seq_cst) == told_end) bell_.wait(seen, kIdleWaitNs);  // else: re-plan
+      idle_.store(false, std::memory_order_relaxed);
+    } else if (ws > now) {
+      bell_.wait(seen, ws - now);  // a timer wake at the window's start
+    } else {
+      bell_.wait(seen, we - now, we - now);  // spin through the window
+    }
+  }
+}
+
+void ChunkHelper::expect(std::int64_t start_ns, std::int64_t end_ns, std::int64_t period_ns) noexcept {
+  win_start_.store(start_ns, std::memory_order_relaxed);
+  win_period_.store(period_ns, std::memory_order_relaxed);
+  win_end_.store(end_ns, std::memory_order_seq_cst);
+  if (end_ns > 0 && idle_.load(std::memory_order_seq_cst)) {
+    bell_.ring();  // wake it to plan for the window (may be a system call)
+  } else {
+    bell_.poke();  // a spinning or timer-sleeping helper re-plans when it looks
   }
 }
 
@@ -96,7 +129,7 @@ void ChunkHelper::run(std::size_t chunks, ChunkFn fn, void* ctx) noexcept {
   ctx_.store(ctx, std::memory_order_relaxed);
   chunks_.store(chunks, std::memory_order_relaxed);
   claim_.store(job, std::memory_order_release);
-  bell_.ring();
+  bell_.poke();  // a spinning helper starts at once; a sleeping one is not woken (no system call)
   std::uint64_t mine = 0;
   for (;;) {
     const std::uint64_t idx = claim_.fetch_add(1, std::memory_order_acq_rel) & kIndexMask;
@@ -107,6 +140,7 @@ void ChunkHelper::run(std::size_t chunks, ChunkFn fn, void* ctx) noexcept {
   // Chunks the helper took: wait until it reports them done. Spin briefly (a
   // chunk takes tens of microseconds), then sleep on the done bell, so a
   // helper sharing this CPU (same priority, or a lower one) gets to finish.
+  if (done_.load(std::memory_order_acquire) + mine >= chunks) return;
   const std::int64_t t0 = monotonic_ns();
   for (;;) {
     const std::uint32_t seen = done_bell_.value();
@@ -117,6 +151,9 @@ void ChunkHelper::run(std::size_t chunks, ChunkFn fn, void* ctx) noexcept {
       done_bell_.wait(seen, kDoneWaitNs);
     }
   }
+  const std::int64_t waited = monotonic_ns() - t0;
+  if (waited > max_wait_ns_.load(std::memory_order_relaxed)) max_wait_ns_.store(waited, std::memory_order_relaxed);
+  if (waited > kLongWaitNs) long_waits_.fetch_add(1, std::memory_order_relaxed);
 }
 
 }  // namespace agriloc::runtime

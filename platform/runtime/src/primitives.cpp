@@ -97,6 +97,10 @@ int resolve_priority(const ThreadSpec& spec, const RuntimeParams& p) noexcept {
       const int e = static_cast<int>(p.estimator_priority);
       return e > 1 ? e - 1 : 1;
     }
+    case PriorityClass::kHelper: {  // below publish
+      const int e = static_cast<int>(p.estimator_priority);
+      return e > 2 ? e - 2 : 1;
+    }
   }
   return spec.default_priority;
 }

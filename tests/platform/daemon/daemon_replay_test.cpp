@@ -161,12 +161,7 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   EXPECT_EQ(r.allocations_after_start[0], 0u) << "scip";
   EXPECT_EQ(r.allocations_after_start[1], 0u) << "can";
   EXPECT_EQ(r.allocations_after_start[2], 0u) << "estimator";
-  // est-helper (on by default with >= 2 CPUs) shares AMCL's sensor update.
-  if (sysconf(_SC_NPROCESSORS_ONLN) >= 2) {
-    EXPECT_TRUE(r.helper_running);
-    EXPECT_GT(r.helper_jobs, 0u);
-  }
-  EXPECT_EQ(r.helper_allocations_after_start, 0u) << "est-helper";
+  EXPECT_FALSE(r.helper_running);  // estimator_helper is off by default
   // DDS off: no particle snapshot is taken, nothing is published.
   EXPECT_EQ(r.particle_clouds_published + r.particle_clouds_dropped, 0u);
   EXPECT_EQ(r.diagnostics_published, 0u);
@@ -180,6 +175,40 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   // Same accuracy: within 25 % (+1 cm) of the offline replay of the same run.
   EXPECT_LE(daemon_ape.rmse_m, 1.25 * offline_ape.rmse_m + 0.01);
   EXPECT_LT(daemon_ape.rmse_m, 0.30);
+}
+
+// daemon.estimator_helper with 1000 particles (pinned, so every sensor update
+// is shared): the helper takes part, nothing allocates, accuracy as offline.
+TEST(DaemonReplay, EstimatorHelperSharesTheSensorUpdate) {
+  if (sysconf(_SC_NPROCESSORS_ONLN) < 2) GTEST_SKIP() << "one CPU online: the daemon starts no helper";
+  Sim& s = shared_sim();
+  runtime::set_allocation_probe(&test::thread_allocation_count);
+  config::Config base;
+  base.amcl.min_particles = base.amcl.max_particles = 1000;
+  base.daemon.estimator_helper = true;
+  ReplayOptions o;
+  o.dir = s.dir.string();
+  o.out_tum = (s.dir / "est_helper.tum").string();
+  o.speed = kSpeed;
+  o.config = base;
+  o.hooks.handle_signals = false;
+  o.hooks.quiet = true;
+  const DaemonReport r = run_replay(o);
+  runtime::set_allocation_probe(nullptr);
+  std::printf("%s", format_report(r).c_str());
+  EXPECT_EQ(r.exit_code, 0);
+  ASSERT_TRUE(r.helper_running);
+  EXPECT_EQ(r.helper_jobs, r.compute_filter_update.count) << "every filter update of a 1000-particle set is shared";
+  EXPECT_GT(r.helper_chunks, 0u) << "the helper never took part";
+  EXPECT_LE(r.helper_chunks, r.helper_chunks_total);
+  EXPECT_EQ(r.helper_allocations_after_start, 0u) << "est-helper";
+  EXPECT_EQ(r.allocations_after_start[2], 0u) << "estimator";
+  const config::Config cfg = replay_config(o, "127.0.0.1", 1, "");
+  const Ape daemon_ape = ape(io::read_tum(o.out_tum), s.run);
+  const Ape offline_ape = ape(offline(s.run, cfg), s.run);
+  std::printf("APE RMSE (1000 particles): daemon with est-helper %.4f m, offline %.4f m\n", daemon_ape.rmse_m,
+              offline_ape.rmse_m);
+  EXPECT_LE(daemon_ape.rmse_m, 1.25 * offline_ape.rmse_m + 0.01);
 }
 
 TEST(DaemonReplay, SensorLossAndReturnIsReportedAndRecovered) {

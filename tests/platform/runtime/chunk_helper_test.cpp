@@ -38,11 +38,14 @@ void count_chunk(void* ctx, std::size_t c) noexcept {
   }
 }
 
+// Started, with a job expected for the next 60 s (the helper stays awake).
 ChunkHelper& started(ChunkHelper& h, const RuntimeParams& p = RuntimeParams{}) {
   std::string err;
   std::string warning;
   EXPECT_TRUE(h.start(kEstimatorHelperSpec, p, err, warning)) << err;
   EXPECT_TRUE(h.running());
+  const std::int64_t now = monotonic_ns();
+  h.expect(now, now + 60'000'000'000, 0);
   return h;
 }
 
@@ -64,6 +67,44 @@ TEST(ChunkHelper, EveryChunkRunsExactlyOnceOverManyJobs) {
   EXPECT_GT(helper_ran, 0u);
   EXPECT_EQ(helper_ran, h.helper_chunks());
   EXPECT_GT(h.jobs(), 0u);
+}
+
+// run() never wakes a sleeping helper: with no window expected the caller
+// runs every chunk; inside an expected window the helper takes part.
+TEST(ChunkHelper, JoinsOnlyInsideExpectedWindows) {
+  ChunkHelper h;
+  std::string err;
+  std::string warning;
+  ASSERT_TRUE(h.start(kEstimatorHelperSpec, RuntimeParams{}, err, warning)) << err;
+  auto wait_idle = [&h] {
+    const std::int64_t until = monotonic_ns() + 2'000'000'000;
+    while (!h.idle() && monotonic_ns() < until) sched_yield();
+    // idle() turns true just before the futex call: give it time to enter it.
+    const std::int64_t settle = monotonic_ns() + 20'000'000;
+    while (monotonic_ns() < settle) sched_yield();
+    return h.idle();
+  };
+  auto one_job = [&h] {
+    Job j;
+    j.work_ns = 20'000;
+    h.run(16, &count_chunk, &j);
+    for (std::size_t c = 0; c < 16; ++c) EXPECT_EQ(j.runs[c].load(), 1);
+  };
+  ASSERT_TRUE(wait_idle());
+  one_job();
+  EXPECT_EQ(h.helper_chunks(), 0u) << "a helper with no expected job was woken";
+  // A window that opens 20 ms from now: the helper sleeps until then on a timer.
+  const std::int64_t t0 = monotonic_ns();
+  h.expect(t0 + 20'000'000, t0 + 2'000'000'000, 0);
+  while (monotonic_ns() < t0 + 60'000'000) sched_yield();
+  for (int job = 0; job < 200; ++job) one_job();
+  EXPECT_GT(h.helper_chunks(), 0u);
+  // Closed again: the spinning helper re-plans and sleeps; the caller works alone.
+  h.expect(0, 0, 0);
+  ASSERT_TRUE(wait_idle());
+  const std::uint64_t before = h.helper_chunks();
+  one_job();
+  EXPECT_EQ(h.helper_chunks(), before);
 }
 
 TEST(ChunkHelper, NotStartedOrStoppedRunsOnTheCaller) {

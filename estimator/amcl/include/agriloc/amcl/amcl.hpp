@@ -194,6 +194,8 @@ class Amcl {
   /// filter, are bit-identical to a single-threaded run. nullptr (the default)
   /// runs it on the caller's thread. The runner must outlive its use.
   void set_parallel(ParallelRunner* runner) noexcept;
+  static constexpr std::size_t kParallelChunk = 256;        ///< particles per chunk
+  static constexpr std::size_t kParallelMinParticles = 512;  ///< smaller sets stay on the caller
 
   // ---- outputs ------------------------------------------------------------
 

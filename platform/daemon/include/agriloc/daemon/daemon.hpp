@@ -165,6 +165,8 @@ struct DaemonReport {
   std::uint64_t helper_chunks{0};
   std::uint64_t helper_chunks_total{0};
   std::uint64_t helper_allocations_after_start{0};
+  std::uint64_t helper_long_waits{0};  ///< estimator waited > 0.1 ms for a chunk the helper had taken
+  double helper_max_wait_ms{0.0};
   LatencyReport latency{};                ///< queued by the scip thread -> pose queued
   LatencyReport compute{};                ///< Localizer::process time alone
   LatencyReport compute_filter_update{};  ///< ... on scans with an AMCL sensor update

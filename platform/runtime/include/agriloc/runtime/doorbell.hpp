@@ -30,6 +30,11 @@ class Doorbell {
   [[nodiscard]] std::uint32_t value() const noexcept { return word_.load(std::memory_order_acquire); }
   /// Wake the waiter (a futex syscall only if it sleeps).
   void ring() noexcept;
+  /// Ring without waking a sleeping waiter: a spinning waiter sees it at once,
+  /// a sleeping one at its timeout. Never a system call.
+  void poke() noexcept { word_.fetch_add(1, std::memory_order_seq_cst); }
+  /// True while the waiter is (about to be) asleep in the kernel.
+  [[nodiscard]] bool waiter_sleeping() const noexcept { return sleeping_.load(std::memory_order_seq_cst) != 0; }
   /// Spin at most spin_ns, then sleep while value() == seen; at most
   /// timeout_ns in total.
   void wait(std::uint32_t seen, std::int64_t timeout_ns, std::int64_t spin_ns = 0) noexcept;

@@ -38,7 +38,7 @@ namespace agriloc::runtime {
 enum class ThreadId : std::uint8_t { kScip = 0, kCan = 1, kEstimator = 2, kPublish = 3 };
 inline constexpr std::size_t kWorkerThreadCount = 4;
 
-enum class PriorityClass : std::uint8_t { kDriver, kEstimator, kPublish };
+enum class PriorityClass : std::uint8_t { kDriver, kEstimator, kPublish, kHelper };
 
 struct ThreadSpec {
   ThreadId id;
