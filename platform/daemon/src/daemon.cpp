@@ -423,6 +423,7 @@ struct Daemon::Impl {
   std::atomic<bool> stop{false};
   std::atomic<bool> input_ended{false};
   std::atomic<bool> estimator_drained{false};
+  std::atomic<bool> estimator_wants_odom{true};  // a scan waits in the merger: odometry rings the estimator
   std::atomic<bool> is_ready{false};
   std::atomic<std::uint64_t> scans_received{0};
   std::atomic<std::uint64_t> scans_processed{0};
@@ -793,7 +794,11 @@ void Daemon::Impl::can_thread() noexcept {
       odom_received.fetch_add(1, std::memory_order_relaxed);
       last_odom_ns.store(runtime::monotonic_ns(), std::memory_order_relaxed);
       last_odom_degraded.store(s.degraded, std::memory_order_relaxed);
-      bell.ring();
+      // Odometry matters to the estimator only when a scan waits for it; else
+      // it is merged when the next scan wakes the estimator. Not waking it 50
+      // times a second spares a futex call here and a wake-up of its CPU.
+      if (estimator_wants_odom.load(std::memory_order_seq_cst)) bell.ring();
+      else bell.poke();
     } else if (can->finished()) {
       can_finished.store(true, std::memory_order_release);
       runtime::sleep_ns(kCanPollMs * kMs);  // keep beating; nothing more will come
@@ -1009,6 +1014,7 @@ void Daemon::Impl::estimator_thread() noexcept {
       while (runtime::monotonic_ns() < until && !stop.load(std::memory_order_relaxed)) runtime::sleep_ns(kMs);
     }
     h.beat();
+    estimator_wants_odom.store(merger->waiting_scans() > 0, std::memory_order_seq_cst);
     if (!work) {
       const std::int64_t now = runtime::monotonic_ns();
       const std::int64_t due = predicted_arrival_ns();
