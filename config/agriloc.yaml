@@ -378,7 +378,7 @@ daemon:
   # CPU for the scip, can, publish and main threads (and DDS's), -1 = any; range [-1, 1023]
   io_cpu_affinity: -1
   # a helper thread (est-helper, on io_cpu_affinity) shares AMCL's sensor update; needs >= 2 CPUs; true or false
-  estimator_helper: false
+  estimator_helper: true
   # scans queued for the estimator (drop oldest); range [1, 1024]
   scan_queue_capacity: 4
   # odometry samples queued (reject newest); range [2, 65536]

@@ -13,7 +13,7 @@
 //                                              estimator's / the other threads' CPU, e.g. 1 and 0),
 //                                              AGRILOC_BENCH_DDS (default 0; 1: publish over DDS on loopback),
 //                                              AGRILOC_BENCH_DEADLINE_MS (default 10: daemon.deadline_ms),
-//                                              AGRILOC_BENCH_HELPER (default 0: daemon.estimator_helper)
+//                                              AGRILOC_BENCH_HELPER (default 1: daemon.estimator_helper)
 #include <benchmark/benchmark.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -59,7 +59,7 @@ void BM_DaemonReplay40Hz(benchmark::State& state) {
   cfg.daemon.realtime = env_or("AGRILOC_BENCH_REALTIME", 1.0) != 0.0;
   cfg.daemon.cpu_affinity = static_cast<std::int64_t>(env_or("AGRILOC_BENCH_CPU", -1.0));
   cfg.daemon.deadline_ms = env_or("AGRILOC_BENCH_DEADLINE_MS", 10.0);
-  cfg.daemon.estimator_helper = env_or("AGRILOC_BENCH_HELPER", 0.0) != 0.0;
+  cfg.daemon.estimator_helper = env_or("AGRILOC_BENCH_HELPER", 1.0) != 0.0;
   cfg.daemon.io_cpu_affinity = static_cast<std::int64_t>(env_or("AGRILOC_BENCH_IO_CPU", -1.0));
   agriloc::daemon::DaemonReport r;
   for (auto _ : state) {

@@ -161,7 +161,12 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   EXPECT_EQ(r.allocations_after_start[0], 0u) << "scip";
   EXPECT_EQ(r.allocations_after_start[1], 0u) << "can";
   EXPECT_EQ(r.allocations_after_start[2], 0u) << "estimator";
-  EXPECT_FALSE(r.helper_running);  // estimator_helper is off by default
+  // estimator_helper is on by default (>= 2 CPUs); the converged 500-particle
+  // set is below its threshold, so it mostly idles here.
+  if (sysconf(_SC_NPROCESSORS_ONLN) >= 2) {
+    EXPECT_TRUE(r.helper_running);
+  }
+  EXPECT_EQ(r.helper_allocations_after_start, 0u) << "est-helper";
   // DDS off: no particle snapshot is taken, nothing is published.
   EXPECT_EQ(r.particle_clouds_published + r.particle_clouds_dropped, 0u);
   EXPECT_EQ(r.diagnostics_published, 0u);

@@ -27,7 +27,7 @@ struct RuntimeParams {
   std::int64_t driver_priority{50};
   std::int64_t cpu_affinity{-1};         ///< CPU of the estimator thread, -1 = any CPU
   std::int64_t io_cpu_affinity{-1};      ///< CPU of scip, can, publish, main (and DDS's threads), -1 = any
-  bool estimator_helper{false};          ///< est-helper thread shares AMCL's sensor update (>= 2 CPUs)
+  bool estimator_helper{true};           ///< est-helper thread shares AMCL's sensor update (>= 2 CPUs)
   // Queues (capacities fixed at start-up; overflow policies in README "daemon").
   std::int64_t scan_queue_capacity{4};   ///< scip -> estimator, drop oldest
   std::int64_t odom_queue_capacity{256}; ///< can -> estimator, reject newest
