@@ -10,6 +10,9 @@
 //   publish     DDS poses/tf/scan/cloud, /initialpose  20            poses  -> DDS; DDS -> re-init
 //   main        supervisor: watchdog, STATUS, logs,    (normal)      heartbeats, log queues
 //               state file
+//   est-helper  AMCL sensor scoring beside the         38 (helper)   chunks of the estimator's job
+//               estimator (chunk_helper.hpp; outside
+//               this table: no heartbeat of its own)
 //
 // Priorities are only applied when RuntimeParams::realtime is true; the
 // driver and estimator values come from the configuration (driver_priority,
