@@ -243,5 +243,42 @@ TEST(Doorbell, WakesWaiterAndSkipsTheSyscallWhenNobodySleeps) {
   EXPECT_EQ(bell.wake_calls(), 1u);
 }
 
+// poke(): a spinning waiter sees it at once; a sleeping one is not woken (it
+// returns at its timeout), and no futex call is ever made.
+TEST(Doorbell, PokeNeverWakesASleeper) {
+  Doorbell bell;
+  std::atomic<bool> spinning{false};
+  std::atomic<std::int64_t> spun_ns{0};
+  std::thread spinner([&] {
+    const std::uint32_t v = bell.value();
+    spinning.store(true);
+    const std::int64_t a = monotonic_ns();
+    bell.wait(v, 5'000'000'000, 5'000'000'000);
+    spun_ns.store(monotonic_ns() - a);
+  });
+  while (!spinning.load()) std::this_thread::yield();
+  sleep_ns(20'000'000);
+  bell.poke();
+  spinner.join();
+  EXPECT_LT(spun_ns.load(), 2'000'000'000);  // the poke, not the 5 s timeout
+
+  std::atomic<bool> waiting{false};
+  std::atomic<std::int64_t> slept_ns{0};
+  std::thread sleeper([&] {
+    const std::uint32_t v = bell.value();
+    waiting.store(true);
+    const std::int64_t a = monotonic_ns();
+    bell.wait(v, 400'000'000, 0);
+    slept_ns.store(monotonic_ns() - a);
+  });
+  while (!waiting.load()) std::this_thread::yield();
+  while (!bell.waiter_sleeping()) std::this_thread::yield();
+  sleep_ns(100'000'000);  // in the futex by now
+  bell.poke();
+  sleeper.join();
+  EXPECT_GE(slept_ns.load(), 350'000'000);  // slept to its timeout: the poke did not wake it
+  EXPECT_EQ(bell.wake_calls(), 0u);
+}
+
 }  // namespace
 }  // namespace agriloc::runtime
