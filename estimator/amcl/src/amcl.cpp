@@ -140,7 +140,6 @@ class AmclImpl {
   Pose2 odom_ref_{};  ///< odom_T_base at the last filter update (particles' frame)
   std::size_t limit_n_{0};  ///< run-time cap (set_particle_limit), 0 = none
   ParallelRunner* parallel_{nullptr};  ///< set_parallel; nullptr = this thread only
-  static constexpr std::size_t kParallelChunk = Amcl::kParallelChunk;  ///< ~30 us at 100 beams
 
  private:
   // Pipeline steps.
@@ -617,11 +616,11 @@ void AmclImpl::reweight_likelihood_field(int m) noexcept {
         AmclImpl* self;
         std::size_t m;
       } ctx{this, mu};
-      parallel_->run((n + kParallelChunk - 1) / kParallelChunk,
+      parallel_->run((n + Amcl::kParallelChunk - 1) / Amcl::kParallelChunk,
                      [](void* c, std::size_t chunk) noexcept {
                        auto* x = static_cast<Ctx*>(c);
-                       const std::size_t b = chunk * kParallelChunk;
-                       const std::size_t e = std::min(b + kParallelChunk, x->self->n_);
+                       const std::size_t b = chunk * Amcl::kParallelChunk;
+                       const std::size_t e = std::min(b + Amcl::kParallelChunk, x->self->n_);
                        x->self->to_grid_frame(b, e);
                        x->self->score_particles(b, e, x->m);
                      },
