@@ -134,17 +134,24 @@ std::vector<io::TumPose> offline(const sim::SimRun& run, const config::Config& c
   return out;
 }
 
+// What every replay here shares: the sim directory, the TUM output, no signal
+// handlers, no log output.
+ReplayOptions replay_options(const fs::path& dir, const std::string& out_tum) {
+  ReplayOptions o;
+  o.dir = dir.string();
+  o.out_tum = out_tum;
+  o.hooks.handle_signals = false;
+  o.hooks.quiet = true;
+  return o;
+}
+
 TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   Sim& s = shared_sim();
   runtime::set_allocation_probe(&test::thread_allocation_count);
   FakeNotifySink sink;
-  ReplayOptions o;
-  o.dir = s.dir.string();
-  o.out_tum = (s.dir / "est_daemon.tum").string();
+  ReplayOptions o = replay_options(s.dir, (s.dir / "est_daemon.tum").string());
   o.speed = kSpeed;
   o.hooks.notify = &sink;
-  o.hooks.handle_signals = false;
-  o.hooks.quiet = true;
   const DaemonReport r = run_replay(o);
   runtime::set_allocation_probe(nullptr);
   std::printf("%s", format_report(r).c_str());
@@ -191,13 +198,9 @@ TEST(DaemonReplay, EstimatorHelperSharesTheSensorUpdate) {
   config::Config base;
   base.amcl.min_particles = base.amcl.max_particles = 1000;
   base.daemon.estimator_helper = true;
-  ReplayOptions o;
-  o.dir = s.dir.string();
-  o.out_tum = (s.dir / "est_helper.tum").string();
+  ReplayOptions o = replay_options(s.dir, (s.dir / "est_helper.tum").string());
   o.speed = kSpeed;
   o.config = base;
-  o.hooks.handle_signals = false;
-  o.hooks.quiet = true;
   const DaemonReport r = run_replay(o);
   runtime::set_allocation_probe(nullptr);
   std::printf("%s", format_report(r).c_str());
@@ -219,9 +222,7 @@ TEST(DaemonReplay, EstimatorHelperSharesTheSensorUpdate) {
 TEST(DaemonReplay, SensorLossAndReturnIsReportedAndRecovered) {
   Sim& s = shared_sim();
   FakeNotifySink sink;
-  ReplayOptions o;
-  o.dir = s.dir.string();
-  o.out_tum = (s.dir / "est_loss.tum").string();
+  ReplayOptions o = replay_options(s.dir, (s.dir / "est_loss.tum").string());
   o.speed = kSpeed;
   // After delivered frames 400 and 800 the laser falls silent for 1.5 s (the
   // fake keeps consuming the log meanwhile, as a real scan stream would be
@@ -229,8 +230,6 @@ TEST(DaemonReplay, SensorLossAndReturnIsReportedAndRecovered) {
   o.faults.stall_every = 400;
   o.faults.stall_ms = 1500;
   o.hooks.notify = &sink;
-  o.hooks.handle_signals = false;
-  o.hooks.quiet = true;
   const DaemonReport r = run_replay(o);
   std::printf("%s", format_report(r).c_str());
   EXPECT_EQ(r.exit_code, 0);
@@ -323,9 +322,7 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   EchoCapture cloud(dds::Topic::kParticleCloud, kDomain, ns, stop);
   EchoCapture diag(dds::Topic::kDiagnostics, kDomain, ns, stop);
 
-  ReplayOptions o;
-  o.dir = s.dir.string();
-  o.out_tum = (s.dir / "est_dds.tum").string();
+  ReplayOptions o = replay_options(s.dir, (s.dir / "est_dds.tum").string());
   o.speed = kSpeed;
   o.dds = true;
   config::Config base;
@@ -336,8 +333,6 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   o.config = base;
   FakeNotifySink sink;
   o.hooks.notify = &sink;
-  o.hooks.handle_signals = false;
-  o.hooks.quiet = true;
   runtime::set_allocation_probe(&test::thread_allocation_count);
   const DaemonReport r = run_replay(o);
   runtime::set_allocation_probe(nullptr);
@@ -414,14 +409,10 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
 // ---- scan_source log, degradation, resume ------------------------------------
 
 ReplayOptions direct_options(const fs::path& dir, const std::string& out, FakeNotifySink& sink, bool fast) {
-  ReplayOptions o;
-  o.dir = dir.string();
-  o.out_tum = out;
+  ReplayOptions o = replay_options(dir, out);
   o.scan_from_log = true;
   o.fast = fast;
   o.hooks.notify = &sink;
-  o.hooks.handle_signals = false;
-  o.hooks.quiet = true;
   return o;
 }
 
