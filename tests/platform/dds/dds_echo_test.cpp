@@ -7,9 +7,11 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "agriloc/dds/publisher.hpp"
 #include "dds_test_util.hpp"
@@ -167,6 +169,58 @@ TEST(DdsEcho, TruncatesToTheBuffer) {
   EXPECT_EQ(std::string(buf), "amcl_pose t=0.0");
 }
 
+// run_echo on a thread for `o` while `publish_once()` is called every 20 ms
+// (volatile topics: until the reader has o.count samples or 8 s passed); the
+// echo's result and its stdout / stderr.
+struct EchoRun {
+  tl::expected<std::int64_t, std::string> result{0};
+  std::string out;
+  std::string err;
+};
+
+std::string read_all(std::FILE* f) {
+  std::rewind(f);
+  std::string text;
+  char buf[1024];
+  while (std::fgets(buf, sizeof buf, f) != nullptr) text += buf;
+  std::fclose(f);
+  return text;
+}
+
+template <class Publish>
+EchoRun echo_while_publishing(const EchoOptions& o, Publish&& publish_once) {
+  EchoRun r;
+  std::FILE* out = std::tmpfile();
+  std::FILE* err = std::tmpfile();
+  EXPECT_TRUE(out != nullptr && err != nullptr);
+  if (out == nullptr || err == nullptr) return r;
+  std::atomic<bool> done{false};
+  std::thread t([&] {
+    r.result = run_echo(o, out, err);
+    done = true;
+  });
+  for (int i = 1; !done && i < 400; ++i) {
+    publish_once(i);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  t.join();
+  r.out = read_all(out);
+  r.err = read_all(err);
+  return r;
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> v;
+  std::size_t a = 0;
+  while (a < text.size()) {
+    const std::size_t b = text.find('\n', a);
+    const std::size_t e = b == std::string::npos ? text.size() : b + 1;
+    v.push_back(text.substr(a, e - a));
+    a = e;
+  }
+  return v;
+}
+
 TEST(DdsEcho, RunEchoPrintsWhatThePublisherSends) {
   const std::string ns = test::unique_ns("echo_inproc");
   DdsParams p;
@@ -174,45 +228,28 @@ TEST(DdsEcho, RunEchoPrintsWhatThePublisherSends) {
   p.ros_namespace = ns;
   auto pub = Publisher::create(p, MapBounds{0, 0, 10, 10}, 10);
   ASSERT_TRUE(pub) << pub.error();
-  std::FILE* out = std::tmpfile();
-  std::FILE* err = std::tmpfile();
-  ASSERT_TRUE(out != nullptr && err != nullptr);
   EchoOptions o;
   o.topic = Topic::kTf;
   o.domain_id = kDomain;
   o.ros_namespace = "/" + ns;
   o.count = 3;
   o.timeout_s = 8.0;
-  std::atomic<bool> done{false};
-  tl::expected<std::int64_t, std::string> result = 0;
-  std::thread t([&] {
-    result = run_echo(o, out, err);
-    done = true;
-  });
-  for (int i = 1; !done && i < 400; ++i) {  // tf is volatile: keep publishing until 3 arrived
+  const EchoRun r = echo_while_publishing(o, [&](int i) {  // tf is volatile: keep publishing until 3 arrived
     PoseEstimate e;
     e.stamp_ns = i * kNsPerSecond;
     e.map_T_base = {2.0, 1.0, 0.0};
     e.state = LocalizationState::kTracking;
     (*pub)->publish_pose(e, Pose2{0.5, 0.5, 0.0});
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  t.join();
-  ASSERT_TRUE(result) << result.error();
-  EXPECT_EQ(*result, 3);
-  std::rewind(out);
-  char line[512];
-  int lines = 0;
-  while (std::fgets(line, sizeof line, out) != nullptr) {
-    ++lines;
-    EXPECT_NE(std::string(line).find(" map->odom x=1.500 y=0.500 yaw=0.0000"), std::string::npos) << line;
-  }
-  EXPECT_EQ(lines, 3);
-  std::rewind(err);
-  ASSERT_TRUE(std::fgets(line, sizeof line, err) != nullptr);
-  EXPECT_EQ(std::string(line), "waiting for rt/" + ns + "/tf [tf2_msgs::msg::dds_::TFMessage_] on domain 20\n");
-  std::fclose(out);
-  std::fclose(err);
+  });
+  ASSERT_TRUE(r.result) << r.result.error();
+  EXPECT_EQ(*r.result, 3);
+  const auto lines = lines_of(r.out);
+  for (const std::string& line : lines)
+    EXPECT_NE(line.find(" map->odom x=1.500 y=0.500 yaw=0.0000"), std::string::npos) << line;
+  EXPECT_EQ(lines.size(), 3u);
+  const auto err_lines = lines_of(r.err);
+  ASSERT_FALSE(err_lines.empty());
+  EXPECT_EQ(err_lines[0], "waiting for rt/" + ns + "/tf [tf2_msgs::msg::dds_::TFMessage_] on domain 20\n");
 }
 
 TEST(DdsEcho, RunEchoPrintsTheDiagnosticsCandidates) {
@@ -222,44 +259,29 @@ TEST(DdsEcho, RunEchoPrintsTheDiagnosticsCandidates) {
   p.ros_namespace = ns;
   auto pub = Publisher::create(p, MapBounds{0, 0, 10, 10}, 10);
   ASSERT_TRUE(pub) << pub.error();
-  std::FILE* out = std::tmpfile();
-  std::FILE* err = std::tmpfile();
-  ASSERT_TRUE(out != nullptr && err != nullptr);
   EchoOptions o;
   o.topic = Topic::kDiagnostics;
   o.domain_id = kDomain;
   o.ros_namespace = ns;
   o.count = 1;
   o.timeout_s = 8.0;
-  std::atomic<bool> done{false};
-  tl::expected<std::int64_t, std::string> result = 0;
-  std::thread t([&] {
-    result = run_echo(o, out, err);
-    done = true;
-  });
   const std::array<Pose2, 2> poses{{{3.0, 4.0, 0.25}, {7.0, 1.0, -1.25}}};
   const std::array<double, 2> weights{3.0, 1.0};  // renormalised to 0.75 / 0.25
   LocalizationDiagnostics d;
   d.state = LocalizationState::kGlobal;
   set_candidates(d, poses, weights, true, 1.25);
-  for (int i = 0; !done && i < 400; ++i) {  // volatile: publish until the echo reader has one
-    (*pub)->publish_diagnostics(d);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  t.join();
-  ASSERT_TRUE(result) << result.error();
-  EXPECT_EQ(*result, 1);
-  std::rewind(out);
-  char line[1024];
-  ASSERT_TRUE(std::fgets(line, sizeof line, out) != nullptr);
-  const std::string s(line);
+  // volatile: publish until the echo reader has one
+  const EchoRun r = echo_while_publishing(o, [&](int) { (*pub)->publish_diagnostics(d); });
+  ASSERT_TRUE(r.result) << r.result.error();
+  EXPECT_EQ(*r.result, 1);
+  const auto lines = lines_of(r.out);
+  ASSERT_FALSE(lines.empty());
+  const std::string& s = lines[0];
   EXPECT_NE(s.find("state=global"), std::string::npos) << s;
   EXPECT_NE(s.find(" search=active lead_nats=1.25 candidates=2 [x=3.000 y=4.000 yaw=0.2500 w=0.750] "
                    "[x=7.000 y=1.000 yaw=-1.2500 w=0.250]\n"),
             std::string::npos)
       << s;
-  std::fclose(out);
-  std::fclose(err);
 }
 
 TEST(DdsEcho, TimesOutWithNothingPublished) {
