@@ -20,5 +20,5 @@ endif()
 # Benchmark (not a ctest test): latency and memory through the daemon.
 if(AGRILOC_BUILD_BENCHMARKS AND TARGET agriloc_daemon AND TARGET agriloc_sim)
   add_executable(bench_daemon bench_daemon.cpp)
-  target_link_libraries(bench_daemon PRIVATE agriloc_daemon agriloc_sim benchmark::benchmark agriloc_warnings)
+  target_link_libraries(bench_daemon PRIVATE agriloc_daemon agriloc_sim agriloc_dds_loopback benchmark::benchmark agriloc_warnings)
 endif()

@@ -24,8 +24,11 @@
 
 #include "agriloc/daemon/replay.hpp"
 #include "agriloc/sim/simulator.hpp"
+#include "dds_loopback.hpp"
 
 namespace {
+
+const bool kDdsOnLoopback = agriloc::test::pin_dds_to_loopback();  // before any participant exists
 
 namespace fs = std::filesystem;
 

@@ -34,6 +34,6 @@ agriloc_add_test(NAME dds_config_test SOURCES dds_config_test.cpp LIBS agriloc_d
 
 if(AGRILOC_BUILD_BENCHMARKS)
   add_executable(bench_dds bench_dds.cpp)
-  target_link_libraries(bench_dds PRIVATE agriloc_dds benchmark::benchmark agriloc_warnings)
+  target_link_libraries(bench_dds PRIVATE agriloc_dds agriloc_dds_loopback benchmark::benchmark agriloc_warnings)
 endif()
 agriloc_add_fuzzer(NAME dds_input_fuzz SOURCES dds_input_fuzz.cpp LIBS agriloc_dds)

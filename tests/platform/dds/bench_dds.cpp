@@ -6,10 +6,13 @@
 #include <vector>
 
 #include "agriloc/dds/publisher.hpp"
+#include "dds_loopback.hpp"
 #include "dds_test_util.hpp"
 
 namespace agriloc::dds {
 namespace {
+
+const bool kDdsOnLoopback = agriloc::test::pin_dds_to_loopback();  // before any participant exists
 
 constexpr std::int64_t kDomain = 24;
 constexpr std::size_t kParticles = 2000;
