@@ -168,6 +168,8 @@ localizer:
   ndt_every_scan: true
   # NDT initial guess; one of tracking, amcl
   ndt_guess: "tracking"
+  # publish an accepted tracked registration before AMCL's filter update runs; true or false
+  publish_before_update: true
   # largest accepted NDT correction [m]; range [0, 10]
   max_correction_m: 0.5
   # largest accepted NDT correction [rad]; range [0, 3.1416]

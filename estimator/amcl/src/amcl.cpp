@@ -104,6 +104,7 @@ class AmclImpl {
   void init_global() noexcept;
   void reset_after_init(bool global) noexcept;
   bool update(const OdometrySample& odom, const LaserScan& scan, bool force) noexcept;
+  bool update_due(const OdometrySample& odom) const noexcept;
   void update_odometry(const OdometrySample& odom) noexcept;
   void recompute_estimate() noexcept;
   void inject_gaussian(const Pose2& mean, const Cov3& cov, double fraction) noexcept;
@@ -411,6 +412,13 @@ bool AmclImpl::update(const OdometrySample& odom, const LaserScan& scan, bool fo
   est_.particle_count = static_cast<int>(n_);
   force_ = false;
   return true;
+}
+
+bool AmclImpl::update_due(const OdometrySample& odom) const noexcept {
+  if (!initialized_) return false;
+  if (!have_odom_ref_ || force_) return true;
+  const OdometryDelta d = odometry_delta(odom_ref_, odom.odom_T_base);
+  return std::hypot(d.dx_m, d.dy_m) >= p_.update_min_d || std::abs(d.dyaw_rad) >= p_.update_min_a;
 }
 
 void AmclImpl::update_odometry(const OdometrySample& odom) noexcept {
@@ -1081,6 +1089,7 @@ bool Amcl::initialized() const noexcept { return impl_->initialized_; }
 bool Amcl::update(const OdometrySample& odom, const LaserScan& scan, bool force) noexcept {
   return impl_->update(odom, scan, force);
 }
+bool Amcl::update_due(const OdometrySample& odom) const noexcept { return impl_->update_due(odom); }
 void Amcl::update_odometry(const OdometrySample& odom) noexcept { impl_->update_odometry(odom); }
 void Amcl::request_update() noexcept { impl_->force_ = true; }
 void Amcl::set_particle_limit(std::size_t limit) noexcept { impl_->limit_n_ = limit; }

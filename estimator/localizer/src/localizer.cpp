@@ -75,6 +75,8 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
 Localizer::~Localizer() = default;
 
 void Localizer::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
+  pending_ = false;  // a scan process_pose() left open is dropped
+  early_blocked_ = false;
   amcl_.init_gaussian(mean, cov);
   tracking_ = false;
   rejections_in_row_ = 0;
@@ -90,6 +92,8 @@ void Localizer::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
 }
 
 void Localizer::init_global() noexcept {
+  pending_ = false;  // a scan process_pose() left open is dropped
+  early_blocked_ = false;
   amcl_.init_global();
   tracking_ = false;
   rejections_in_row_ = 0;
@@ -140,6 +144,121 @@ void Localizer::set_budget(const Budget& b) noexcept {
 }
 
 const LocalizerOutput& Localizer::process(const OdometrySample& odom, const LaserScan& scan) noexcept {
+  process_pose(odom, scan);
+  finish();
+  return out_;
+}
+
+bool Localizer::can_publish_early(const OdometrySample& odom) const noexcept {
+  return params_.publish_before_update && ndt_enabled_ && guess_tracking_ && tracking_ && !early_blocked_ &&
+         !budget_.skip_ndt && !search_->active() && amcl_.initialized() && amcl_.update_due(odom);
+}
+
+bool Localizer::accept_registration(const ndt::NdtResult& r, const Pose2& guess, bool reseed,
+                                    const OdometrySample& odom) const noexcept {
+  const Pose2 corr = guess.between(r.map_T_base);
+  double gate_m = params_.max_correction_m;
+  double gate_rad = params_.max_correction_rad;
+  if (!reseed) {
+    const Pose2 motion = tracked_odom_T_base_.between(odom.odom_T_base);
+    const double d = std::hypot(motion.x, motion.y);
+    const double k = params_.tracking_gate_motion_fraction;
+    gate_m = params_.max_tracking_correction_m + k * d;
+    gate_rad = params_.max_tracking_correction_rad + k * std::abs(motion.yaw) + kGateRadPerM * d;
+  }
+  // Outlier-tolerant acceptance of a tracked registration: heavy clutter
+  // inflates the mean-squared fitness while the trunks still match.
+  const bool robust_ok = !reseed && r.ran && r.converged && r.inlier_fraction >= params_.robust_accept_inliers;
+  return (r.accepted || robust_ok) && std::hypot(corr.x, corr.y) <= gate_m && std::abs(corr.yaw) <= gate_rad;
+}
+
+void Localizer::copy_registration(const ndt::NdtResult& r, const Pose2& guess, bool accepted) noexcept {
+  LocalizerOutput& o = out_;
+  o.ndt_ran = r.ran;
+  o.ndt_accepted = accepted;
+  o.ndt_converged = r.converged;
+  o.ndt_score = r.score;
+  o.ndt_fitness_m2 = r.fitness_m2;
+  o.ndt_inlier_fraction = r.inlier_fraction;
+  o.ndt_iterations = r.iterations;
+  o.ndt_points = r.points;
+  o.ndt_weak_mask = r.weak_mask;
+  o.eig_along = r.eig_along;
+  o.eig_cross = r.eig_cross;
+  o.weak_axis_yaw_rad = r.weak_axis_yaw_rad;
+  o.ndt_correction = guess.between(r.map_T_base);
+}
+
+// Covariance floors, then the published estimate and its derived fields.
+void Localizer::set_published(PoseEstimate pub) noexcept {
+  LocalizerOutput& o = out_;
+  const double fm = params_.min_std_m * params_.min_std_m;
+  const double fr = params_.min_std_rad * params_.min_std_rad;
+  pub.cov[0] = std::max(pub.cov[0], fm);
+  pub.cov[4] = std::max(pub.cov[4], fm);
+  pub.cov[8] = std::max(pub.cov[8], fr);
+  o.estimate = pub;
+  o.std_dev = std_of(pub.cov);
+  const double c = std::cos(o.weak_axis_yaw_rad);
+  const double sn = std::sin(o.weak_axis_yaw_rad);
+  const double sxx = pub.cov[0], sxy = pub.cov[1], syy = pub.cov[4];
+  o.along_std_m = std::sqrt(std::max(0.0, c * c * sxx + 2.0 * c * sn * sxy + sn * sn * syy));
+  o.cross_std_m = std::sqrt(std::max(0.0, sn * sn * sxx - 2.0 * c * sn * sxy + c * c * syy));
+}
+
+bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) noexcept {
+  pending_ = false;
+  if (!can_publish_early(odom)) {
+    run_scan(odom, scan, nullptr);
+    return false;
+  }
+  // Register the tracked guess first: it does not depend on this scan's filter update.
+  EarlyRegistration& x = early_;
+  x.guess = tracked_map_T_base_ * tracked_odom_T_base_.between(odom.odom_T_base);
+  matcher_->set_scan(scan, laser_.base_T_laser_pose());
+  x.result = matcher_->align(x.guess);
+  if (!accept_registration(x.result, x.guess, false, odom)) {
+    run_scan(odom, scan, &x);  // bridging or falling back needs AMCL's posterior: the paper order
+    return false;
+  }
+  LocalizerOutput& o = out_;
+  o.search_active = o.search_decided = false;
+  o.candidate_count = 0;
+  clear_scan_fields(o);
+  copy_registration(x.result, x.guess, true);
+  set_published({scan.stamp_ns, x.result.map_T_base, x.result.cov, amcl_.estimate().state});
+  pending_odom_ = odom;
+  pending_scan_ = &scan;
+  pending_ = true;
+  return true;
+}
+
+void Localizer::finish() noexcept {
+  if (!pending_) return;
+  pending_ = false;
+  LocalizerOutput& o = out_;
+  const PoseEstimate published = o.estimate;
+  const std::array<double, 3> std_dev = o.std_dev;
+  const double along = o.along_std_m;
+  const double cross = o.cross_std_m;
+  run_scan(pending_odom_, *pending_scan_, &early_);
+  ++o.early_poses_total;
+  const Pose2& a = o.estimate.map_T_base;
+  const Pose2& b = published.map_T_base;
+  // The paper order would have published something else (AMCL's update moved
+  // its estimate out of the reseed gate, or reported kLost): publish that
+  // from the next scan on, in the paper order.
+  early_blocked_ = a.x != b.x || a.y != b.y || a.yaw != b.yaw || o.estimate.state != published.state;
+  if (early_blocked_) ++o.late_corrections_total;
+  o.estimate = published;
+  o.std_dev = std_dev;
+  o.along_std_m = along;
+  o.cross_std_m = cross;
+  pending_scan_ = nullptr;
+}
+
+const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const LaserScan& scan,
+                                           const EarlyRegistration* early) noexcept {
   if (search_->active() && !search_->lost_mode()) return process_search(odom, scan);
   LocalizerOutput& o = out_;
   o.search_active = o.search_decided = false;
@@ -179,37 +298,19 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
     const bool ndt_due = updated || params_.ndt_every_scan;
     o.ndt_skipped = ndt_due && budget_.skip_ndt;
     if (ndt_due && !budget_.skip_ndt) {
-      matcher_->set_scan(scan, laser_.base_T_laser_pose());
-      // Always coarse to fine: at 5 Hz with poor odometry (MIT CSAIL) even a
-      // tracked guess can be beyond the finest level's capture range.
-      const ndt::NdtResult r = matcher_->align(guess);
-      const Pose2 corr = guess.between(r.map_T_base);
-      double gate_m = params_.max_correction_m;
-      double gate_rad = params_.max_correction_rad;
-      if (!reseed) {
-        const Pose2 motion = tracked_odom_T_base_.between(odom.odom_T_base);
-        const double d = std::hypot(motion.x, motion.y);
-        const double k = params_.tracking_gate_motion_fraction;
-        gate_m = params_.max_tracking_correction_m + k * d;
-        gate_rad = params_.max_tracking_correction_rad + k * std::abs(motion.yaw) + kGateRadPerM * d;
+      ndt::NdtResult r;
+      const bool same_guess = early != nullptr && !reseed && guess.x == early->guess.x &&
+                              guess.y == early->guess.y && guess.yaw == early->guess.yaw;
+      if (same_guess) {
+        r = early->result;  // registered before the filter update: same scan, same guess
+      } else {
+        matcher_->set_scan(scan, laser_.base_T_laser_pose());
+        // Always coarse to fine: at 5 Hz with poor odometry (MIT CSAIL) even a
+        // tracked guess can be beyond the finest level's capture range.
+        r = matcher_->align(guess);
       }
-      // Outlier-tolerant acceptance of a tracked registration: heavy clutter
-      // inflates the mean-squared fitness while the trunks still match.
-      const bool robust_ok = !reseed && r.ran && r.converged && r.inlier_fraction >= params_.robust_accept_inliers;
-      const bool accepted = (r.accepted || robust_ok) && std::hypot(corr.x, corr.y) <= gate_m && std::abs(corr.yaw) <= gate_rad;
-      o.ndt_ran = r.ran;
-      o.ndt_accepted = accepted;
-      o.ndt_converged = r.converged;
-      o.ndt_score = r.score;
-      o.ndt_fitness_m2 = r.fitness_m2;
-      o.ndt_inlier_fraction = r.inlier_fraction;
-      o.ndt_iterations = r.iterations;
-      o.ndt_points = r.points;
-      o.ndt_weak_mask = r.weak_mask;
-      o.eig_along = r.eig_along;
-      o.eig_cross = r.eig_cross;
-      o.weak_axis_yaw_rad = r.weak_axis_yaw_rad;
-      o.ndt_correction = corr;
+      const bool accepted = accept_registration(r, guess, reseed, odom);
+      copy_registration(r, guess, accepted);
       if (accepted) {
         ++o.ndt_accepted_total;
         rejections_in_row_ = 0;
@@ -245,21 +346,7 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
     }
   }
 
-  // Published covariance floors.
-  const double fm = params_.min_std_m * params_.min_std_m;
-  const double fr = params_.min_std_rad * params_.min_std_rad;
-  pub.cov[0] = std::max(pub.cov[0], fm);
-  pub.cov[4] = std::max(pub.cov[4], fm);
-  pub.cov[8] = std::max(pub.cov[8], fr);
-  o.estimate = pub;
-  o.std_dev = std_of(pub.cov);
-  {
-    const double c = std::cos(o.weak_axis_yaw_rad);
-    const double sn = std::sin(o.weak_axis_yaw_rad);
-    const double sxx = pub.cov[0], sxy = pub.cov[1], syy = pub.cov[4];
-    o.along_std_m = std::sqrt(std::max(0.0, c * c * sxx + 2.0 * c * sn * sxy + sn * sn * syy));
-    o.cross_std_m = std::sqrt(std::max(0.0, sn * sn * sxx - 2.0 * c * sn * sxy + c * c * syy));
-  }
+  set_published(pub);
   const amcl::AmclEstimate& after = amcl_.estimate();
   copy_amcl_fields(o, after);
   // Lost belief: NDT registrations rejected with few inliers for

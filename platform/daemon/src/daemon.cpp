@@ -279,6 +279,7 @@ struct Daemon::Impl {
   Histogram compute;
   Histogram compute_update;   // scans with an AMCL filter update
   Histogram compute_predict;  // scans without one (odometry + NDT)
+  Histogram stage_finish;     // Localizer::finish() after the pose was queued
   Histogram stage_driver;
   Histogram stage_handoff;
   Histogram stage_merge;
@@ -850,12 +851,12 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   }
   if (degrade_level > 0) degraded_scans.fetch_add(1, std::memory_order_relaxed);
   if (particle_cap > 0) ++particle_limited;
+  // The pose first (with publish_before_update the filter update of this scan
+  // waits for finish(), after the pose is queued), then the rest of the scan.
   const std::int64_t t0 = runtime::monotonic_ns();
-  const localizer::LocalizerOutput& out = loc->process(in.odom, *scan);
+  const bool finish_pending = loc->process_pose(in.odom, *scan);
+  const localizer::LocalizerOutput& out = loc->output();
   const std::int64_t t1 = runtime::monotonic_ns();
-  if (out.ndt_skipped) ++ndt_skipped;
-  ++level_scans[static_cast<std::size_t>(degrade_level)];
-  level_particles[static_cast<std::size_t>(degrade_level)] += static_cast<double>(out.particle_count);
 
   const ScanTimes& tm = times[in.scan->sequence % kArrivalRing];
   PoseMsg pm;
@@ -879,10 +880,15 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   pm.queued_ns = t1;
   pose_q->push_drop_oldest(pm);
   record_q->try_push(pm);
-  if (cloud_period_ns > 0) hand_over_cloud(out.estimate);
   pose_bell.ring();
   loc_state.store(static_cast<std::uint8_t>(out.estimate.state), std::memory_order_relaxed);
+  if (finish_pending) loc->finish();
+  const std::int64_t t2 = runtime::monotonic_ns();
+  if (cloud_period_ns > 0) hand_over_cloud(out.estimate);
   scans_processed.fetch_add(1, std::memory_order_relaxed);
+  if (out.ndt_skipped) ++ndt_skipped;
+  ++level_scans[static_cast<std::size_t>(degrade_level)];
+  level_particles[static_cast<std::size_t>(degrade_level)] += static_cast<double>(out.particle_count);
 
   // Stage accounting (arrival -> popped -> released by the merger -> computed).
   const bool timed = tm.arrival_ns > 0;
@@ -890,6 +896,7 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   latency.add(lat);
   compute.add(t1 - t0);
   (out.filter_updated ? compute_update : compute_predict).add(t1 - t0);
+  if (finish_pending) stage_finish.add(t2 - t1);
   if (timed) {
     stage_driver.add(tm.arrival_ns - tm.received_ns);
     stage_handoff.add(tm.popped_ns - tm.arrival_ns);
@@ -908,10 +915,11 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   if (lat > budget) deadline_misses.fetch_add(1, std::memory_order_relaxed);
 
   // Adaptive degradation on the compute time (the part the estimator
-  // controls). A scan with an AMCL filter update costs ~10x one without, and
-  // the deadline holds per scan, so each kind has its own EWMA and the more
-  // expensive one decides.
-  const auto c = static_cast<double>(t1 - t0);
+  // controls), the pose and finish() together: work after the pose still
+  // delays the next scan. A scan with an AMCL filter update costs ~10x one
+  // without, and the deadline holds per scan, so each kind has its own EWMA
+  // and the more expensive one decides.
+  const auto c = static_cast<double>(t2 - t0);
   double& ewma = out.filter_updated ? update_ewma_ns : compute_ewma_ns;
   ewma = ewma == 0.0 ? c : 0.9 * ewma + 0.1 * c;
   if (d.adaptive_degradation) {
@@ -1335,6 +1343,7 @@ DaemonReport Daemon::Impl::supervise() {
   r.compute = compute.report();
   r.compute_filter_update = compute_update.report();
   r.compute_no_filter_update = compute_predict.report();
+  r.stage_finish = stage_finish.report();
   r.stage_driver = stage_driver.report();
   r.stage_handoff = stage_handoff.report();
   r.stage_merge = stage_merge.report();
@@ -1426,6 +1435,7 @@ std::string format_report(const DaemonReport& r) {
   lat("  stage compute [ms]:", r.compute);
   lat("    with filter update:", r.compute_filter_update);
   lat("    without:", r.compute_no_filter_update);
+  lat("  after the pose (filter update) [ms]:", r.stage_finish);
   lat("  stage publish [ms]:", r.stage_publish);
   lat("first byte to published [ms]:", r.end_to_end);
   lat("scan arrival vs predicted [ms]:", r.arrival_jitter);

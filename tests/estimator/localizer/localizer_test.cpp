@@ -209,6 +209,95 @@ TEST(Localizer, BudgetParticleCapGoesBelowMinParticles) {
   EXPECT_EQ(loc.output().particle_count, 2000);
 }
 
+bool same_pose(const Pose2& a, const Pose2& b) { return std::memcmp(&a, &b, sizeof(Pose2)) == 0; }
+
+// publish_before_update (the daemon's order: process_pose, publish, finish)
+// against the paper order (update, then register) on the same drive: AMCL's
+// state is bit-identical after every scan, the published poses are equal, and
+// the pose process_pose() leaves is the one finish() keeps.
+TEST(Localizer, PublishBeforeUpdateGivesThePaperOrdersPoses) {
+  const Fixture& f = fixture();
+  LocalizerParams early_p;
+  LocalizerParams paper_p;
+  paper_p.publish_before_update = false;
+  Localizer a(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, early_p, LaserParams{});
+  Localizer b(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, paper_p, LaserParams{});
+  a.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+  b.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+  int early = 0;
+  std::uint64_t allocations = 0;
+  for (std::size_t i = 0; i < f.steps.size(); ++i) {
+    SCOPED_TRACE(i);
+    const test::AllocCounter c;
+    const bool pending = a.process_pose(f.steps[i].odom, f.steps[i].scan);
+    const PoseEstimate published = a.output().estimate;
+    a.finish();
+    allocations += c.thread_allocations();
+    const LocalizerOutput& oa = a.output();
+    const LocalizerOutput& ob = b.process(f.steps[i].odom, f.steps[i].scan);
+    if (pending) {
+      ++early;
+      EXPECT_TRUE(oa.filter_updated);  // only a filter update is worth deferring
+      EXPECT_TRUE(oa.ndt_accepted);
+    }
+    EXPECT_TRUE(same_pose(published.map_T_base, oa.estimate.map_T_base));
+    EXPECT_TRUE(same_pose(oa.estimate.map_T_base, ob.estimate.map_T_base));
+    EXPECT_EQ(std::memcmp(&oa.estimate.cov, &ob.estimate.cov, sizeof(Cov3)), 0);
+    EXPECT_TRUE(same_pose(oa.amcl_map_T_base, ob.amcl_map_T_base));
+    EXPECT_EQ(oa.filter_updated, ob.filter_updated);
+    EXPECT_EQ(oa.particle_count, ob.particle_count);
+  }
+  EXPECT_GT(early, 50);
+  EXPECT_EQ(a.output().early_poses_total, static_cast<std::uint64_t>(early));
+  EXPECT_EQ(a.output().late_corrections_total, 0u);
+  EXPECT_EQ(b.output().early_poses_total, 0u);
+  EXPECT_EQ(allocations, 0u);
+}
+
+// When AMCL's update contradicts the tracked pose (here: its particles are
+// moved 2 m away behind the Localizer's back), the early pose of that scan is
+// the tracked one and the paper order's reseed is published one scan later;
+// the filter's state never differs.
+TEST(Localizer, PublishBeforeUpdateCorrectsOneScanLater) {
+  const Fixture& f = fixture();
+  LocalizerParams early_p;
+  LocalizerParams paper_p;
+  paper_p.publish_before_update = false;
+  Localizer a(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, early_p, LaserParams{});
+  Localizer b(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, paper_p, LaserParams{});
+  a.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+  b.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+  std::size_t i = 0;
+  for (; i < 60; ++i) {
+    a.process(f.steps[i].odom, f.steps[i].scan);
+    b.process(f.steps[i].odom, f.steps[i].scan);
+  }
+  ASSERT_GT(a.output().early_poses_total, 5u);
+  const Pose2 t = f.steps[i].truth;
+  const Pose2 off{t.x + 2.0, t.y, t.yaw};
+  a.amcl().init_gaussian(off, diag(0.02, 0.02, 0.01));  // forces an update on the next scan
+  b.amcl().init_gaussian(off, diag(0.02, 0.02, 0.01));
+  const bool pending = a.process_pose(f.steps[i].odom, f.steps[i].scan);
+  EXPECT_TRUE(pending);
+  const PoseEstimate early_pose = a.output().estimate;
+  a.finish();
+  const LocalizerOutput& ob = b.process(f.steps[i].odom, f.steps[i].scan);
+  EXPECT_LT(std::hypot(early_pose.map_T_base.x - t.x, early_pose.map_T_base.y - t.y), 0.05);  // the tracked pose
+  EXPECT_FALSE(same_pose(early_pose.map_T_base, ob.estimate.map_T_base));
+  EXPECT_TRUE(same_pose(a.output().estimate.map_T_base, early_pose.map_T_base));
+  EXPECT_EQ(a.output().late_corrections_total, 1u);
+  EXPECT_EQ(a.output().reseeds_total, ob.reseeds_total);
+  EXPECT_TRUE(same_pose(a.output().amcl_map_T_base, ob.amcl_map_T_base));
+  // From the next scan on both publish the same poses again.
+  for (++i; i < 120; ++i) {
+    SCOPED_TRACE(i);
+    const LocalizerOutput& oa = a.process(f.steps[i].odom, f.steps[i].scan);
+    const LocalizerOutput& o2 = b.process(f.steps[i].odom, f.steps[i].scan);
+    EXPECT_TRUE(same_pose(oa.estimate.map_T_base, o2.estimate.map_T_base));
+    EXPECT_TRUE(same_pose(oa.amcl_map_T_base, o2.amcl_map_T_base));
+  }
+}
+
 TEST(Localizer, BadConfigurationThrows) {
   const Fixture& f = fixture();
   LocalizerParams lp;

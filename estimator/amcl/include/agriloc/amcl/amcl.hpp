@@ -176,6 +176,10 @@ class Amcl {
   /// nothing and returns false. A scan with fewer than 2 usable beams is counted
   /// in AmclStats::invalid_scans and only the motion is applied.
   bool update(const OdometrySample& odom, const LaserScan& scan, bool force = false) noexcept;
+  /// Whether update(odom, scan) (without `force`) would run the sensor update:
+  /// initialised and moved enough, first call, or an update pending. No side
+  /// effects. update() may still skip it for a scan with < 2 usable beams.
+  [[nodiscard]] bool update_due(const OdometrySample& odom) const noexcept;
   /// Odometry without a scan: propagates the estimate only (no filter step).
   void update_odometry(const OdometrySample& odom) noexcept;
   /// Force the sensor update on the next update() call.

@@ -95,6 +95,11 @@ struct LocalizerOutput {
   std::uint64_t reseeds_total{0};  ///< tracking abandoned because it left AMCL's belief
   std::uint64_t searches_started{0};  ///< searches started (init, lost, wide start)
   std::uint64_t lost_total{0};        ///< lost beliefs detected while tracking
+  /// publish_before_update: scans whose pose was published before the filter
+  /// update and which the paper order would have published differently
+  /// (reseed or kLost after the update); the next scan publishes the correction.
+  std::uint64_t late_corrections_total{0};
+  std::uint64_t early_poses_total{0};  ///< scans published before their filter update (finish() ran it)
 };
 static_assert(std::is_trivially_copyable_v<LocalizerOutput>);
 
@@ -131,8 +136,22 @@ class Localizer {
   void set_budget(const Budget& b) noexcept;
   [[nodiscard]] const Budget& budget() const noexcept { return budget_; }
 
-  /// One scan with the odometry sample at (or interpolated to) its stamp.
+  /// One scan with the odometry sample at (or interpolated to) its stamp:
+  /// process_pose() then finish().
   const LocalizerOutput& process(const OdometrySample& odom, const LaserScan& scan) noexcept;
+  /// process() in two steps, for a caller that publishes the pose before the
+  /// filter's bookkeeping (the daemon). Afterwards output().estimate (with
+  /// std_dev, along/cross std and the NDT fields) is this scan's pose. Returns
+  /// true when finish() still has work: with publish_before_update, on a scan
+  /// with a filter update due and a tracked guess that NDT accepted, the AMCL
+  /// sensor update, resampling and feedback are left to finish(); `odom` and
+  /// `scan` must stay valid until then. False: the scan is complete.
+  bool process_pose(const OdometrySample& odom, const LaserScan& scan) noexcept;
+  /// Complete the scan process_pose() started (no-op when it returned false).
+  /// Leaves the published fields of output() as process_pose() set them and
+  /// updates the rest (filter_updated, AMCL fields, counters). Results are
+  /// identical to process().
+  void finish() noexcept;
 
   [[nodiscard]] const LocalizerOutput& output() const noexcept { return out_; }
   [[nodiscard]] const amcl::Amcl& amcl() const noexcept { return amcl_; }
@@ -161,6 +180,25 @@ class Localizer {
   void check_lost_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept;
   void start_tracking_at(const PoseEstimate& decision, StampNs stamp_ns) noexcept;
   void publish_search_pose(const PoseEstimate& pub) noexcept;
+  /// NDT of the tracked guess, registered by process_pose() before the filter update.
+  struct EarlyRegistration {
+    Pose2 guess{};
+    ndt::NdtResult result{};
+  };
+  /// The whole scan in the paper order (update, then register); reuses
+  /// `early` when the guess turns out to be the same.
+  const LocalizerOutput& run_scan(const OdometrySample& odom, const LaserScan& scan,
+                                  const EarlyRegistration* early) noexcept;
+  [[nodiscard]] bool can_publish_early(const OdometrySample& odom) const noexcept;
+  [[nodiscard]] bool accept_registration(const ndt::NdtResult& r, const Pose2& guess, bool reseed,
+                                         const OdometrySample& odom) const noexcept;
+  void copy_registration(const ndt::NdtResult& r, const Pose2& guess, bool accepted) noexcept;
+  void set_published(PoseEstimate pub) noexcept;
+  EarlyRegistration early_{};
+  OdometrySample pending_odom_{};
+  const LaserScan* pending_scan_{nullptr};
+  bool pending_{false};
+  bool early_blocked_{false};  ///< the last early pose was corrected: next scan in the paper order
   LocalizerOutput out_{};
   Budget budget_{};
   bool tracking_{false};

@@ -101,6 +101,15 @@ struct LocalizerParams {
   /// odometry, re-seeded from AMCL when they disagree) or "amcl" (AMCL's
   /// estimate every time, the paper's Algorithm 2 input x0).
   std::string ndt_guess{"tracking"};
+  /// With ndt_guess "tracking": on a scan with an AMCL filter update, register
+  /// the tracked guess first and, if NDT accepts it, publish that pose before
+  /// AMCL's sensor update and resampling run (Localizer::process_pose, then
+  /// finish()). The pose is the one the paper order gives, except on a scan
+  /// where the update then puts AMCL's estimate outside the reseed gate or
+  /// reports kLost: that correction is published one scan later
+  /// (LocalizerOutput::late_corrections_total). The filter's own state is the
+  /// same either way. false = strictly update, then register.
+  bool publish_before_update{true};
   /// An NDT result is rejected if it moved the guess by more than this: when
   /// the guess came from AMCL (max_correction_*) or from tracking
   /// (max_tracking_correction_* + tracking_gate_motion_fraction * the odometry
@@ -158,6 +167,8 @@ struct LocalizerParams {
              "how an accepted NDT pose is fed back into the particle filter");
     v.boolean("ndt_every_scan", ndt_every_scan, "refine every scan, not only on filter updates");
     v.choice("ndt_guess", ndt_guess, {"tracking", "amcl"}, "NDT initial guess");
+    v.boolean("publish_before_update", publish_before_update,
+              "publish an accepted tracked registration before AMCL's filter update runs");
     v.real("max_correction_m", max_correction_m, 0.0, 10.0, "largest accepted NDT correction [m]");
     v.real("max_correction_rad", max_correction_rad, 0.0, 3.1416, "largest accepted NDT correction [rad]");
     v.real("max_tracking_correction_m", max_tracking_correction_m, 0.0, 10.0,

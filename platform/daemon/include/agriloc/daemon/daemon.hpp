@@ -168,9 +168,12 @@ struct DaemonReport {
   std::uint64_t helper_long_waits{0};  ///< estimator waited > 0.1 ms for a chunk the helper had taken
   double helper_max_wait_ms{0.0};
   LatencyReport latency{};                ///< queued by the scip thread -> pose queued
-  LatencyReport compute{};                ///< Localizer::process time alone
+  LatencyReport compute{};                ///< Localizer::process_pose time (the pose's compute)
   LatencyReport compute_filter_update{};  ///< ... on scans with an AMCL sensor update
   LatencyReport compute_no_filter_update{};
+  /// Localizer::finish() after the pose was queued (publish_before_update:
+  /// the filter update of scans whose pose went out first); not in the latency.
+  LatencyReport stage_finish{};
   LatencyReport stage_driver{};           ///< first byte -> queued (SCIP read and parse)
   LatencyReport stage_handoff{};          ///< queued -> taken by the estimator
   LatencyReport stage_merge{};            ///< taken -> released by the merger
