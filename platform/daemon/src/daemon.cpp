@@ -293,6 +293,8 @@ struct Daemon::Impl {
   std::uint64_t beam_reduced{0};
   std::uint64_t particle_limited{0};
   std::uint64_t ndt_skipped{0};
+  std::uint64_t early_poses{0};       // poses queued before their scan's filter update (finish() after)
+  std::uint64_t late_corrections{0};  // LocalizerOutput::late_corrections_total
   std::uint64_t degrade_up{0};
   std::uint64_t degrade_down{0};
   int degrade_max_seen{0};
@@ -887,6 +889,8 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   if (cloud_period_ns > 0) hand_over_cloud(out.estimate);
   scans_processed.fetch_add(1, std::memory_order_relaxed);
   if (out.ndt_skipped) ++ndt_skipped;
+  if (finish_pending) ++early_poses;
+  late_corrections = out.late_corrections_total;
   ++level_scans[static_cast<std::size_t>(degrade_level)];
   level_particles[static_cast<std::size_t>(degrade_level)] += static_cast<double>(out.particle_count);
 
@@ -1318,6 +1322,8 @@ DaemonReport Daemon::Impl::supervise() {
   r.beam_reduced_scans = beam_reduced;
   r.particle_limited_scans = particle_limited;
   r.ndt_skipped_scans = ndt_skipped;
+  r.early_poses = early_poses;
+  r.late_corrections = late_corrections;
   r.degrade_steps_up = degrade_up;
   r.degrade_steps_down = degrade_down;
   r.degrade_max_level = degrade_max_seen;
@@ -1445,6 +1451,9 @@ std::string format_report(const DaemonReport& r) {
   line("slow scans (> 1 ms): %llu, mean handoff %.3f merge %.3f compute %.3f ms; %llu filter updates, %llu NDT\n",
        static_cast<ull>(r.slow.count), r.slow.handoff_ms, r.slow.merge_ms, r.slow.compute_ms,
        static_cast<ull>(r.slow.filter_updates), static_cast<ull>(r.slow.ndt_runs));
+  line("poses queued before their filter update: %llu (the update ran after, not in the latency); "
+       "late corrections %llu\n",
+       static_cast<ull>(r.early_poses), static_cast<ull>(r.late_corrections));
   line("estimator thread after start: %llu minor / %llu major page faults, %llu involuntary / %llu voluntary "
        "context switches\n",
        static_cast<ull>(r.estimator_minor_faults), static_cast<ull>(r.estimator_major_faults),

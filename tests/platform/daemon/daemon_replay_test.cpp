@@ -174,6 +174,11 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
     EXPECT_TRUE(r.helper_running);
   }
   EXPECT_EQ(r.helper_allocations_after_start, 0u) << "est-helper";
+  // publish_before_update is on: tracked filter-update scans queue their pose
+  // first and run the update in finish(), timed apart from the latency.
+  EXPECT_GT(r.early_poses, 0u);
+  EXPECT_LE(r.early_poses, r.compute_filter_update.count);
+  EXPECT_EQ(r.stage_finish.count, r.early_poses);
   // DDS off: no particle snapshot is taken, nothing is published.
   EXPECT_EQ(r.particle_clouds_published + r.particle_clouds_dropped, 0u);
   EXPECT_EQ(r.diagnostics_published, 0u);

@@ -143,6 +143,10 @@ struct DaemonReport {
   std::uint64_t beam_reduced_scans{0};    ///< ... with fewer beams
   std::uint64_t particle_limited_scans{0};///< ... with a particle cap
   std::uint64_t ndt_skipped_scans{0};     ///< NDT due but skipped (LocalizerOutput::ndt_skipped)
+  /// localizer.publish_before_update: poses queued before their scan's AMCL
+  /// filter update, which finish() ran afterwards (see stage_finish).
+  std::uint64_t early_poses{0};
+  std::uint64_t late_corrections{0};      ///< LocalizerOutput::late_corrections_total
   std::uint64_t degrade_steps_up{0};
   std::uint64_t degrade_steps_down{0};
   int degrade_max_level{0};
