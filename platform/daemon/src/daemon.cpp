@@ -50,13 +50,14 @@ constexpr std::int64_t kEstimatorSpinNs = 100'000;       ///< spin before sleepi
 // a millisecond to wake; a spinning one takes the scan at once. Costs about
 // (pre + post) / period of the estimator's CPU (12 % at 40 Hz). Arrivals
 // measured against the prediction: p99 0.9 ms, p99.9 1.7 ms late.
-constexpr std::int64_t kPreSpinNs = 1 * kMs;
-constexpr std::int64_t kPostSpinNs = 2 * kMs;
+constexpr std::int64_t kPreSpinNs = 2 * kMs;
+constexpr std::int64_t kPostSpinNs = 3 * kMs;
 constexpr std::int64_t kHelperLeadNs = 3 * kMs / 2;  ///< est-helper awake this long before a scan is due
 constexpr std::int64_t kHelperTailNs = kMs;          ///< ... and until this long after the estimator's window
 constexpr std::int64_t kSpinStallNs = kMs / 2;             ///< taken this late while spinning: the CPU did not run
 constexpr std::int64_t kMinScanPeriodNs = 5 * kMs;       ///< periods outside [5, 200] ms: no prediction
 constexpr std::int64_t kMaxScanPeriodNs = 200 * kMs;
+constexpr std::int64_t kNominalScanPeriodNs = 25 * kMs;  ///< UTM-30LX, until the rate is measured
 constexpr std::int64_t kPublishIdleWaitNs = 10 * kMs;    ///< publish doorbell wait (also polls /initialpose)
 constexpr std::int64_t kLockstepPollNs = 20'000;         ///< unpaced log replay: wait step of a source
 constexpr StampNs kLockstepLeadNs = 200'000'000;         ///< unpaced replay: odometry at most this ahead of scans
@@ -88,7 +89,7 @@ constexpr std::array<DegradeStep, 5> kLadder{{
     {4, 4, true},   // 4: + NDT skipped (odometry-tracked pose, then AMCL alone)
 }};
 constexpr int kMaxDegradeLevel = static_cast<int>(kLadder.size()) - 1;
-constexpr double kDegradeUpFraction = 0.6;    ///< compute EWMA above this share of the budget: shed
+constexpr double kDegradeUpFraction = 0.6;    ///< compute EWMA above this share of the deadline (or period): shed
 constexpr double kDegradeDownFraction = 0.25; ///< below this (at the lower level's cost): restore
 constexpr int kDegradeHoldScans = 40;
 // Latency histogram: 10 us bins up to 200 ms.
@@ -286,6 +287,7 @@ struct Daemon::Impl {
   SlowScans slow{};
   double compute_ewma_ns{0.0};  // scans without an AMCL filter update
   double update_ewma_ns{0.0};   // scans with one
+  double update_busy_ewma_ns{0.0};  // scans with one, pose and finish() together
   int degrade_level{0};
   int degrade_hold{0};
   std::atomic<std::int64_t> budget_ns{0};
@@ -919,30 +921,33 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   if (lat > budget) deadline_misses.fetch_add(1, std::memory_order_relaxed);
 
   // Adaptive degradation on the compute time (the part the estimator
-  // controls), the pose and finish() together: work after the pose still
-  // delays the next scan. A scan with an AMCL filter update costs ~10x one
-  // without, and the deadline holds per scan, so each kind has its own EWMA
-  // and the more expensive one decides.
-  const auto c = static_cast<double>(t2 - t0);
+  // controls). Two limits: the pose's own compute against the deadline, and
+  // the whole scan (pose and finish() together: the work after the pose still
+  // delays the next scan) against the scan period. A scan with an AMCL filter
+  // update costs ~10x one without, and both limits hold per scan, so each kind
+  // has its own EWMA and the more expensive one decides.
+  const auto c = static_cast<double>(t1 - t0);
   double& ewma = out.filter_updated ? update_ewma_ns : compute_ewma_ns;
   ewma = ewma == 0.0 ? c : 0.9 * ewma + 0.1 * c;
+  if (out.filter_updated) {
+    const auto cb = static_cast<double>(t2 - t0);
+    update_busy_ewma_ns = update_busy_ewma_ns == 0.0 ? cb : 0.9 * update_busy_ewma_ns + 0.1 * cb;
+  }
   if (d.adaptive_degradation) {
     if (degrade_hold > 0) --degrade_hold;
     const double b = static_cast<double>(budget);
-    const double cost = std::max(compute_ewma_ns, update_ewma_ns);
-    if (cost > kDegradeUpFraction * b && degrade_level < kMaxDegradeLevel && degrade_hold == 0) {
-      ++degrade_level;
-      ++degrade_up;
+    const double period = period_ewma_ns > 0.0 ? period_ewma_ns : static_cast<double>(kNominalScanPeriodNs);
+    const double load = std::max(std::max(compute_ewma_ns, update_ewma_ns) / b,
+                                 std::max(compute_ewma_ns, update_busy_ewma_ns) / period);
+    const bool up = load > kDegradeUpFraction && degrade_level < kMaxDegradeLevel;
+    const bool down = degrade_level > 0 && load * 2.0 < kDegradeDownFraction;
+    if (degrade_hold == 0 && (up || down)) {
+      degrade_level += up ? 1 : -1;
+      ++(up ? degrade_up : degrade_down);
       degrade_hold = kDegradeHoldScans;
       compute_ewma_ns = 0.0;
       update_ewma_ns = 0.0;
-      apply_degrade_level();
-    } else if (degrade_level > 0 && degrade_hold == 0 && cost * 2.0 < kDegradeDownFraction * b) {
-      --degrade_level;
-      ++degrade_down;
-      degrade_hold = kDegradeHoldScans;
-      compute_ewma_ns = 0.0;
-      update_ewma_ns = 0.0;
+      update_busy_ewma_ns = 0.0;
       apply_degrade_level();
     }
   }
