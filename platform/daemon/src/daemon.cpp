@@ -54,6 +54,7 @@ constexpr std::int64_t kPreSpinNs = 2 * kMs;
 constexpr std::int64_t kPostSpinNs = 3 * kMs;
 constexpr std::int64_t kHelperLeadNs = 3 * kMs / 2;  ///< est-helper awake this long before a scan is due
 constexpr std::int64_t kHelperTailNs = kMs;          ///< ... and until this long after the estimator's window
+constexpr std::int64_t kHelperJobNs = 3 * kMs;       ///< est-helper woken for a filter update spins this long
 constexpr std::int64_t kSpinStallNs = kMs / 2;             ///< taken this late while spinning: the CPU did not run
 constexpr std::int64_t kMinScanPeriodNs = 5 * kMs;       ///< periods outside [5, 200] ms: no prediction
 constexpr std::int64_t kMaxScanPeriodNs = 200 * kMs;
@@ -417,7 +418,12 @@ struct Daemon::Impl {
     }
     if (!warning.empty()) runtime::log(LogLevel::kWarning, "%s", warning.c_str());
     loc->amcl().set_parallel(&helper);
+    const localizer::LocalizerParams& lp = cfg.localizer;
+    helper_woken_per_update = lp.publish_before_update && lp.mode == "amcl-ndt" && lp.ndt_guess == "tracking";
   }
+  /// est-helper is woken by process() for each filter update that follows an
+  /// early pose; otherwise it is told the window around each scan (expect()).
+  bool helper_woken_per_update{false};
   void join_threads() noexcept {
     for (std::size_t i = 0; i < threads.size(); ++i)
       if (thread_running[i]) {
@@ -886,7 +892,12 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   record_q->try_push(pm);
   pose_bell.ring();
   loc_state.store(static_cast<std::uint8_t>(out.estimate.state), std::memory_order_relaxed);
-  if (finish_pending) loc->finish();
+  if (finish_pending) {
+    // The pose is out: a wake-up that takes long now delays nothing that counts.
+    if (helper.running() && loc->amcl().particles().size() >= amcl::Amcl::kParallelMinParticles)
+      helper.wake(runtime::monotonic_ns() + kHelperJobNs);
+    loc->finish();
+  }
   const std::int64_t t2 = runtime::monotonic_ns();
   if (cloud_period_ns > 0) hand_over_cloud(out.estimate);
   scans_processed.fetch_add(1, std::memory_order_relaxed);
@@ -1014,9 +1025,11 @@ void Daemon::Impl::estimator_thread() noexcept {
       process(in);
       work = processed = true;
     }
-    if (processed && helper.running()) {
-      // Tell est-helper when the next filter update may come (around the next
-      // scan) so it is awake then: run() itself never wakes it.
+    if (processed && helper.running() && !helper_woken_per_update) {
+      // Paper order (the filter update before the pose): tell est-helper when
+      // the next filter update may come (around the next scan) so it is awake
+      // then: run() itself never wakes it. With publish_before_update,
+      // process() wakes it when a pose is out and its update is next.
       const std::int64_t due = predicted_arrival_ns();
       if (due > 0 && loc->amcl().particles().size() >= amcl::Amcl::kParallelMinParticles)
         helper.expect(due - kHelperLeadNs, due + kPostSpinNs + kHelperTailNs, static_cast<std::int64_t>(period_ewma_ns));

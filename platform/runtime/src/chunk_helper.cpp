@@ -96,6 +96,13 @@ void ChunkHelper::expect(std::int64_t start_ns, std::int64_t end_ns, std::int64_
   }
 }
 
+void ChunkHelper::wake(std::int64_t until_ns) noexcept {
+  win_start_.store(0, std::memory_order_relaxed);
+  win_period_.store(0, std::memory_order_relaxed);
+  win_end_.store(until_ns, std::memory_order_seq_cst);
+  bell_.ring();  // a system call only if the helper sleeps
+}
+
 bool ChunkHelper::help_once() noexcept {
   const std::uint64_t w0 = claim_.load(std::memory_order_acquire);
   // Parameters of the job named in w0, or (if the owner has moved on) of a

@@ -107,6 +107,54 @@ TEST(ChunkHelper, JoinsOnlyInsideExpectedWindows) {
   EXPECT_EQ(h.helper_chunks(), before);
 }
 
+// wake(): a sleeping helper (idle, or on a timer for a later window) is woken
+// now and takes part in the jobs until the deadline it was given; then it
+// sleeps again and the caller works alone.
+TEST(ChunkHelper, WakeBringsASleepingHelperForTheNextJobs) {
+  ChunkHelper h;
+  std::string err;
+  std::string warning;
+  ASSERT_TRUE(h.start(kEstimatorHelperSpec, RuntimeParams{}, err, warning)) << err;
+  auto wait_for = [&h](bool idle) {
+    const std::int64_t until = monotonic_ns() + 2'000'000'000;
+    while (h.idle() != idle && monotonic_ns() < until) sched_yield();
+    const std::int64_t settle = monotonic_ns() + 20'000'000;  // into the futex call
+    while (monotonic_ns() < settle) sched_yield();
+    return h.idle() == idle;
+  };
+  auto jobs = [&h](int n) {
+    for (int k = 0; k < n; ++k) {
+      Job j;
+      j.work_ns = 20'000;
+      h.run(16, &count_chunk, &j);
+      for (std::size_t c = 0; c < 16; ++c) EXPECT_EQ(j.runs[c].load(), 1);
+    }
+  };
+  for (const bool on_timer : {false, true}) {
+    SCOPED_TRACE(on_timer ? "sleeping on a timer" : "idle");
+    const std::uint64_t before = h.helper_chunks();
+    if (on_timer) {
+      const std::int64_t t = monotonic_ns();
+      h.expect(t + 10'000'000'000, t + 11'000'000'000, 0);  // a window 10 s away
+      const std::int64_t settle = monotonic_ns() + 20'000'000;
+      while (monotonic_ns() < settle) sched_yield();
+      jobs(1);
+      EXPECT_EQ(h.helper_chunks(), before) << "the helper left its timer without wake()";
+    } else {
+      ASSERT_TRUE(wait_for(true));
+    }
+    const std::int64_t t0 = monotonic_ns();
+    h.wake(t0 + 1'000'000'000);
+    jobs(200);  // 64 ms of chunks: the woken helper joins
+    EXPECT_GT(h.helper_chunks(), before);
+    while (monotonic_ns() < t0 + 1'000'000'000) sched_yield();
+    ASSERT_TRUE(wait_for(true)) << "still spinning after the deadline";
+    const std::uint64_t after = h.helper_chunks();
+    jobs(1);
+    EXPECT_EQ(h.helper_chunks(), after);
+  }
+}
+
 TEST(ChunkHelper, NotStartedOrStoppedRunsOnTheCaller) {
   ChunkHelper h;
   Job j;

@@ -20,7 +20,9 @@
 // window around the next scan, once per scan, off the critical path); the
 // helper sleeps on a timer until the window opens and spins through it, so
 // run() finds it awake. Outside expected windows it sleeps, and run() works
-// alone.
+// alone. Where the job's start is known and a delay there is harmless, wake()
+// wakes the helper right away instead (the daemon does this when the pose of a
+// scan is out before its filter update, so the helper never spins in advance).
 //
 #include <pthread.h>
 
@@ -69,6 +71,12 @@ class ChunkHelper final : public ParallelRunner {
   /// with no window to plan for. noexcept, no allocation.
   void expect(std::int64_t start_ns, std::int64_t end_ns, std::int64_t period_ns) noexcept;
   static constexpr std::int64_t kMaxRollPeriods = 4;
+  /// Owner: a job comes now. The helper spins until until_ns (monotonic) and
+  /// takes chunks of the jobs run() publishes meanwhile; a sleeping helper is
+  /// woken, which may be a system call, so call it where a delay costs nothing
+  /// (the daemon: after the pose is queued, before the filter update). Replaces
+  /// any window expect() announced. noexcept, no allocation.
+  void wake(std::int64_t until_ns) noexcept;
 
   [[nodiscard]] std::uint64_t jobs() const noexcept { return jobs_.load(std::memory_order_relaxed); }
   [[nodiscard]] std::uint64_t chunks_total() const noexcept { return chunks_total_.load(std::memory_order_relaxed); }
