@@ -170,6 +170,8 @@ localizer:
   ndt_guess: "tracking"
   # publish an accepted tracked registration before AMCL's filter update runs; true or false
   publish_before_update: true
+  # publish_before_update only while tracking is within this share of the reseed gate of AMCL's prior; range [0, 1]
+  early_pose_gate_fraction: 0.25
   # largest accepted NDT correction [m]; range [0, 10]
   max_correction_m: 0.5
   # largest accepted NDT correction [rad]; range [0, 3.1416]

@@ -253,13 +253,16 @@ int cmd_replay(int argc, char** argv) {
   if (!quiet) {
     std::fprintf(stderr,
                  "replay: %s (%s, fusion %s): %lld scans in %.2f s (%.0f scans/s), estimator %.3f ms/scan mean, "
-                 "%.3f ms max; %llu filter updates; NDT accepted %llu, rejected %llu, re-seeded %llu\n",
+                 "%.3f ms max; %llu filter updates; NDT accepted %llu, rejected %llu, re-seeded %llu; "
+                 "poses before their filter update %llu, late corrections %llu\n",
                  out_path.c_str(), s.localizer.mode.c_str(), s.localizer.fusion.c_str(),
                  static_cast<long long>(scans), wall_s, rate, mean_ms, 1e3 * process_max_s,
                  static_cast<unsigned long long>(o.filter_updates),
                  static_cast<unsigned long long>(o.ndt_accepted_total),
                  static_cast<unsigned long long>(o.ndt_rejected_total),
-                 static_cast<unsigned long long>(o.reseeds_total));
+                 static_cast<unsigned long long>(o.reseeds_total),
+                 static_cast<unsigned long long>(o.early_poses_total),
+                 static_cast<unsigned long long>(o.late_corrections_total));
     if (no_odometry > 0) {
       std::fprintf(stderr, "replay: %lld scans skipped (no odometry at their stamp)\n",
                    static_cast<long long>(no_odometry));
@@ -271,12 +274,15 @@ int cmd_replay(int argc, char** argv) {
     std::fprintf(f,
                  "{\"mode\": \"%s\", \"fusion\": \"%s\", \"scans\": %lld, \"wall_s\": %.6f, \"scans_per_s\": %.3f, "
                  "\"estimator_mean_ms\": %.6f, \"estimator_max_ms\": %.6f, \"filter_updates\": %llu, "
-                 "\"ndt_accepted\": %llu, \"ndt_rejected\": %llu, \"reseeds\": %llu, \"skipped_no_odometry\": %lld}\n",
+                 "\"ndt_accepted\": %llu, \"ndt_rejected\": %llu, \"reseeds\": %llu, \"early_poses\": %llu, "
+                 "\"late_corrections\": %llu, \"skipped_no_odometry\": %lld}\n",
                  s.localizer.mode.c_str(), s.localizer.fusion.c_str(), static_cast<long long>(scans), wall_s, rate,
                  mean_ms, 1e3 * process_max_s, static_cast<unsigned long long>(o.filter_updates),
                  static_cast<unsigned long long>(o.ndt_accepted_total),
                  static_cast<unsigned long long>(o.ndt_rejected_total),
-                 static_cast<unsigned long long>(o.reseeds_total), static_cast<long long>(no_odometry));
+                 static_cast<unsigned long long>(o.reseeds_total),
+                 static_cast<unsigned long long>(o.early_poses_total),
+                 static_cast<unsigned long long>(o.late_corrections_total), static_cast<long long>(no_odometry));
     if (std::fclose(f) != 0) throw std::runtime_error(*stats_json + ": write failed");
   }
   return scans > 0 ? 0 : 1;

@@ -150,8 +150,20 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
 }
 
 bool Localizer::can_publish_early(const OdometrySample& odom) const noexcept {
-  return params_.publish_before_update && ndt_enabled_ && guess_tracking_ && tracking_ && !early_blocked_ &&
-         !budget_.skip_ndt && !search_->active() && amcl_.initialized() && amcl_.update_due(odom);
+  if (!(params_.publish_before_update && ndt_enabled_ && guess_tracking_ && tracking_ && !early_blocked_ &&
+        !budget_.skip_ndt && !search_->active() && amcl_.initialized() && have_last_odom_ && amcl_.update_due(odom)))
+    return false;
+  // The re-seed test against AMCL's prior (its last estimate moved by the
+  // odometry since the previous scan), on a fraction of the gate: where
+  // tracking and AMCL already drift apart, the update is likely to re-seed.
+  const amcl::AmclEstimate& e = amcl_.estimate();
+  const Pose2 prior = e.map_T_base * last_odom_.between(odom.odom_T_base);
+  const Pose2 tracked = tracked_map_T_base_ * tracked_odom_T_base_.between(odom.odom_T_base);
+  const double k = params_.early_pose_gate_fraction;
+  const double gate_m = k * std::max(params_.reseed_min_m, params_.reseed_sigmas * std::max(e.std_dev[0], e.std_dev[1]));
+  const double gate_rad = k * std::max(params_.reseed_min_rad, params_.reseed_sigmas * e.std_dev[2]);
+  return std::hypot(tracked.x - prior.x, tracked.y - prior.y) <= gate_m &&
+         std::abs(angle_diff(tracked.yaw, prior.yaw)) <= gate_rad;
 }
 
 bool Localizer::accept_registration(const ndt::NdtResult& r, const Pose2& guess, bool reseed,
@@ -208,7 +220,9 @@ void Localizer::set_published(PoseEstimate pub) noexcept {
 
 bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) noexcept {
   pending_ = false;
-  if (!can_publish_early(odom)) {
+  const bool early_ok = can_publish_early(odom);
+  early_blocked_ = false;  // a late correction holds back one scan only
+  if (!early_ok) {
     run_scan(odom, scan, nullptr);
     return false;
   }

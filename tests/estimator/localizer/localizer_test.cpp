@@ -254,48 +254,104 @@ TEST(Localizer, PublishBeforeUpdateGivesThePaperOrdersPoses) {
   EXPECT_EQ(allocations, 0u);
 }
 
-// When AMCL's update contradicts the tracked pose (here: its particles are
-// moved 2 m away behind the Localizer's back), the early pose of that scan is
-// the tracked one and the paper order's reseed is published one scan later;
-// the filter's state never differs.
+// Two localizers over the first 60 scans, one publishing before the update
+// (the default), one in the paper order.
+struct EarlyAndPaper {
+  Localizer a;
+  Localizer b;
+  std::size_t i{0};
+  static LocalizerParams paper() {
+    LocalizerParams p;
+    p.publish_before_update = false;
+    return p;
+  }
+  explicit EarlyAndPaper(const Fixture& f)
+      : a(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, LocalizerParams{}, LaserParams{}),
+        b(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, paper(), LaserParams{}) {
+    a.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+    b.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+    for (; i < 60; ++i) {
+      a.process(f.steps[i].odom, f.steps[i].scan);
+      b.process(f.steps[i].odom, f.steps[i].scan);
+    }
+  }
+  // Both publish the same poses from scan i to `end` (and AMCL agrees).
+  // Returns the scans whose published state differed: an early pose carries
+  // AMCL's state before the update (a late correction when it changes).
+  int expect_same_until(const Fixture& f, std::size_t end) {
+    int state_changes = 0;
+    for (; i < end; ++i) {
+      SCOPED_TRACE(i);
+      const std::uint64_t late = a.output().late_corrections_total;
+      const LocalizerOutput& oa = a.process(f.steps[i].odom, f.steps[i].scan);
+      const LocalizerOutput& ob = b.process(f.steps[i].odom, f.steps[i].scan);
+      EXPECT_TRUE(same_pose(oa.estimate.map_T_base, ob.estimate.map_T_base));
+      EXPECT_TRUE(same_pose(oa.amcl_map_T_base, ob.amcl_map_T_base));
+      if (oa.estimate.state != ob.estimate.state) {
+        ++state_changes;
+        EXPECT_EQ(oa.late_corrections_total, late + 1) << "a state change not counted";
+      }
+    }
+    return state_changes;
+  }
+};
+
+// When AMCL's update contradicts the tracked pose while its prior did not
+// (here: its particles are moved 2 m away behind the Localizer's back, the
+// estimate left where it was), the early pose of that scan is the tracked one
+// and the paper order's reseed is published one scan later; the filter's state
+// never differs, and poses go out early again after that one scan.
 TEST(Localizer, PublishBeforeUpdateCorrectsOneScanLater) {
   const Fixture& f = fixture();
-  LocalizerParams early_p;
-  LocalizerParams paper_p;
-  paper_p.publish_before_update = false;
-  Localizer a(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, early_p, LaserParams{});
-  Localizer b(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, paper_p, LaserParams{});
-  a.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
-  b.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
-  std::size_t i = 0;
-  for (; i < 60; ++i) {
-    a.process(f.steps[i].odom, f.steps[i].scan);
-    b.process(f.steps[i].odom, f.steps[i].scan);
+  EarlyAndPaper r(f);
+  ASSERT_GT(r.a.output().early_poses_total, 5u);
+  for (amcl::Particle& p : r.a.amcl().particles()) p.pose.x += 2.0;
+  for (amcl::Particle& p : r.b.amcl().particles()) p.pose.x += 2.0;
+  bool pending = false;
+  PoseEstimate early_pose{};
+  for (; r.i < 120; ++r.i) {  // up to the next filter update
+    pending = r.a.process_pose(f.steps[r.i].odom, f.steps[r.i].scan);
+    early_pose = r.a.output().estimate;
+    r.a.finish();
+    r.b.process(f.steps[r.i].odom, f.steps[r.i].scan);
+    if (r.a.output().filter_updated) break;
   }
-  ASSERT_GT(a.output().early_poses_total, 5u);
-  const Pose2 t = f.steps[i].truth;
-  const Pose2 off{t.x + 2.0, t.y, t.yaw};
-  a.amcl().init_gaussian(off, diag(0.02, 0.02, 0.01));  // forces an update on the next scan
-  b.amcl().init_gaussian(off, diag(0.02, 0.02, 0.01));
-  const bool pending = a.process_pose(f.steps[i].odom, f.steps[i].scan);
+  ASSERT_LT(r.i, 120u);
+  const Pose2 t = f.steps[r.i].truth;
+  const LocalizerOutput& ob = r.b.output();
   EXPECT_TRUE(pending);
-  const PoseEstimate early_pose = a.output().estimate;
-  a.finish();
-  const LocalizerOutput& ob = b.process(f.steps[i].odom, f.steps[i].scan);
   EXPECT_LT(std::hypot(early_pose.map_T_base.x - t.x, early_pose.map_T_base.y - t.y), 0.05);  // the tracked pose
   EXPECT_FALSE(same_pose(early_pose.map_T_base, ob.estimate.map_T_base));
-  EXPECT_TRUE(same_pose(a.output().estimate.map_T_base, early_pose.map_T_base));
-  EXPECT_EQ(a.output().late_corrections_total, 1u);
-  EXPECT_EQ(a.output().reseeds_total, ob.reseeds_total);
-  EXPECT_TRUE(same_pose(a.output().amcl_map_T_base, ob.amcl_map_T_base));
-  // From the next scan on both publish the same poses again.
-  for (++i; i < 120; ++i) {
-    SCOPED_TRACE(i);
-    const LocalizerOutput& oa = a.process(f.steps[i].odom, f.steps[i].scan);
-    const LocalizerOutput& o2 = b.process(f.steps[i].odom, f.steps[i].scan);
-    EXPECT_TRUE(same_pose(oa.estimate.map_T_base, o2.estimate.map_T_base));
-    EXPECT_TRUE(same_pose(oa.amcl_map_T_base, o2.amcl_map_T_base));
-  }
+  EXPECT_TRUE(same_pose(r.a.output().estimate.map_T_base, early_pose.map_T_base));
+  EXPECT_EQ(r.a.output().late_corrections_total, 1u);
+  EXPECT_EQ(r.a.output().reseeds_total, ob.reseeds_total);
+  EXPECT_TRUE(same_pose(r.a.output().amcl_map_T_base, ob.amcl_map_T_base));
+  const std::uint64_t early_before = r.a.output().early_poses_total;
+  ++r.i;
+  const int state_changes = r.expect_same_until(f, 180);
+  EXPECT_GT(r.a.output().early_poses_total, early_before + 5);
+  EXPECT_EQ(r.a.output().late_corrections_total, 1u + static_cast<std::uint64_t>(state_changes));
+}
+
+// Where AMCL's prior already disagrees with tracking (AMCL re-initialised 2 m
+// away), the scan runs in the paper order: no early pose, no late correction.
+TEST(Localizer, PublishBeforeUpdateWaitsWhenAmclsPriorDisagrees) {
+  const Fixture& f = fixture();
+  EarlyAndPaper r(f);
+  const Pose2 t = f.steps[r.i].truth;
+  const Pose2 off{t.x + 2.0, t.y, t.yaw};
+  r.a.amcl().init_gaussian(off, diag(0.02, 0.02, 0.01));  // forces an update on the next scan
+  r.b.amcl().init_gaussian(off, diag(0.02, 0.02, 0.01));
+  const std::uint64_t early_before = r.a.output().early_poses_total;
+  EXPECT_FALSE(r.a.process_pose(f.steps[r.i].odom, f.steps[r.i].scan));
+  r.a.finish();
+  const LocalizerOutput& ob = r.b.process(f.steps[r.i].odom, f.steps[r.i].scan);
+  EXPECT_TRUE(r.a.output().filter_updated);
+  EXPECT_TRUE(same_pose(r.a.output().estimate.map_T_base, ob.estimate.map_T_base));
+  EXPECT_EQ(r.a.output().early_poses_total, early_before);
+  ++r.i;
+  const int state_changes = r.expect_same_until(f, 120);
+  EXPECT_EQ(r.a.output().late_corrections_total, static_cast<std::uint64_t>(state_changes));
 }
 
 TEST(Localizer, BadConfigurationThrows) {

@@ -198,7 +198,7 @@ class Localizer {
   OdometrySample pending_odom_{};
   const LaserScan* pending_scan_{nullptr};
   bool pending_{false};
-  bool early_blocked_{false};  ///< the last early pose was corrected: next scan in the paper order
+  bool early_blocked_{false};  ///< the last early pose was corrected: the next scan in the paper order
   LocalizerOutput out_{};
   Budget budget_{};
   bool tracking_{false};

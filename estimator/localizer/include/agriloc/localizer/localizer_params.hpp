@@ -110,6 +110,14 @@ struct LocalizerParams {
   /// (LocalizerOutput::late_corrections_total). The filter's own state is the
   /// same either way. false = strictly update, then register.
   bool publish_before_update{true};
+  /// ... only while the tracked pose lies within this fraction of the reseed
+  /// gate (reseed_min_* / reseed_sigmas) of AMCL's prior, its last estimate
+  /// moved by odometry: where the two already drift apart the update tends to
+  /// re-seed, and the scan is done in the paper order. MIT CSAIL (5 Hz, poor
+  /// odometry), 40 AMCL seeds: late corrections per run 28 at 1.0, 17 at 0.25,
+  /// 9 at 0.1; APE median 0.0453 / 0.0420 / 0.0420 m (paper order 0.0401).
+  /// The simulated plantation: 1043 of 1045 updates early at 0.25, none late.
+  double early_pose_gate_fraction{0.25};
   /// An NDT result is rejected if it moved the guess by more than this: when
   /// the guess came from AMCL (max_correction_*) or from tracking
   /// (max_tracking_correction_* + tracking_gate_motion_fraction * the odometry
@@ -169,6 +177,8 @@ struct LocalizerParams {
     v.choice("ndt_guess", ndt_guess, {"tracking", "amcl"}, "NDT initial guess");
     v.boolean("publish_before_update", publish_before_update,
               "publish an accepted tracked registration before AMCL's filter update runs");
+    v.real("early_pose_gate_fraction", early_pose_gate_fraction, 0.0, 1.0,
+           "publish_before_update only while tracking is within this share of the reseed gate of AMCL's prior");
     v.real("max_correction_m", max_correction_m, 0.0, 10.0, "largest accepted NDT correction [m]");
     v.real("max_correction_rad", max_correction_rad, 0.0, 3.1416, "largest accepted NDT correction [rad]");
     v.real("max_tracking_correction_m", max_tracking_correction_m, 0.0, 10.0,
