@@ -93,11 +93,11 @@ int resolve_priority(const ThreadSpec& spec, const RuntimeParams& p) noexcept {
   switch (spec.priority_class) {
     case PriorityClass::kDriver: return static_cast<int>(p.driver_priority);
     case PriorityClass::kEstimator: return static_cast<int>(p.estimator_priority);
-    case PriorityClass::kPublish: {
+    case PriorityClass::kPublish: {  // above the estimator: a queued pose goes out before finish() runs
       const int e = static_cast<int>(p.estimator_priority);
-      return e > 1 ? e - 1 : 1;
+      return e < 99 ? e + 1 : 99;
     }
-    case PriorityClass::kHelper: {  // below publish
+    case PriorityClass::kHelper: {  // below the estimator and publish
       const int e = static_cast<int>(p.estimator_priority);
       return e > 2 ? e - 2 : 1;
     }

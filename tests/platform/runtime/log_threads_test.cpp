@@ -108,7 +108,7 @@ TEST(Threads, TableAndNames) {
   p.estimator_priority = 45;
   EXPECT_EQ(resolve_priority(thread_spec(ThreadId::kScip), p), 60);
   EXPECT_EQ(resolve_priority(thread_spec(ThreadId::kEstimator), p), 45);
-  EXPECT_EQ(resolve_priority(thread_spec(ThreadId::kPublish), p), 44);
+  EXPECT_EQ(resolve_priority(thread_spec(ThreadId::kPublish), p), 46);  // above the estimator
   char name[16];
   std::thread t([&] {
     const ApplyResult r = apply_thread_settings(thread_spec(ThreadId::kCan), RuntimeParams{});
@@ -163,7 +163,7 @@ TEST(Threads, RealtimeAppliesWhenPermittedAndWarnsOtherwise) {
     EXPECT_EQ(est.cpu_count, 1);
     EXPECT_EQ(est.first_cpu, 0);
     EXPECT_EQ(io.policy, SCHED_FIFO);
-    EXPECT_EQ(io.priority, 40);  // publish: one below the estimator
+    EXPECT_EQ(io.priority, 42);  // publish: one above the estimator
     EXPECT_EQ(io.first_cpu, 0);
   }
   int pipefd[2];
