@@ -17,6 +17,9 @@ Fusion parse_fusion(const std::string& s) {
   throw std::invalid_argument("localizer.fusion: '" + s + "' is not one of paper, observable, inject, none");
 }
 
+// Bit for bit (both poses come out of the same arithmetic when they agree).
+bool identical(const Pose2& a, const Pose2& b) noexcept { return a.x == b.x && a.y == b.y && a.yaw == b.yaw; }
+
 std::array<double, 3> std_of(const Cov3& c) noexcept {
   return {std::sqrt(std::max(0.0, c[0])), std::sqrt(std::max(0.0, c[4])), std::sqrt(std::max(0.0, c[8]))};
 }
@@ -150,7 +153,7 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
 }
 
 bool Localizer::can_publish_early(const OdometrySample& odom) const noexcept {
-  if (!(params_.publish_before_update && ndt_enabled_ && guess_tracking_ && tracking_ && !early_blocked_ &&
+  if (!(publishes_before_update() && tracking_ && !early_blocked_ &&
         !budget_.skip_ndt && !search_->active() && amcl_.initialized() && have_last_odom_ && amcl_.update_due(odom)))
     return false;
   // The re-seed test against AMCL's prior (its last estimate moved by the
@@ -158,12 +161,23 @@ bool Localizer::can_publish_early(const OdometrySample& odom) const noexcept {
   // tracking and AMCL already drift apart, the update is likely to re-seed.
   const amcl::AmclEstimate& e = amcl_.estimate();
   const Pose2 prior = e.map_T_base * last_odom_.between(odom.odom_T_base);
-  const Pose2 tracked = tracked_map_T_base_ * tracked_odom_T_base_.between(odom.odom_T_base);
-  const double k = params_.early_pose_gate_fraction;
-  const double gate_m = k * std::max(params_.reseed_min_m, params_.reseed_sigmas * std::max(e.std_dev[0], e.std_dev[1]));
-  const double gate_rad = k * std::max(params_.reseed_min_rad, params_.reseed_sigmas * e.std_dev[2]);
+  const Pose2 tracked = tracked_at(odom);
+  double gate_m = 0.0;
+  double gate_rad = 0.0;
+  reseed_gate(e.std_dev, gate_m, gate_rad);
+  gate_m *= params_.early_pose_gate_fraction;
+  gate_rad *= params_.early_pose_gate_fraction;
   return std::hypot(tracked.x - prior.x, tracked.y - prior.y) <= gate_m &&
          std::abs(angle_diff(tracked.yaw, prior.yaw)) <= gate_rad;
+}
+
+Pose2 Localizer::tracked_at(const OdometrySample& odom) const noexcept {
+  return tracked_map_T_base_ * tracked_odom_T_base_.between(odom.odom_T_base);
+}
+
+void Localizer::reseed_gate(const std::array<double, 3>& amcl_std, double& gate_m, double& gate_rad) const noexcept {
+  gate_m = std::max(params_.reseed_min_m, params_.reseed_sigmas * std::max(amcl_std[0], amcl_std[1]));
+  gate_rad = std::max(params_.reseed_min_rad, params_.reseed_sigmas * amcl_std[2]);
 }
 
 bool Localizer::accept_registration(const ndt::NdtResult& r, const Pose2& guess, bool reseed,
@@ -228,7 +242,7 @@ bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) 
   }
   // Register the tracked guess first: it does not depend on this scan's filter update.
   EarlyRegistration& x = early_;
-  x.guess = tracked_map_T_base_ * tracked_odom_T_base_.between(odom.odom_T_base);
+  x.guess = tracked_at(odom);
   matcher_->set_scan(scan, laser_.base_T_laser_pose());
   x.result = matcher_->align(x.guess);
   if (!accept_registration(x.result, x.guess, false, odom)) {
@@ -257,12 +271,10 @@ void Localizer::finish() noexcept {
   const double cross = o.cross_std_m;
   run_scan(pending_odom_, *pending_scan_, &early_);
   ++o.early_poses_total;
-  const Pose2& a = o.estimate.map_T_base;
-  const Pose2& b = published.map_T_base;
   // The paper order would have published something else (AMCL's update moved
   // its estimate out of the reseed gate, or reported kLost): publish that
   // from the next scan on, in the paper order.
-  early_blocked_ = a.x != b.x || a.y != b.y || a.yaw != b.yaw || o.estimate.state != published.state;
+  early_blocked_ = !identical(o.estimate.map_T_base, published.map_T_base) || o.estimate.state != published.state;
   if (early_blocked_) ++o.late_corrections_total;
   o.estimate = published;
   o.std_dev = std_dev;
@@ -293,10 +305,10 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
     if (!guess_tracking_) tracking_ = false;
     bool reseed = !tracking_;
     if (tracking_) {
-      const Pose2 tracked = tracked_map_T_base_ * tracked_odom_T_base_.between(odom.odom_T_base);
-      const double gate_m = std::max(params_.reseed_min_m,
-                                     params_.reseed_sigmas * std::max(e.std_dev[0], e.std_dev[1]));
-      const double gate_rad = std::max(params_.reseed_min_rad, params_.reseed_sigmas * e.std_dev[2]);
+      const Pose2 tracked = tracked_at(odom);
+      double gate_m = 0.0;
+      double gate_rad = 0.0;
+      reseed_gate(e.std_dev, gate_m, gate_rad);
       const bool far = std::hypot(tracked.x - e.map_T_base.x, tracked.y - e.map_T_base.y) > gate_m ||
                        std::abs(angle_diff(tracked.yaw, e.map_T_base.yaw)) > gate_rad;
       if (far) {
@@ -313,8 +325,7 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
     o.ndt_skipped = ndt_due && budget_.skip_ndt;
     if (ndt_due && !budget_.skip_ndt) {
       ndt::NdtResult r;
-      const bool same_guess = early != nullptr && !reseed && guess.x == early->guess.x &&
-                              guess.y == early->guess.y && guess.yaw == early->guess.yaw;
+      const bool same_guess = early != nullptr && !reseed && identical(guess, early->guess);
       if (same_guess) {
         r = early->result;  // registered before the filter update: same scan, same guess
       } else {

@@ -418,8 +418,7 @@ struct Daemon::Impl {
     }
     if (!warning.empty()) runtime::log(LogLevel::kWarning, "%s", warning.c_str());
     loc->amcl().set_parallel(&helper);
-    const localizer::LocalizerParams& lp = cfg.localizer;
-    helper_woken_per_update = lp.publish_before_update && lp.mode == "amcl-ndt" && lp.ndt_guess == "tracking";
+    helper_woken_per_update = loc->publishes_before_update();
   }
   /// est-helper is woken by process() for each filter update that follows an
   /// early pose; otherwise it is told the window around each scan (expect()).

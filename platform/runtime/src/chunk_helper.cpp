@@ -85,10 +85,14 @@ void ChunkHelper::loop() noexcept {
   }
 }
 
-void ChunkHelper::expect(std::int64_t start_ns, std::int64_t end_ns, std::int64_t period_ns) noexcept {
+void ChunkHelper::set_window(std::int64_t start_ns, std::int64_t end_ns, std::int64_t period_ns) noexcept {
   win_start_.store(start_ns, std::memory_order_relaxed);
   win_period_.store(period_ns, std::memory_order_relaxed);
-  win_end_.store(end_ns, std::memory_order_seq_cst);
+  win_end_.store(end_ns, std::memory_order_seq_cst);  // last: the helper re-plans on it
+}
+
+void ChunkHelper::expect(std::int64_t start_ns, std::int64_t end_ns, std::int64_t period_ns) noexcept {
+  set_window(start_ns, end_ns, period_ns);
   if (end_ns > 0 && idle_.load(std::memory_order_seq_cst)) {
     bell_.ring();  // wake it to plan for the window (may be a system call)
   } else {
@@ -97,9 +101,7 @@ void ChunkHelper::expect(std::int64_t start_ns, std::int64_t end_ns, std::int64_
 }
 
 void ChunkHelper::wake(std::int64_t until_ns) noexcept {
-  win_start_.store(0, std::memory_order_relaxed);
-  win_period_.store(0, std::memory_order_relaxed);
-  win_end_.store(until_ns, std::memory_order_seq_cst);
+  set_window(0, until_ns, 0);
   bell_.ring();  // a system call only if the helper sleeps
 }
 

@@ -211,19 +211,57 @@ TEST(Localizer, BudgetParticleCapGoesBelowMinParticles) {
 
 bool same_pose(const Pose2& a, const Pose2& b) { return std::memcmp(&a, &b, sizeof(Pose2)) == 0; }
 
+// Two localizers over the first `warm_up` scans, one publishing before the
+// update (the default), one in the paper order.
+struct EarlyAndPaper {
+  Localizer a;
+  Localizer b;
+  std::size_t i{0};
+  static LocalizerParams paper() {
+    LocalizerParams p;
+    p.publish_before_update = false;
+    return p;
+  }
+  explicit EarlyAndPaper(const Fixture& f, std::size_t warm_up = 60)
+      : a(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, LocalizerParams{}, LaserParams{}),
+        b(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, paper(), LaserParams{}) {
+    a.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+    b.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+    for (; i < warm_up; ++i) {
+      a.process(f.steps[i].odom, f.steps[i].scan);
+      b.process(f.steps[i].odom, f.steps[i].scan);
+    }
+  }
+  // Both publish the same poses from scan i to `end` (and AMCL agrees).
+  // Returns the scans whose published state differed: an early pose carries
+  // AMCL's state before the update (a late correction when it changes).
+  int expect_same_until(const Fixture& f, std::size_t end) {
+    int state_changes = 0;
+    for (; i < end; ++i) {
+      SCOPED_TRACE(i);
+      const std::uint64_t late = a.output().late_corrections_total;
+      const LocalizerOutput& oa = a.process(f.steps[i].odom, f.steps[i].scan);
+      const LocalizerOutput& ob = b.process(f.steps[i].odom, f.steps[i].scan);
+      EXPECT_TRUE(same_pose(oa.estimate.map_T_base, ob.estimate.map_T_base));
+      EXPECT_TRUE(same_pose(oa.amcl_map_T_base, ob.amcl_map_T_base));
+      if (oa.estimate.state != ob.estimate.state) {
+        ++state_changes;
+        EXPECT_EQ(oa.late_corrections_total, late + 1) << "a state change not counted";
+      }
+    }
+    return state_changes;
+  }
+};
+
 // publish_before_update (the daemon's order: process_pose, publish, finish)
 // against the paper order (update, then register) on the same drive: AMCL's
 // state is bit-identical after every scan, the published poses are equal, and
 // the pose process_pose() leaves is the one finish() keeps.
 TEST(Localizer, PublishBeforeUpdateGivesThePaperOrdersPoses) {
   const Fixture& f = fixture();
-  LocalizerParams early_p;
-  LocalizerParams paper_p;
-  paper_p.publish_before_update = false;
-  Localizer a(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, early_p, LaserParams{});
-  Localizer b(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, paper_p, LaserParams{});
-  a.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
-  b.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
+  EarlyAndPaper r(f, 0);
+  Localizer& a = r.a;
+  Localizer& b = r.b;
   int early = 0;
   std::uint64_t allocations = 0;
   for (std::size_t i = 0; i < f.steps.size(); ++i) {
@@ -253,48 +291,6 @@ TEST(Localizer, PublishBeforeUpdateGivesThePaperOrdersPoses) {
   EXPECT_EQ(b.output().early_poses_total, 0u);
   EXPECT_EQ(allocations, 0u);
 }
-
-// Two localizers over the first 60 scans, one publishing before the update
-// (the default), one in the paper order.
-struct EarlyAndPaper {
-  Localizer a;
-  Localizer b;
-  std::size_t i{0};
-  static LocalizerParams paper() {
-    LocalizerParams p;
-    p.publish_before_update = false;
-    return p;
-  }
-  explicit EarlyAndPaper(const Fixture& f)
-      : a(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, LocalizerParams{}, LaserParams{}),
-        b(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, paper(), LaserParams{}) {
-    a.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
-    b.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
-    for (; i < 60; ++i) {
-      a.process(f.steps[i].odom, f.steps[i].scan);
-      b.process(f.steps[i].odom, f.steps[i].scan);
-    }
-  }
-  // Both publish the same poses from scan i to `end` (and AMCL agrees).
-  // Returns the scans whose published state differed: an early pose carries
-  // AMCL's state before the update (a late correction when it changes).
-  int expect_same_until(const Fixture& f, std::size_t end) {
-    int state_changes = 0;
-    for (; i < end; ++i) {
-      SCOPED_TRACE(i);
-      const std::uint64_t late = a.output().late_corrections_total;
-      const LocalizerOutput& oa = a.process(f.steps[i].odom, f.steps[i].scan);
-      const LocalizerOutput& ob = b.process(f.steps[i].odom, f.steps[i].scan);
-      EXPECT_TRUE(same_pose(oa.estimate.map_T_base, ob.estimate.map_T_base));
-      EXPECT_TRUE(same_pose(oa.amcl_map_T_base, ob.amcl_map_T_base));
-      if (oa.estimate.state != ob.estimate.state) {
-        ++state_changes;
-        EXPECT_EQ(oa.late_corrections_total, late + 1) << "a state change not counted";
-      }
-    }
-    return state_changes;
-  }
-};
 
 // When AMCL's update contradicts the tracked pose while its prior did not
 // (here: its particles are moved 2 m away behind the Localizer's back, the

@@ -158,6 +158,11 @@ class Localizer {
   [[nodiscard]] amcl::Amcl& amcl() noexcept { return amcl_; }
   [[nodiscard]] Fusion fusion() const noexcept { return fusion_; }
   [[nodiscard]] bool ndt_enabled() const noexcept { return ndt_enabled_; }
+  /// publish_before_update is in effect (mode amcl-ndt, ndt_guess tracking):
+  /// process_pose() may leave a filter update to finish().
+  [[nodiscard]] bool publishes_before_update() const noexcept {
+    return params_.publish_before_update && ndt_enabled_ && guess_tracking_;
+  }
   [[nodiscard]] const HypothesisSearch& search() const noexcept { return *search_; }
 
  private:
@@ -190,6 +195,10 @@ class Localizer {
   const LocalizerOutput& run_scan(const OdometrySample& odom, const LaserScan& scan,
                                   const EarlyRegistration* early) noexcept;
   [[nodiscard]] bool can_publish_early(const OdometrySample& odom) const noexcept;
+  /// The previous published pose moved by the odometry since it (the tracked guess).
+  [[nodiscard]] Pose2 tracked_at(const OdometrySample& odom) const noexcept;
+  /// Distance and yaw beyond which tracking has left AMCL's belief (reseed_*).
+  void reseed_gate(const std::array<double, 3>& amcl_std, double& gate_m, double& gate_rad) const noexcept;
   [[nodiscard]] bool accept_registration(const ndt::NdtResult& r, const Pose2& guess, bool reseed,
                                          const OdometrySample& odom) const noexcept;
   void copy_registration(const ndt::NdtResult& r, const Pose2& guess, bool accepted) noexcept;

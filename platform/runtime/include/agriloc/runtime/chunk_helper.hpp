@@ -92,6 +92,7 @@ class ChunkHelper final : public ParallelRunner {
   static void* thread_main(void* self) noexcept;
   void loop() noexcept;
   bool help_once() noexcept;  ///< claim and run one chunk of the current job; false if none
+  void set_window(std::int64_t start_ns, std::int64_t end_ns, std::int64_t period_ns) noexcept;
 
   static constexpr std::uint64_t kIndexMask = 0xffffffffULL;
   std::atomic<std::uint64_t> claim_{0};
