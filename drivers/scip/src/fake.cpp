@@ -56,6 +56,7 @@ bool SyntheticScans::next(FakeScan& out) noexcept {
     out.range_mm[static_cast<std::size_t>(i)] = range_at(k_, i);
     out.intensity[static_cast<std::size_t>(i)] = intensity_at(k_, i);
   }
+  out.tag = static_cast<std::int64_t>(k_);
   ++k_;
   return true;
 }
@@ -103,6 +104,7 @@ bool parse_fault_spec(std::string_view spec, FakeFaults& out, std::string& error
       {"stall", &FakeFaults::stall_every},         {"stall_ms", &FakeFaults::stall_ms},
       {"disconnect", &FakeFaults::disconnect_every}, {"status", &FakeFaults::status_every},
       {"laser_off", &FakeFaults::laser_off_every}, {"bm_fail", &FakeFaults::bm_fail_count},
+      {"burst", &FakeFaults::burst},
   };
   while (!spec.empty()) {
     const std::size_t comma = spec.find(',');
@@ -117,7 +119,7 @@ bool parse_fault_spec(std::string_view spec, FakeFaults& out, std::string& error
     }
     if (k == nullptr) {
       error = "--faults: unknown fault '" + std::string(key) +
-              "' (allowed: checksum garbage truncate overlong stall stall_ms disconnect status laser_off bm_fail)";
+              "' (allowed: checksum garbage truncate overlong stall stall_ms disconnect status laser_off bm_fail burst)";
       return false;
     }
     int v = -1;
@@ -527,15 +529,20 @@ void FakeHokuyo::write_scan(std::string_view echo, std::string_view status, std:
   w.data({r.data(), count}, stream_intensity_ ? std::span<const std::uint32_t>(in.data(), count)
                                                : std::span<const std::uint32_t>(), stream_width_);
   w.line("");
-  if (!w.overflowed()) out_len_ += w.size();
+  if (w.overflowed()) return;
+  out_len_ += w.size();
+  provider_->sent(scan_.tag, ts);
 }
 
 StampNs FakeHokuyo::next_due_ns() const noexcept {
   if (!streaming_) return INT64_MAX;
   const double period = static_cast<double>(kScanPeriodNs) / cfg_.speed;
-  // A frame leaves once its last step has been measured.
+  // A frame leaves once its last step has been measured; in bursts of N, once
+  // the last scan of its burst has.
   const double last_step = static_cast<double>(stream_end_ + 1) / kAres;
-  return stream_t0_ns_ + static_cast<StampNs>((static_cast<double>(scan_index_) + last_step) * period);
+  std::int64_t index = scan_index_;
+  if (cfg_.faults.burst > 1) index = (index / cfg_.faults.burst + 1) * cfg_.faults.burst - 1;
+  return stream_t0_ns_ + static_cast<StampNs>((static_cast<double>(index) + last_step) * period);
 }
 
 void FakeHokuyo::tick(StampNs now_ns) noexcept {

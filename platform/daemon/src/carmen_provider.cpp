@@ -4,7 +4,6 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "agriloc/runtime/clock.hpp"
 
 namespace agriloc::daemon {
 namespace {
@@ -65,11 +64,38 @@ bool CarmenScanProvider::next(scip::FakeScan& out) noexcept {
     while (reader_->next(*record_)) {
       if (!is_laser(*record_)) continue;
       to_fake_scan(record_->scan, out);
+      out.tag = record_->stamp_ns;
       ++served_;
-      if (served_q_ != nullptr) served_q_->try_push(ServedScan{runtime::wall_ns(), record_->stamp_ns});
       return true;
     }
   } catch (...) {
+  }
+  return false;
+}
+
+void CarmenScanProvider::sent(std::int64_t tag, std::uint32_t sensor_ms) noexcept {
+  if (served_q_ != nullptr) (void)served_q_->try_push(ServedScan{sensor_ms, tag});
+}
+
+void ServedScanMatcher::take(ServedScanQueue& q) noexcept {
+  ServedScan e;
+  while (q.try_pop(e)) {
+    if (n_ == kCapacity) {  // none matched for a long time: forget the oldest
+      std::copy(ring_.begin() + 1, ring_.end(), ring_.begin());
+      --n_;
+    }
+    ring_[n_++] = e;
+  }
+}
+
+bool ServedScanMatcher::match(std::uint32_t sensor_ms, StampNs& log_stamp_ns) noexcept {
+  for (std::size_t i = 0; i < n_; ++i) {
+    if (ring_[i].sensor_ms != sensor_ms) continue;
+    log_stamp_ns = ring_[i].log_stamp_ns;
+    std::copy(ring_.begin() + static_cast<std::ptrdiff_t>(i) + 1, ring_.begin() + static_cast<std::ptrdiff_t>(n_),
+              ring_.begin());
+    n_ -= i + 1;
+    return true;
   }
   return false;
 }

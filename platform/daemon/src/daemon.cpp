@@ -72,8 +72,6 @@ constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate 
 constexpr std::size_t kReinitQueueCapacity = 4;
 constexpr std::size_t kRecordQueueCapacity = 4096;      ///< estimator -> supervisor (TUM, state)
 constexpr std::size_t kArrivalRing = 64;                ///< scan arrival times by sequence
-constexpr std::size_t kServedRing = 256;                ///< recent served scans (in-process replay)
-constexpr StampNs kServedMatchSlackNs = 2'000'000;      ///< fetch-to-first-byte slack of the in-process fake
 // Degradation ladder: each level sheds more work; the estimator climbs one
 // level when its compute time nears the budget and steps down when there is
 // room again (after kDegradeHoldScans at a level either way).
@@ -352,10 +350,8 @@ struct Daemon::Impl {
   StampNs replay_log0{0};
   StampNs replay_host0{0};
   bool replay_anchored{false};
-  std::array<ServedScan, kServedRing> served{};  // scip thread: recent served scans
-  std::size_t n_served{0};
+  ServedScanMatcher served;  // scip thread: frames the in-process fake sent
   std::uint64_t restamp_misses{0};
-  StampNs last_matched_log_ns{INT64_MIN};
 
   // Publishing.
   std::unique_ptr<dds::Publisher> pub;
@@ -631,25 +627,11 @@ void Daemon::Impl::scip_thread() noexcept {
       // First byte on the monotonic clock (the driver stamps it on the wall clock).
       m.received_ns = m.arrival_ns - std::max<std::int64_t>(0, runtime::wall_ns() - driver_scan->receive_ns);
       if (replay_stamps && hooks.served_scans != nullptr) {
-        // Exact: the served scan whose emission matches this frame.
-        ServedScan e;
-        while (hooks.served_scans->try_pop(e)) {
-          if (n_served == kServedRing) {
-            for (std::size_t i = 1; i < kServedRing; ++i) served[i - 1] = served[i];
-            --n_served;
-          }
-          served[n_served++] = e;
-        }
-        // The frame left the fake right after it fetched the scan: the newest
-        // served scan at or before the frame's first byte arrived (+ slack),
-        // newer than the one matched last time.
-        const StampNs received = driver_scan->receive_ns + kServedMatchSlackNs;
-        std::size_t best = kServedRing;
-        for (std::size_t i = 0; i < n_served; ++i)
-          if (served[i].served_wall_ns <= received && served[i].log_stamp_ns > last_matched_log_ns) best = i;
-        if (best < kServedRing) {
-          m.scan.stamp_ns = served[best].log_stamp_ns;
-          last_matched_log_ns = served[best].log_stamp_ns;
+        // Exact: the log scan the fake sent in the frame with this SCIP time stamp.
+        served.take(*hooks.served_scans);
+        StampNs log_stamp = 0;
+        if (served.match(driver_scan->sensor_time_ms, log_stamp)) {
+          m.scan.stamp_ns = log_stamp;
         } else {
           ++restamp_misses;  // no match: keep the previous mapping
           if (!replay_anchored) replay_host0 = m.scan.stamp_ns;

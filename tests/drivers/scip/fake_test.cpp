@@ -3,9 +3,11 @@
 // and a recorded fake session re-split at every boundary through the parser.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "agriloc/scip/encoding.hpp"
@@ -155,10 +157,67 @@ TEST(ScipFake, UrgSimModeImitatesThirdPartySimulator) {
   EXPECT_EQ(send(f, "TM0\n", 0), "TM0\n0Ee\n\n");
 }
 
+/// RampScans that tags scan k with 100 + k and records what the fake sent.
+class TaggedRamp final : public ScanProvider {
+ public:
+  bool next(FakeScan& out) noexcept override {
+    for (int i = 0; i < kMaxSteps; ++i) out.range_mm[static_cast<std::size_t>(i)] = 1000 + k_;
+    out.tag = 100 + k_++;
+    return true;
+  }
+  void rewind() noexcept override { k_ = 0; }
+  void sent(std::int64_t tag, std::uint32_t sensor_ms) noexcept override { log.emplace_back(tag, sensor_ms); }
+  std::vector<std::pair<std::int64_t, std::uint32_t>> log;
+
+ private:
+  std::uint32_t k_{0};
+};
+
+// A late fake (burst=4) sends four frames at once. Each frame is reported as
+// sent with the SCIP time stamp it carries and the tag of the scan whose
+// ranges it holds, in order, so a client can match a frame to its scan by the
+// time stamp whatever the arrival times; stalled scans are fetched but never
+// reported.
+TEST(ScipFake, SentFramesAreReportedWithTheirTimeStampInBursts) {
+  TaggedRamp scans;
+  FakeConfig cfg;
+  cfg.faults.burst = 4;
+  cfg.faults.stall_every = 10;
+  cfg.faults.stall_ms = 200;
+  FakeHokuyo f(cfg, scans, 0);
+  ASSERT_EQ(send(f, "MD0000108000000\n", 0), "MD0000108000000\n00P\n\n");
+  static ScipScan scan;
+  ScipParser parser(scan);
+  std::vector<std::pair<std::int64_t, std::uint32_t>> frames;  // (tag from the ranges, time stamp)
+  std::vector<std::size_t> per_tick;
+  for (StampNs t = 0; t <= 1000 * kMs; t += kMs) {
+    f.tick(t);
+    const std::string out(f.output());
+    f.consume_output(out.size());
+    std::size_t n = 0;
+    for (std::size_t off = 0; off < out.size();) {
+      const auto r = parser.feed(reinterpret_cast<const std::uint8_t*>(out.data()) + off, out.size() - off);
+      off += r.consumed;
+      if (r.event != ParseEvent::kScan) continue;
+      frames.emplace_back(100 + (scan.range_mm[0] - 1000), scan.timestamp_ms);
+      ++n;
+    }
+    if (n > 0) per_tick.push_back(n);
+  }
+  ASSERT_GE(frames.size(), 20u);
+  EXPECT_EQ(scans.log, frames);
+  // Bursts: the frames of one tick share no time stamp, and most ticks carry 4.
+  EXPECT_GE(std::count(per_tick.begin(), per_tick.end(), 4u), 5);
+  for (std::size_t i = 1; i < frames.size(); ++i) EXPECT_GT(frames[i].second, frames[i - 1].second);
+  // The stall after frame 10 skipped scans: they were fetched, not reported.
+  EXPECT_GT(frames.back().first - frames.front().first + 1, static_cast<std::int64_t>(frames.size()));
+}
+
 TEST(ScipFake, FaultSpecParsing) {
   FakeFaults f;
   std::string err;
-  ASSERT_TRUE(parse_fault_spec("checksum=10,garbage=7,stall=50,stall_ms=2000,disconnect=100,bm_fail=2", f, err)) << err;
+  ASSERT_TRUE(parse_fault_spec("checksum=10,garbage=7,stall=50,stall_ms=2000,disconnect=100,bm_fail=2,burst=3", f, err)) << err;
+  EXPECT_EQ(f.burst, 3);
   EXPECT_EQ(f.checksum_every, 10);
   EXPECT_EQ(f.garbage_every, 7);
   EXPECT_EQ(f.stall_every, 50);

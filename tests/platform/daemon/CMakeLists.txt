@@ -6,6 +6,10 @@ if(TARGET agriloc_daemon AND TARGET agriloc_sim)
   add_dependencies(daemon_replay_test agrilocd)
 endif()
 
+if(TARGET agriloc_daemon)
+  agriloc_add_test(NAME daemon_served_scan_test SOURCES served_scan_test.cpp LIBS agriloc_daemon TIMEOUT 60)
+endif()
+
 # systemd-analyze verify on the unit, with ExecStart pointing at the built agrilocd.
 if(TARGET agrilocd)
   file(READ ${PROJECT_SOURCE_DIR}/systemd/agrilocd.service _unit)

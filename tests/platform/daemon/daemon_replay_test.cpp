@@ -257,11 +257,43 @@ TEST(DaemonReplay, SensorLossAndReturnIsReportedAndRecovered) {
   std::sort(delivered.begin(), delivered.end());
   const config::Config cfg = replay_config(o, "127.0.0.1", 1, "");
   const auto off = offline(s.run, cfg, &delivered);
-  // Daemon stamps are the exact log stamps (a scan the fake could not be matched to is mapped by time).
-  ASSERT_GE(off.size() + 5, est.size());
+  // Daemon stamps are the exact log stamps: every pose found its scan.
+  ASSERT_EQ(off.size(), est.size());
   const Ape a_daemon = ape(est, s.run);
   const Ape a_offline = ape(off, s.run);
   std::printf("APE RMSE with gaps: daemon %.4f m, offline on the same scans %.4f m\n", a_daemon.rmse_m,
+              a_offline.rmse_m);
+  EXPECT_LE(a_daemon.rmse_m, 1.25 * a_offline.rmse_m + 0.01);
+}
+
+// A fake that runs late sends its frames in bursts of four: every scan still
+// gets its own log stamp (the frame's SCIP time stamp names it; arrival times
+// do not), so the daemon's poses are the offline estimator's on the same scans.
+TEST(DaemonReplay, LateBurstsOfFramesKeepTheirExactLogStamps) {
+  Sim& s = shared_sim();
+  ReplayOptions o = replay_options(s.dir, (s.dir / "est_burst.tum").string());
+  o.speed = kSpeed;
+  o.faults.burst = 4;
+  const DaemonReport r = run_replay(o);
+  EXPECT_EQ(r.exit_code, 0);
+  const auto est = io::read_tum(o.out_tum);
+  ASSERT_GE(static_cast<double>(est.size()), 0.9 * static_cast<double>(s.run.scans.size()));
+  std::vector<StampNs> log_stamps;
+  for (const auto& sc : s.run.scans) log_stamps.push_back(sc.stamp_ns);
+  std::size_t inexact = 0;
+  for (std::size_t i = 0; i < est.size(); ++i) {
+    if (!std::binary_search(log_stamps.begin(), log_stamps.end(), est[i].stamp_ns)) ++inexact;
+    if (i > 0) ASSERT_GT(est[i].stamp_ns, est[i - 1].stamp_ns) << "pose " << i;
+  }
+  EXPECT_EQ(inexact, 0u) << "of " << est.size() << " poses";
+  std::vector<StampNs> delivered;
+  for (const auto& e : est) delivered.push_back(e.stamp_ns);
+  const config::Config cfg = replay_config(o, "127.0.0.1", 1, "");
+  const auto off = offline(s.run, cfg, &delivered);
+  ASSERT_EQ(off.size(), est.size());
+  const Ape a_daemon = ape(est, s.run);
+  const Ape a_offline = ape(off, s.run);
+  std::printf("APE RMSE with bursts of 4: daemon %.4f m, offline on the same scans %.4f m\n", a_daemon.rmse_m,
               a_offline.rmse_m);
   EXPECT_LE(a_daemon.rmse_m, 1.25 * a_offline.rmse_m + 0.01);
 }

@@ -43,6 +43,7 @@ namespace agriloc::scip {
 struct FakeScan {
   std::array<std::uint32_t, kMaxSteps> range_mm{};  ///< raw values: error codes 1..5 allowed
   std::array<std::uint32_t, kMaxSteps> intensity{};
+  std::int64_t tag{0};  ///< the provider's name for this scan (e.g. its log stamp), handed back in sent()
 };
 
 /// Where the fake's scans come from (a CARMEN log, a synthetic pattern).
@@ -53,11 +54,19 @@ class ScanProvider {
   virtual bool next(FakeScan& out) noexcept = 0;
   /// Start again from the first scan (for --loop).
   virtual void rewind() noexcept = 0;
+  /// A frame carrying the scan tagged `tag` goes out now with SCIP time
+  /// stamp `sensor_ms` (24-bit). Called once per frame the fake writes, in
+  /// order, before its bytes can reach the client; scans fetched but never
+  /// sent (stalls, skip factors, a full output buffer) are not reported.
+  virtual void sent(std::int64_t tag, std::uint32_t sensor_ms) noexcept {
+    (void)tag;
+    (void)sensor_ms;
+  }
 };
 
 /// A deterministic pattern: range(k, i) depends on the scan index k and step
 /// i only, with error codes 1 and 2 sprinkled at fixed steps; `scans` = 0
-/// means endless.
+/// means endless. A scan's tag is k.
 class SyntheticScans final : public ScanProvider {
  public:
   explicit SyntheticScans(std::uint64_t scans = 0) noexcept : limit_(scans) {}
@@ -79,13 +88,15 @@ class SyntheticScans final : public ScanProvider {
 /// are copied (clipped to 18 bits) or 0.
 void laser_scan_to_fake(const LaserScan& in, FakeScan& out) noexcept;
 
-/// Serves LaserScans from a caller-filled, fixed list (tests, small logs).
+/// Serves LaserScans from a caller-filled, fixed list (tests, small logs);
+/// a scan's tag is its stamp_ns.
 class ScanListProvider final : public ScanProvider {
  public:
   explicit ScanListProvider(std::span<const LaserScan> scans) noexcept : scans_(scans) {}
   bool next(FakeScan& out) noexcept override {
     if (i_ >= scans_.size()) return false;
-    laser_scan_to_fake(scans_[i_++], out);
+    laser_scan_to_fake(scans_[i_], out);
+    out.tag = scans_[i_++].stamp_ns;
     return true;
   }
   void rewind() noexcept override { i_ = 0; }
@@ -109,9 +120,10 @@ struct FakeFaults {
   int status_every{0};      ///< instead of the frame, the echo with status 50 (hardware) and stop
   int laser_off_every{0};   ///< instead of the frame, the echo with status 10 and laser off
   int bm_fail_count{0};     ///< the first N BM commands answer 01 (laser malfunction)
+  int burst{0};             ///< frames leave in bursts of N, as from a fake that runs late (0, 1 = on time)
 };
 
-/// Parse "checksum=10,garbage=7,stall=50,stall_ms=2000,disconnect=100,..."
+/// Parse "checksum=10,garbage=7,stall=50,stall_ms=2000,disconnect=100,burst=4,..."
 /// (keys as the fields without _every). Returns false and sets `error` on an
 /// unknown key or bad number.
 [[nodiscard]] bool parse_fault_spec(std::string_view spec, FakeFaults& out, std::string& error);

@@ -13,6 +13,8 @@
 // Thread rules: used by the fake's thread only. next() reads the file
 // sequentially (the reader reuses its buffers); a read error ends the log.
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -24,25 +26,49 @@
 
 namespace agriloc::daemon {
 
-/// Which log scan the fake served when: one entry per scan the fake consumed
-/// (sent or dropped), pushed by the fake's thread, popped by the daemon's scip
-/// thread (SPSC, reject newest when full). It lets an in-process replay stamp
-/// every delivered scan with its exact log stamp, even across stalls and
-/// stream restarts, where the fake pauses or skips the log in real time.
+/// Which log scan went out in which frame: one entry per frame the fake
+/// sends, pushed by the fake's thread as the frame is written (before its
+/// bytes can reach the driver), popped by the daemon's scip thread (SPSC,
+/// reject newest when full). The frame's SCIP time stamp names it, so an
+/// in-process replay stamps every delivered scan with its exact log stamp,
+/// whatever the arrival times: bursts of late frames, stalls, stream restarts.
 struct ServedScan {
-  StampNs served_wall_ns{0};  ///< CLOCK_REALTIME when the fake fetched it (frame emission)
-  StampNs log_stamp_ns{0};    ///< the record's stamp in the log
+  std::uint32_t sensor_ms{0};  ///< the frame's SCIP time stamp (24-bit ms)
+  StampNs log_stamp_ns{0};     ///< the record's stamp in the log
 };
 using ServedScanQueue = runtime::SpscQueue<ServedScan>;
+
+/// The daemon's side of ServedScan (scip thread only, no allocation): which
+/// log stamp a received frame carries.
+class ServedScanMatcher {
+ public:
+  static constexpr std::size_t kCapacity = 256;  ///< entries kept while none matches
+
+  /// Take every entry the fake has pushed so far.
+  void take(ServedScanQueue& q) noexcept;
+  /// The log stamp of the oldest pending entry whose frame had SCIP time
+  /// stamp `sensor_ms`; it and the entries before it (frames that never
+  /// arrived: truncated, corrupted, lost with a connection) are consumed.
+  /// Several frames can share a millisecond at high replay speeds: they come
+  /// in order, so each takes the next. False: no entry (the stamp must be
+  /// mapped another way).
+  [[nodiscard]] bool match(std::uint32_t sensor_ms, StampNs& log_stamp_ns) noexcept;
+  [[nodiscard]] std::size_t pending() const noexcept { return n_; }
+
+ private:
+  std::array<ServedScan, kCapacity> ring_{};
+  std::size_t n_{0};
+};
 
 class CarmenScanProvider final : public scip::ScanProvider {
  public:
   /// Start-up: opens the log (throws std::runtime_error naming the file).
-  /// `served` (optional) receives one entry per scan served.
+  /// `served` (optional) receives one entry per frame sent (see sent()).
   CarmenScanProvider(const std::string& path, const io::LogParams& params, ServedScanQueue* served = nullptr);
   ~CarmenScanProvider() override;
   bool next(scip::FakeScan& out) noexcept override;
   void rewind() noexcept override;
+  void sent(std::int64_t tag, std::uint32_t sensor_ms) noexcept override;
   [[nodiscard]] std::uint64_t served() const noexcept { return served_; }
 
   /// Convert one scan (metres, any fan) to the UTM-30LX's 1081 steps.

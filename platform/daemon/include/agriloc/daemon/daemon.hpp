@@ -91,9 +91,9 @@ namespace agriloc::daemon {
 struct ServedScan;
 
 struct DaemonHooks {
-  /// In-process replay: the fake's record of which log scan it served when
-  /// (see carmen_provider.hpp). The scip thread stamps each scan with the log
-  /// stamp of the served scan matching its emission time; without it (an
+  /// In-process replay: the fake's record of which log scan it sent in which
+  /// frame (see carmen_provider.hpp). The scip thread stamps each scan with the
+  /// log stamp of the frame's SCIP time stamp; without it (an
   /// external fake) stamps are mapped by the first scan and replay_speed.
   runtime::SpscQueue<ServedScan>* served_scans{nullptr};
   runtime::NotifySink* notify{nullptr};  ///< nullptr: sd_notify (NOTIFY_SOCKET)
