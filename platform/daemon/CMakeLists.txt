@@ -2,6 +2,7 @@
 # `agriloc replay-daemon` and the tests); agrilocd: the daemon executable.
 add_library(agriloc_daemon STATIC
   src/daemon.cpp
+  src/report.cpp
   src/agrilocd_main.cpp
   src/carmen_provider.cpp
   src/replay.cpp)
