@@ -69,9 +69,136 @@ void edt_1d(const float* f, float* d, int n, int* v, float* z) {
   }
 }
 
-}  // namespace
+// Cell geometry of one grid: offset by `offset` cells from one cell below and
+// left of the points' bounding box, one cell of margin above and right.
+NdtGrid grid_over(const PointBounds& b, double res, std::array<double, 2> offset) {
+  NdtGrid g;
+  g.origin_x_m = b.min_x - res + offset[0] * res;
+  g.origin_y_m = b.min_y - res + offset[1] * res;
+  g.inv_resolution = 1.0 / res;
+  g.nx = static_cast<int>(std::ceil((b.max_x - g.origin_x_m) / res)) + 1;
+  g.ny = static_cast<int>(std::ceil((b.max_y - g.origin_y_m) / res)) + 1;
+  return g;
+}
 
-NdtMap::NdtMap(const OccupancyGrid& grid, const NdtParams& params) {
+std::size_t cell_of(const NdtGrid& g, Point2 p) {
+  const auto ix = static_cast<std::size_t>((p.x - g.origin_x_m) * g.inv_resolution);
+  const auto iy = static_cast<std::size_t>((p.y - g.origin_y_m) * g.inv_resolution);
+  return iy * static_cast<std::size_t>(g.nx) + ix;
+}
+
+// The normal distribution of one cell's points: regularised covariance
+// (eigenvalues floored), its inverse and the geometric information.
+NdtCell cell_from(const Accum& a, Point2 anchor, const NdtParams& params) {
+  const double min_var = params.min_std_m * params.min_std_m;
+  const double mx = a.sx / a.n;
+  const double my = a.sy / a.n;
+  const double cxx = (a.sxx - a.n * mx * mx) / (a.n - 1.0);
+  const double cxy = (a.sxy - a.n * mx * my) / (a.n - 1.0);
+  const double cyy = (a.syy - a.n * my * my) / (a.n - 1.0);
+  // Eigen-decomposition of the symmetric 2x2 covariance.
+  const double tr = 0.5 * (cxx + cyy);
+  const double det_part = std::sqrt(std::max(0.0, 0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy));
+  double l1 = tr + det_part;  // largest
+  double l2 = tr - det_part;
+  const double theta = 0.5 * std::atan2(2.0 * cxy, cxx - cyy);  // direction of l1
+  l1 = std::max(l1, min_var);
+  l2 = std::max({l2, params.eigen_ratio_min * l1, min_var});
+  const double c = std::cos(theta);
+  const double s = std::sin(theta);
+  NdtCell cell;
+  cell.mean_x_m = anchor.x + mx;
+  cell.mean_y_m = anchor.y + my;
+  cell.inv_xx = c * c / l1 + s * s / l2;
+  cell.inv_xy = c * s / l1 - c * s / l2;
+  cell.inv_yy = s * s / l1 + c * c / l2;
+  if (l1 >= kElongatedRatio * l2) {  // normal n = (-s, c)
+    cell.geo_xx = s * s / l2;
+    cell.geo_xy = -c * s / l2;
+    cell.geo_yy = c * c / l2;
+  } else {
+    cell.geo_xx = cell.inv_xx;
+    cell.geo_xy = cell.inv_xy;
+    cell.geo_yy = cell.inv_yy;
+  }
+  return cell;
+}
+
+// Exact Euclidean distance [cm, saturated at 255] of every cell to the nearest
+// occupied cell, for grids of >= 1 cm cells: column distances beyond `cap`
+// cells are saturated whatever the row pass finds, so while cap fits a byte
+// the column pass runs in `out` itself (255 = farther than cap) and no float
+// image of the grid is needed.
+void distance_field_bytes(const OccupancyGrid& grid, double cap_cells, std::vector<std::uint8_t>& out) {
+  const auto w = static_cast<std::size_t>(grid.width());
+  const auto h = static_cast<std::size_t>(grid.height());
+  const double cm_per_cell = grid.resolution() * 100.0;
+  const auto occupied = [&grid](std::size_t i) { return grid.data()[i] >= kOccupiedMin; };
+  const std::size_t longest = std::max(w, h);
+  std::vector<float> f(longest);
+  std::vector<float> d(longest);
+  std::vector<float> z(longest + 1);
+  std::vector<int> v(longest);
+  const auto cap = static_cast<int>(cap_cells);
+  std::uint8_t* col_d = out.data();
+  for (std::size_t c = 0; c < w; ++c) col_d[c] = occupied(c) ? 0 : 255;
+  for (std::size_t r = 1; r < h; ++r) {  // top-down, row by row
+    for (std::size_t c = 0; c < w; ++c) {
+      const int above = std::min(col_d[(r - 1) * w + c] + 1, 255);
+      col_d[r * w + c] = occupied(r * w + c) ? std::uint8_t{0} : static_cast<std::uint8_t>(above > cap ? 255 : above);
+    }
+  }
+  for (std::size_t r = h - 1; r-- > 0;) {  // bottom-up
+    for (std::size_t c = 0; c < w; ++c) {
+      const int below = std::min(col_d[(r + 1) * w + c] + 1, 255);
+      const int dist = std::min<int>(col_d[r * w + c], below > cap ? 255 : below);
+      col_d[r * w + c] = static_cast<std::uint8_t>(dist);
+    }
+  }
+  constexpr float kInf = 1e20F;
+  for (std::size_t r = 0; r < h; ++r) {  // rows
+    std::uint8_t* row = col_d + r * w;
+    for (std::size_t c = 0; c < w; ++c) {
+      const auto cd = static_cast<float>(row[c]);
+      f[c] = row[c] == 255 ? kInf : cd * cd;
+    }
+    edt_1d(f.data(), d.data(), grid.width(), v.data(), z.data());
+    for (std::size_t c = 0; c < w; ++c) {
+      const double cm = std::sqrt(static_cast<double>(d[c])) * cm_per_cell;
+      row[c] = static_cast<std::uint8_t>(std::min(255.0, std::round(cm)));
+    }
+  }
+}
+
+// The same for fine grids (< 1 cm cells): float image, two separable passes.
+void distance_field_float(const OccupancyGrid& grid, std::vector<std::uint8_t>& out) {
+  const auto w = static_cast<std::size_t>(grid.width());
+  const auto h = static_cast<std::size_t>(grid.height());
+  const double cm_per_cell = grid.resolution() * 100.0;
+  const std::size_t longest = std::max(w, h);
+  std::vector<float> f(longest);
+  std::vector<float> d(longest);
+  std::vector<float> z(longest + 1);
+  std::vector<int> v(longest);
+  constexpr float kInf = 1e20F;
+  std::vector<float> d2(w * h);
+  for (std::size_t i = 0; i < w * h; ++i) d2[i] = grid.data()[i] >= kOccupiedMin ? 0.0F : kInf;
+  for (std::size_t c = 0; c < w; ++c) {  // columns
+    for (std::size_t r = 0; r < h; ++r) f[r] = d2[r * w + c];
+    edt_1d(f.data(), d.data(), grid.height(), v.data(), z.data());
+    for (std::size_t r = 0; r < h; ++r) d2[r * w + c] = d[r];
+  }
+  for (std::size_t r = 0; r < h; ++r) {  // rows
+    edt_1d(d2.data() + r * w, d.data(), grid.width(), v.data(), z.data());
+    for (std::size_t c = 0; c < w; ++c) {
+      const double cm = std::sqrt(static_cast<double>(d[c])) * cm_per_cell;
+      out[r * w + c] = static_cast<std::uint8_t>(std::min(255.0, std::round(cm)));
+    }
+  }
+}
+
+// Start-up checks of what the configuration loader cannot see (the grid).
+void check_params(const OccupancyGrid& grid, const NdtParams& params) {
   if (grid.empty()) throw std::invalid_argument("ndt: the occupancy grid is empty");
   if (params.levels < 1 || params.levels > kMaxLevels) {
     throw std::invalid_argument("ndt.levels must be in [1, " + std::to_string(kMaxLevels) + "]");
@@ -79,59 +206,82 @@ NdtMap::NdtMap(const OccupancyGrid& grid, const NdtParams& params) {
   if (params.overlap_grids != 1 && params.overlap_grids != 2 && params.overlap_grids != 4) {
     throw std::invalid_argument("ndt.overlap_grids must be 1, 2 or 4");
   }
-  levels_ = static_cast<int>(params.levels);
-  grids_per_level_ = static_cast<int>(params.overlap_grids);
+}
 
-  // Map points in the world frame.
+constexpr std::array<std::array<int, 2>, 4> kNeighbours{{{1, 0}, {-1, 0}, {0, 1}, {0, -1}}};
+
+// Map points of occupied cell (c, r), one extraction mode each.
+// "edges": midpoints of the edges to its free 4-neighbours (where a
+// rasterised surface is, on average).
+template <class Add>
+void edge_points(const OccupancyGrid& grid, int c, int r, const Add& add) {
+  for (const auto& n : kNeighbours) {
+    if (!is_free(grid, c + n[0], r + n[1])) continue;
+    const Point2 a = grid.cell_center(c, r);
+    const Point2 b = grid.cell_center(c + n[0], r + n[1]);
+    add({0.5 * (a.x + b.x), 0.5 * (a.y + b.y)});
+  }
+}
+
+// "surface": its centre if it has a free 4-neighbour.
+template <class Add>
+void surface_points(const OccupancyGrid& grid, int c, int r, const Add& add) {
+  bool surface = false;
+  for (const auto& n : kNeighbours) surface = surface || is_free(grid, c + n[0], r + n[1]);
+  if (surface) add(grid.cell_center(c, r));
+}
+
+enum class PointMode { kEdges, kSurface, kOccupied };
+
+PointMode point_mode(const std::string& name) {
+  if (name == "surface") return PointMode::kSurface;
+  if (name == "occupied") return PointMode::kOccupied;
+  if (name != "edges") {
+    throw std::invalid_argument("ndt.map_points: '" + name + "' is not one of edges, surface, occupied");
+  }
+  return PointMode::kEdges;
+}
+
+// The map points the cells are built from (NdtParams::map_points), and their bounding box.
+std::vector<Point2> extract_points(const OccupancyGrid& grid, const NdtParams& params, PointBounds& bounds) {
+  const PointMode mode = point_mode(params.map_points);
   std::vector<Point2> points;
-  double min_x = std::numeric_limits<double>::infinity();
-  double min_y = min_x;
-  double max_x = -min_x;
-  double max_y = -min_x;
   const auto add = [&](Point2 p) {
     points.push_back(p);
-    min_x = std::min(min_x, p.x);
-    min_y = std::min(min_y, p.y);
-    max_x = std::max(max_x, p.x);
-    max_y = std::max(max_y, p.y);
+    bounds.min_x = std::min(bounds.min_x, p.x);
+    bounds.min_y = std::min(bounds.min_y, p.y);
+    bounds.max_x = std::max(bounds.max_x, p.x);
+    bounds.max_y = std::max(bounds.max_y, p.y);
   };
-  constexpr std::array<std::array<int, 2>, 4> kNeighbours{{{1, 0}, {-1, 0}, {0, 1}, {0, -1}}};
-  enum class Points { kEdges, kSurface, kOccupied };
-  Points mode = Points::kEdges;
-  if (params.map_points == "surface") {
-    mode = Points::kSurface;
-  } else if (params.map_points == "occupied") {
-    mode = Points::kOccupied;
-  } else if (params.map_points != "edges") {
-    throw std::invalid_argument("ndt.map_points: '" + params.map_points + "' is not one of edges, surface, occupied");
-  }
   for (int r = 0; r < grid.height(); ++r) {
     for (int c = 0; c < grid.width(); ++c) {
       if (grid.at(c, r) < kOccupiedMin) continue;
-      if (mode == Points::kOccupied) {
-        add(grid.cell_center(c, r));
-        continue;
-      }
-      if (mode == Points::kSurface) {
-        bool surface = false;
-        for (const auto& n : kNeighbours) surface = surface || is_free(grid, c + n[0], r + n[1]);
-        if (surface) add(grid.cell_center(c, r));
-        continue;
-      }
-      // Surface points: midpoints of the edges between this occupied cell and
-      // its free 4-neighbours (where a rasterised surface is, on average).
-      for (const auto& n : kNeighbours) {
-        if (!is_free(grid, c + n[0], r + n[1])) continue;
-        const Point2 a = grid.cell_center(c, r);
-        const Point2 b = grid.cell_center(c + n[0], r + n[1]);
-        add({0.5 * (a.x + b.x), 0.5 * (a.y + b.y)});
+      switch (mode) {
+        case PointMode::kOccupied: add(grid.cell_center(c, r)); break;
+        case PointMode::kSurface: surface_points(grid, c, r, add); break;
+        case PointMode::kEdges: edge_points(grid, c, r, add); break;
       }
     }
   }
+  return points;
+}
+
+}  // namespace
+
+NdtMap::NdtMap(const OccupancyGrid& grid, const NdtParams& params) {
+  check_params(grid, params);
+  levels_ = static_cast<int>(params.levels);
+  grids_per_level_ = static_cast<int>(params.overlap_grids);
+  PointBounds bounds;
+  const std::vector<Point2> points = extract_points(grid, params, bounds);
   point_count_ = points.size();
   if (points.empty()) throw std::invalid_argument("ndt: the map has no occupied cells");
+  const std::vector<std::size_t> index_begin = lay_out_grids(bounds, params);
+  build_cells(points, index_begin, params);
+  build_distance_field(grid);
+}
 
-  // Grid geometry and index sizes.
+std::vector<std::size_t> NdtMap::lay_out_grids(const PointBounds& bounds, const NdtParams& params) {
   constexpr std::array<std::array<double, 2>, 4> kOffsets{{{0.0, 0.0}, {0.5, 0.5}, {0.5, 0.0}, {0.0, 0.5}}};
   grids_.resize(static_cast<std::size_t>(levels_ * grids_per_level_));
   std::vector<std::size_t> index_begin(grids_.size());
@@ -140,24 +290,19 @@ NdtMap::NdtMap(const OccupancyGrid& grid, const NdtParams& params) {
     const double res = params.resolution_m / static_cast<double>(1 << l);
     constants_[static_cast<std::size_t>(l)] = level_constants(res, params.outlier_ratio);
     for (int k = 0; k < grids_per_level_; ++k) {
-      NdtGrid& g = grids_[static_cast<std::size_t>(l * grids_per_level_ + k)];
-      g.origin_x_m = min_x - res + kOffsets[static_cast<std::size_t>(k)][0] * res;
-      g.origin_y_m = min_y - res + kOffsets[static_cast<std::size_t>(k)][1] * res;
-      g.inv_resolution = 1.0 / res;
-      g.nx = static_cast<int>(std::ceil((max_x - g.origin_x_m) / res)) + 1;
-      g.ny = static_cast<int>(std::ceil((max_y - g.origin_y_m) / res)) + 1;
-      index_begin[static_cast<std::size_t>(l * grids_per_level_ + k)] = index_size;
-      index_size += static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny);
+      const auto gi = static_cast<std::size_t>(l * grids_per_level_ + k);
+      grids_[gi] = grid_over(bounds, res, kOffsets[static_cast<std::size_t>(k)]);
+      index_begin[gi] = index_size;
+      index_size += static_cast<std::size_t>(grids_[gi].nx) * static_cast<std::size_t>(grids_[gi].ny);
     }
   }
   index_.assign(index_size, 0);
+  return index_begin;
+}
 
-  // Pass 1: count points per cell; pass 2: accumulate into compact cells.
-  const auto cell_of = [](const NdtGrid& g, Point2 p) {
-    const auto ix = static_cast<std::size_t>((p.x - g.origin_x_m) * g.inv_resolution);
-    const auto iy = static_cast<std::size_t>((p.y - g.origin_y_m) * g.inv_resolution);
-    return iy * static_cast<std::size_t>(g.nx) + ix;
-  };
+void NdtMap::build_cells(const std::vector<Point2>& points, const std::vector<std::size_t>& index_begin,
+                         const NdtParams& params) {
+  // Pass 1: count points per cell and number the cells with enough of them.
   std::int32_t next = 0;
   for (std::size_t gi = 0; gi < grids_.size(); ++gi) {
     std::int32_t* idx = index_.data() + index_begin[gi];
@@ -171,6 +316,7 @@ NdtMap::NdtMap(const OccupancyGrid& grid, const NdtParams& params) {
     throw std::invalid_argument("ndt: no cell has min_points_per_cell = " +
                                 std::to_string(params.min_points_per_cell) + " map points");
   }
+  // Pass 2: accumulate the moments into the compact cells.
   std::vector<Accum> acc(static_cast<std::size_t>(next));
   std::vector<Point2> anchor(static_cast<std::size_t>(next));
   for (std::size_t gi = 0; gi < grids_.size(); ++gi) {
@@ -191,110 +337,23 @@ NdtMap::NdtMap(const OccupancyGrid& grid, const NdtParams& params) {
     }
   }
   cells_.resize(static_cast<std::size_t>(next));
-  const double min_var = params.min_std_m * params.min_std_m;
-  for (std::size_t i = 0; i < cells_.size(); ++i) {
-    const Accum& a = acc[i];
-    const double mx = a.sx / a.n;
-    const double my = a.sy / a.n;
-    const double cxx = (a.sxx - a.n * mx * mx) / (a.n - 1.0);
-    const double cxy = (a.sxy - a.n * mx * my) / (a.n - 1.0);
-    const double cyy = (a.syy - a.n * my * my) / (a.n - 1.0);
-    // Eigen-decomposition of the symmetric 2x2 covariance.
-    const double tr = 0.5 * (cxx + cyy);
-    const double det_part = std::sqrt(std::max(0.0, 0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy));
-    double l1 = tr + det_part;  // largest
-    double l2 = tr - det_part;
-    const double theta = 0.5 * std::atan2(2.0 * cxy, cxx - cyy);  // direction of l1
-    l1 = std::max(l1, min_var);
-    l2 = std::max({l2, params.eigen_ratio_min * l1, min_var});
-    const double c = std::cos(theta);
-    const double s = std::sin(theta);
-    NdtCell& cell = cells_[i];
-    cell.mean_x_m = anchor[i].x + mx;
-    cell.mean_y_m = anchor[i].y + my;
-    cell.inv_xx = c * c / l1 + s * s / l2;
-    cell.inv_xy = c * s / l1 - c * s / l2;
-    cell.inv_yy = s * s / l1 + c * c / l2;
-    if (l1 >= kElongatedRatio * l2) {  // normal n = (-s, c)
-      cell.geo_xx = s * s / l2;
-      cell.geo_xy = -c * s / l2;
-      cell.geo_yy = c * c / l2;
-    } else {
-      cell.geo_xx = cell.inv_xx;
-      cell.geo_xy = cell.inv_xy;
-      cell.geo_yy = cell.inv_yy;
-    }
-  }
+  for (std::size_t i = 0; i < cells_.size(); ++i) cells_[i] = cell_from(acc[i], anchor[i], params);
   for (std::size_t gi = 0; gi < grids_.size(); ++gi) grids_[gi].index = index_.data() + index_begin[gi];
+}
 
-  // Distance field (exact Euclidean, two separable passes) over all occupied cells.
+void NdtMap::build_distance_field(const OccupancyGrid& grid) {
   df_width_ = grid.width();
   df_height_ = grid.height();
   grid_T_world_ = grid.origin().inverse();
   grid_cos_ = std::cos(grid_T_world_.yaw);
   grid_sin_ = std::sin(grid_T_world_.yaw);
   inv_map_resolution_ = 1.0 / grid.resolution();
-  const auto w = static_cast<std::size_t>(df_width_);
-  const auto h = static_cast<std::size_t>(df_height_);
-  const double cm_per_cell = grid.resolution() * 100.0;
-  const auto occupied = [&grid](std::size_t i) { return grid.data()[i] >= kOccupiedMin; };
-  distance_cm_.resize(w * h);
-  const std::size_t longest = std::max(w, h);
-  std::vector<float> f(longest);
-  std::vector<float> out(longest);
-  std::vector<float> z(longest + 1);
-  std::vector<int> v(longest);
-  // Column distances beyond `cap` cells are saturated whatever the row pass
-  // finds, so while cap fits a byte the column pass runs in distance_cm_
-  // itself (255 = farther than cap) and no float image of the grid is needed.
+  distance_cm_.resize(static_cast<std::size_t>(df_width_) * static_cast<std::size_t>(df_height_));
   const double cap_cells = std::ceil(kDistanceCapM / grid.resolution()) + 1.0;
   if (cap_cells < 255.0) {
-    const auto cap = static_cast<int>(cap_cells);
-    std::uint8_t* col_d = distance_cm_.data();
-    for (std::size_t c = 0; c < w; ++c) col_d[c] = occupied(c) ? 0 : 255;
-    for (std::size_t r = 1; r < h; ++r) {  // top-down, row by row
-      for (std::size_t c = 0; c < w; ++c) {
-        const int above = std::min(col_d[(r - 1) * w + c] + 1, 255);
-        col_d[r * w + c] = occupied(r * w + c) ? std::uint8_t{0} : static_cast<std::uint8_t>(above > cap ? 255 : above);
-      }
-    }
-    for (std::size_t r = h - 1; r-- > 0;) {  // bottom-up
-      for (std::size_t c = 0; c < w; ++c) {
-        const int below = std::min(col_d[(r + 1) * w + c] + 1, 255);
-        const int d = std::min<int>(col_d[r * w + c], below > cap ? 255 : below);
-        col_d[r * w + c] = static_cast<std::uint8_t>(d);
-      }
-    }
-    constexpr float kInf = 1e20F;
-    for (std::size_t r = 0; r < h; ++r) {  // rows
-      std::uint8_t* row = col_d + r * w;
-      for (std::size_t c = 0; c < w; ++c) {
-        const auto cd = static_cast<float>(row[c]);
-        f[c] = row[c] == 255 ? kInf : cd * cd;
-      }
-      edt_1d(f.data(), out.data(), df_width_, v.data(), z.data());
-      for (std::size_t c = 0; c < w; ++c) {
-        const double cm = std::sqrt(static_cast<double>(out[c])) * cm_per_cell;
-        row[c] = static_cast<std::uint8_t>(std::min(255.0, std::round(cm)));
-      }
-    }
-    return;
-  }
-  // Fine grids (< 1 cm cells): float image, two separable passes.
-  constexpr float kInf = 1e20F;
-  std::vector<float> d2(w * h);
-  for (std::size_t i = 0; i < w * h; ++i) d2[i] = occupied(i) ? 0.0F : kInf;
-  for (std::size_t c = 0; c < w; ++c) {  // columns
-    for (std::size_t r = 0; r < h; ++r) f[r] = d2[r * w + c];
-    edt_1d(f.data(), out.data(), df_height_, v.data(), z.data());
-    for (std::size_t r = 0; r < h; ++r) d2[r * w + c] = out[r];
-  }
-  for (std::size_t r = 0; r < h; ++r) {  // rows
-    edt_1d(d2.data() + r * w, out.data(), df_width_, v.data(), z.data());
-    for (std::size_t c = 0; c < w; ++c) {
-      const double cm = std::sqrt(static_cast<double>(out[c])) * cm_per_cell;
-      distance_cm_[r * w + c] = static_cast<std::uint8_t>(std::min(255.0, std::round(cm)));
-    }
+    distance_field_bytes(grid, cap_cells, distance_cm_);
+  } else {
+    distance_field_float(grid, distance_cm_);
   }
 }
 

@@ -27,6 +27,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "agriloc/core/occupancy_grid.hpp"
@@ -87,6 +88,14 @@ struct LevelConstants {
   double d2{0.0};  ///< positive
 };
 
+/// Bounding box of the map points [m, world frame].
+struct PointBounds {
+  double min_x{std::numeric_limits<double>::infinity()};
+  double min_y{std::numeric_limits<double>::infinity()};
+  double max_x{-std::numeric_limits<double>::infinity()};
+  double max_y{-std::numeric_limits<double>::infinity()};
+};
+
 class NdtMap {
  public:
   /// Builds the map. Throws std::invalid_argument (start-up only) if the grid
@@ -123,6 +132,15 @@ class NdtMap {
   static constexpr double kDistanceCapM = 2.55;
 
  private:
+  /// Sizes the levels' grids over `bounds` and the shared index; returns each
+  /// grid's first index entry.
+  std::vector<std::size_t> lay_out_grids(const PointBounds& bounds, const NdtParams& params);
+  /// Counts, numbers and fills the cells of every grid from the map points.
+  void build_cells(const std::vector<Point2>& points, const std::vector<std::size_t>& index_begin,
+                   const NdtParams& params);
+  /// The distance field of the fitness score over the occupancy grid.
+  void build_distance_field(const OccupancyGrid& grid);
+
   int levels_{0};
   int grids_per_level_{0};
   std::array<LevelConstants, kMaxLevels> constants_{};
