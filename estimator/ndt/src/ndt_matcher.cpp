@@ -161,19 +161,20 @@ ScoreDerivatives NdtMatcher::evaluate(const Pose2& pose, int level) const noexce
 }
 
 ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int stride) const noexcept {
-  // Pass 1a: every point's cells in the level's overlapping grids (the
-  // sentinel where a grid has none); a point with no cell is dropped. Pass 1b,
-  // per point: the cells are scored two at a time in the lanes of a V2 (the
-  // sentinel's weight masked to zero) and summed into the point's weighted
-  // moments; with the loads' addresses known up front, no arithmetic waits on
-  // a lookup.
-  // Pass 2 maps the moments through the point's Jacobian J = [I | (-ry, rx)]
-  // into score, gradient, Hessian and information (the same sums as term by
-  // term, J being linear per point, with half the arithmetic).
-  const LevelConstants& k = map_->constants(level);
-  const double d1 = k.d1;
-  const double d2 = k.d2;
-  const double half_d2 = 0.5 * d2;
+  // Pass 1a looks up every point's cells; pass 1b scores them into the
+  // point's weighted moments (with the loads' addresses known up front, no
+  // arithmetic waits on a lookup); pass 2 maps the moments through the
+  // point's Jacobian J = [I | (-ry, rx)] into score, gradient, Hessian and
+  // information (the same sums as term by term, J being linear per point,
+  // with half the arithmetic).
+  const std::size_t used = look_up_cells(pose, level, stride);
+  score_cells(pose, level, used);
+  return sum_derivatives(level, used);
+}
+
+std::size_t NdtMatcher::look_up_cells(const Pose2& pose, int level, int stride) const noexcept {
+  // Every point's cells in the level's overlapping grids (the sentinel where
+  // a grid has none); a point with no cell is dropped.
   const double c = std::cos(pose.yaw);
   const double s = std::sin(pose.yaw);
   const NdtCell* cells = map_->cells();
@@ -199,8 +200,19 @@ ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int 
     mo.ry[n] = ry;
     n += any ? 1U : 0U;
   }
-  const std::size_t used = n;
-  for (n = 0; n < used; ++n) {
+  return n;
+}
+
+void NdtMatcher::score_cells(const Pose2& pose, int level, std::size_t used) const noexcept {
+  // Per point, its cells two at a time in the lanes of a V2 (the sentinel's
+  // weight masked to zero), summed into the point's weighted moments.
+  const LevelConstants& k = map_->constants(level);
+  const double d1 = k.d1;
+  const double d2 = k.d2;
+  const double half_d2 = 0.5 * d2;
+  const int grids = map_->grids_per_level();
+  Moments& mo = *moments_;
+  for (std::size_t n = 0; n < used; ++n) {
     const std::array<const NdtCell*, kMaxOverlapGrids>& cp = mo.cells[n];
     const double rx = mo.rx[n];
     const double ry = mo.ry[n];
@@ -245,8 +257,13 @@ ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int 
     mo.gxy[n] = lane_sum(gxy);
     mo.gyy[n] = lane_sum(gyy);
   }
-  // Pass 2: J^T (.) J, the second-order term -q^T C R p = -(b . r) in h22;
-  // two points per register (an odd count is padded with a zero point).
+}
+
+ScoreDerivatives NdtMatcher::sum_derivatives(int level, std::size_t used) const noexcept {
+  // J^T (.) J, the second-order term -q^T C R p = -(b . r) in h22; two points
+  // per register (an odd count is padded with a zero point).
+  Moments& mo = *moments_;
+  std::size_t n = used;
   if ((n & 1U) != 0) {
     for (auto* a : {&mo.rx, &mo.ry, &mo.e, &mo.bx, &mo.by, &mo.m00, &mo.m01, &mo.m11, &mo.gxx, &mo.gxy, &mo.gyy}) {
       (*a)[n] = 0.0;
@@ -285,7 +302,7 @@ ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int 
     i22 += (ry * ry) * gxx - (2.0 * rx * ry) * gxy + (rx * rx) * gyy;
   }
   ScoreDerivatives out;
-  out.score = d1 * lane_sum(sc);
+  out.score = map_->constants(level).d1 * lane_sum(sc);
   out.gradient = {lane_sum(g0), lane_sum(g1), lane_sum(g2)};
   const double s01 = lane_sum(h01), s02 = lane_sum(h02), s12 = lane_sum(h12);
   out.hessian = {lane_sum(h00), s01, s02, s01, lane_sum(h11), s12, s02, s12, lane_sum(h22)};
@@ -293,6 +310,7 @@ ScoreDerivatives NdtMatcher::evaluate_strided(const Pose2& pose, int level, int 
   out.information = {lane_sum(i00), t01, t02, t01, lane_sum(i11), t12, t02, t12, lane_sum(i22)};
   return out;
 }
+
 double NdtMatcher::fitness(const Pose2& pose, double* inlier_fraction) const noexcept {
   const double cap = params_.fitness_max_distance_m;
   double sum = 0.0;

@@ -139,6 +139,12 @@ class NdtMatcher {
   void finish_points() noexcept;
   [[nodiscard]] ScoreDerivatives evaluate_strided(const Pose2& map_T_base, int level,
                                                   int stride) const noexcept;
+  /// Pass 1a: every stride-th point's cells of `level` into moments_; returns the points with a cell.
+  [[nodiscard]] std::size_t look_up_cells(const Pose2& map_T_base, int level, int stride) const noexcept;
+  /// Pass 1b: the first `used` points' weighted moments over their cells.
+  void score_cells(const Pose2& map_T_base, int level, std::size_t used) const noexcept;
+  /// Pass 2: score, gradient, Hessian and information from the moments.
+  [[nodiscard]] ScoreDerivatives sum_derivatives(int level, std::size_t used) const noexcept;
 
   const NdtMap* map_;
   NdtParams params_;
