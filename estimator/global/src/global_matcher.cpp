@@ -33,9 +33,7 @@ double yaw_step(double res, double r) {
   return std::acos(std::clamp(c, -1.0, 1.0));
 }
 
-}  // namespace
-
-GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams& p) : p_(p) {
+void check_params(const OccupancyGrid& map, const GlobalMatcherParams& p) {
   require(!map.empty() && map.width() > 0 && map.height() > 0, "map is empty");
   require(std::isfinite(p.resolution_m) && p.resolution_m > 0.0, "resolution_m must be > 0");
   require(std::isfinite(p.sigma_m) && p.sigma_m > 0.0, "sigma_m must be > 0");
@@ -44,17 +42,29 @@ GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams
   require(p.max_candidates >= 1 && p.max_candidates <= kMaxCandidates,
           "max_candidates must be in [1, " + std::to_string(kMaxCandidates) + "]");
   require(p.max_nodes >= 1, "max_nodes must be >= 1");
+}
+
+}  // namespace
+
+GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams& p) : p_(p) {
+  check_params(map, p);
   res_ = std::max(p.resolution_m, map.resolution());
   origin_ = map.origin();
   const double mres = map.resolution();
   w_ = std::max(1, static_cast<int>(std::ceil(map.width() * mres / res_ - 1e-9)));
   h_ = std::max(1, static_cast<int>(std::ceil(map.height() * mres / res_ - 1e-9)));
   max_cand_ = static_cast<int>(p.max_candidates);
+  const std::vector<std::uint8_t> occ = coarsen(map);
+  choose_levels();
+  build_levels(occ);
+  allocate_scratch();
+}
 
-  // Coarse occupancy and free space (a coarse cell is occupied / free if any
-  // map cell whose centre falls in it is).
+std::vector<std::uint8_t> GlobalMatcher::coarsen(const OccupancyGrid& map) {
+  // A coarse cell is occupied / free if any map cell whose centre falls in it is.
   const auto cells = static_cast<std::size_t>(w_) * static_cast<std::size_t>(h_);
   require(w_ < 32767 && h_ < 32767, "map too large for the search grid (increase resolution_m)");
+  const double mres = map.resolution();
   std::vector<std::uint8_t> occ(cells, 0);
   free_.assign((cells + 63) / 64, 0);
   bool any_occ = false;
@@ -76,46 +86,47 @@ GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams
   }
   require(any_occ, "map has no occupied cell to match against");
   require(any_free, "map has no free cell");
+  return occ;
+}
 
+std::int64_t GlobalMatcher::top_count(int level) const noexcept {
+  const std::int64_t s = std::int64_t{1} << level;
+  return static_cast<std::int64_t>(max_angles_) * ((w_ + s - 1) / s) * ((h_ + s - 1) / s);
+}
+
+void GlobalMatcher::choose_levels() {
   // Depth: the top level of a whole-map search holds at most max_top_nodes.
-  max_angles_ = static_cast<int>(std::ceil(kTwoPi / yaw_step(res_, p.max_range_m)));
+  max_angles_ = static_cast<int>(std::ceil(kTwoPi / yaw_step(res_, p_.max_range_m)));
   levels_ = kMinLevels;
-  auto top_count = [&](int lv) {
-    const std::int64_t s = std::int64_t{1} << lv;
-    return static_cast<std::int64_t>(max_angles_) * ((w_ + s - 1) / s) * ((h_ + s - 1) / s);
-  };
-  while (levels_ < kMaxLevels && top_count(levels_) > p.max_top_nodes) ++levels_;
+  while (levels_ < kMaxLevels && top_count(levels_) > p_.max_top_nodes) ++levels_;
   // No padding: a block starting left of / below the grid is bounded by the
   // block at column / row 0 (which contains its in-grid part), see bound().
   pad_ = 0;
   pw_ = w_;
   ph_ = h_;
-  const auto plane = static_cast<std::size_t>(pw_) * static_cast<std::size_t>(ph_);
   // Stored levels: 0..kDenseLevels and the top; a level in between is
   // bounded with the next stored level above (a superset block: still an
   // upper bound, looser).
-  int stored = 0;
+  int slot = 0;
   for (int lv = 0; lv <= levels_; ++lv) {
-    if (lv <= kDenseLevels || lv == levels_) ++stored;
+    if (lv <= kDenseLevels || lv == levels_) stored_level_[static_cast<std::size_t>(slot++)] = lv;
   }
-  grids_.assign(plane * static_cast<std::size_t>(stored), 0);
-  {
-    int slot = 0;
-    for (int lv = 0; lv <= levels_; ++lv) {
-      if (lv <= kDenseLevels || lv == levels_) stored_level_[static_cast<std::size_t>(slot++)] = lv;
-    }
-    for (int lv = levels_, k = slot - 1; lv >= 0; --lv) {
-      if (k > 0 && stored_level_[static_cast<std::size_t>(k - 1)] >= lv) --k;
-      plane_of_[static_cast<std::size_t>(lv)] = k;
-      eff_level_[static_cast<std::size_t>(lv)] = stored_level_[static_cast<std::size_t>(k)];
-    }
+  for (int lv = levels_, k = slot - 1; lv >= 0; --lv) {
+    if (k > 0 && stored_level_[static_cast<std::size_t>(k - 1)] >= lv) --k;
+    plane_of_[static_cast<std::size_t>(lv)] = k;
+    eff_level_[static_cast<std::size_t>(lv)] = stored_level_[static_cast<std::size_t>(k)];
   }
+  stored_planes_ = slot;
+}
 
+void GlobalMatcher::build_levels(const std::vector<std::uint8_t>& occ) {
+  const auto plane = static_cast<std::size_t>(pw_) * static_cast<std::size_t>(ph_);
+  grids_.assign(plane * static_cast<std::size_t>(stored_planes_), 0);
   // Level 0: the score kernel of the exact distance transform.
   std::vector<std::uint8_t> cur(plane, 0);
   {
     const std::vector<float> d2 = amcl::squared_distance_transform(occ, w_, h_);
-    const double k = res_ * res_ / (2.0 * p.sigma_m * p.sigma_m);
+    const double k = res_ * res_ / (2.0 * p_.sigma_m * p_.sigma_m);
     for (std::size_t i = 0; i < plane; ++i) {
       const double sc = 255.0 * std::exp(-k * static_cast<double>(d2[i]));
       cur[i] = static_cast<std::uint8_t>(std::lround(std::clamp(sc, 0.0, 255.0)));
@@ -141,8 +152,10 @@ GlobalMatcher::GlobalMatcher(const OccupancyGrid& map, const GlobalMatcherParams
       std::copy(cur.begin(), cur.end(), grids_.begin() + static_cast<std::ptrdiff_t>(plane * static_cast<std::size_t>(slot++)));
     }
   }
+}
 
-  const auto mp = static_cast<std::size_t>(p.max_points);
+void GlobalMatcher::allocate_scratch() {
+  const auto mp = static_cast<std::size_t>(p_.max_points);
   px_.assign(mp, 0.0F);
   py_.assign(mp, 0.0F);
   qx_.assign(mp, 0.0F);

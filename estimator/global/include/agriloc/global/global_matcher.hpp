@@ -111,6 +111,17 @@ class GlobalMatcher {
     std::uint16_t a;
   };
   enum class Phase : std::uint8_t { kTop, kBranch };
+  // Construction, in order.
+  /// Search grid occupancy (returned) and free_ from the map.
+  [[nodiscard]] std::vector<std::uint8_t> coarsen(const OccupancyGrid& map);
+  /// Tree depth, padding and which levels are stored.
+  void choose_levels();
+  /// Level 0 (score kernel) and the max-pooled levels above it into grids_.
+  void build_levels(const std::vector<std::uint8_t>& occ);
+  /// Per-search buffers at their largest size.
+  void allocate_scratch();
+  /// Nodes of a whole-map search at `level`.
+  [[nodiscard]] std::int64_t top_count(int level) const noexcept;
   void begin_run(int x_lo, int x_hi, int y_lo, int y_hi, double yaw0, int n_angles, double step) noexcept;
   void finish() noexcept;
   void prepare_angles(double yaw0, int n_angles, double step) noexcept;
@@ -133,6 +144,7 @@ class GlobalMatcher {
   std::array<int, 16> stored_level_{};  ///< level held by each stored plane
   std::array<int, 16> plane_of_{};      ///< per level: the stored plane bounding it
   std::array<int, 16> eff_level_{};     ///< per level: that plane's level
+  int stored_planes_{0};
   std::vector<std::uint64_t> free_;  ///< w x h bits, 1 = free robot cell
   int max_angles_{0};
 
