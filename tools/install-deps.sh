@@ -11,6 +11,7 @@ PACKAGES=(
   libsystemd-dev systemd
   libyaml-cpp-dev
   libexpected-dev
+  liblz4-dev libzstd-dev libsqlite3-dev
   libgtest-dev libgmock-dev
   libbenchmark-dev
   clang libclang-rt-14-dev

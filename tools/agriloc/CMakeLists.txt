@@ -14,11 +14,12 @@ add_executable(agriloc
   cmd_replay_daemon.cpp
   cmd_echo.cpp
   cmd_bench_robustness.cpp
-  cmd_config.cpp)
+  cmd_config.cpp
+  cmd_bag.cpp)
 target_link_libraries(agriloc PRIVATE agriloc_cli agriloc_warnings Threads::Threads)
 # Every module library that exists is linked; modules register themselves by
 # defining their target in their own CMakeLists.txt.
-foreach(lib agriloc_core agriloc_amcl agriloc_ndt agriloc_localizer agriloc_config agriloc_io
+foreach(lib agriloc_core agriloc_amcl agriloc_ndt agriloc_localizer agriloc_config agriloc_io agriloc_bag
             agriloc_sim agriloc_eval agriloc_scip agriloc_can agriloc_runtime agriloc_dds)
   if(TARGET ${lib})
     target_link_libraries(agriloc PRIVATE ${lib})

@@ -15,5 +15,6 @@ int cmd_replay_daemon(int argc, char** argv);     // issue 7
 int cmd_echo(int argc, char** argv);              // issue 8
 int cmd_bench_robustness(int argc, char** argv);  // issue 9
 int cmd_config(int argc, char** argv);            // issue 2: check / print configuration
+int cmd_bag(int argc, char** argv);               // rosbag2: bag info
 
 }  // namespace agriloc::tools

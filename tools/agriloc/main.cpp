@@ -26,6 +26,7 @@ constexpr Command kCommands[] = {
     {"echo", agriloc::tools::cmd_echo, "subscribe to agriloc's ROS 2 topics over DDS and print what arrives"},
     {"bench-robustness", agriloc::tools::cmd_bench_robustness, "robustness table over seeds and field conditions"},
     {"config", agriloc::tools::cmd_config, "validate a configuration file or print the defaults"},
+    {"bag", agriloc::tools::cmd_bag, "list a rosbag2 bag's topics, types, counts and duration (MCAP, sqlite3)"},
 };
 
 void usage(std::FILE* out) {
