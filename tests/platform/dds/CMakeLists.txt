@@ -5,10 +5,10 @@ agriloc_add_test(NAME dds_publisher_test SOURCES dds_publisher_test.cpp
 agriloc_add_test(NAME dds_wire_test SOURCES dds_wire_test.cpp LIBS agriloc_dds LABELS dds)
 agriloc_add_test(NAME dds_diagnostics_test SOURCES dds_diagnostics_test.cpp
   LIBS agriloc_dds agriloc_test_alloc LABELS dds)
-# The README's LocalizationDiagnostics.msg must declare the IDL's fields in order.
+# platform/dds/msg/LocalizationDiagnostics.msg must declare the IDL's fields in order.
 target_compile_definitions(dds_diagnostics_test PRIVATE
   AGRILOC_DIAG_IDL="${PROJECT_SOURCE_DIR}/platform/dds/idl/agriloc_msgs.idl"
-  AGRILOC_README="${PROJECT_SOURCE_DIR}/README.md")
+  AGRILOC_DIAG_MSG="${PROJECT_SOURCE_DIR}/platform/dds/msg/LocalizationDiagnostics.msg")
 agriloc_add_test(NAME dds_initial_pose_test SOURCES dds_initial_pose_test.cpp LIBS agriloc_dds LABELS dds)
 agriloc_add_test(NAME dds_alloc_test SOURCES dds_alloc_test.cpp
   LIBS agriloc_dds agriloc_test_alloc TIMEOUT 60 LABELS dds)

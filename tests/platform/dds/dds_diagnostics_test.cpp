@@ -1,6 +1,6 @@
 // The diagnostics message's search candidates: set_candidates (clamp, skip, renormalise,
-// allocation-free), the XCDR1 layout a ROS 2 decoder of the README's .msg expects, and that
-// the README's .msg declares the IDL's fields in order. No network.
+// allocation-free), the XCDR1 layout a ROS 2 decoder of the shipped .msg expects, and that
+// the shipped .msg declares the IDL's fields in order. No network.
 
 #include "agriloc/dds/diagnostics.hpp"
 
@@ -184,7 +184,7 @@ TEST(DdsDiagnostics, SetCandidatesAllocatesNothing) {
   EXPECT_EQ(d.candidate_count, 8U);  // the loop did real work
 }
 
-// The XCDR1 body a ROS 2 node decoding the README's LocalizationDiagnostics.msg reads: the old
+// The XCDR1 body a ROS 2 node decoding the shipped LocalizationDiagnostics.msg reads: the old
 // fields end at 80 (with frame_id "map"), then uint8 candidate_count at 80, 3 pad bytes, four
 // float32[8] arrays at 84, 116, 148, 180, bool search_active at 212, 3 pad bytes, float32
 // search_lead_nats at 216; 220 bytes in all (+ 4-byte encapsulation header on the wire).
@@ -238,7 +238,7 @@ TEST(DdsDiagnostics, Xcdr1LayoutOfTheCandidateFields) {
   dds_ostream_fini(&os);
 }
 
-// ---- the README's .msg against the IDL ----------------------------------------------------
+// ---- the shipped .msg against the IDL ----------------------------------------------------
 
 struct Field {
   std::string type;  // in .msg spelling: "float32", "float32[8]", "std_msgs/Header", ...
@@ -276,15 +276,10 @@ std::vector<Field> idl_fields(const std::string& idl) {
   return out;
 }
 
-// The ``` block after "msg/LocalizationDiagnostics.msg" in the README (comments stripped).
-std::vector<Field> readme_msg_fields(const std::string& readme) {
+// The fields of platform/dds/msg/LocalizationDiagnostics.msg (comments stripped).
+std::vector<Field> msg_file_fields(const std::string& text) {
   std::vector<Field> out;
-  const std::size_t at = readme.find("msg/LocalizationDiagnostics.msg");
-  if (at == std::string::npos) return out;
-  const std::size_t open = readme.find("```", at);
-  const std::size_t start = readme.find('\n', open) + 1;
-  const std::size_t close = readme.find("```", start);
-  std::istringstream block(readme.substr(start, close - start));
+  std::istringstream block(text);
   std::string line;
   while (std::getline(block, line)) {
     line = line.substr(0, line.find('#'));
@@ -295,9 +290,9 @@ std::vector<Field> readme_msg_fields(const std::string& readme) {
   return out;
 }
 
-TEST(DdsDiagnostics, ReadmeMsgDeclaresTheIdlFieldsInOrder) {
+TEST(DdsDiagnostics, MsgFileDeclaresTheIdlFieldsInOrder) {
   const std::vector<Field> idl = idl_fields(slurp(AGRILOC_DIAG_IDL));
-  const std::vector<Field> msg = readme_msg_fields(slurp(AGRILOC_README));
+  const std::vector<Field> msg = msg_file_fields(slurp(AGRILOC_DIAG_MSG));
   ASSERT_EQ(idl.size(), 24U);  // 17 fields before the search, 7 for it
   EXPECT_EQ(idl.back(), (Field{"float32", "search_lead_nats"}));
   EXPECT_EQ(idl[17], (Field{"uint8", "candidate_count"}));
