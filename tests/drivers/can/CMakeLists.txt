@@ -4,6 +4,7 @@ agriloc_add_test(NAME can_lynx_decoder_test SOURCES lynx_decoder_test.cpp LIBS a
 agriloc_add_test(NAME can_wheel_odometry_test SOURCES wheel_odometry_test.cpp LIBS agriloc_can)
 agriloc_add_test(NAME can_socketcan_source_test SOURCES socketcan_source_test.cpp LIBS agriloc_can)
 agriloc_add_test(NAME can_replay_source_test SOURCES replay_source_test.cpp LIBS agriloc_can)
+agriloc_add_test(NAME can_hand_assembled_log_test SOURCES hand_assembled_log_test.cpp LIBS agriloc_can)
 agriloc_add_test(NAME can_odometry_test SOURCES can_odometry_test.cpp LIBS agriloc_can agriloc_test_alloc)
 agriloc_add_fuzzer(NAME can_fuzz_candump_log SOURCES fuzz_candump_log.cpp LIBS agriloc_can
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/candump)
@@ -12,12 +13,12 @@ agriloc_add_fuzzer(NAME can_fuzz_lynx_decoder SOURCES fuzz_lynx_decoder.cpp LIBS
 if(TARGET agriloc_sim AND TARGET agriloc_io)
   agriloc_add_test(NAME can_sim_test SOURCES can_sim_test.cpp LIBS agriloc_can agriloc_sim agriloc_io)
 endif()
-# The CLI on a recorded-style log (data/a300_sample.log: 3 s arc with status,
-# protection, request and PC command frames) and on every log line form.
+# The CLI on the hand-assembled log (figures derived in hand_assembled_log_test.cpp)
+# and on every log line form.
 if(TARGET agriloc)
-  add_test(NAME can_cli_log COMMAND agriloc can --log ${CMAKE_CURRENT_SOURCE_DIR}/data/a300_sample.log --quiet)
+  add_test(NAME can_cli_log COMMAND agriloc can --log ${CMAKE_CURRENT_SOURCE_DIR}/data/lynx_hand_assembled.log --quiet)
   set_tests_properties(can_cli_log PROPERTIES
-    PASS_REGULAR_EXPRESSION "summary: 1921 frames, 149 odometry samples \\(0 degraded\\), 2.480 m travelled")
+    PASS_REGULAR_EXPRESSION "summary: 417 frames, 100 odometry samples \\(0 degraded\\), 0.650 m travelled")
   add_test(NAME can_cli_malformed COMMAND agriloc can --log ${CMAKE_CURRENT_SOURCE_DIR}/corpus/candump/line_forms.log)
   set_tests_properties(can_cli_malformed PROPERTIES
     PASS_REGULAR_EXPRESSION "line_forms.log:12: malformed timestamp")
