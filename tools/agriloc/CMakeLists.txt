@@ -20,7 +20,7 @@ target_link_libraries(agriloc PRIVATE agriloc_cli agriloc_warnings Threads::Thre
 # Every module library that exists is linked; modules register themselves by
 # defining their target in their own CMakeLists.txt.
 foreach(lib agriloc_core agriloc_amcl agriloc_ndt agriloc_localizer agriloc_config agriloc_io agriloc_bag
-            agriloc_sim agriloc_eval agriloc_scip agriloc_can agriloc_runtime agriloc_dds)
+            agriloc_sim agriloc_eval agriloc_bench agriloc_scip agriloc_can agriloc_runtime agriloc_dds)
   if(TARGET ${lib})
     target_link_libraries(agriloc PRIVATE ${lib})
   endif()

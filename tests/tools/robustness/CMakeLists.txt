@@ -1,7 +1,4 @@
-# Short field-condition runs of the localiser on the simulator (issue 9):
-# the bench-robustness criteria with generous but failable bounds.
-if(NOT TARGET agriloc_sim OR NOT TARGET agriloc_localizer OR NOT TARGET agriloc_config)
-  return()
-endif()
+# Short field-condition runs of the localiser on the simulator, scored by the
+# bench-robustness scoring with generous but failable bounds.
 agriloc_add_test(NAME robustness_test SOURCES robustness_test.cpp
-  LIBS agriloc_sim agriloc_localizer agriloc_config TIMEOUT 120)
+  LIBS agriloc_bench agriloc_sim agriloc_localizer agriloc_config TIMEOUT 120)

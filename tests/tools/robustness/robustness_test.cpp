@@ -1,13 +1,14 @@
-// Field robustness on short simulated runs (issue 9), with the definitions of
-// `agriloc bench-robustness`: "confident" = kTracking with a translational std
-// below 0.5 m; false confidence = confident and more than 1 m wrong.
+// Field robustness on short simulated runs, scored by `agriloc bench-robustness`'s
+// own scoring (agriloc/bench/robustness.hpp has the definitions).
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <stdexcept>
 
+#include "agriloc/bench/robustness.hpp"
 #include "agriloc/config/config.hpp"
 #include "agriloc/localizer/localizer.hpp"
 #include "agriloc/sim/simulator.hpp"
@@ -15,108 +16,51 @@
 namespace agriloc {
 namespace {
 
-constexpr double kConfidentStdM = 0.5;
-constexpr double kWrongM = 1.0;
+constexpr double kMinutes = 0.4;
 
-struct Stats {
-  double rmse_after_m{0.0};  // APE RMSE over scans after `settle_s`, before any kidnap
-  std::int64_t false_confident{0};
-  std::int64_t scans{0};
-  double first_not_confident_after_kidnap_s{-1.0};
-  double max_trace_mismatch_m2{0.0};  // |along^2 + cross^2 - (std_x^2 + std_y^2)|
-};
-
-sim::SimRun simulate(std::uint64_t seed, double minutes, const sim::ScenarioOptions& sc) {
-  sim::SimOptions opt;
-  opt.seed = seed;
-  opt.minutes = minutes;
-  opt.scenario = sc;
+// The scoring of `agriloc bench-robustness` itself (bench::run_one), default configuration.
+bench::RunResult score(const bench::Condition& c, std::uint64_t seed, double minutes,
+                       const bench::ScanObserver& observer = {}) {
   const config::Config cfg{};
-  opt.laser = cfg.laser;
-  opt.can = cfg.can;
-  return sim::simulate(opt);
-}
-
-Stats run(const sim::SimRun& run, bool global, double settle_s) {
-  const config::Config cfg{};
-  localizer::Localizer loc(run.map, cfg.amcl, cfg.ndt, cfg.localizer, run.options.laser);
-  const Pose2 truth0 = run.scans.front().map_T_base;
-  if (global) {
-    loc.init_global();
-  } else {
-    // 0.4 m / 0.15 rad off, with the covariance saying 0.5 m / 0.25 rad.
-    loc.init_gaussian({truth0.x + 0.3, truth0.y - 0.25, truth0.yaw + 0.15},
-                      Cov3{0.25, 0, 0, 0, 0.25, 0, 0, 0, 0.0625});
-  }
-  const double t0 = ns_to_seconds(run.scans.front().stamp_ns);
-  const bool kidnap = run.options.scenario.kidnap_time_s >= 0.0;
-  auto scan = std::make_unique<LaserScan>();
-  Stats s;
-  double sse = 0.0;
-  std::int64_t n = 0;
-  for (std::size_t i = 0; i < run.scans.size(); ++i) {
-    const sim::ScanRecord& rec = run.scans[i];
-    const double t = ns_to_seconds(rec.stamp_ns) - t0;
-    run.fill_scan(i, *scan);
-    OdometrySample odom;
-    odom.stamp_ns = rec.stamp_ns;
-    odom.odom_T_base = rec.odom_T_base;
-    odom.vx_mps = rec.v_mps;
-    odom.wz_radps = rec.w_radps;
-    const localizer::LocalizerOutput& out = loc.process(odom, *scan);
-    const Pose2& e = out.estimate.map_T_base;
-    const double err = std::hypot(e.x - rec.map_T_base.x, e.y - rec.map_T_base.y);
-    const bool confident = out.estimate.state == LocalizationState::kTracking &&
-                           std::max(out.std_dev[0], out.std_dev[1]) < kConfidentStdM;
-    ++s.scans;
-    s.max_trace_mismatch_m2 = std::max(
-        s.max_trace_mismatch_m2,
-        std::abs(out.along_std_m * out.along_std_m + out.cross_std_m * out.cross_std_m -
-                 out.std_dev[0] * out.std_dev[0] - out.std_dev[1] * out.std_dev[1]));
-    if (confident && err > kWrongM) ++s.false_confident;
-    const bool after_kidnap = kidnap && t >= run.kidnap_time_s;
-    if (after_kidnap && s.first_not_confident_after_kidnap_s < 0.0 && !confident) {
-      s.first_not_confident_after_kidnap_s = t - run.kidnap_time_s;
-    }
-    if (!after_kidnap && t >= settle_s) {
-      sse += err * err;
-      ++n;
-    }
-  }
-  s.rmse_after_m = n > 0 ? std::sqrt(sse / static_cast<double>(n)) : 1e9;
-  return s;
+  return bench::run_one(c, seed, minutes, cfg, nullptr, observer);
 }
 
 TEST(Robustness, ClutterEighteenPercentTracksWithoutFalseConfidence) {
-  sim::ScenarioOptions sc;
-  sc.clutter_fraction = 0.18;
-  const sim::SimRun r = simulate(11, 0.4, sc);
-  const Stats s = run(r, false, 5.0);
-  EXPECT_LT(s.rmse_after_m, 0.10);
-  EXPECT_EQ(s.false_confident, 0);
+  double max_trace_mismatch_m2 = 0.0;  // |along^2 + cross^2 - (std_x^2 + std_y^2)|
+  const bench::RunResult r =
+      score(bench::condition("clutter", 15.0), 11, kMinutes,
+            [&](const sim::ScanRecord&, const localizer::LocalizerOutput& out) {
+              max_trace_mismatch_m2 = std::max(
+                  max_trace_mismatch_m2,
+                  std::abs(out.along_std_m * out.along_std_m + out.cross_std_m * out.cross_std_m -
+                           out.std_dev[0] * out.std_dev[0] - out.std_dev[1] * out.std_dev[1]));
+            });
+  EXPECT_TRUE(r.converged);
+  EXPECT_FALSE(r.diverged);
+  EXPECT_LT(r.ape_rmse_m, 0.10);
+  EXPECT_EQ(r.false_confident_scans, 0);
   // The along/cross-row std is a rotation of the published covariance.
-  EXPECT_LT(s.max_trace_mismatch_m2, 1e-9);
+  EXPECT_LT(max_trace_mismatch_m2, 1e-9);
 }
 
 TEST(Robustness, MapChangeAndDynamicObjectsTrack) {
-  sim::ScenarioOptions sc;
-  sc.map_change_fraction = 0.05;
-  sc.dynamic_objects = 12;
-  const sim::SimRun r = simulate(12, 0.4, sc);
-  const Stats s = run(r, false, 5.0);
-  EXPECT_LT(s.rmse_after_m, 0.10);
-  EXPECT_EQ(s.false_confident, 0);
+  bench::Condition c = bench::condition("map-change", 15.0);
+  c.scenario.dynamic_objects = 12;
+  const bench::RunResult r = score(c, 12, kMinutes);
+  EXPECT_TRUE(r.converged);
+  EXPECT_FALSE(r.diverged);
+  EXPECT_LT(r.ape_rmse_m, 0.10);
+  EXPECT_EQ(r.false_confident_scans, 0);
 }
 
 TEST(Robustness, KidnappingIsDetectedWithinTenSeconds) {
-  sim::ScenarioOptions sc;
-  sc.kidnap_time_s = 15.0;
-  const sim::SimRun r = simulate(13, 0.5, sc);
-  ASSERT_GT(r.kidnap_time_s, 0.0);
-  const Stats s = run(r, false, 5.0);
-  EXPECT_LT(s.rmse_after_m, 0.10);  // tracking before the kidnap
-  ASSERT_GE(s.first_not_confident_after_kidnap_s, 0.0) << "the kidnap was never noticed";
-  EXPECT_LE(s.first_not_confident_after_kidnap_s, 10.0);
+  const bench::RunResult r = score(bench::condition("kidnap", 15.0), 13, 0.5);
+  EXPECT_TRUE(r.detected) << "the kidnap was never noticed";
+  EXPECT_LE(r.detect_delay_s, bench::kDetectWindowS);
+}
+
+TEST(Robustness, UnknownConditionIsRejectedByName) {
+  EXPECT_THROW((void)bench::condition("no-such-condition", 15.0), std::invalid_argument);
 }
 
 TEST(Robustness, GlobalInitIsNotConfidentAfterOneScan) {
@@ -125,8 +69,13 @@ TEST(Robustness, GlobalInitIsNotConfidentAfterOneScan) {
   // global_min_updates sensor updates (not be reported as confident). This is
   // the particle-filter global mode (localizer.search.global: false); the
   // default multi-hypothesis search is tested in tests/estimator/localizer.
-  const sim::SimRun r = simulate(14, 0.1, sim::ScenarioOptions{});
+  sim::SimOptions opt;
+  opt.seed = 14;
+  opt.minutes = 0.1;
   config::Config cfg{};
+  opt.laser = cfg.laser;
+  opt.can = cfg.can;
+  const sim::SimRun r = sim::simulate(opt);
   cfg.localizer.search.global = false;
   localizer::Localizer loc(r.map, cfg.amcl, cfg.ndt, cfg.localizer, r.options.laser);
   loc.init_global();
