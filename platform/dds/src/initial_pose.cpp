@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "agriloc/dds/wire.hpp"
 
@@ -96,7 +97,14 @@ InitialPoseVerdict InitialPoseFilter::classify(const InitialPoseMsg& msg, StampN
     }
   }
 
-  if (has_last_ && receive_ns - last_accepted_ns_ < min_interval_ns_) return InitialPoseVerdict::kFlood;
+  if (has_last_) {
+    // Time since the last accepted pose, saturated: receive times far apart
+    // (any two int64 values) must not overflow. Earlier than the last is a flood.
+    StampNs since_ns = 0;
+    if (__builtin_sub_overflow(receive_ns, last_accepted_ns_, &since_ns))
+      since_ns = receive_ns < last_accepted_ns_ ? INT64_MIN : INT64_MAX;
+    if (since_ns < min_interval_ns_) return InitialPoseVerdict::kFlood;
+  }
 
   out.stamp_ns = msg.stamp_ns;
   out.map_T_base = {msg.position[0], msg.position[1], quaternion_to_yaw(q[0], q[1], q[2], q[3])};

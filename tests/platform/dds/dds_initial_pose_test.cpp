@@ -140,6 +140,18 @@ TEST_F(InitialPoseFilterTest, RateLimitsAcceptedPosesOnly) {
   EXPECT_EQ(filter_.stats().accepted(), 2U);
 }
 
+// Receive times at the ends of the int64 range (a fuzzer found +-9e18 ns in a
+// row overflowing the interval): the interval saturates instead.
+TEST_F(InitialPoseFilterTest, RateLimitHoldsAtTheEndsOfTheClockRange) {
+  constexpr StampNs kMin = std::numeric_limits<StampNs>::min();
+  constexpr StampNs kMax = std::numeric_limits<StampNs>::max();
+  EXPECT_EQ(check(good(), kMin + 1), InitialPoseVerdict::kAccepted);
+  EXPECT_EQ(check(good(), kMax), InitialPoseVerdict::kAccepted);      // far later: not a flood
+  EXPECT_EQ(check(good(), kMin), InitialPoseVerdict::kFlood);         // far earlier than the last accepted
+  EXPECT_EQ(check(good(), kMax - 1), InitialPoseVerdict::kFlood);     // within the interval
+  EXPECT_EQ(filter_.stats().accepted(), 2U);
+}
+
 TEST_F(InitialPoseFilterTest, RejectedMessagesLeaveTheOutputUntouched) {
   out_.map_T_base = {1.0, 2.0, 3.0};
   EXPECT_EQ(check(good(999.0)), InitialPoseVerdict::kOffMap);

@@ -327,5 +327,24 @@ TEST(EvalPlot, SelfContainedSvgWithMapAndColourBars) {
   EXPECT_GT(svg.find("</svg>"), svg.find("<polyline"));
 }
 
+// A TUM file with a huge coordinate: the APE of that pose is infinite, the
+// colour scale's span too; the segment colour bins stay in range (a fuzzer
+// found a NaN cast to int here) and the SVG is complete.
+TEST(EvalPlot, InfiniteErrorsStillPlot) {
+  std::vector<io::TumPose> ref;
+  std::vector<io::TumPose> est;
+  for (int i = 0; i < 10; ++i) {
+    ref.push_back(pose(i, i, 0.0));
+    est.push_back(pose(i, i, 0.01));
+  }
+  ref[4].x = -1.7e308;
+  est[4].x = 1.7e308;
+  const EvalResult r = evaluate(ref, est, {});
+  ASSERT_TRUE(std::isinf(r.ape.stats.max));
+  const std::string svg = plot_svg({{"huge", &r}}, {});
+  EXPECT_NE(svg.find("(a) APE huge"), std::string::npos);
+  EXPECT_GT(svg.find("</svg>"), svg.find("<polyline"));
+}
+
 }  // namespace
 }  // namespace agriloc::eval

@@ -258,8 +258,12 @@ std::string plot_svg(const std::vector<LabelledResult>& results, const PlotOptio
       // Estimate: runs of segments with the same colour bin share one polyline.
       const double lo = m.stats.min;
       const double span = std::max(m.stats.max - m.stats.min, 1e-12);
+      // Clamped before the cast: a huge coordinate makes errors (and the span)
+      // infinite, so the ratio can be NaN or beyond int; those take the top bin.
       const auto bin_of = [&](double err) {
-        return std::clamp(static_cast<int>((err - lo) / span * kBins), 0, kBins - 1);
+        const double f = (err - lo) / span * kBins;
+        if (std::isnan(f) || f >= kBins - 1) return kBins - 1;
+        return f > 0.0 ? static_cast<int>(f) : 0;
       };
       std::vector<std::pair<std::size_t, std::size_t>> segs;  // [i, j] point ranges, with their error index
       std::vector<double> seg_err;
