@@ -5,6 +5,7 @@ add_library(agriloc_daemon STATIC
   src/report.cpp
   src/agrilocd_main.cpp
   src/carmen_provider.cpp
+  src/degradation_ladder.cpp
   src/replay.cpp)
 target_include_directories(agriloc_daemon PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -18,6 +18,7 @@
 #include "agriloc/can/candump_log.hpp"
 #include "agriloc/can/replay_source.hpp"
 #include "agriloc/daemon/carmen_provider.hpp"
+#include "degradation_ladder.hpp"
 #include "latency_histogram.hpp"
 #include "agriloc/dds/publisher.hpp"
 #include "agriloc/io/carmen.hpp"
@@ -73,25 +74,7 @@ constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate 
 constexpr std::size_t kReinitQueueCapacity = 4;
 constexpr std::size_t kRecordQueueCapacity = 4096;      ///< estimator -> supervisor (TUM, state)
 constexpr std::size_t kArrivalRing = 64;                ///< scan arrival times by sequence
-// Degradation ladder: each level sheds more work; the estimator climbs one
-// level when its compute time nears the budget and steps down when there is
-// room again (after kDegradeHoldScans at a level either way).
-struct DegradeStep {
-  int beam_stride;         ///< feed every beam_stride-th beam
-  int particle_divisor;    ///< particle cap = max_particles / divisor (1 = no cap)
-  bool skip_ndt;
-};
-constexpr std::array<DegradeStep, 5> kLadder{{
-    {1, 1, false},  // 0: full quality
-    {2, 1, false},  // 1: half the beams (NDT points, and AMCL's beam pool)
-    {2, 2, false},  // 2: + half the particles
-    {4, 4, false},  // 3: a quarter of the beams and of the particles
-    {4, 4, true},   // 4: + NDT skipped (odometry-tracked pose, then AMCL alone)
-}};
-constexpr int kMaxDegradeLevel = static_cast<int>(kLadder.size()) - 1;
-constexpr double kDegradeUpFraction = 0.6;    ///< compute EWMA above this share of the deadline (or period): shed
-constexpr double kDegradeDownFraction = 0.25; ///< below this (at the lower level's cost): restore
-constexpr int kDegradeHoldScans = 40;
+// Degradation ladder: kLadder and its decision in degradation_ladder.hpp.
 
 /// Unpaced replay: a push will succeed. The slot the consumer may still be
 /// copying out of is the one just behind the head, so one slot is kept free.
@@ -251,11 +234,7 @@ struct Daemon::Impl {
   Histogram stage_handoff;
   Histogram stage_merge;
   SlowScans slow{};
-  double compute_ewma_ns{0.0};  // scans without an AMCL filter update
-  double update_ewma_ns{0.0};   // scans with one
-  double update_busy_ewma_ns{0.0};  // scans with one, pose and finish() together
-  int degrade_level{0};
-  int degrade_hold{0};
+  DegradationLadder ladder;  // estimator thread: the level and its decision
   std::atomic<std::int64_t> budget_ns{0};
   std::int64_t particle_cap{0};  // effective cap of the current level (0 = none)
   std::uint64_t beam_reduced{0};
@@ -263,9 +242,6 @@ struct Daemon::Impl {
   std::uint64_t ndt_skipped{0};
   std::uint64_t early_poses{0};       // poses queued before their scan's filter update (finish() after)
   std::uint64_t late_corrections{0};  // LocalizerOutput::late_corrections_total
-  std::uint64_t degrade_up{0};
-  std::uint64_t degrade_down{0};
-  int degrade_max_seen{0};
   std::array<std::uint64_t, kLadder.size()> level_scans{};
   std::array<double, kLadder.size()> level_particles{};
   std::atomic<std::int64_t> particle_cap_shared{0};
@@ -769,7 +745,7 @@ void Daemon::Impl::can_thread() noexcept {
 
 // ---- estimator thread --------------------------------------------------------
 void Daemon::Impl::apply_degrade_level() noexcept {
-  const DegradeStep& st = kLadder[static_cast<std::size_t>(degrade_level)];
+  const DegradeStep& st = ladder.step();
   localizer::Budget b;
   b.skip_ndt = st.skip_ndt;
   particle_cap = 0;
@@ -779,16 +755,15 @@ void Daemon::Impl::apply_degrade_level() noexcept {
     b.particle_limit = static_cast<std::int32_t>(particle_cap);
   }
   loc->set_budget(b);
-  degrade_level_shared.store(degrade_level, std::memory_order_relaxed);
+  degrade_level_shared.store(ladder.level(), std::memory_order_relaxed);
   particle_cap_shared.store(particle_cap, std::memory_order_relaxed);
-  degrade_max_seen = std::max(degrade_max_seen, degrade_level);
 }
 
 void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   const runtime::RuntimeParams& d = cfg.daemon;
   const std::int64_t budget = budget_ns.load(std::memory_order_relaxed);
   const LaserScan* scan = in.scan;
-  const DegradeStep& step = kLadder[static_cast<std::size_t>(degrade_level)];
+  const DegradeStep& step = ladder.step();
   if (step.beam_stride > 1) {
     const int stride = step.beam_stride;
     LaserScan& ds = *degraded_scan;
@@ -807,7 +782,7 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
     scan = &ds;
     ++beam_reduced;
   }
-  if (degrade_level > 0) degraded_scans.fetch_add(1, std::memory_order_relaxed);
+  if (ladder.level() > 0) degraded_scans.fetch_add(1, std::memory_order_relaxed);
   if (particle_cap > 0) ++particle_limited;
   // The pose first (with publish_before_update the filter update of this scan
   // waits for finish(), after the pose is queued), then the rest of the scan.
@@ -852,8 +827,8 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   if (out.ndt_skipped) ++ndt_skipped;
   if (finish_pending) ++early_poses;
   late_corrections = out.late_corrections_total;
-  ++level_scans[static_cast<std::size_t>(degrade_level)];
-  level_particles[static_cast<std::size_t>(degrade_level)] += static_cast<double>(out.particle_count);
+  ++level_scans[static_cast<std::size_t>(ladder.level())];
+  level_particles[static_cast<std::size_t>(ladder.level())] += static_cast<double>(out.particle_count);
 
   // Stage accounting (arrival -> popped -> released by the merger -> computed).
   const bool timed = tm.arrival_ns > 0;
@@ -885,31 +860,9 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   // delays the next scan) against the scan period. A scan with an AMCL filter
   // update costs ~10x one without, and both limits hold per scan, so each kind
   // has its own EWMA and the more expensive one decides.
-  const auto c = static_cast<double>(t1 - t0);
-  double& ewma = out.filter_updated ? update_ewma_ns : compute_ewma_ns;
-  ewma = ewma == 0.0 ? c : 0.9 * ewma + 0.1 * c;
-  if (out.filter_updated) {
-    const auto cb = static_cast<double>(t2 - t0);
-    update_busy_ewma_ns = update_busy_ewma_ns == 0.0 ? cb : 0.9 * update_busy_ewma_ns + 0.1 * cb;
-  }
-  if (d.adaptive_degradation) {
-    if (degrade_hold > 0) --degrade_hold;
-    const double b = static_cast<double>(budget);
-    const double period = period_ewma_ns > 0.0 ? period_ewma_ns : static_cast<double>(kNominalScanPeriodNs);
-    const double load = std::max(std::max(compute_ewma_ns, update_ewma_ns) / b,
-                                 std::max(compute_ewma_ns, update_busy_ewma_ns) / period);
-    const bool up = load > kDegradeUpFraction && degrade_level < kMaxDegradeLevel;
-    const bool down = degrade_level > 0 && load * 2.0 < kDegradeDownFraction;
-    if (degrade_hold == 0 && (up || down)) {
-      degrade_level += up ? 1 : -1;
-      ++(up ? degrade_up : degrade_down);
-      degrade_hold = kDegradeHoldScans;
-      compute_ewma_ns = 0.0;
-      update_ewma_ns = 0.0;
-      update_busy_ewma_ns = 0.0;
-      apply_degrade_level();
-    }
-  }
+  const double period = period_ewma_ns > 0.0 ? period_ewma_ns : static_cast<double>(kNominalScanPeriodNs);
+  const ScanCost cost{static_cast<double>(t1 - t0), static_cast<double>(t2 - t0), out.filter_updated};
+  if (ladder.on_scan(cost, static_cast<double>(budget), period, d.adaptive_degradation)) apply_degrade_level();
 }
 
 void Daemon::Impl::hand_over_cloud(const PoseEstimate& e) noexcept {
@@ -1290,10 +1243,10 @@ DaemonReport Daemon::Impl::supervise() {
   r.ndt_skipped_scans = ndt_skipped;
   r.early_poses = early_poses;
   r.late_corrections = late_corrections;
-  r.degrade_steps_up = degrade_up;
-  r.degrade_steps_down = degrade_down;
-  r.degrade_max_level = degrade_max_seen;
-  r.final_degrade_level = degrade_level;
+  r.degrade_steps_up = ladder.steps_up();
+  r.degrade_steps_down = ladder.steps_down();
+  r.degrade_max_level = ladder.max_level();
+  r.final_degrade_level = ladder.level();
   for (std::size_t i = 0; i < kLadder.size() && i < r.scans_at_level.size(); ++i) {
     r.scans_at_level[i] = level_scans[i];
     r.mean_particles_at_level[i] = level_scans[i] > 0 ? level_particles[i] / static_cast<double>(level_scans[i]) : 0.0;

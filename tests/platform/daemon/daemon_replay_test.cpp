@@ -505,14 +505,17 @@ TEST(DaemonReplay, DirectLogUnpacedIsCompleteAndDeterministic) {
   EXPECT_LE(d.rmse_m, 1.25 * off.rmse_m + 0.01);
 }
 
-// An impossible budget (0.1 ms) walks the daemon down the whole ladder (fewer
-// beams, fewer particles, NDT skipped) while it still publishes every scan;
-// when the budget returns (10 ms) it climbs back to full quality.
-TEST(DaemonReplay, TinyDeadlineDegradesPublishesEveryScanAndRestores) {
+// An impossible budget (0.1 ms) makes the daemon shed work while it still
+// processes and publishes every scan. How far down the ladder it goes and when
+// it climbs back depend on the machine's speed: that contract is tested with
+// chosen costs in degradation_ladder_test. Here only what holds on any
+// machine: both logs unpaced (the sources wait for queue room, nothing is
+// dropped), the ladder engaged, its per-level counters consistent and the
+// STATUS line saying so.
+TEST(DaemonReplay, TinyDeadlineDegradesAndStillPublishesEveryScan) {
   Sim& s = shared_sim();
   FakeNotifySink sink;
-  ReplayOptions o = direct_options(s.dir, (s.dir / "est_degrade.tum").string(), sink, false);
-  o.speed = 4.0;
+  ReplayOptions o = direct_options(s.dir, (s.dir / "est_degrade.tum").string(), sink, true);
   config::Config base;
   base.daemon.deadline_ms = 0.1;
   base.daemon.status_rate_hz = 20.0;
@@ -521,47 +524,41 @@ TEST(DaemonReplay, TinyDeadlineDegradesPublishesEveryScanAndRestores) {
   base.amcl.max_particles = 2000;
   base.amcl.pf_err = 0.002;
   o.config = base;
-  const config::Config cfg = replay_config(o, "127.0.0.1", 1, "");
-  Daemon d(cfg, o.hooks);
-  std::atomic<bool> reached_bottom{false};
-  std::atomic<bool> quit{false};
-  std::thread watcher([&] {
-    while (!quit.load() && d.degrade_level() < 4) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    if (quit.load()) return;
-    reached_bottom.store(true);
-    std::this_thread::sleep_for(std::chrono::milliseconds(400));  // ~60 scans at the bottom, STATUS shows it
-    d.set_deadline_ms(10.0);
-  });
-  const DaemonReport r = d.run();
-  quit.store(true);
-  watcher.join();
+  const DaemonReport r = run_replay(o);
   std::printf("%s", format_report(r).c_str());
   EXPECT_EQ(r.exit_code, 0);
-  ASSERT_TRUE(reached_bottom.load());
-  EXPECT_EQ(r.degrade_max_level, 4);
-  EXPECT_GE(r.degrade_steps_up, 4u);
-  EXPECT_GE(r.degrade_steps_down, 4u);
-  EXPECT_EQ(r.final_degrade_level, 0);  // restored once the budget returned
-  EXPECT_GT(r.beam_reduced_scans, 0u);
-  EXPECT_GT(r.particle_limited_scans, 0u);
-  EXPECT_GT(r.ndt_skipped_scans, 0u);
-  EXPECT_GT(r.scans_at_level[0], 0u);
-  EXPECT_GT(r.scans_at_level[4], 0u);
-  // The cap is applied: max_particles / 4 = 500 at levels 3-4, well under level 0.
-  EXPECT_LE(r.mean_particles_at_level[4], 500.0 + 1.0);
-  EXPECT_GT(r.mean_particles_at_level[0], 1.5 * r.mean_particles_at_level[4]);
-  EXPECT_TRUE(sink.saw("| degraded 4: beams 1/4, particles 500, NDT off")) << sink.last_status;
-  EXPECT_EQ(sink.last_status.find("degraded"), std::string::npos) << sink.last_status;
-  // Degraded or not, every scan was processed and published. The one
-  // exception is the scan queue's drop-oldest overflow when the host preempts
-  // the estimator for longer than the queue covers at 4x speed (seen once on
-  // a loaded 2-core machine: 2 of 1200): those are counted, never lost silently.
-  EXPECT_EQ(r.scans_processed + r.scan_queue_dropped, s.run.scans.size());
-  EXPECT_LE(r.scan_queue_dropped, s.run.scans.size() / 100);
+  // Degraded or not, every scan was processed and its pose written.
+  EXPECT_EQ(r.scans_processed, s.run.scans.size());
+  EXPECT_EQ(r.scan_queue_dropped, 0u);
   EXPECT_EQ(r.poses_written, r.scans_processed);
   EXPECT_GT(r.deadline_misses, 0u);
+  // The ladder engaged (the first scan alone, a 2000-particle filter update, is far over 0.1 ms).
+  ASSERT_GE(r.degrade_max_level, 1);
+  EXPECT_GE(r.degrade_steps_up, 1u);
+  EXPECT_GE(r.final_degrade_level, 1) << "0.1 ms never allows a restore";
+  // Per-level accounting: every scan at exactly one level, each level's work shed as the ladder says.
+  std::uint64_t all = 0;
+  std::uint64_t from1 = 0;
+  std::uint64_t from2 = 0;
+  for (std::size_t l = 0; l < r.scans_at_level.size(); ++l) {
+    all += r.scans_at_level[l];
+    if (l >= 1) from1 += r.scans_at_level[l];
+    if (l >= 2) from2 += r.scans_at_level[l];
+  }
+  EXPECT_EQ(all, r.scans_processed);
+  EXPECT_EQ(r.degraded_scans, from1);
+  EXPECT_EQ(r.beam_reduced_scans, from1);
+  EXPECT_EQ(r.particle_limited_scans, from2);
+  EXPECT_GE(r.ndt_skipped_scans, r.scans_at_level[4] > 0 ? 1u : 0u);
+  // The cap is applied: max_particles / 2 at level 2, / 4 at levels 3-4 (from
+  // the next resampling on, so checked at the level the run ended at, if long).
+  const double cap[5] = {2000.0, 2000.0, 1000.0, 500.0, 500.0};
+  const auto fl = static_cast<std::size_t>(r.final_degrade_level);
+  if (r.scans_at_level[fl] >= 400) EXPECT_LE(r.mean_particles_at_level[fl], 1.1 * cap[fl]) << "level " << fl;
+  EXPECT_TRUE(sink.saw("| degraded ")) << sink.last_status;
+  EXPECT_TRUE(sink.saw(": beams 1/")) << sink.last_status;
   const Ape a = ape(io::read_tum(o.out_tum), s.run);
-  std::printf("APE RMSE through the degradation: %.4f m\n", a.rmse_m);
+  std::printf("APE RMSE through the degradation: %.4f m (max level %d)\n", a.rmse_m, r.degrade_max_level);
   EXPECT_LT(a.rmse_m, 0.30);
 }
 
