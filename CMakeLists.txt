@@ -17,10 +17,11 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(AGRILOC_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(AGRILOC_BUILD_TESTS "Build unit tests" ON)
 option(AGRILOC_BUILD_BENCHMARKS "Build Google Benchmark targets" ON)
-option(AGRILOC_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(AGRILOC_FUZZ "Build libFuzzer targets, every library instrumented (needs clang)" OFF)
 option(AGRILOC_NATIVE "Tune for the build machine (-march=native)" OFF)
 
 include(cmake/AgrilocWarnings.cmake)
+include(cmake/AgrilocSanitize.cmake)
 include(cmake/AgrilocHelpers.cmake)
 
 # ---------------------------------------------------------------------------

@@ -38,6 +38,7 @@ function(agriloc_add_test)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)
   endif()
+  math(EXPR T_TIMEOUT "${T_TIMEOUT} * ${AGRILOC_TIMEOUT_FACTOR}")
   set_tests_properties(${T_NAME} PROPERTIES TIMEOUT ${T_TIMEOUT}
     ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-lo.xml")
   if(T_LABELS)
@@ -47,15 +48,17 @@ endfunction()
 
 # agriloc_add_fuzzer(NAME <name> SOURCES <src>... LIBS <lib>... [CORPUS <dir>])
 # A fuzz target defining LLVMFuzzerTestOneInput. With AGRILOC_FUZZ=ON (clang) it is
-# a libFuzzer binary; otherwise it links tests/support/fuzz_driver.cpp, which
+# a libFuzzer binary (the libraries it links are instrumented too, see
+# AgrilocSanitize.cmake; tools/fuzz.sh runs them); otherwise it links tests/support/fuzz_driver.cpp, which
 # replays the corpus plus a fixed-seed stream of random and mutated inputs, and
-# is registered with CTest so every parser is fuzzed on every test run.
+# is registered with CTest so every parser is fuzzed on every test run (with
+# ASan + UBSan in the address build).
 function(agriloc_add_fuzzer)
   cmake_parse_arguments(F "" "NAME;CORPUS" "SOURCES;LIBS" ${ARGN})
   if(AGRILOC_FUZZ)
     add_executable(${F_NAME} ${F_SOURCES})
-    target_compile_options(${F_NAME} PRIVATE -fsanitize=fuzzer,address,undefined)
-    target_link_options(${F_NAME} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_compile_options(${F_NAME} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${F_NAME} PRIVATE -fsanitize=fuzzer)
   else()
     add_executable(${F_NAME} ${F_SOURCES} ${PROJECT_SOURCE_DIR}/tests/support/fuzz_driver.cpp)
     set(args --runs 20000)
@@ -63,7 +66,8 @@ function(agriloc_add_fuzzer)
       list(APPEND args ${F_CORPUS})
     endif()
     add_test(NAME ${F_NAME} COMMAND ${F_NAME} ${args})
-    set_tests_properties(${F_NAME} PROPERTIES TIMEOUT 300 LABELS fuzz)
+    math(EXPR _timeout "300 * ${AGRILOC_TIMEOUT_FACTOR}")
+    set_tests_properties(${F_NAME} PROPERTIES TIMEOUT ${_timeout} LABELS fuzz)
   endif()
   target_link_libraries(${F_NAME} PRIVATE ${F_LIBS} agriloc_warnings)
 endfunction()
