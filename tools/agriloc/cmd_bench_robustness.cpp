@@ -282,8 +282,9 @@ int cmd_bench_robustness(int argc, char** argv) {
 
   config::Config cfg = config_path ? config::load_config(*config_path) : config::Config{};
   if (mode) {
-    if (*mode != "amcl" && *mode != "amcl-ndt") throw cli::CliError("agriloc bench-robustness: --mode must be amcl or amcl-ndt");
-    cfg.localizer.mode = *mode;
+    const auto m = parse_name<localizer::Mode>(*mode);
+    if (!m) throw cli::CliError("agriloc bench-robustness: --mode must be amcl or amcl-ndt");
+    cfg.localizer.mode = *m;
   }
 
   std::vector<Condition> conditions = all_conditions(kidnap_time);
@@ -349,7 +350,7 @@ int cmd_bench_robustness(int argc, char** argv) {
         "| kidnap detected |\n";
   md << "|---|---|---|---|---|---|---|---|---|\n";
   std::ostringstream js;
-  js << "{\"seeds\": " << seeds << ", \"minutes\": " << minutes << ", \"mode\": \"" << cfg.localizer.mode
+  js << "{\"seeds\": " << seeds << ", \"minutes\": " << minutes << ", \"mode\": \"" << name_of(cfg.localizer.mode)
      << "\", \"conditions\": [";
   bool any_error = false;
   for (std::size_t ci = 0; ci < conditions.size(); ++ci) {
@@ -402,7 +403,7 @@ int cmd_bench_robustness(int argc, char** argv) {
   }
   js << "]}\n";
   std::printf("agriloc bench-robustness: %lld seeds x %zu conditions, %.1f min each, mode %s\n\n",
-              static_cast<long long>(seeds), conditions.size(), minutes, cfg.localizer.mode.c_str());
+              static_cast<long long>(seeds), conditions.size(), minutes, name_of(cfg.localizer.mode).data());
   std::fputs(md.str().c_str(), stdout);
   for (const auto& c : conditions) std::printf("- %s: %s\n", c.name.c_str(), c.description.c_str());
   if (markdown) {

@@ -114,8 +114,14 @@ int cmd_replay(int argc, char** argv) {
   cli.finish();
 
   if (global && initial_pose) throw cli::CliError("agriloc replay: --global and --initial-pose exclude each other");
-  if (mode && *mode != "amcl" && *mode != "amcl-ndt") {
+  const auto mode_value = mode ? parse_name<localizer::Mode>(*mode) : std::nullopt;
+  if (mode && !mode_value) {
     throw cli::CliError("agriloc replay: --mode must be amcl or amcl-ndt, not '" + *mode + "'");
+  }
+  const auto fusion_value = fusion ? parse_name<localizer::Fusion>(*fusion) : std::nullopt;
+  if (fusion && !fusion_value) {
+    throw cli::CliError("agriloc replay: --fusion must be one of " + names_text<localizer::Fusion>() + ", not '" +
+                        *fusion + "'");
   }
 
   Settings s;
@@ -132,8 +138,8 @@ int cmd_replay(int argc, char** argv) {
     throw std::runtime_error("--config: this build has no configuration loader (agriloc_config)");
 #endif
   }
-  if (mode) s.localizer.mode = *mode;
-  if (fusion) s.localizer.fusion = *fusion;
+  if (mode_value) s.localizer.mode = *mode_value;
+  if (fusion_value) s.localizer.fusion = *fusion_value;
   if (seed) s.amcl.seed = cli::parse_integer(*seed, "--seed");
   std::array<double, 3> sd{0.5, 0.5, 0.25};
   if (initial_std) {
@@ -255,7 +261,7 @@ int cmd_replay(int argc, char** argv) {
                  "replay: %s (%s, fusion %s): %lld scans in %.2f s (%.0f scans/s), estimator %.3f ms/scan mean, "
                  "%.3f ms max; %llu filter updates; NDT accepted %llu, rejected %llu, re-seeded %llu; "
                  "poses before their filter update %llu, late corrections %llu\n",
-                 out_path.c_str(), s.localizer.mode.c_str(), s.localizer.fusion.c_str(),
+                 out_path.c_str(), name_of(s.localizer.mode).data(), name_of(s.localizer.fusion).data(),
                  static_cast<long long>(scans), wall_s, rate, mean_ms, 1e3 * process_max_s,
                  static_cast<unsigned long long>(o.filter_updates),
                  static_cast<unsigned long long>(o.ndt_accepted_total),
@@ -276,7 +282,7 @@ int cmd_replay(int argc, char** argv) {
                  "\"estimator_mean_ms\": %.6f, \"estimator_max_ms\": %.6f, \"filter_updates\": %llu, "
                  "\"ndt_accepted\": %llu, \"ndt_rejected\": %llu, \"reseeds\": %llu, \"early_poses\": %llu, "
                  "\"late_corrections\": %llu, \"skipped_no_odometry\": %lld}\n",
-                 s.localizer.mode.c_str(), s.localizer.fusion.c_str(), static_cast<long long>(scans), wall_s, rate,
+                 name_of(s.localizer.mode).data(), name_of(s.localizer.fusion).data(), static_cast<long long>(scans), wall_s, rate,
                  mean_ms, 1e3 * process_max_s, static_cast<unsigned long long>(o.filter_updates),
                  static_cast<unsigned long long>(o.ndt_accepted_total),
                  static_cast<unsigned long long>(o.ndt_rejected_total),

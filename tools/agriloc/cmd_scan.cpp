@@ -94,15 +94,15 @@ int cmd_scan(int argc, char** argv) {
   if (tcp) {
     const auto colon = tcp->rfind(':');
     if (colon == std::string::npos) throw cli::CliError("--tcp wants HOST:PORT, got '" + *tcp + "'");
-    p.transport = "tcp";
+    p.transport = scip::TransportKind::kTcp;
     p.host = tcp->substr(0, colon);
     p.port = cli::parse_integer(tcp->substr(colon + 1), "--tcp port");
     if (p.port < 1 || p.port > 65535) throw cli::CliError("--tcp port must be 1..65535");
   } else if (dev) {
-    p.transport = "tty";
+    p.transport = scip::TransportKind::kTty;
     p.device = *dev;
   } else {
-    p.transport = "usb";
+    p.transport = scip::TransportKind::kUsb;
   }
   std::signal(SIGINT, on_scan_signal);
   std::signal(SIGTERM, on_scan_signal);

@@ -8,12 +8,12 @@
 namespace agriloc::can {
 
 tl::expected<std::unique_ptr<FrameSource>, std::string> make_frame_source(const CanParams& params) {
-  if (params.source == "socket") {
+  if (params.source == SourceKind::kSocket) {
     auto s = SocketCanSource::open(params);
     if (!s) return tl::unexpected(s.error());
     return std::unique_ptr<FrameSource>(std::move(*s));
   }
-  if (params.source == "replay") {
+  if (params.source == SourceKind::kReplay) {
     if (params.replay_file.empty()) return tl::unexpected(std::string("can.replay_file: required for source 'replay'"));
     ReplayOptions o;
     o.path = params.replay_file;
@@ -22,7 +22,7 @@ tl::expected<std::unique_ptr<FrameSource>, std::string> make_frame_source(const 
     if (!s) return tl::unexpected(s.error());
     return std::unique_ptr<FrameSource>(std::move(*s));
   }
-  return tl::unexpected("can.source '" + params.source + "': expected 'socket' or 'replay'");
+  return tl::unexpected("can.source #" + std::to_string(static_cast<int>(params.source)) + ": expected 'socket' or 'replay'");
 }
 
 tl::expected<std::unique_ptr<CanOdometry>, std::string> CanOdometry::open(const CanParams& params) {

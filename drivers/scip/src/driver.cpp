@@ -56,9 +56,6 @@ ScipDriver::ScipDriver(const ScipParams& params, LogSink* sink, DriverOptions op
       scan_(std::make_unique<ScipScan>()),
       session_(*scan_, opt_.clock) {
   auto bad = [](const std::string& what) { throw std::invalid_argument("scip: " + what); };
-  if (params_.transport != "tty" && params_.transport != "tcp" && params_.transport != "usb") {
-    bad("transport '" + params_.transport + "' must be tty, tcp or usb");
-  }
   if (params_.start_step < 0 || params_.end_step > 9999 || params_.start_step > params_.end_step) {
     bad("start_step (" + std::to_string(params_.start_step) + ") must be <= end_step (" +
         std::to_string(params_.end_step) + "), both in 0..1080 for a UTM-30LX");
@@ -74,7 +71,7 @@ ScipDriver::ScipDriver(const ScipParams& params, LogSink* sink, DriverOptions op
   stream_.skip = static_cast<int>(params_.skip);
   stream_.intensity = params_.intensity;
   session_.set_reply_timeout_ms(static_cast<int>(std::lround(params_.timeout_s * 1000.0)));
-  if (params_.transport == "usb") {
+  if (params_.transport == TransportKind::kUsb) {
     if (auto s = hotplug_.start(); !s) logf(LogLevel::kInfo, "scip: USB hotplug unavailable (%s)", to_string(s.error()));
   }
 }
@@ -136,7 +133,7 @@ void ScipDriver::log_bursts(StampNs now) noexcept {
       if (!b.active) {
         b.active = true;
         b.at_start = b.seen;
-        logf(LogLevel::kWarning, "scip %s: %s (total %llu, last status %.2s)", params_.transport.c_str(),
+        logf(LogLevel::kWarning, "scip %s: %s (total %llu, last status %.2s)", name_of(params_.transport).data(),
              counters[i].name, static_cast<unsigned long long>(v), h.last_status.data());
       }
       b.seen = v;
@@ -150,9 +147,9 @@ void ScipDriver::log_bursts(StampNs now) noexcept {
 }
 
 Result<std::unique_ptr<Transport>> ScipDriver::open_transport() noexcept {
-  if (params_.transport == "tcp") return open_tcp(params_.host, static_cast<int>(params_.port));
+  if (params_.transport == TransportKind::kTcp) return open_tcp(params_.host, static_cast<int>(params_.port));
   const bool by_serial = !params_.serial.empty();
-  if (params_.transport == "tty" && !by_serial) return open_tty(params_.device);
+  if (params_.transport == TransportKind::kTty && !by_serial) return open_tty(params_.device);
   // Probe candidates with VV until the serial matches.
   Error last = Error::kNotFound;
   auto probe = [&](Result<std::unique_ptr<Transport>> t) -> std::unique_ptr<Transport> {
@@ -167,7 +164,7 @@ Result<std::unique_ptr<Transport>> ScipDriver::open_transport() noexcept {
     session_.detach();
     return match ? std::move(*t) : nullptr;
   };
-  if (params_.transport == "tty") {
+  if (params_.transport == TransportKind::kTty) {
     for (const auto& path : list_tty_candidates(opt_.tty_dir, opt_.tty_prefix)) {
       if (auto t = probe(open_tty(path))) return t;
     }

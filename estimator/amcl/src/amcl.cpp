@@ -247,22 +247,8 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
   require(p.resample_interval >= 1, "resample_interval must be >= 1");
   require(p.max_beams >= 2, "max_beams must be >= 2");
   require(laser.range_max_m > 0.0, "laser range_max_m must be > 0");
-  if (p.laser_model_type == "beam") {
-    sensor_ = SensorModel::kBeam;
-  } else if (p.laser_model_type == "likelihood_field" || p.laser_model_type == "likelihood_field_prob") {
-    sensor_ = SensorModel::kLikelihoodField;
-  } else {
-    require(false, "laser_model_type '" + p.laser_model_type +
-                       "' is not one of likelihood_field, likelihood_field_prob, beam");
-  }
-  if (p.robot_model_type == "differential") {
-    motion_ = MotionModel::kDifferential;
-  } else if (p.robot_model_type == "omnidirectional") {
-    motion_ = MotionModel::kOmni;
-  } else {
-    require(false, "robot_model_type '" + p.robot_model_type +
-                       "' is not one of differential, omnidirectional");
-  }
+  sensor_ = p.laser_model_type == LaserModel::kBeam ? SensorModel::kBeam : SensorModel::kLikelihoodField;
+  motion_ = p.robot_model_type == RobotModel::kOmnidirectional ? MotionModel::kOmni : MotionModel::kDifferential;
   field_ = LikelihoodField(map, field_params(p, laser));
   kld_z_ = normal_quantile(p.pf_z);
   max_n_ = static_cast<std::size_t>(p.max_particles);

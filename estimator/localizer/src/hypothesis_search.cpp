@@ -36,9 +36,6 @@ HypothesisSearch::HypothesisSearch(std::unique_ptr<global::GlobalMatcher> matche
       map_origin_(map.origin()), map_res_(map.resolution()), matcher_(std::move(matcher)),
       max_n_(static_cast<int>(std::clamp<std::int64_t>(p.max_hypotheses, 1, kMaxHypotheses))) {
   if (!matcher_) throw std::invalid_argument("localizer.search: no global matcher");
-  if (p.on_lost != "search" && p.on_lost != "none") {
-    throw std::invalid_argument("localizer.search.on_lost: '" + p.on_lost + "' is not one of search, none");
-  }
 }
 
 HypothesisSearch::~HypothesisSearch() = default;

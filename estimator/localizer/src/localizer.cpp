@@ -9,14 +9,6 @@ namespace {
 
 constexpr double kGateRadPerM = 0.1;  // tracked-guess yaw gate growth per metre driven [rad/m]
 
-Fusion parse_fusion(const std::string& s) {
-  if (s == "paper") return Fusion::kPaper;
-  if (s == "observable") return Fusion::kObservable;
-  if (s == "inject") return Fusion::kInject;
-  if (s == "none") return Fusion::kNone;
-  throw std::invalid_argument("localizer.fusion: '" + s + "' is not one of paper, observable, inject, none");
-}
-
 // Bit for bit (both poses come out of the same arithmetic when they agree).
 bool identical(const Pose2& a, const Pose2& b) noexcept { return a.x == b.x && a.y == b.y && a.yaw == b.yaw; }
 
@@ -54,19 +46,11 @@ void copy_search_fields(LocalizerOutput& o, const SearchStatus& st) noexcept {
 Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_params,
                      const ndt::NdtParams& ndt_params, const LocalizerParams& params,
                      const LaserParams& laser)
-    : params_(params), ndt_params_(ndt_params), laser_(laser), fusion_(parse_fusion(params.fusion)),
+    : params_(params), ndt_params_(ndt_params), laser_(laser), fusion_(params.fusion),
       early_matcher_(std::make_unique<global::GlobalMatcher>(map, params.search.matcher)),
       amcl_(map, amcl_params, laser) {
-  if (params.mode == "amcl") {
-    ndt_enabled_ = false;
-  } else if (params.mode != "amcl-ndt") {
-    throw std::invalid_argument("localizer.mode: '" + params.mode + "' is not one of amcl, amcl-ndt");
-  }
-  if (params.ndt_guess == "amcl") {
-    guess_tracking_ = false;
-  } else if (params.ndt_guess != "tracking") {
-    throw std::invalid_argument("localizer.ndt_guess: '" + params.ndt_guess + "' is not one of tracking, amcl");
-  }
+  ndt_enabled_ = params.mode == Mode::kAmclNdt;
+  guess_tracking_ = params.ndt_guess == NdtGuess::kTracking;
   if (ndt_enabled_) {
     ndt_map_ = std::make_unique<ndt::NdtMap>(map, ndt_params);
     matcher_ = std::make_unique<ndt::NdtMatcher>(*ndt_map_, ndt_params);
@@ -403,7 +387,7 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
     ndt_misses_in_row_ = ndt_rejects_in_row_ = 0;
     o.estimate.state = LocalizationState::kLost;
     ++o.lost_total;
-    if (params_.search.on_lost == "search") {
+    if (params_.search.on_lost == OnLost::kSearch) {
       ++o.searches_started;
       search_->start_lost(o.estimate.map_T_base);
     }

@@ -96,23 +96,15 @@ NdtMap::NdtMap(const OccupancyGrid& grid, const NdtParams& params) {
     max_y = std::max(max_y, p.y);
   };
   constexpr std::array<std::array<int, 2>, 4> kNeighbours{{{1, 0}, {-1, 0}, {0, 1}, {0, -1}}};
-  enum class Points { kEdges, kSurface, kOccupied };
-  Points mode = Points::kEdges;
-  if (params.map_points == "surface") {
-    mode = Points::kSurface;
-  } else if (params.map_points == "occupied") {
-    mode = Points::kOccupied;
-  } else if (params.map_points != "edges") {
-    throw std::invalid_argument("ndt.map_points: '" + params.map_points + "' is not one of edges, surface, occupied");
-  }
+  const MapPoints mode = params.map_points;
   for (int r = 0; r < grid.height(); ++r) {
     for (int c = 0; c < grid.width(); ++c) {
       if (grid.at(c, r) < kOccupiedMin) continue;
-      if (mode == Points::kOccupied) {
+      if (mode == MapPoints::kOccupied) {
         add(grid.cell_center(c, r));
         continue;
       }
-      if (mode == Points::kSurface) {
+      if (mode == MapPoints::kSurface) {
         bool surface = false;
         for (const auto& n : kNeighbours) surface = surface || is_free(grid, c + n[0], r + n[1]);
         if (surface) add(grid.cell_center(c, r));

@@ -69,7 +69,7 @@ std::string yaml_string(std::string_view s) {
   return out;
 }
 
-std::string join(std::initializer_list<std::string_view> items, std::string_view sep) {
+std::string join(std::span<const std::string_view> items, std::string_view sep) {
   std::string out;
   for (const auto& i : items) {
     if (!out.empty()) out += sep;
@@ -148,7 +148,7 @@ std::string check_int(std::int64_t v, std::int64_t lo, std::int64_t hi) {
   return "";
 }
 
-std::string check_choice(const std::string& v, std::initializer_list<std::string_view> allowed) {
+std::string check_choice(const std::string& v, std::span<const std::string_view> allowed) {
   if (std::find(allowed.begin(), allowed.end(), v) != allowed.end()) return "";
   std::vector<std::string> cands(allowed.begin(), allowed.end());
   return "value '" + shown(v) + "' is not one of [" + join(allowed, ", ") + "] (did you mean '" +
@@ -227,9 +227,9 @@ class LoadVisitor final : public ParamVisitor {
   void boolean(std::string_view key, bool& value, std::string_view help) override {
     guard([&] { do_boolean(key, value, help); });
   }
-  void choice(std::string_view key, std::string& value, std::initializer_list<std::string_view> allowed,
-              std::string_view help) override {
-    guard([&] { do_choice(key, value, allowed, help); });
+  void choice_index(std::string_view key, std::size_t& index, std::span<const std::string_view> allowed,
+                    std::string_view help) override {
+    guard([&] { do_choice(key, index, allowed, help); });
   }
   void text(std::string_view key, std::string& value, std::string_view help) override {
     guard([&] { do_text(key, value, help); });
@@ -305,7 +305,7 @@ class LoadVisitor final : public ParamVisitor {
     }
   }
 
-  void do_choice(std::string_view key, std::string& value, std::initializer_list<std::string_view> allowed,
+  void do_choice(std::string_view key, std::size_t& index, std::span<const std::string_view> allowed,
                  std::string_view help) {
     Entry* e = take(key);
     if (e == nullptr) return;
@@ -315,7 +315,7 @@ class LoadVisitor final : public ParamVisitor {
     }
     const std::string problem = check_choice(e->value.Scalar(), allowed);
     if (!problem.empty()) fail(e->value, e->line, k, problem + with_help(help));
-    value = e->value.Scalar();
+    index = static_cast<std::size_t>(std::find(allowed.begin(), allowed.end(), e->value.Scalar()) - allowed.begin());
   }
 
   void do_text(std::string_view key, std::string& value, std::string_view /*help*/) {
@@ -468,9 +468,11 @@ class CheckVisitor final : public ParamVisitor {
     report(key, check_int(value, min, max), help);
   }
   void boolean(std::string_view, bool&, std::string_view) override {}
-  void choice(std::string_view key, std::string& value, std::initializer_list<std::string_view> allowed,
-              std::string_view help) override {
-    report(key, check_choice(value, allowed), help);
+  void choice_index(std::string_view key, std::size_t& index, std::span<const std::string_view> allowed,
+                    std::string_view help) override {
+    if (index >= allowed.size()) {
+      report(key, "value #" + std::to_string(index) + " is not one of [" + join(allowed, ", ") + "]", help);
+    }
   }
   void text(std::string_view, std::string&, std::string_view) override {}
   void real_list(std::string_view key, std::span<double> value, double min, double max,
@@ -510,13 +512,13 @@ void cross_check(const Config& c, const std::string& source, LineFn line) {
          "min_particles (" + std::to_string(c.amcl.min_particles) + ") must not exceed max_particles (" +
              std::to_string(c.amcl.max_particles) + ")");
   }
-  if (c.amcl.laser_model_type == "beam") {
+  if (c.amcl.laser_model_type == amcl::LaserModel::kBeam) {
     if (!(c.amcl.z_hit + c.amcl.z_short + c.amcl.z_max + c.amcl.z_rand > 0.0)) {
       fail("amcl.z_hit", "z_hit + z_short + z_max + z_rand must be > 0 for laser_model_type beam");
     }
   } else if (!(c.amcl.z_hit + c.amcl.z_rand > 0.0)) {
     fail(first_line("amcl.z_hit", "amcl.z_rand"),
-         "z_hit + z_rand must be > 0 for laser_model_type " + c.amcl.laser_model_type);
+         "z_hit + z_rand must be > 0 for laser_model_type " + std::string(name_of(c.amcl.laser_model_type)));
   }
   if (c.amcl.laser_min_range > 0.0 && c.amcl.laser_max_range > 0.0 &&
       !(c.amcl.laser_min_range < c.amcl.laser_max_range)) {
@@ -649,9 +651,9 @@ class DumpVisitor final : public ParamVisitor {
   void boolean(std::string_view key, bool& v, std::string_view help) override {
     line(key, v ? "true" : "false", std::string(help) + "; true or false");
   }
-  void choice(std::string_view key, std::string& v, std::initializer_list<std::string_view> allowed,
-              std::string_view help) override {
-    line(key, yaml_string(v), std::string(help) + "; one of " + join(allowed, ", "));
+  void choice_index(std::string_view key, std::size_t& index, std::span<const std::string_view> allowed,
+                    std::string_view help) override {
+    line(key, yaml_string(allowed[index]), std::string(help) + "; one of " + join(allowed, ", "));
   }
   void text(std::string_view key, std::string& v, std::string_view help) override {
     line(key, yaml_string(v), std::string(help));
@@ -685,7 +687,7 @@ class KeyVisitor final : public ParamVisitor {
   void real(std::string_view k, double&, double, double, std::string_view) override { add(k); }
   void integer(std::string_view k, std::int64_t&, std::int64_t, std::int64_t, std::string_view) override { add(k); }
   void boolean(std::string_view k, bool&, std::string_view) override { add(k); }
-  void choice(std::string_view k, std::string&, std::initializer_list<std::string_view>, std::string_view) override {
+  void choice_index(std::string_view k, std::size_t&, std::span<const std::string_view>, std::string_view) override {
     add(k);
   }
   void text(std::string_view k, std::string&, std::string_view) override { add(k); }

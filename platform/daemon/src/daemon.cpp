@@ -493,8 +493,8 @@ void Daemon::Impl::build() {
     throw std::runtime_error(e.what());
   }
   budget_ns.store(static_cast<std::int64_t>(d.deadline_ms * 1e6));
-  scan_from_log = d.scan_source == "log";
-  const bool odom_from_log = d.odom_source == "candump" || cfg.can.source == "replay";
+  scan_from_log = d.scan_source == runtime::ScanSource::kLog;
+  const bool odom_from_log = d.odom_source == runtime::OdomSource::kCandump || cfg.can.source == can::SourceKind::kReplay;
   if (scan_from_log) {
     if (d.replay_log.empty()) throw std::runtime_error("daemon.scan_source 'log' needs daemon.replay_log (a CARMEN log)");
     if (!odom_from_log)
@@ -549,7 +549,7 @@ void Daemon::Impl::build() {
     // Paced: both replays start together at the thread start; the candump
     // replay puts its first frame there, so the scans are paced on the same
     // origin (a log whose laser starts later than its wheels keeps its offset).
-    const std::string odom_log = d.odom_source == "candump" && !d.candump_log.empty() ? d.candump_log : cfg.can.replay_file;
+    const std::string odom_log = d.odom_source == runtime::OdomSource::kCandump && !d.candump_log.empty() ? d.candump_log : cfg.can.replay_file;
     if (!lockstep && !odom_log.empty()) scan_pace_origin = first_candump_stamp(odom_log);
 
   } else {
@@ -560,11 +560,11 @@ void Daemon::Impl::build() {
     scip = std::make_unique<scip::ScipDriver>(cfg.scip, &scip_log);
   }
   can::CanParams cp = cfg.can;
-  if (d.odom_source == "candump") {
-    cp.source = "replay";
+  if (d.odom_source == runtime::OdomSource::kCandump) {
+    cp.source = can::SourceKind::kReplay;
     if (!d.candump_log.empty()) cp.replay_file = d.candump_log;
   }
-  if (cp.source == "replay") {
+  if (cp.source == can::SourceKind::kReplay) {
     can::ReplayOptions ro;
     ro.path = cp.replay_file;
     ro.realtime = cp.replay_realtime;

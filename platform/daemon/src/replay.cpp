@@ -28,8 +28,8 @@ config::Config replay_config(const ReplayOptions& o, const std::string& scip_hos
   for (const char* f : {"map.yaml", "run.clf", "can.log"})
     if (!fs::exists(dir / f)) throw std::runtime_error((dir / f).string() + ": missing (expected agriloc sim output)");
   c.map.yaml = (dir / "map.yaml").string();
-  c.daemon.scan_source = "scip";
-  c.daemon.odom_source = "candump";
+  c.daemon.scan_source = runtime::ScanSource::kScip;
+  c.daemon.odom_source = runtime::OdomSource::kCandump;
   c.daemon.candump_log = (dir / "can.log").string();
   c.can.replay_realtime = true;
   c.daemon.replay_log = (dir / "run.clf").string();
@@ -47,7 +47,7 @@ config::Config replay_config(const ReplayOptions& o, const std::string& scip_hos
     if (c.daemon.save_pose_rate_hz <= 0.0) c.daemon.save_pose_rate_hz = kReplaySavePoseRateHz;
   }
   if (o.scan_from_log || o.fast) {
-    c.daemon.scan_source = "log";
+    c.daemon.scan_source = runtime::ScanSource::kLog;
     c.daemon.replay_realtime = !o.fast;
     c.can.replay_realtime = !o.fast;
   }
@@ -62,11 +62,11 @@ config::Config replay_config(const ReplayOptions& o, const std::string& scip_hos
   }
   c.dds.enabled = o.dds;
   if (tty_device.empty()) {
-    c.scip.transport = "tcp";
+    c.scip.transport = scip::TransportKind::kTcp;
     c.scip.host = scip_host;
     c.scip.port = scip_port;
   } else {
-    c.scip.transport = "tty";
+    c.scip.transport = scip::TransportKind::kTty;
     c.scip.device = tty_device;
   }
   c.scip.serial = "";
@@ -76,7 +76,7 @@ config::Config replay_config(const ReplayOptions& o, const std::string& scip_hos
 DaemonReport run_replay(const ReplayOptions& o) {
   // Validate the directory before starting anything.
   const config::Config direct = replay_config(o, "127.0.0.1", 1, "");
-  if (direct.daemon.scan_source == "log") {  // no fake: the daemon reads run.clf itself
+  if (direct.daemon.scan_source == runtime::ScanSource::kLog) {  // no fake: the daemon reads run.clf itself
     Daemon d(direct, o.hooks);
     return d.run();
   }

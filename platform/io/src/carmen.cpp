@@ -150,7 +150,7 @@ LineResult parse_flaser(Fields& f, const LogParams& p, CarmenRecord& r) {
   r.laser_id = 1;
   r.fov_rad = std::numbers::pi;
   r.scan.angle_increment_rad = res;
-  r.scan.angle_min_rad = p.flaser_angles == "carmen" ? -0.5 * std::numbers::pi : -0.5 * res * static_cast<double>(n);
+  r.scan.angle_min_rad = p.flaser_angles == FlaserAngles::kCarmen ? -0.5 * std::numbers::pi : -0.5 * res * static_cast<double>(n);
   r.scan.range_max_m = p.flaser_max_range_m;
   return LineResult::kRecord;
 }

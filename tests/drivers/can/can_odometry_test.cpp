@@ -188,7 +188,7 @@ TEST(CanOdometry, NoHeapAllocationPerFrameAfterStart) {
 
 TEST(CanOdometry, OpenFromParamsSelectsTheSource) {
   CanParams p;
-  p.source = "replay";
+  p.source = SourceKind::kReplay;
   p.replay_file = "";
   auto o = CanOdometry::open(p);
   ASSERT_FALSE(o);
@@ -208,10 +208,6 @@ TEST(CanOdometry, OpenFromParamsSelectsTheSource) {
   int n = 0;
   while (!(*o)->finished()) n += (*o)->poll(s, 0) ? 1 : 0;
   EXPECT_EQ(n, 2);
-  p.source = "serial";
-  o = CanOdometry::open(p);
-  ASSERT_FALSE(o);
-  EXPECT_NE(o.error().find("can.source 'serial'"), std::string::npos);
 }
 
 // Live path over scripted system calls: the interface disappears (ENODEV) for

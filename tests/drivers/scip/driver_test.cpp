@@ -46,7 +46,7 @@ struct Rig {
 
 ScipParams tcp_params(const Rig& r) {
   ScipParams p;
-  p.transport = "tcp";
+  p.transport = TransportKind::kTcp;
   p.host = "127.0.0.1";
   p.port = r.server->port();
   p.timeout_s = 0.3;
@@ -194,7 +194,7 @@ TEST(ScipDriver, PtyRoundTripWithIntensityAndClusters) {
   scfg.pty_link = dir + "/hokuyo";
   Rig rig({}, scfg);
   ScipParams p;
-  p.transport = "tty";
+  p.transport = TransportKind::kTty;
   p.device = scfg.pty_link;
   p.intensity = true;
   p.start_step = 100;
@@ -276,7 +276,7 @@ TEST(ScipDriver, PortBusyIsDetectedAndRetried) {
   scfg.pty_link = dir + "/hokuyo";
   Rig rig({}, scfg);
   ScipParams p;
-  p.transport = "tty";
+  p.transport = TransportKind::kTty;
   p.device = scfg.pty_link;
   p.timeout_s = 0.3;
   p.reconnect_min_s = 0.05;
@@ -302,7 +302,7 @@ TEST(ScipDriver, PtyUnplugReplugReconnects) {
   scfg.pty_link = dir + "/hokuyo";
   Rig rig(cfg, scfg);
   ScipParams p;
-  p.transport = "tty";
+  p.transport = TransportKind::kTty;
   p.device = scfg.pty_link;
   p.timeout_s = 0.3;
   p.reconnect_min_s = 0.05;
@@ -328,7 +328,7 @@ TEST(ScipDriver, SelectsSensorBySerial) {
   Rig a(ca, sa);
   Rig b(cb, sb);
   ScipParams p;
-  p.transport = "tty";
+  p.transport = TransportKind::kTty;
   p.serial = "H0000002";
   p.timeout_s = 0.3;
   DriverOptions o;
@@ -403,9 +403,6 @@ TEST(ScipDriver, BadParametersFailAtStartUpNamingTheKey) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("start_step (900)"), std::string::npos) << e.what();
   }
-  p = ScipParams{};
-  p.transport = "serial";
-  EXPECT_THROW(ScipDriver(p, nullptr), std::invalid_argument);
   p = ScipParams{};
   p.cluster = 0;
   EXPECT_THROW(ScipDriver(p, nullptr), std::invalid_argument);

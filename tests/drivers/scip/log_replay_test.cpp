@@ -33,7 +33,7 @@ TEST(ScipLogReplay, ServesCarmenLogScansExactly) {
   std::string err;
   ASSERT_TRUE(server.start(err)) << err;
   ScipParams p;
-  p.transport = "tcp";
+  p.transport = TransportKind::kTcp;
   p.host = "127.0.0.1";
   p.port = server.port();
   p.timeout_s = 0.3;

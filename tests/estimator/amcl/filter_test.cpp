@@ -206,7 +206,7 @@ TEST_F(PillarRoom, BaseTLaserIsApplied) {
 
 TEST_F(PillarRoom, BeamModelTracks) {
   AmclParams p = small_params();
-  p.laser_model_type = "beam";
+  p.laser_model_type = LaserModel::kBeam;
   p.max_particles = 500;
   p.min_particles = 200;
   p.max_beams = 30;
@@ -221,7 +221,7 @@ TEST_F(PillarRoom, BeamModelTracks) {
 TEST_F(PillarRoom, BeamSkippingSkipsUnexplainedBeams) {
   AmclParams p = small_params();
   p.do_beamskip = true;
-  p.laser_model_type = "likelihood_field_prob";
+  p.laser_model_type = LaserModel::kLikelihoodFieldProb;
   Amcl f(*grid_, p, *laser_);
   f.update_odometry(run_->odom.front());
   f.init_gaussian(run_->truth.front(), diag_cov(0.05, 0.05, 0.02));
@@ -310,7 +310,7 @@ TEST(AmclFilter, ZeroAllocationsBeamModel) {
   const OccupancyGrid g = test::room_with_pillars();
   const LaserParams l = test::test_laser(181);
   AmclParams p = small_params();
-  p.laser_model_type = "beam";
+  p.laser_model_type = LaserModel::kBeam;
   p.max_particles = 300;
   p.max_beams = 20;
   Amcl f(g, p, l);
@@ -493,9 +493,6 @@ TEST(AmclFilter, ConfigurationErrorsNameTheParameter) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("max_particles"), std::string::npos);
   }
-  AmclParams q;
-  q.laser_model_type = "sonar";
-  EXPECT_THROW(Amcl(g, q, test::test_laser()), std::invalid_argument);
   OccupancyGrid full(10, 10, 0.1, Pose2{});
   for (auto& v : full.data()) v = OccupancyGrid::kOccupied;
   EXPECT_THROW(Amcl(full, AmclParams{}, test::test_laser()), std::invalid_argument);

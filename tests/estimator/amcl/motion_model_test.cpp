@@ -127,7 +127,7 @@ TEST(AmclMotionModel, PureRotationMoments) {
 TEST(AmclMotionModel, OmniStrafeNoiseUsesAlpha5) {
   OccupancyGrid g = test::room(20.0, 0.1);
   AmclParams p;
-  p.robot_model_type = "omnidirectional";
+  p.robot_model_type = RobotModel::kOmnidirectional;
   p.alpha1 = 0.0;
   p.alpha2 = 0.0;
   p.alpha3 = 0.04;

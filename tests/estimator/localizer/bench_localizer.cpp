@@ -23,7 +23,7 @@ void BM_LocalizerCycle(benchmark::State& state) {
   ap.update_min_d = 0.0;  // a filter update on every scan
   ap.update_min_a = 0.0;
   localizer::LocalizerParams lp;
-  lp.mode = state.range(0) != 0 ? "amcl-ndt" : "amcl";
+  lp.mode = state.range(0) != 0 ? localizer::Mode::kAmclNdt : localizer::Mode::kAmcl;
   auto loc = std::make_unique<localizer::Localizer>(grid, ap, ndt::NdtParams{}, lp, LaserParams{});
   loc->init_gaussian({5.0, 53.6, 0.0}, {0.01, 0, 0, 0, 0.01, 0, 0, 0, 0.0025});
   std::size_t i = 0;

@@ -42,8 +42,8 @@ RunResult run(const std::string& mode, const std::string& fusion, Pose2 init, Co
   const Fixture& f = fixture();
   amcl::AmclParams ap;
   LocalizerParams lp;
-  lp.mode = mode;
-  lp.fusion = fusion;
+  lp.mode = *parse_name<Mode>(mode);
+  lp.fusion = *parse_name<Fusion>(fusion);
   Localizer loc(f.grid, ap, np, lp, LaserParams{});
   loc.init_gaussian(init, cov);
   RunResult r;
@@ -129,7 +129,7 @@ TEST(Localizer, ZeroAllocationPerScanAndDeterministic) {
   for (const char* fusion : {"paper", "observable", "inject"}) {
     SCOPED_TRACE(fusion);
     LocalizerParams lp;
-    lp.fusion = fusion;
+    lp.fusion = *parse_name<Fusion>(fusion);
     Localizer a(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{});
     Localizer b(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{});
     a.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
@@ -348,16 +348,6 @@ TEST(Localizer, PublishBeforeUpdateWaitsWhenAmclsPriorDisagrees) {
   ++r.i;
   const int state_changes = r.expect_same_until(f, 120);
   EXPECT_EQ(r.a.output().late_corrections_total, static_cast<std::uint64_t>(state_changes));
-}
-
-TEST(Localizer, BadConfigurationThrows) {
-  const Fixture& f = fixture();
-  LocalizerParams lp;
-  lp.fusion = "magic";
-  EXPECT_THROW(Localizer(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{}), std::invalid_argument);
-  lp.fusion = "paper";
-  lp.mode = "ndt";
-  EXPECT_THROW(Localizer(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{}), std::invalid_argument);
 }
 
 }  // namespace

@@ -165,9 +165,6 @@ TEST(Search, ZeroAllocationWhileSearchingAndDeterministic) {
 TEST(Search, BadSearchConfigurationThrows) {
   const Irregular& f = irregular();
   LocalizerParams lp;
-  lp.search.on_lost = "pray";
-  EXPECT_THROW(Localizer(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{}), std::invalid_argument);
-  lp.search.on_lost = "search";
   lp.search.matcher.max_candidates = 100;
   EXPECT_THROW(Localizer(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{}), std::invalid_argument);
 }

@@ -23,7 +23,7 @@ NdtParams single_level() {
   p.resolution_m = 2.0;
   p.levels = 1;
   p.overlap_grids = 1;
-  p.map_points = "occupied";
+  p.map_points = MapPoints::kOccupied;
   return p;
 }
 
@@ -125,17 +125,15 @@ TEST(NdtMap, MapPointModes) {
     for (int c = 30; c < 50; ++c) g.set(c, r, OccupancyGrid::kOccupied);
   }
   NdtParams p = single_level();
-  p.map_points = "edges";
+  p.map_points = MapPoints::kEdges;
   EXPECT_EQ(NdtMap(g, p).point_count(), 20u * 4u);  // one edge midpoint per free side
-  p.map_points = "surface";
+  p.map_points = MapPoints::kSurface;
   EXPECT_EQ(NdtMap(g, p).point_count(), 20u * 4u - 4u);  // the ring of boundary cells
-  p.map_points = "occupied";
+  p.map_points = MapPoints::kOccupied;
   EXPECT_EQ(NdtMap(g, p).point_count(), 400u);
-  p.map_points = "bogus";
-  EXPECT_THROW(NdtMap(g, p), std::invalid_argument);
   // A boundary cell next to unknown space only is not a surface.
   g.set(29, 40, OccupancyGrid::kUnknown);
-  p.map_points = "edges";
+  p.map_points = MapPoints::kEdges;
   EXPECT_EQ(NdtMap(g, p).point_count(), 20u * 4u - 1u);
 }
 

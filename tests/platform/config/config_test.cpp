@@ -53,7 +53,7 @@ TEST(ConfigLoad, ReadsEveryKindOfValue) {
   EXPECT_DOUBLE_EQ(c.amcl.alpha1, 0.35);
   EXPECT_DOUBLE_EQ(c.amcl.alpha2, 0.2);  // untouched: default
   EXPECT_EQ(c.amcl.max_particles, 5000);
-  EXPECT_EQ(c.amcl.laser_model_type, "beam");
+  EXPECT_EQ(c.amcl.laser_model_type, amcl::LaserModel::kBeam);
   EXPECT_TRUE(c.amcl.do_beamskip);
   EXPECT_DOUBLE_EQ(c.daemon.initial_pose[0], 1.5);
   EXPECT_DOUBLE_EQ(c.daemon.initial_pose[1], -2.0);
@@ -212,7 +212,7 @@ TEST(ConfigValidate, ProgrammaticConfigs) {
   c.daemon.initial_pose_std[2] = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(validate(c), ConfigError);
   c = Config{};
-  c.localizer.mode = "ekf";
+  c.localizer.mode = static_cast<localizer::Mode>(7);  // no such mode
   EXPECT_THROW(validate(c), ConfigError);
   c = Config{};
   c.amcl.min_particles = 5000;

@@ -684,8 +684,8 @@ TEST(DaemonReplay, ScanSourceLogConfigurationErrorsNameTheKeys) {
   c.daemon.replay_realtime = false;  // unpaced scans, paced odometry
   expect_error(c, "daemon.replay_realtime (false) must equal can.replay_realtime (true)");
   c = replay_config(o, "127.0.0.1", 1, "");
-  c.daemon.odom_source = "can";
-  c.can.source = "socket";
+  c.daemon.odom_source = runtime::OdomSource::kCan;
+  c.can.source = can::SourceKind::kSocket;
   expect_error(c, "needs odometry from a log too");
   c = replay_config(o, "127.0.0.1", 1, "");
   c.daemon.replay_log = "";

@@ -62,7 +62,7 @@ TEST(CarmenParse, FlaserGmappingAndCarmenAngles) {
   EXPECT_EQ(g.rec.scan.stamp_ns, 100'500'000'000);
 
   LogParams carmen;
-  carmen.flaser_angles = "carmen";
+  carmen.flaser_angles = FlaserAngles::kCarmen;
   const Parsed c = parse(line, carmen);
   ASSERT_EQ(c.result, LineResult::kRecord);
   EXPECT_DOUBLE_EQ(c.rec.scan.angle_min_rad, -90.0 * kDeg);

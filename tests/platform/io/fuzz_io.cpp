@@ -38,7 +38,7 @@ namespace {
   std::vector<std::string_view> tokens;
   std::string reason;
   LogParams p;
-  p.flaser_angles = (in.size() & 1u) != 0 ? "carmen" : "gmapping";
+  p.flaser_angles = (in.size() & 1u) != 0 ? FlaserAngles::kCarmen : FlaserAngles::kGmapping;
   std::size_t pos = 0;
   while (pos <= in.size()) {
     std::size_t nl = in.find('\n', pos);

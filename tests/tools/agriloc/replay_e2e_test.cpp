@@ -138,7 +138,7 @@ TEST_F(ReplayE2e, UsageAndInputErrors) {
   EXPECT_EQ(run("replay --map " + sim("map.yaml") + " --log " + kTmp + "/missing.clf --out " + kTmp + "/x.tum", &out),
             1);
   EXPECT_NE(out.find("missing.clf"), std::string::npos) << out;
-  EXPECT_EQ(run(replay_args("amcl", kTmp + "/x.tum") + " --fusion magic", &out), 1);
+  EXPECT_EQ(run(replay_args("amcl", kTmp + "/x.tum") + " --fusion magic", &out), 2);
   EXPECT_NE(out.find("fusion"), std::string::npos) << out;
 }
 

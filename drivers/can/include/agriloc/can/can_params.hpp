@@ -6,15 +6,20 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "agriloc/core/params.hpp"
 
 namespace agriloc::can {
 
+/// can.source: live SocketCAN or a candump log.
+enum class SourceKind : std::uint8_t { kSocket = 0, kReplay = 1 };
+constexpr std::array<std::string_view, 2> enum_names(SourceKind) { return {"socket", "replay"}; }
+
 struct CanParams {
   /// Where frames come from: "socket" (SocketCAN, listen only) or "replay"
   /// (a `candump -l` log). Same decoder and odometry either way.
-  std::string source{"socket"};
+  SourceKind source{SourceKind::kSocket};
   std::string iface{"vcan0"};
   /// candump -l log for source "replay".
   std::string replay_file{""};
@@ -43,7 +48,7 @@ struct CanParams {
   double var_yaw_per_m{0.0005};
 
   void visit(ParamVisitor& v) {
-    v.choice("source", source, {"socket", "replay"}, "frame source: live SocketCAN or a candump log");
+    v.choice("source", source, "frame source: live SocketCAN or a candump log");
     v.text("iface", iface, "SocketCAN interface of the motor bus");
     v.text("replay_file", replay_file, "candump -l log for source replay");
     v.boolean("replay_realtime", replay_realtime, "pace replay by the log's stamps");

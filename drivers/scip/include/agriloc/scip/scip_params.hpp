@@ -3,15 +3,21 @@
 // transport tty: `device` (or, with `serial` set, every /dev/ttyACM* is probed with VV);
 // transport tcp: `host`:`port`; transport usb: libusb, first Hokuyo or the one with `serial`.
 
+#include <array>
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "agriloc/core/params.hpp"
 
 namespace agriloc::scip {
 
+/// scip.transport: how the sensor is connected.
+enum class TransportKind : std::uint8_t { kTty = 0, kTcp = 1, kUsb = 2 };
+constexpr std::array<std::string_view, 3> enum_names(TransportKind) { return {"tty", "tcp", "usb"}; }
+
 struct ScipParams {
-  std::string transport{"tcp"};        ///< "tty", "tcp", "usb"
+  TransportKind transport{TransportKind::kTcp};
   std::string device{"/dev/ttyACM0"};  ///< tty path
   std::string host{"192.168.0.10"};    ///< UTM-30LX-EW default
   std::int64_t port{10940};
@@ -27,7 +33,7 @@ struct ScipParams {
   double reconnect_max_s{5.0};         ///< reconnect delay cap
 
   void visit(ParamVisitor& v) {
-    v.choice("transport", transport, {"tty", "tcp", "usb"}, "how the sensor is connected");
+    v.choice("transport", transport, "how the sensor is connected");
     v.text("device", device, "serial device for transport tty");
     v.text("host", host, "sensor address for transport tcp");
     v.integer("port", port, 1, 65535, "sensor TCP port");

@@ -5,12 +5,23 @@
 // tuned on the simulated plantation (README, section AMCL).
 // Owner: estimator/amcl (issue 3). Keep visit() in sync with the fields.
 
+#include <array>
 #include <cstdint>
-#include <string>
+#include <string_view>
 
 #include "agriloc/core/params.hpp"
 
 namespace agriloc::amcl {
+
+/// amcl.robot_model_type: the odometry motion model.
+enum class RobotModel : std::uint8_t { kDifferential = 0, kOmnidirectional = 1 };
+constexpr std::array<std::string_view, 2> enum_names(RobotModel) { return {"differential", "omnidirectional"}; }
+
+/// amcl.laser_model_type: the beam sensor model.
+enum class LaserModel : std::uint8_t { kLikelihoodField = 0, kBeam = 1, kLikelihoodFieldProb = 2 };
+constexpr std::array<std::string_view, 3> enum_names(LaserModel) {
+  return {"likelihood_field", "beam", "likelihood_field_prob"};
+}
 
 struct AmclParams {
   double alpha1{0.2};  ///< rotation noise from rotation
@@ -18,7 +29,7 @@ struct AmclParams {
   double alpha3{0.2};  ///< translation noise from translation
   double alpha4{0.2};  ///< translation noise from rotation
   double alpha5{0.2};  ///< strafe noise (omni model only)
-  std::string robot_model_type{"differential"};
+  RobotModel robot_model_type{RobotModel::kDifferential};
   std::int64_t min_particles{500};
   std::int64_t max_particles{2000};
   double pf_err{0.05};
@@ -26,7 +37,7 @@ struct AmclParams {
   double update_min_d{0.2};  ///< [m]
   double update_min_a{0.5};  ///< [rad]
   std::int64_t resample_interval{1};
-  std::string laser_model_type{"likelihood_field"};
+  LaserModel laser_model_type{LaserModel::kLikelihoodField};
   std::int64_t max_beams{100};  ///< tuned (nav2: 60), see README
   double z_hit{0.8};  ///< tuned (nav2: 0.5)
   double z_short{0.05};
@@ -102,7 +113,7 @@ struct AmclParams {
     v.real("alpha3", alpha3, 0.0, 10.0, "translation noise from translation");
     v.real("alpha4", alpha4, 0.0, 10.0, "translation noise from rotation");
     v.real("alpha5", alpha5, 0.0, 10.0, "strafe noise (omni model only)");
-    v.choice("robot_model_type", robot_model_type, {"differential", "omnidirectional"},
+    v.choice("robot_model_type", robot_model_type,
              "motion model");
     v.integer("min_particles", min_particles, 1, 1000000, "minimum particle count");
     v.integer("max_particles", max_particles, 1, 1000000, "maximum particle count");
@@ -111,7 +122,7 @@ struct AmclParams {
     v.real("update_min_d", update_min_d, 0.0, 100.0, "translation before a filter update [m]");
     v.real("update_min_a", update_min_a, 0.0, 6.2832, "rotation before a filter update [rad]");
     v.integer("resample_interval", resample_interval, 1, 1000, "filter updates between resamplings");
-    v.choice("laser_model_type", laser_model_type, {"likelihood_field", "beam", "likelihood_field_prob"},
+    v.choice("laser_model_type", laser_model_type,
              "sensor model");
     v.integer("max_beams", max_beams, 2, 1081, "beams used per scan");
     v.real("z_hit", z_hit, 0.0, 1.0, "mixture weight of the hit component");

@@ -16,15 +16,64 @@
 // YAML, validate ranges and reject unknown keys; other visitors print the
 // defaults or dump the effective configuration. Keys are relative to the
 // component's section; sections nest with begin_section/end_section.
+// Modes are enums, not strings: each enum `E` declares its YAML names with
+// an ADL-found `enum_names(E)` returning one name per enumerator in order
+// (enumerators 0..N-1), e.g.
+//
+//   enum class Fusion : std::uint8_t { kPaper, kInject };
+//   constexpr std::array<std::string_view, 2> enum_names(Fusion) { return {"paper", "inject"}; }
+//   ...
+//   v.choice("fusion", fusion, "feedback of NDT into the filter");
+//
+// The loader parses the name once at start-up; the code compares enums.
 // Nothing here allocates or does I/O.
 
+#include <array>
+#include <concepts>
+#include <cstddef>
 #include <cstdint>
-#include <initializer_list>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
+#include <type_traits>
 
 namespace agriloc {
+
+/// An enum with YAML names: `enum_names(E{})` lists one name per enumerator.
+template <typename E>
+concept NamedEnum = std::is_enum_v<E> && requires(E e) {
+  { enum_names(e) } -> std::convertible_to<std::span<const std::string_view>>;
+};
+
+/// The YAML name of an enumerator ("" for a value outside the list).
+template <NamedEnum E>
+[[nodiscard]] constexpr std::string_view name_of(E value) noexcept {
+  constexpr auto names = enum_names(E{});
+  const auto i = static_cast<std::size_t>(value);
+  return i < names.size() ? names[i] : std::string_view{};
+}
+
+/// The enumerator named `name`, if any (exact match).
+template <NamedEnum E>
+[[nodiscard]] constexpr std::optional<E> parse_name(std::string_view name) noexcept {
+  constexpr auto names = enum_names(E{});
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (names[i] == name) return static_cast<E>(i);
+  }
+  return std::nullopt;
+}
+
+/// "a, b, c": the names of an enum for messages and help.
+template <NamedEnum E>
+[[nodiscard]] std::string names_text() {
+  std::string out;
+  for (const std::string_view n : enum_names(E{})) {
+    if (!out.empty()) out += ", ";
+    out += n;
+  }
+  return out;
+}
 
 class ParamVisitor {
  public:
@@ -40,9 +89,9 @@ class ParamVisitor {
   virtual void integer(std::string_view key, std::int64_t& value, std::int64_t min,
                        std::int64_t max, std::string_view help) = 0;
   virtual void boolean(std::string_view key, bool& value, std::string_view help) = 0;
-  /// A string that must be one of `allowed`.
-  virtual void choice(std::string_view key, std::string& value,
-                      std::initializer_list<std::string_view> allowed, std::string_view help) = 0;
+  /// One of `names`, held as its index (see choice() below for enums).
+  virtual void choice_index(std::string_view key, std::size_t& index,
+                            std::span<const std::string_view> names, std::string_view help) = 0;
   /// Free text (a path, a host name, a frame id). May be empty.
   virtual void text(std::string_view key, std::string& value, std::string_view help) = 0;
   /// A fixed-length list of reals, each in [min, max] (e.g. a pose [x, y, yaw]).
@@ -51,6 +100,15 @@ class ParamVisitor {
   /// A fixed-length list of integers, each in [min, max].
   virtual void integer_list(std::string_view key, std::span<std::int64_t> value,
                             std::int64_t min, std::int64_t max, std::string_view help) = 0;
+
+  /// A mode: an enum whose YAML names come from enum_names(E).
+  template <NamedEnum E>
+  void choice(std::string_view key, E& value, std::string_view help) {
+    static constexpr auto kNames = enum_names(E{});
+    auto index = static_cast<std::size_t>(value);
+    choice_index(key, index, kNames, help);
+    value = static_cast<E>(index);
+  }
 };
 
 /// RAII helper: `ParamSection s(v, "amcl");` ... end of scope closes it.

@@ -42,8 +42,6 @@
 
 namespace agriloc::localizer {
 
-enum class Fusion : std::uint8_t { kPaper = 0, kObservable = 1, kInject = 2, kNone = 3 };
-
 /// One processed scan: the pose to publish plus diagnostics. Trivially
 /// copyable (the daemon queues it to the publisher thread).
 struct LocalizerOutput {

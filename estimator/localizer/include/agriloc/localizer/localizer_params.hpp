@@ -2,22 +2,39 @@
 // The AMCL+NDT loop. Owner: estimator/localizer (issue 4). Keep visit() in sync.
 // Defaults were chosen by measurement (README, section "ndt").
 
+#include <array>
 #include <cstdint>
-#include <string>
+#include <string_view>
 
 #include "agriloc/core/params.hpp"
 #include "agriloc/global/global_params.hpp"
 
 namespace agriloc::localizer {
 
+/// localizer.mode: the estimator pipeline.
+enum class Mode : std::uint8_t { kAmcl = 0, kAmclNdt = 1 };
+constexpr std::array<std::string_view, 2> enum_names(Mode) { return {"amcl", "amcl-ndt"}; }
+
+/// localizer.fusion: how an accepted NDT pose is fed back (LocalizerParams::fusion).
+enum class Fusion : std::uint8_t { kPaper = 0, kObservable = 1, kInject = 2, kNone = 3 };
+constexpr std::array<std::string_view, 4> enum_names(Fusion) { return {"paper", "observable", "inject", "none"}; }
+
+/// localizer.ndt_guess: where NDT's initial guess comes from.
+enum class NdtGuess : std::uint8_t { kTracking = 0, kAmcl = 1 };
+constexpr std::array<std::string_view, 2> enum_names(NdtGuess) { return {"tracking", "amcl"}; }
+
+/// localizer.search.on_lost: what a lost belief starts.
+enum class OnLost : std::uint8_t { kSearch = 0, kNone = 1 };
+constexpr std::array<std::string_view, 2> enum_names(OnLost) { return {"search", "none"}; }
+
 /// Multi-hypothesis search (hypothesis_search.hpp): section localizer.search.
 /// The matcher's keys (global::GlobalMatcherParams) sit in the same section.
 struct SearchParams {
   /// Global localisation (init_global) by search instead of uniform particles.
   bool global{true};
-  /// A lost belief (AMCL kLost) starts a search: "search" (whole map, the
-  /// current pose kept as one hypothesis) or "none" (AMCL's own recovery only).
-  std::string on_lost{"search"};
+  /// A lost belief (AMCL kLost) starts a search: kSearch (whole map, the
+  /// current pose kept as one hypothesis) or kNone (AMCL's own recovery only).
+  OnLost on_lost{OnLost::kSearch};
   /// init_gaussian with a position std above wide_init_std_m (or a yaw std
   /// above wide_init_std_rad) searches the window_sigmas window of the prior
   /// instead of spreading particles over it.
@@ -53,7 +70,7 @@ struct SearchParams {
 
   void visit(ParamVisitor& v) {
     v.boolean("global", global, "global localisation by multi-hypothesis search (else uniform particles)");
-    v.choice("on_lost", on_lost, {"search", "none"}, "what a lost belief (kLost) starts");
+    v.choice("on_lost", on_lost, "what a lost belief (kLost) starts");
     v.real("wide_init_std_m", wide_init_std_m, 0.0, 1000.0,
            "initial position std above which the prior window is searched [m]");
     v.real("wide_init_std_rad", wide_init_std_rad, 0.0, 10.0,
@@ -83,7 +100,7 @@ struct SearchParams {
 };
 
 struct LocalizerParams {
-  std::string mode{"amcl-ndt"};  ///< "amcl" or "amcl-ndt"
+  Mode mode{Mode::kAmclNdt};
   /// How an accepted NDT pose is fed back into the particle filter (only on
   /// scans where the filter updated; see localizer.hpp):
   ///   "paper"      the paper's loop: the particles of the estimate's cluster
@@ -94,13 +111,13 @@ struct LocalizerParams {
   ///   "inject"     replace inject_fraction of the lowest-weight particles
   ///                by draws from N(NDT pose, inflated NDT covariance);
   ///   "none"       NDT refines the output only, the filter is untouched.
-  std::string fusion{"inject"};
+  Fusion fusion{Fusion::kInject};
   /// Refine every scan, not only on filter updates.
   bool ndt_every_scan{true};
   /// NDT initial guess: "tracking" (the previous published pose propagated by
   /// odometry, re-seeded from AMCL when they disagree) or "amcl" (AMCL's
   /// estimate every time, the paper's Algorithm 2 input x0).
-  std::string ndt_guess{"tracking"};
+  NdtGuess ndt_guess{NdtGuess::kTracking};
   /// With ndt_guess "tracking": on a scan with an AMCL filter update, register
   /// the tracked guess first and, if NDT accepts it, publish that pose before
   /// AMCL's sensor update and resampling run (Localizer::process_pose, then
@@ -170,11 +187,10 @@ struct LocalizerParams {
   SearchParams search{};
 
   void visit(ParamVisitor& v) {
-    v.choice("mode", mode, {"amcl", "amcl-ndt"}, "estimator pipeline");
-    v.choice("fusion", fusion, {"paper", "observable", "inject", "none"},
-             "how an accepted NDT pose is fed back into the particle filter");
+    v.choice("mode", mode, "estimator pipeline");
+    v.choice("fusion", fusion, "how an accepted NDT pose is fed back into the particle filter");
     v.boolean("ndt_every_scan", ndt_every_scan, "refine every scan, not only on filter updates");
-    v.choice("ndt_guess", ndt_guess, {"tracking", "amcl"}, "NDT initial guess");
+    v.choice("ndt_guess", ndt_guess, "NDT initial guess");
     v.boolean("publish_before_update", publish_before_update,
               "publish an accepted tracked registration before AMCL's filter update runs");
     v.real("early_pose_gate_fraction", early_pose_gate_fraction, 0.0, 1.0,

@@ -5,12 +5,17 @@
 // simulated plantation and the MIT CSAIL log (README, section "ndt").
 // Owner: estimator/ndt (issue 4). Keep visit() in sync with the fields.
 
+#include <array>
 #include <cstdint>
-#include <string>
+#include <string_view>
 
 #include "agriloc/core/params.hpp"
 
 namespace agriloc::ndt {
+
+/// ndt.map_points: which map points the NDT cells are built from (NdtParams::map_points).
+enum class MapPoints : std::uint8_t { kEdges = 0, kSurface = 1, kOccupied = 2 };
+constexpr std::array<std::string_view, 3> enum_names(MapPoints) { return {"edges", "surface", "occupied"}; }
 
 struct NdtParams {
   // --- NDT map (built once at start-up) -----------------------------------
@@ -37,7 +42,7 @@ struct NdtParams {
   ///              surface is on average in a SLAM-built map (cells holding beam
   ///              end points, e.g. gmapping, slam_toolbox);
   ///   "occupied" centres of all occupied cells (PCL-style map cloud).
-  std::string map_points{"edges"};
+  MapPoints map_points{MapPoints::kEdges};
   /// Magnusson's outlier ratio for the Gaussian + uniform mixture (d1, d2).
   double outlier_ratio{0.55};
 
@@ -70,7 +75,7 @@ struct NdtParams {
     v.real("eigen_ratio_min", eigen_ratio_min, 0.0, 1.0,
            "covariance eigenvalue floor relative to the largest");
     v.real("min_std_m", min_std_m, 1e-4, 10.0, "covariance standard-deviation floor [m]");
-    v.choice("map_points", map_points, {"edges", "surface", "occupied"},
+    v.choice("map_points", map_points,
              "map points of the NDT cells: occupied/free edges, surface cells or all occupied cells");
     v.real("outlier_ratio", outlier_ratio, 0.0, 0.99, "uniform outlier fraction of the score mixture");
     v.real("step_size", step_size, 1e-4, 10.0, "maximum step per Newton iteration [m, rad]");

@@ -22,8 +22,8 @@
 // Laser readings become an agriloc::LaserScan (REP 117): readings >= the
 // maximum range are +inf ("no return"); negative readings are NaN. FLASER
 // lines carry no geometry; their 180 deg fan is reconstructed as
-//   LogParams::flaser_angles == "gmapping": angle_i = -0.5 * res * n + i * res
-//   LogParams::flaser_angles == "carmen":   angle_i = -pi/2 + i * res
+//   LogParams::flaser_angles kGmapping: angle_i = -0.5 * res * n + i * res
+//   LogParams::flaser_angles kCarmen:     angle_i = -pi/2 + i * res
 // with res = 1 deg for n = 180/181, 0.5 deg for n = 360/361 (as GMapping's
 // CARMEN reader), pi / n otherwise; their maximum range is
 // LogParams::flaser_max_range_m. More than kMaxBeams readings (or remissions)

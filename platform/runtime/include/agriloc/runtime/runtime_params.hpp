@@ -5,14 +5,23 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "agriloc/core/params.hpp"
 
 namespace agriloc::runtime {
 
+/// daemon.scan_source: kScip (hardware or fake over tty/tcp) or kLog (replay_log read directly).
+enum class ScanSource : std::uint8_t { kScip = 0, kLog = 1 };
+constexpr std::array<std::string_view, 2> enum_names(ScanSource) { return {"scip", "log"}; }
+
+/// daemon.odom_source: kCan (SocketCAN) or kCandump (log replay).
+enum class OdomSource : std::uint8_t { kCan = 0, kCandump = 1 };
+constexpr std::array<std::string_view, 2> enum_names(OdomSource) { return {"can", "candump"}; }
+
 struct RuntimeParams {
-  std::string scan_source{"scip"};       ///< "scip" (hardware or fake over tty/tcp) or "log" (replay_log read directly)
-  std::string odom_source{"can"};        ///< "can" (SocketCAN) or "candump" (log replay)
+  ScanSource scan_source{ScanSource::kScip};
+  OdomSource odom_source{OdomSource::kCan};
   std::string candump_log{""};           ///< for odom_source candump
   double deadline_ms{10.0};              ///< per-scan processing budget
   std::string state_file{"/var/lib/agriloc/pose.yaml"};
@@ -53,8 +62,8 @@ struct RuntimeParams {
   bool replay_realtime{true};            ///< scan_source log: pace by stamps (false: as fast as processed)
 
   void visit(ParamVisitor& v) {
-    v.choice("scan_source", scan_source, {"scip", "log"}, "where scans come from");
-    v.choice("odom_source", odom_source, {"can", "candump"}, "where wheel odometry comes from");
+    v.choice("scan_source", scan_source, "where scans come from");
+    v.choice("odom_source", odom_source, "where wheel odometry comes from");
     v.text("candump_log", candump_log, "candump -l log for odom_source candump");
     v.real("deadline_ms", deadline_ms, 0.1, 1000.0, "processing budget per scan [ms]");
     v.text("state_file", state_file, "where the last good pose is persisted");
