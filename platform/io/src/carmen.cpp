@@ -98,6 +98,9 @@ void reset(CarmenRecord& r) noexcept {
   r.fov_rad = r.accuracy_m = 0.0;
   r.remission_mode = 0;
   r.forward_safety_m = r.side_safety_m = r.turn_axis_m = 0.0;
+  r.imu_accel_mps2 = {};
+  r.imu_q_wxyz = {1.0, 0.0, 0.0, 0.0};
+  r.imu_gyro_radps = {};
   r.param_name.clear();
   r.param_value.clear();
   r.scan.stamp_ns = 0;
@@ -197,6 +200,23 @@ bool parse_laser_body(Fields& f, CarmenRecord& r, std::size_t& next) {
   return true;
 }
 
+LineResult parse_imu(Fields& f, CarmenRecord& out) {
+  double mag = 0.0;
+  if (!f.exact(17, " (accel 3, quaternion 4, magnetic field 3, gyro 3, ts host ts)")) return LineResult::kMalformed;
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!f.real(1 + i, "accel", out.imu_accel_mps2[i]) || !f.real(8 + i, "magnetic field", mag) ||
+        !f.real(11 + i, "gyro", out.imu_gyro_radps[i])) {
+      return LineResult::kMalformed;
+    }
+  }
+  for (std::size_t i = 0; i < 4; ++i) {
+    if (!f.real(4 + i, "quaternion", out.imu_q_wxyz[i])) return LineResult::kMalformed;
+  }
+  if (!f.triplet(14, out)) return LineResult::kMalformed;
+  out.kind = CarmenKind::kImu;
+  return LineResult::kRecord;
+}
+
 }  // namespace
 
 std::string_view to_string(CarmenKind k) noexcept {
@@ -207,6 +227,7 @@ std::string_view to_string(CarmenKind k) noexcept {
     case CarmenKind::kRobotLaser1: return "ROBOTLASER1";
     case CarmenKind::kTruePos: return "TRUEPOS";
     case CarmenKind::kParam: return "PARAM";
+    case CarmenKind::kImu: return "IMU";
   }
   return "?";
 }
@@ -282,6 +303,7 @@ LineResult parse_carmen_line(std::string_view line, const LogParams& params, Car
     out.scan.stamp_ns = out.stamp_ns;
     return LineResult::kRecord;
   }
+  if (type == "IMU") return parse_imu(f, out);
   if (type == "PARAM") {
     if (f.size() != 3 && f.size() != 6) {
       f.fail("expected 'PARAM name value' optionally followed by 'ts host ts', got " +
@@ -392,6 +414,7 @@ bool CarmenReader::next(CarmenRecord& out) {
           case CarmenKind::kRobotLaser1: ++stats_.robotlaser1; break;
           case CarmenKind::kTruePos: ++stats_.truepos; break;
           case CarmenKind::kParam: ++stats_.param; break;
+          case CarmenKind::kImu: ++stats_.imu; break;
         }
         return true;
       case LineResult::kSkip: ++stats_.comments; break;
@@ -549,6 +572,17 @@ void CarmenWriter::write_truepos(StampNs stamp_ns, const Pose2& true_pose, const
   line_ = "TRUEPOS";
   put_pose(line_, true_pose);
   put_pose(line_, odom_pose);
+  triplet(stamp_ns);
+  end_line();
+}
+
+void CarmenWriter::write_imu(StampNs stamp_ns, const std::array<double, 3>& accel_mps2,
+                             const std::array<double, 4>& q_wxyz, const std::array<double, 3>& gyro_radps) {
+  line_ = "IMU";
+  for (double v : accel_mps2) put_fixed(line_, v, 6);
+  for (double v : q_wxyz) put_fixed(line_, v, 6);
+  for (int i = 0; i < 3; ++i) put_fixed(line_, 0.0, 1);
+  for (double v : gyro_radps) put_fixed(line_, v, 6);
   triplet(stamp_ns);
   end_line();
 }

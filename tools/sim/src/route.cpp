@@ -70,6 +70,18 @@ class RouteBuilder {
   Route& route_;
 };
 
+void find_passes(Route& route);
+
+/// The pass containing route point `idx` with at least `margin` points to
+/// either end, or passes.size().
+std::size_t pass_inside(const Route& route, std::size_t idx, std::size_t margin) {
+  for (std::size_t p = 0; p < route.passes.size(); ++p) {
+    const auto [b, e] = route.passes[p];
+    if (idx >= b + margin && idx + margin < e) return p;
+  }
+  return route.passes.size();
+}
+
 }  // namespace
 
 Route plan_route(const World& world, std::uint64_t seed, double min_length_m) {
@@ -110,6 +122,33 @@ Route plan_route(const World& world, std::uint64_t seed, double min_length_m) {
     lane = next;
     east = !east;
   }
+  find_passes(route);
+  return route;
+}
+
+Route plan_coverage_route(const World& world) {
+  Route route;
+  if (world.lane_y_m.size() < 2) return route;
+  const double x_w = world.trunk_x_min_m - kTurnClearanceM;
+  const double x_e = world.trunk_x_max_m + kTurnClearanceM;
+  RouteBuilder b(world, route);
+  b.start(x_w, world.lane_y_m[0], 0.0);
+  bool east = true;
+  for (std::size_t lane = 0; lane < world.lane_y_m.size(); ++lane) {
+    const double y = world.lane_y_m[lane];
+    b.line_to(east ? x_e : x_w, y);
+    if (lane + 1 == world.lane_y_m.size()) break;
+    const double y_next = world.lane_y_m[lane + 1];
+    const double sign = east ? 1.0 : -1.0;  // lanes go north: left turn heading east
+    b.arc({east ? x_e : x_w, (y + y_next) / 2.0}, std::abs(y_next - y) / 2.0, sign * kPi);
+    east = !east;
+  }
+  find_passes(route);
+  return route;
+}
+
+namespace {
+void find_passes(Route& route) {
   // Straight passes: maximal runs of points with a lane index.
   for (std::size_t i = 0; i < route.points.size();) {
     if (route.points[i].lane < 0) {
@@ -121,8 +160,8 @@ Route plan_route(const World& world, std::uint64_t seed, double min_length_m) {
     route.passes.emplace_back(i, j);
     i = j;
   }
-  return route;
 }
+}  // namespace
 
 DriveResult drive(const Route& route, const DriveOptions& o, StampNs t0_ns, double duration_s,
                   std::uint64_t seed) {
@@ -139,10 +178,43 @@ DriveResult drive(const Route& route, const DriveOptions& o, StampNs t0_ns, doub
   double w = 0.0;
   std::size_t idx = 0;
   bool kidnapped = false;
+  bool reversed = false;
+  std::int64_t reverse_until = -1;
+  constexpr std::size_t kKidnapMargin = 60;   // 3 m of route points
+  constexpr std::size_t kReverseMargin = 100; // 5 m
   for (std::int64_t k = 0; k <= n_steps; ++k) {
     const StampNs t = t0_ns + k * step_ns;
     const double t_s = static_cast<double>(k) * o.step_s;
-    if (!kidnapped && o.kidnap_time_s >= 0.0 && t_s >= o.kidnap_time_s) {
+    if (!kidnapped && o.kidnap_two_rows && o.kidnap_time_s >= 0.0 && t_s >= o.kidnap_time_s) {
+      const std::size_t p = pass_inside(route, idx, kKidnapMargin);
+      if (p < route.passes.size()) {
+        const std::int32_t lane = pts[route.passes[p].first].lane;
+        const double heading = pts[route.passes[p].first].heading;
+        for (std::size_t q = p + 1; q < route.passes.size(); ++q) {
+          const auto [b, e] = route.passes[q];
+          if (std::abs(pts[b].lane - lane) != 2 || std::abs(angle_diff(pts[b].heading, heading)) > 0.1) continue;
+          kidnapped = true;
+          out.kidnap_from = pose;
+          pose.y += pts[b].y - pts[route.passes[p].first].y;
+          out.kidnap_to = pose;
+          out.kidnap_step = k;
+          std::size_t j = b;
+          for (std::size_t i = b; i < e; ++i) {
+            if (std::abs(pts[i].x - pose.x) < std::abs(pts[j].x - pose.x)) j = i;
+          }
+          idx = j;
+          break;
+        }
+      }
+    }
+    if (!reversed && o.reverse_start_s >= 0.0 && t_s >= o.reverse_start_s &&
+        pass_inside(route, idx, kReverseMargin) < route.passes.size()) {
+      reversed = true;
+      out.reverse_step = k;
+      reverse_until = k + static_cast<std::int64_t>(std::llround(o.reverse_duration_s / o.step_s));
+      out.reverse_end_step = reverse_until;
+    }
+    if (!kidnapped && !o.kidnap_two_rows && o.kidnap_time_s >= 0.0 && t_s >= o.kidnap_time_s) {
       kidnapped = true;
       // The pass we are in (or approaching), then two passes further.
       std::size_t p = 0;
@@ -180,6 +252,8 @@ DriveResult drive(const Route& route, const DriveOptions& o, StampNs t0_ns, doub
       }
     }
     if (la + 1 >= pts.size()) v_ref = 0.0;  // end of the route: stop
+    const bool reversing = reversed && k < reverse_until;
+    if (reversing) v_ref = -o.reverse_mps;
     v += std::clamp(v_ref - v, -o.decel_mps2 * o.step_s, o.accel_mps2 * o.step_s);
 
     const double c = std::cos(pose.yaw);
@@ -188,7 +262,7 @@ DriveResult drive(const Route& route, const DriveOptions& o, StampNs t0_ns, doub
     const double ly = -s * (pts[la].x - pose.x) + c * (pts[la].y - pose.y);
     const double ld2 = lx * lx + ly * ly;
     const double kappa = ld2 > 1e-12 ? 2.0 * ly / ld2 : 0.0;
-    const double w_cmd = std::clamp(v * kappa, -o.max_yaw_rate_radps, o.max_yaw_rate_radps);
+    const double w_cmd = reversing ? 0.0 : std::clamp(v * kappa, -o.max_yaw_rate_radps, o.max_yaw_rate_radps);
     w += std::clamp(w_cmd - w, -o.yaw_accel_radps2 * o.step_s, o.yaw_accel_radps2 * o.step_s);
     pose = pose * se2_exp(v * o.step_s, 0.0, w * o.step_s);
   }

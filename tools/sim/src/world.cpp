@@ -22,6 +22,57 @@ double clamped_normal(Rng& rng, double mean, double sd) {
   return mean + sd * std::clamp(rng.normal(), -kClampSigmas, kClampSigmas);
 }
 
+/// The realistic 3D field: a palm for every mapped site (its own random
+/// stream, so felling one changes no other), the current palms after the
+/// map changes, undergrowth and fronds of now and of the mapping season, and
+/// the survey circles the drawn maps are made from.
+void build_field_of(const SimOptions& options, World& w, const std::vector<int>& change) {
+  const FieldOptions& fo = options.field;
+  w.realistic = true;
+  w.field.terrain = make_terrain(fo, w.width_m, w.height_m, options.seed);
+  const Terrain& terrain = w.field.terrain;
+  const std::size_t n = w.mapped_trunks.size();
+  std::vector<Palm> mapped(n);
+  std::vector<PalmShape> mapped_shapes(n);
+  std::vector<Trunk> surveyed(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    Rng pr = make_rng(options.seed, Stream::kPalm, i);
+    mapped[i] = make_palm(fo, pr, w.mapped_trunks[i].centre, terrain, false);
+    mapped_shapes[i] = PalmShape::tabulate(mapped[i]);
+    Rng sr = make_rng(options.seed, Stream::kSurvey, i);
+    const auto [c, r] = survey_palm(fo, mapped[i], sr);
+    surveyed[i] = {c, r};
+  }
+  std::vector<Trunk> now_survey;
+  for (std::size_t i = 0, j = 0; i < n; ++i) {
+    if (change[i] == 1) continue;
+    if (change[i] == 2) {
+      // w.trunks keeps the order of the surviving sites: j-th is this one.
+      Rng yr = make_rng(options.seed, Stream::kYoungPalm, i);
+      const Palm young = make_palm(fo, yr, w.trunks[j].centre, terrain, true);
+      w.field.palms.push_back(young);
+      w.field.shapes.push_back(PalmShape::tabulate(young));
+      Rng sr = make_rng(options.seed, Stream::kSurvey, n + i);
+      const auto [c, r] = survey_palm(fo, young, sr);
+      now_survey.push_back({c, r});
+    } else {
+      w.field.palms.push_back(mapped[i]);
+      w.field.shapes.push_back(mapped_shapes[i]);
+      now_survey.push_back(surveyed[i]);
+    }
+    ++j;
+  }
+  w.mapped_field.terrain = terrain;
+  w.mapped_field.palms = std::move(mapped);
+  w.mapped_field.shapes = std::move(mapped_shapes);
+  Rng now = make_rng(options.seed, Stream::kClutterNow);
+  w.field.low = make_low_obstacles(fo, now, w.row_y_m, w.lane_y_m, w.trunk_x_min_m, w.trunk_x_max_m, terrain);
+  Rng then = make_rng(options.seed, Stream::kClutterMap);
+  w.mapped_field.low = make_low_obstacles(fo, then, w.row_y_m, w.lane_y_m, w.trunk_x_min_m, w.trunk_x_max_m, terrain);
+  w.trunks = std::move(now_survey);
+  w.mapped_trunks = std::move(surveyed);
+}
+
 }  // namespace
 
 Pose2 MovingObstacle::pose_at(double t_s) const noexcept {
@@ -75,6 +126,7 @@ World build_world(const SimOptions& options) {
     }
   }
   w.mapped_trunks = w.trunks;
+  std::vector<int> change(w.trunks.size(), 0);  // 1 felled, 2 replanted
 
   // Map changes: a random subset of palms, half felled, half replanted young.
   const double f = options.scenario.map_change_fraction;
@@ -91,12 +143,14 @@ World build_world(const SimOptions& options) {
     for (std::size_t i = 0; i < n_change; ++i) {
       Trunk& t = w.trunks[idx[i]];
       if (i % 2 == 0) {
+        change[idx[i]] = 1;
         felled[idx[i]] = true;
         ++w.felled;
       } else {
         t.radius_m = mc.uniform(kYoungRadiusMinM, kYoungRadiusMaxM);
         t.centre.x += mc.uniform(-kYoungOffsetM, kYoungOffsetM);
         t.centre.y += mc.uniform(-kYoungOffsetM, kYoungOffsetM);
+        change[idx[i]] = 2;
         ++w.replanted;
       }
     }
@@ -106,6 +160,8 @@ World build_world(const SimOptions& options) {
     }
     w.trunks = std::move(kept);
   }
+
+  if (options.world == WorldPreset::kRealistic) build_field_of(options, w, change);
 
   // Moving obstacles: people (even index) and vehicles (odd index) walking or
   // driving the length of a lane, keeping to one side.

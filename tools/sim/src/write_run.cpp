@@ -1,3 +1,4 @@
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -39,6 +40,24 @@ void write_params(io::CarmenWriter& w, const SimRun& run, StampNs t0) {
   param("agriloc_sim_slip_bursts", std::to_string(s.slip_bursts));
   param("agriloc_sim_drop_scan_fraction", num(s.drop_scan_fraction));
   param("agriloc_sim_motion_skew", o.laser_noise.motion_skew ? "on" : "off");
+  if (o.world != WorldPreset::kIdeal || o.map_style != MapStyle::kDisk) {
+    param("agriloc_sim_world", to_string(o.world));
+    param("agriloc_sim_map_style", to_string(o.map_style));
+  }
+  if (run.world.realistic) {
+    param("agriloc_sim_slope_rms_deg", num(o.field.slope_rms_deg));
+    param("agriloc_sim_laser_height_m", num(o.field.laser_height_m));
+    param("agriloc_sim_low_obstacles", std::to_string(run.world.field.low.size()));
+  }
+  if (o.timing.latency_s > 0.0 || o.timing.jitter_s > 0.0) {
+    param("agriloc_sim_odom_latency_s", num(o.timing.latency_s));
+    param("agriloc_sim_odom_jitter_s", num(o.timing.jitter_s));
+  }
+  if (run.odometry_fault) {
+    param("agriloc_sim_odom_fault_start_s", num(run.fault_start_s));
+    param("agriloc_sim_odom_fault_end_s", num(run.fault_end_s));
+    param("agriloc_sim_odom_fault_stamp", io::format_stamp(t0 + seconds_to_ns(run.fault_start_s)));
+  }
   param("agriloc_sim_dropped_scans", std::to_string(run.dropped_scans));
   if (run.kidnapped) {
     param("agriloc_sim_kidnap_time_s", num(run.kidnap_time_s));
@@ -85,10 +104,19 @@ void write_run(const SimRun& run, const std::string& dir) {
     const Pose2 base_T_laser = run.options.laser.base_T_laser_pose();
     LaserScan scan;
     std::size_t k = 0;
+    std::size_t m = 0;
     for (std::size_t j = 0; j <= run.scans.size(); ++j) {
       const StampNs until = j < run.scans.size() ? run.scans[j].stamp_ns : INT64_MAX;
-      for (; k < run.odometry.size() && run.odometry[k].stamp_ns <= until; ++k) {
-        const OdometrySample& os = run.odometry[k];
+      while (true) {  // ODOM and IMU up to the scan, in stamp order
+        const bool odom = k < run.odometry.size() && run.odometry[k].stamp_ns <= until;
+        const bool imu = m < run.imu.size() && run.imu[m].stamp_ns <= until;
+        if (!odom && !imu) break;
+        if (imu && (!odom || run.imu[m].stamp_ns < run.odometry[k].stamp_ns)) {
+          const ImuSample& s = run.imu[m++];
+          w.write_imu(s.stamp_ns, s.accel_mps2, s.q_wxyz, s.gyro_radps);
+          continue;
+        }
+        const OdometrySample& os = run.odometry[k++];
         w.write_odom(os.stamp_ns, os.odom_T_base, os.vx_mps, os.wz_radps);
       }
       if (j == run.scans.size()) break;
@@ -103,6 +131,24 @@ void write_run(const SimRun& run, const std::string& dir) {
     io::TumWriter t((d / "gt.tum").string(), "agriloc sim ground truth: map_T_base at every logged scan stamp");
     for (const ScanRecord& r : run.scans) t.write(r.stamp_ns, r.map_T_base);
     t.close();
+  }
+  if (run.world.realistic) {
+    const std::string path = (d / "gt_6dof.tum").string();
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(path + ": cannot create file");
+    out << "# agriloc sim ground truth in 3D: map_T_base (x y z, quaternion of roll pitch yaw) at every scan stamp\n";
+    for (const ScanRecord& r : run.scans) {
+      const double cr = std::cos(r.roll_rad / 2), sr = std::sin(r.roll_rad / 2);
+      const double cp = std::cos(r.pitch_rad / 2), sp = std::sin(r.pitch_rad / 2);
+      const double cy = std::cos(r.map_T_base.yaw / 2), sy = std::sin(r.map_T_base.yaw / 2);
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "%s %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n", io::format_stamp(r.stamp_ns).c_str(),
+                    r.map_T_base.x, r.map_T_base.y, r.z_m, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+                    cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy);
+      out << buf;
+    }
+    out.flush();
+    if (!out) throw std::runtime_error(path + ": write failed");
   }
   {
     const std::string path = (d / "can.log").string();

@@ -13,6 +13,11 @@
 //       robot_x robot_y robot_theta tv rv forward_safety side_safety turn_axis
 //                                                                  ts host ts
 //   TRUEPOS true_x true_y true_theta odom_x odom_y odom_theta     ts host ts
+//   IMU accel_x accel_y accel_z q0 q1 q2 q3 mag_x mag_y mag_z
+//       gyro_x gyro_y gyro_z                                       ts host ts
+//       (CARMEN's xsens record: specific force [m/s^2] and angular rate
+//       [rad/s] in the body frame, orientation quaternion with q0 the
+//       scalar part; the magnetic field is read and ignored)
 //   PARAM name value [ts host ts]
 //   # comment
 //
@@ -61,6 +66,7 @@ enum class CarmenKind : std::uint8_t {
   kRobotLaser1,
   kTruePos,
   kParam,
+  kImu,
 };
 
 /// Name of the message ("ODOM", "FLASER", ...; RAWLASER without its number).
@@ -94,6 +100,11 @@ struct CarmenRecord {
   double forward_safety_m{0.0};  ///< ROBOTLASER1
   double side_safety_m{0.0};     ///< ROBOTLASER1
   double turn_axis_m{0.0};       ///< ROBOTLASER1
+
+  // IMU.
+  std::array<double, 3> imu_accel_mps2{};
+  std::array<double, 4> imu_q_wxyz{1.0, 0.0, 0.0, 0.0};
+  std::array<double, 3> imu_gyro_radps{};
 
   // PARAM.
   std::string param_name;
@@ -141,6 +152,7 @@ struct CarmenStats {
   std::int64_t robotlaser1{0};
   std::int64_t truepos{0};
   std::int64_t param{0};
+  std::int64_t imu{0};
 };
 
 /// Streaming reader. The constructor throws IoError if the file cannot be
@@ -228,6 +240,9 @@ class CarmenWriter {
   void write_robotlaser1(const LaserScan& scan, const Pose2& laser_pose, const Pose2& robot_odom_pose,
                          double tv_mps, double rv_radps, const RobotLaserMeta& meta = {});
   void write_truepos(StampNs stamp_ns, const Pose2& true_pose, const Pose2& odom_pose);
+  /// IMU record (magnetic field written as 0 0 0); values with 6 decimals.
+  void write_imu(StampNs stamp_ns, const std::array<double, 3>& accel_mps2, const std::array<double, 4>& q_wxyz,
+                 const std::array<double, 3>& gyro_radps);
   /// Flush and close; throws IoError if any write failed. Idempotent.
   void close();
   [[nodiscard]] std::size_t lines_written() const noexcept { return lines_; }

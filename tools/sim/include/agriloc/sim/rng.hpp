@@ -62,6 +62,17 @@ enum class Stream : std::uint64_t {
   kSlip = 6,
   kDrop = 7,
   kKidnap = 8,
+  kTerrain = 9,
+  kPalm = 1ULL << 32,          // + palm index
+  kYoungPalm = 2ULL << 32,     // + palm index
+  kSurvey = 3ULL << 32,        // + palm index
+  kClutterNow = 10,
+  kClutterMap = 11,
+  kSlam = 12,
+  kImu = 13,
+  kTiming = 14,
+  kMixedPixel = 4ULL << 32,    // + scan index
+  kSlamLaser = 5ULL << 32,     // + mapping scan index
 };
 
 [[nodiscard]] inline Rng make_rng(std::uint64_t seed, Stream s, std::uint64_t offset = 0) noexcept {

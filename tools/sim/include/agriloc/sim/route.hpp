@@ -39,6 +39,10 @@ struct Route {
 /// Plan a route of at least `min_length_m` through the lanes of `world`.
 [[nodiscard]] Route plan_route(const World& world, std::uint64_t seed, double min_length_m);
 
+/// The mapping drive: every lane once, from the west end of lane 0, with
+/// U-turns and no loops.
+[[nodiscard]] Route plan_coverage_route(const World& world);
+
 /// The true state of the robot at one 200 Hz step.
 struct TrueState {
   StampNs stamp_ns{0};
@@ -59,6 +63,16 @@ struct DriveOptions {
   /// Kidnapping: at this time [s] jump to a point well inside the pass two
   /// passes ahead (negative: never). The robot is put down at rest.
   double kidnap_time_s{-1.0};
+  /// The kidnap moves the robot two lanes over (same x and heading) at the
+  /// first step after kidnap_time_s inside a lane pass (3 m from its ends)
+  /// with a later pass of the same direction two lanes over.
+  bool kidnap_two_rows{false};
+  /// Odometry fault manoeuvre: at the first step after reverse_start_s inside
+  /// a lane pass (5 m from its ends) the robot stops and reverses straight at
+  /// reverse_mps for reverse_duration_s, then follows the route again.
+  double reverse_start_s{-1.0};
+  double reverse_duration_s{5.0};
+  double reverse_mps{0.5};
 };
 
 struct DriveResult {
@@ -66,6 +80,8 @@ struct DriveResult {
   std::int64_t kidnap_step{-1};   ///< first step after the jump, -1 if none
   Pose2 kidnap_from{};
   Pose2 kidnap_to{};
+  std::int64_t reverse_step{-1};  ///< first step of the reversing manoeuvre, -1 if none
+  std::int64_t reverse_end_step{-1};
 };
 
 /// Drive `route` for `duration_s`, starting at rest at its first point at t0_ns.

@@ -24,6 +24,7 @@
 // Determinism: same options (seed included) -> same SimRun -> same bytes.
 // Thread rules: simulate() is a pure function of its options (thread-safe).
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -31,6 +32,7 @@
 #include "agriloc/can/lynx_candump_writer.hpp"
 #include "agriloc/core/occupancy_grid.hpp"
 #include "agriloc/core/types.hpp"
+#include "agriloc/sim/map_styles.hpp"
 #include "agriloc/sim/route.hpp"
 #include "agriloc/sim/sim_options.hpp"
 #include "agriloc/sim/world.hpp"
@@ -62,6 +64,17 @@ struct ScanRecord {
   Pose2 odom_T_base{};        ///< wheel odometry interpolated at the stamp
   double v_mps{0.0};          ///< odometry twist at the stamp
   double w_radps{0.0};
+  double roll_rad{0.0};       ///< true attitude and height of the base (0 on the ideal world)
+  double pitch_rad{0.0};
+  double z_m{0.0};
+};
+
+/// One IMU sample (realistic world), body frame = base frame, REP 103.
+struct ImuSample {
+  StampNs stamp_ns{0};
+  std::array<double, 3> accel_mps2{};  ///< specific force (gravity reaction included)
+  std::array<double, 4> q_wxyz{1.0, 0.0, 0.0, 0.0};  ///< orientation estimate (roll, pitch, drifting yaw)
+  std::array<double, 3> gyro_radps{};
 };
 
 /// Beam counters over all logged scans.
@@ -70,6 +83,9 @@ struct BeamStats {
   std::int64_t clutter{0};   ///< replaced by a short return
   std::int64_t dropouts{0};  ///< random no-return
   std::int64_t dynamic{0};   ///< nearest hit is a moving obstacle
+  std::int64_t ground{0};    ///< realistic world: ends on the terrain
+  std::int64_t low{0};       ///< realistic world: ends on undergrowth or a fallen frond
+  std::int64_t mixed{0};     ///< realistic world: mixed pixel at a depth jump
 };
 
 struct SimRun {
@@ -90,6 +106,11 @@ struct SimRun {
   double kidnap_time_s{0.0};                     ///< actual jump time (a 200 Hz step)
   Pose2 kidnap_from{};
   Pose2 kidnap_to{};
+  bool odometry_fault{false};                    ///< the reversing manoeuvre with its odometry sign fault
+  double fault_start_s{0.0};
+  double fault_end_s{0.0};
+  std::vector<ImuSample> imu;                    ///< realistic world, 100 Hz
+  SlamMapStats slam{};                           ///< MapStyle::kSlam
 
   [[nodiscard]] std::size_t beams() const noexcept {
     return static_cast<std::size_t>(options.laser.beams);
@@ -104,7 +125,9 @@ struct SimRun {
 [[nodiscard]] SimRun simulate(const SimOptions& options);
 
 /// Write DIR/map.yaml + map.pgm, DIR/run.clf, DIR/gt.tum and DIR/can.log
-/// (creating DIR). Throws io::IoError / std::runtime_error naming the file.
+/// (creating DIR); on the realistic world also DIR/gt_6dof.tum (the true
+/// base pose in 3D: x y z and the quaternion of roll, pitch, yaw) and IMU
+/// records in run.clf. Throws io::IoError / std::runtime_error naming the file.
 void write_run(const SimRun& run, const std::string& dir);
 
 /// Motion of the robot during one laser sweep: beam i is measured i * beam_dt_s

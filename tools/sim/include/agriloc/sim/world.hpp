@@ -20,6 +20,7 @@
 
 #include "agriloc/core/occupancy_grid.hpp"
 #include "agriloc/core/se2.hpp"
+#include "agriloc/sim/field.hpp"
 #include "agriloc/sim/sim_options.hpp"
 
 namespace agriloc::sim {
@@ -58,6 +59,13 @@ struct World {
   std::int64_t felled{0};              ///< mapped palms no longer standing
   std::int64_t replanted{0};           ///< young palms not in the map
   std::vector<MovingObstacle> movers;  ///< dynamic obstacles (never in the map)
+  /// WorldPreset::kRealistic: the 3D field as the laser sees it now, and as
+  /// it was in the mapping season (the palms before felling/replanting, the
+  /// undergrowth and fronds of then). `trunks` / `mapped_trunks` then hold
+  /// the surveyed circles (survey_palm) of the palms now / when mapped.
+  bool realistic{false};
+  Field field;
+  Field mapped_field;
 };
 
 /// Build the plantation of `options` (uses plantation, scenario.perfect_grid,
