@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "agriloc/bag/replay_source.hpp"
 #include "agriloc/io/carmen.hpp"
 #include "agriloc/io/map_loader.hpp"
 #include "agriloc/io/tum.hpp"
@@ -27,13 +28,24 @@ namespace agriloc::tools {
 namespace {
 
 constexpr const char* kUsage = R"(usage: agriloc replay --map MAP.yaml --log RUN.clf --out EST.tum [options]
+       agriloc replay --map MAP.yaml --bag PATH --out EST.tum [options]
 
-Runs the estimator over a CARMEN log as fast as it can and writes one TUM pose
-per processed laser scan, stamped with the scan's stamp.
+Runs the estimator over a CARMEN log or a rosbag2 bag as fast as it can and
+writes one TUM pose per processed laser scan, stamped with the scan's stamp.
 
 options:
   --map FILE              map_server YAML
   --log FILE              CARMEN log (FLASER / ROBOTLASER1 / RAWLASER + ODOM)
+  --bag PATH              rosbag2 bag: a folder with metadata.yaml, or one
+                          .mcap (chunks none/lz4/zstd) or .db3 file
+  --scan-topic T          bag: sensor_msgs/LaserScan topic (default /scan, or
+                          the only LaserScan topic)
+  --odom-topic T          bag: nav_msgs/Odometry topic, or a TFMessage topic
+                          (/tf) holding odom -> base transforms (default /odom
+                          if present, else /tf)
+  --odom-frame F          bag, odometry from tf: parent frame (default odom)
+  --base-frame F          bag: robot frame (default: the Odometry child frame,
+                          base_link for tf)
   --out FILE              TUM trajectory to write
   --initial-pose X,Y,YAW  start pose [m, m, rad]
   --initial-std SX,SY,SYAW  its standard deviation (default 0.5,0.5,0.25)
@@ -53,6 +65,10 @@ Without --initial-pose, --global or --start-at-gt the first TRUEPOS record of
 the log is the start pose. Odometry is the robot pose carried by the laser
 records (FLASER odom pose, ROBOTLASER1 robot pose); for RAWLASER records the
 ODOM records are interpolated at the scan stamp.
+
+From a bag, each LaserScan is paired with the odometry at its header stamp
+(interpolated between samples), the laser mount comes from /tf_static, and a
+start pose must be given (--initial-pose, --start-at-gt or --global).
 )";
 
 struct OdomPoint {
@@ -97,7 +113,13 @@ int cmd_replay(int argc, char** argv) {
     return 0;
   }
   const std::string map_path = cli.required("--map", "MAP.yaml");
-  const std::string log_path = cli.required("--log", "RUN.clf");
+  const auto log_opt = cli.optional("--log");
+  const auto bag_path = cli.optional("--bag");
+  bag::BagReplayOptions bag_options;
+  bag_options.scan_topic = cli.string("--scan-topic", "");
+  bag_options.odom_topic = cli.string("--odom-topic", "");
+  bag_options.odom_frame = cli.string("--odom-frame", bag_options.odom_frame);
+  bag_options.base_frame = cli.string("--base-frame", "");
   const std::string out_path = cli.required("--out", "EST.tum");
   const auto initial_pose = cli.real_list("--initial-pose", 3);
   const auto initial_std = cli.real_list("--initial-std", 3);
@@ -113,6 +135,9 @@ int cmd_replay(int argc, char** argv) {
   const bool quiet = cli.flag("--quiet");
   cli.finish();
 
+  if (!log_opt && !bag_path) throw cli::CliError("agriloc replay: give --log RUN.clf or --bag PATH");
+  if (log_opt && bag_path) throw cli::CliError("agriloc replay: --log and --bag exclude each other");
+  const std::string log_path = log_opt.value_or("");
   if (global && initial_pose) throw cli::CliError("agriloc replay: --global and --initial-pose exclude each other");
   if (mode && *mode != "amcl" && *mode != "amcl-ndt") {
     throw cli::CliError("agriloc replay: --mode must be amcl or amcl-ndt, not '" + *mode + "'");
@@ -165,7 +190,18 @@ int cmd_replay(int argc, char** argv) {
   std::optional<Pose2> first_truth;
   std::optional<Pose2> base_T_laser;
   std::int64_t total_scans = 0;
-  {
+  std::optional<bag::BagReplaySource> bag_src;
+  if (bag_path) {
+    bag_src.emplace(*bag_path, bag_options);
+    total_scans = bag_src->scan_count();
+    if (bag_src->base_T_laser()) {
+      const Pose2& m = *bag_src->base_T_laser();
+      s.laser.base_T_laser = {m.x, m.y, m.yaw};
+    } else if (!quiet) {
+      std::fprintf(stderr, "replay: /tf_static does not link %s to %s: laser mount from the configuration\n",
+                   bag_src->base_frame().c_str(), bag_src->laser_frame().c_str());
+    }
+  } else {
     io::CarmenReader pre(log_path, s.log);
     auto rec = std::make_unique<io::CarmenRecord>();
     while (pre.next(*rec)) {
@@ -184,10 +220,13 @@ int cmd_replay(int argc, char** argv) {
     std::stable_sort(odoms.begin(), odoms.end(),
                      [](const OdomPoint& a, const OdomPoint& b) { return a.stamp_ns < b.stamp_ns; });
   }
-  if (base_T_laser && std::hypot(base_T_laser->x, base_T_laser->y) < 5.0) {
+  if (!bag_src && base_T_laser && std::hypot(base_T_laser->x, base_T_laser->y) < 5.0) {
     s.laser.base_T_laser = {base_T_laser->x, base_T_laser->y, base_T_laser->yaw};
   }
   if (!start_pose && !global) {
+    if (bag_src) {
+      throw cli::CliError("agriloc replay: a bag carries no reference pose: give --initial-pose, --start-at-gt or --global");
+    }
     if (!first_truth) {
       throw cli::CliError("agriloc replay: the log has no TRUEPOS record: give --initial-pose, --start-at-gt or --global");
     }
@@ -202,40 +241,60 @@ int cmd_replay(int argc, char** argv) {
   }
 
   io::TumWriter out(out_path);
-  io::CarmenReader reader(log_path, s.log);
+  std::int64_t no_odometry = 0;
+  std::optional<io::CarmenReader> reader;
+  if (!bag_src) reader.emplace(log_path, s.log);
   auto rec = std::make_unique<io::CarmenRecord>();
+  auto bag_scan = std::make_unique<LaserScan>();
+  // The next scan to process (at or after --skip-until) and its odometry.
+  auto next_input = [&](OdometrySample& odom, const LaserScan*& scan) -> bool {
+    if (bag_src) {
+      while (bag_src->next(odom, *bag_scan)) {
+        if (bag_scan->stamp_ns < skip_ns) continue;
+        scan = bag_scan.get();
+        return true;
+      }
+      return false;
+    }
+    while (reader->next(*rec)) {
+      if (!rec->is_laser() || rec->stamp_ns < skip_ns) continue;
+      odom = OdometrySample{};
+      odom.stamp_ns = rec->stamp_ns;
+      if (rec->kind == io::CarmenKind::kRawLaser) {
+        const auto o = interpolate(odoms, rec->stamp_ns);
+        if (!o) {
+          ++no_odometry;
+          continue;
+        }
+        odom.odom_T_base = o->pose;
+        odom.vx_mps = o->tv;
+        odom.wz_radps = o->rv;
+      } else {
+        odom.odom_T_base = rec->odom_pose;
+        odom.vx_mps = rec->tv_mps;
+        odom.wz_radps = rec->rv_radps;
+      }
+      scan = &rec->scan;
+      return true;
+    }
+    return false;
+  };
   const bool tty = isatty(STDERR_FILENO) != 0 && !quiet;
   const auto t0 = std::chrono::steady_clock::now();
   auto last_progress = t0;
   double process_s = 0.0;
   double process_max_s = 0.0;
   std::int64_t scans = 0;
-  std::int64_t no_odometry = 0;
-  while (reader.next(*rec)) {
-    if (!rec->is_laser() || rec->stamp_ns < skip_ns) continue;
+  OdometrySample odom;
+  const LaserScan* scan = nullptr;
+  while (next_input(odom, scan)) {
     if (max_scans >= 0 && scans >= max_scans) break;
-    OdometrySample odom;
-    odom.stamp_ns = rec->stamp_ns;
-    if (rec->kind == io::CarmenKind::kRawLaser) {
-      const auto o = interpolate(odoms, rec->stamp_ns);
-      if (!o) {
-        ++no_odometry;
-        continue;
-      }
-      odom.odom_T_base = o->pose;
-      odom.vx_mps = o->tv;
-      odom.wz_radps = o->rv;
-    } else {
-      odom.odom_T_base = rec->odom_pose;
-      odom.vx_mps = rec->tv_mps;
-      odom.wz_radps = rec->rv_radps;
-    }
     const auto a = std::chrono::steady_clock::now();
-    const localizer::LocalizerOutput& o = loc.process(odom, rec->scan);
+    const localizer::LocalizerOutput& o = loc.process(odom, *scan);
     const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
     process_s += dt;
     process_max_s = std::max(process_max_s, dt);
-    out.write(rec->scan.stamp_ns, o.estimate.map_T_base);
+    out.write(scan->stamp_ns, o.estimate.map_T_base);
     ++scans;
     if (tty && std::chrono::steady_clock::now() - last_progress > std::chrono::milliseconds(250)) {
       last_progress = std::chrono::steady_clock::now();
@@ -245,6 +304,7 @@ int cmd_replay(int argc, char** argv) {
     }
   }
   out.close();
+  if (bag_src) no_odometry = bag_src->stats().skipped_no_odometry;
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (tty) std::fputs("\r\033[K", stderr);
   const localizer::LocalizerOutput& o = loc.output();
@@ -263,6 +323,11 @@ int cmd_replay(int argc, char** argv) {
                  static_cast<unsigned long long>(o.reseeds_total),
                  static_cast<unsigned long long>(o.early_poses_total),
                  static_cast<unsigned long long>(o.late_corrections_total));
+    if (bag_src && (bag_src->stats().bad_scans > 0 || bag_src->stats().bad_odometry > 0)) {
+      std::fprintf(stderr, "replay: %lld scan and %lld odometry messages could not be decoded (first: %s)\n",
+                   static_cast<long long>(bag_src->stats().bad_scans),
+                   static_cast<long long>(bag_src->stats().bad_odometry), bag_src->stats().first_fault.c_str());
+    }
     if (no_odometry > 0) {
       std::fprintf(stderr, "replay: %lld scans skipped (no odometry at their stamp)\n",
                    static_cast<long long>(no_odometry));
