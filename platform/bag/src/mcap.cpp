@@ -286,8 +286,23 @@ McapReader::McapReader(const std::string& path) : path_(path) {
       throw BagError(BagErrc::kOpen, path + ": cannot map: " + std::strerror(e));
     }
     data_ = static_cast<const std::uint8_t*>(m);
+    mapped_ = true;
   }
   ::close(fd);
+  try {
+    open();
+  } catch (...) {
+    if (mapped_) ::munmap(const_cast<std::uint8_t*>(data_), static_cast<std::size_t>(size_));
+    throw;
+  }
+}
+
+McapReader::McapReader(const std::string& name, Bytes bytes)
+    : path_(name), data_(bytes.data()), size_(bytes.size()) {
+  open();
+}
+
+void McapReader::open() {
   const Bytes all(data_, static_cast<std::size_t>(size_));
   if (size_ < kMagic.size() || std::memcmp(data_, kMagic.data(), kMagic.size()) != 0) {
     if (size_ >= 5 && std::memcmp(data_ + 1, "MCAP", 4) == 0) {
@@ -341,7 +356,7 @@ McapReader::McapReader(const std::string& path) : path_(path) {
 }
 
 McapReader::~McapReader() {
-  if (data_ != nullptr) ::munmap(const_cast<std::uint8_t*>(data_), static_cast<std::size_t>(size_));
+  if (mapped_) ::munmap(const_cast<std::uint8_t*>(data_), static_cast<std::size_t>(size_));
 }
 
 void McapReader::fail(BagErrc code, std::uint64_t offset, const std::string& what) const {

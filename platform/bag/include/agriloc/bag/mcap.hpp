@@ -159,6 +159,9 @@ class McapReader {
   /// Opens and maps `path`, checks both magics and the Header record, and, if
   /// the footer stores one, the summary CRC. Throws BagError.
   explicit McapReader(const std::string& path);
+  /// The same over bytes in memory (not copied: they must outlive the
+  /// reader); `name` stands for the file in error messages.
+  McapReader(const std::string& name, Bytes bytes);
   ~McapReader();
   McapReader(const McapReader&) = delete;
   McapReader& operator=(const McapReader&) = delete;
@@ -179,6 +182,7 @@ class McapReader {
   [[nodiscard]] const std::unordered_map<std::string, std::uint64_t>& chunks() const noexcept { return chunks_; }
 
  private:
+  void open();
   [[noreturn]] void fail(BagErrc code, std::uint64_t offset, const std::string& what) const;
   /// Handles one data-section record; true if it set `out` to a message.
   bool handle(const RecordView& r, std::uint64_t offset, bool in_chunk, MessageView& out);
@@ -187,6 +191,7 @@ class McapReader {
   std::string path_;
   const std::uint8_t* data_{nullptr};
   std::uint64_t size_{0};
+  bool mapped_{false};
   std::string profile_;
   std::uint64_t pos_{0};           ///< next data-section record
   std::uint64_t header_end_{0};
