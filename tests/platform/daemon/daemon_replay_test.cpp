@@ -358,6 +358,7 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   EchoCapture pose(dds::Topic::kAmclPose, kDomain, ns, stop);
   EchoCapture cloud(dds::Topic::kParticleCloud, kDomain, ns, stop);
   EchoCapture diag(dds::Topic::kDiagnostics, kDomain, ns, stop);
+  EchoCapture odom(dds::Topic::kOdom, kDomain, ns, stop);
 
   ReplayOptions o = replay_options(s.dir, (s.dir / "est_dds.tum").string());
   o.speed = kSpeed;
@@ -367,6 +368,7 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   base.dds.ros_namespace = ns;
   base.dds.particle_cloud_rate_hz = 2.0;
   base.dds.publish_diagnostics = true;
+  base.dds.publish_odom = true;
   o.config = base;
   FakeNotifySink sink;
   o.hooks.notify = &sink;
@@ -378,9 +380,11 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   const auto pose_lines = pose.lines();
   const auto cloud_lines = cloud.lines();
   const auto diag_lines = diag.lines();
+  const auto odom_lines = odom.lines();
   ASSERT_TRUE(pose.ok) << pose.error;
   ASSERT_TRUE(cloud.ok) << cloud.error;
   ASSERT_TRUE(diag.ok) << diag.error;
+  ASSERT_TRUE(odom.ok) << odom.error;
   std::printf("%s", format_report(r).c_str());
   std::printf("received: amcl_pose %zu, particle_cloud %zu, diagnostics %zu\n", pose_lines.size(),
               cloud_lines.size(), diag_lines.size());
@@ -441,6 +445,12 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   }
   EXPECT_GE(tracking, diag_lines.size() / 2) << diag_lines.back();
   EXPECT_GE(flowing + 3, tracking) << diag_lines.back();
+
+  // publish_odom: rt/odom carries the wheel odometry the daemon received.
+  ASSERT_GE(odom_lines.size(), 10u);
+  EXPECT_GE(static_cast<double>(odom_lines.size()), 0.5 * static_cast<double>(r.odom_received)) << odom_lines.back();
+  EXPECT_NE(odom_lines.back().find("odom->base_link"), std::string::npos) << odom_lines.back();
+  EXPECT_TRUE(std::isfinite(field(odom_lines.back(), "x"))) << odom_lines.back();
 }
 
 // ---- scan_source log, degradation, resume ------------------------------------
