@@ -337,7 +337,7 @@ can:
   # longest integrated frame interval [s]; range [0.001, 0.5]
   max_integration_dt_s: 0.1
   # reject faster wheel speeds [rad/s]; range [1, 500]
-  max_wheel_speed_radps: 40.0
+  max_wheel_speed_radps: 20.0
   # forward variance growth [m^2/m]; range [0, 1]
   var_forward_per_m: 0.0025
   # lateral variance growth [m^2/m]; range [0, 1]

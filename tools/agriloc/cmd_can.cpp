@@ -41,6 +41,7 @@ options:
   --quiet              no status lines, only the summary
   --wheel-radius M     (default 0.1625)   --separation M (default 0.562)
   --multiplier K       (default 1.75)     --rate-hz HZ   (default 50, sets the stale timeout)
+  --max-wheel-speed R  reject and count faster wheel speeds [rad/s] (default 20)
   --devices A,B,C,D    Lynx ids of rear-left, front-left, front-right, rear-right (default 101,102,103,104)
 exit status: 0 ok, 1 open/runtime failure, 2 usage error
 )";
@@ -80,6 +81,12 @@ void print_summary(const can::CanOdometry& odo) {
               " backward=%" PRIu64 "\n",
               h.odometry.stale_events, h.odometry.recoveries, h.odometry.clamped_intervals, h.odometry.zero_intervals,
               h.odometry.backward_stamps);
+  std::printf("  skipped: rejected_speeds=%" PRIu64 " (max %.1f rad/s, limit %.1f) rejected_values=%" PRIu64
+              " malformed_frames=%" PRIu64 " malformed_lines=%" PRIu64 " silences=%" PRIu64
+              " (longest gap %.3f s)\n",
+              h.decoder.rejected_speeds, h.decoder.max_rejected_speed_radps, odo.decoder_limit_radps(),
+              h.decoder.count(can::FrameClass::kRejectedValue), h.decoder.count(can::FrameClass::kMalformed),
+              h.transport.malformed_lines, h.silences, ns_to_seconds(h.longest_silence_ns));
   for (int w = 0; w < 4; ++w) {
     const can::LynxWheelStatus& s = odo.decoder().wheel(w);
     if (!s.seen) {
@@ -118,6 +125,8 @@ int cmd_can(int argc, char** argv) {
   params.wheel_separation_m = cli.real("--separation", params.wheel_separation_m);
   params.wheel_separation_multiplier = cli.real("--multiplier", params.wheel_separation_multiplier);
   params.feedback_rate_hz = cli.real("--rate-hz", params.feedback_rate_hz);
+  params.max_wheel_speed_radps = cli.real("--max-wheel-speed", params.max_wheel_speed_radps);
+  if (!(params.max_wheel_speed_radps > 0.0)) throw cli::CliError("agriloc can: --max-wheel-speed must be > 0");
   if (const auto d = cli.optional("--devices")) {
     std::size_t pos = 0;
     for (std::size_t w = 0; w < 4; ++w) {

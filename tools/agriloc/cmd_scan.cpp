@@ -146,13 +146,13 @@ int cmd_scan(int argc, char** argv) {
       const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_report).count();
       const scip::ScipHealth h = driver.health();
       std::printf("%6.1f Hz  valid %5.1f%% of %ld beams  range %.3f..%.3f m  stamp %.3f  | scans %llu timeouts %llu "
-                  "checksum %llu garbage %llu truncated %llu status %llu reconnects %llu busy %llu drift %+.1f ppm\n",
+                  "checksum %llu garbage %llu truncated %llu status %llu silent %llu reconnects %llu busy %llu drift %+.1f ppm\n",
                   static_cast<double>(window) / dt, beams > 0 ? 100.0 * static_cast<double>(valid) / static_cast<double>(beams) : 0.0,
                   window > 0 ? beams / window : 0L, window > 0 ? static_cast<double>(rmin) : 0.0,
                   static_cast<double>(rmax), ns_to_seconds(last_stamp), static_cast<unsigned long long>(h.scans),
                   static_cast<unsigned long long>(h.timeouts), static_cast<unsigned long long>(h.checksum_errors),
                   static_cast<unsigned long long>(h.garbage_lines), static_cast<unsigned long long>(h.truncated),
-                  static_cast<unsigned long long>(h.status_errors),
+                  static_cast<unsigned long long>(h.status_errors), static_cast<unsigned long long>(h.silences),
                   static_cast<unsigned long long>(h.connects > 0 ? h.connects - 1 : 0),
                   static_cast<unsigned long long>(h.port_busy), h.clock_drift_ppm);
       std::fflush(stdout);
@@ -164,11 +164,16 @@ int cmd_scan(int argc, char** argv) {
   }
   driver.shutdown();
   const scip::ScipHealth h = driver.health();
-  std::printf("total: %ld scans, %llu faults (%llu timeouts, %llu checksum, %llu disconnects, %llu connect failures, "
+  auto u = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };
+  std::printf("total: %ld scans, %llu faults (%llu timeouts, %llu silences, %llu disconnects, %llu connect failures, "
               "%llu port busy)\n",
-              total, static_cast<unsigned long long>(h.faults()), static_cast<unsigned long long>(h.timeouts),
-              static_cast<unsigned long long>(h.checksum_errors), static_cast<unsigned long long>(h.disconnects),
-              static_cast<unsigned long long>(h.connect_failures), static_cast<unsigned long long>(h.port_busy));
+              total, u(h.faults()), u(h.timeouts), u(h.silences), u(h.disconnects), u(h.connect_failures),
+              u(h.port_busy));
+  std::printf("skipped: %llu checksum errors, %llu garbage lines, %llu overlong lines, %llu truncated replies, "
+              "%llu malformed replies, %llu error statuses (last %.2s), %llu laser off, %llu frames drained, "
+              "%llu unexpected replies\n",
+              u(h.checksum_errors), u(h.garbage_lines), u(h.overlong_lines), u(h.truncated), u(h.malformed),
+              u(h.status_errors), h.last_status.data(), u(h.laser_off), u(h.drained_frames), u(h.unexpected_replies));
   if (total == 0) {
     std::fprintf(stderr, "agriloc scan: no scan received from %s\n",
                  tcp ? tcp->c_str() : dev ? dev->c_str() : "USB");

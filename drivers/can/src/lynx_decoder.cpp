@@ -175,6 +175,13 @@ LynxMessage LynxDecoder::feed(const CanFrame& frame) noexcept {
   ++counters_.by_class[static_cast<std::size_t>(m.cls)];
   ++counters_.total;
   if (m.cls == FrameClass::kErrorFrame) counters_.last_error_class = m.error_class;
+  if (m.cls == FrameClass::kRejectedValue && m.index == lynx::kFeedbackVelocity) {
+    ++counters_.rejected_speeds;
+    const double v = static_cast<double>(m.raw_f32);
+    if (std::isfinite(v) && std::abs(v) > std::abs(counters_.max_rejected_speed_radps)) {
+      counters_.max_rejected_speed_radps = v;
+    }
+  }
   if (m.wheel < 0) return m;
   LynxWheelStatus& s = wheels_[static_cast<std::size_t>(m.wheel)];
   if (m.cls == FrameClass::kFeedback) {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <algorithm>
 #include <ctime>
 #include <limits>
 #include <stdexcept>
@@ -105,7 +106,8 @@ ScipHealth ScipDriver::health() const noexcept {
   h.clock_wraps = clock_.wraps();
   h.clock_drift_ppm = clock_.drift_ppm();
   h.clock_latency_ns = clock_.latency_ns();
-  h.connected = transport_ != nullptr;
+  h.connected = link_ != Link::kDown && link_ != Link::kOpening;
+  h.silent = silent_;
   h.streaming = session_.state() == ScipSession::State::kStreaming;
   h.last_status = session_.last_status();
   return h;
@@ -187,7 +189,8 @@ void ScipDriver::note_failure(const char* what, Error e) noexcept {
     ++health_.connect_failures;
   }
   if (health_.connect_failures + health_.port_busy <= 1 || backoff_ms_ >= static_cast<int>(params_.reconnect_max_s * 1000.0)) {
-    logf(LogLevel::kDebug, "scip: %s failed: %s", what, to_string(e));
+    const auto st = session_.last_status();
+    logf(LogLevel::kDebug, "scip: %s failed: %s (last error status %.2s)", what, to_string(e), st.data());
   }
   drop_connection(false);
 }
@@ -197,29 +200,30 @@ void ScipDriver::drop_connection(bool count_disconnect) noexcept {
   session_.detach();
   if (transport_) transport_->close();
   transport_.reset();
+  link_ = Link::kDown;
   const int min_ms = static_cast<int>(std::lround(params_.reconnect_min_s * 1000.0));
   const int max_ms = static_cast<int>(std::lround(params_.reconnect_max_s * 1000.0));
   backoff_ms_ = backoff_ms_ == 0 ? min_ms : (backoff_ms_ * 2 > max_ms ? max_ms : backoff_ms_ * 2);
+  health_.backoff_ms = backoff_ms_;
   next_connect_ns_ = monotonic_now_ns() + static_cast<StampNs>(backoff_ms_) * 1'000'000;
 }
 
-bool ScipDriver::connect() noexcept {
-  auto t = open_transport();
-  if (!t) {
-    note_failure("open", t.error());
-    return false;
-  }
-  transport_ = std::move(*t);
-  session_.attach(transport_.get());
-  if (auto h = session_.handshake(identity_); !h) {
-    note_failure("handshake", h.error());
-    return false;
-  }
+Status ScipDriver::start_plan(bool stop, bool handshake, int tm_samples, bool stream) noexcept {
+  SessionPlan p;
+  p.stop = stop;
+  p.handshake = handshake;
+  p.tm_samples = tm_samples;
+  p.stream = stream;
+  p.stream_cfg = stream_;
+  return session_.begin(p, &identity_);
+}
+
+void ScipDriver::on_handshake_done() noexcept {
   if (!params_.serial.empty() && identity_.serial.view() != params_.serial) {
     logf(LogLevel::kError, "scip: %s is sensor %s, not the configured serial %s", transport_->name(),
          identity_.serial.c_str(), params_.serial.c_str());
     note_failure("serial check", Error::kNotFound);
-    return false;
+    return;
   }
   if (stream_.start_step < static_cast<int>(identity_.amin)) stream_.start_step = static_cast<int>(identity_.amin);
   if (stream_.end_step > static_cast<int>(identity_.amax)) stream_.end_step = static_cast<int>(identity_.amax);
@@ -227,118 +231,243 @@ bool ScipDriver::connect() noexcept {
   // Without TM: a frame starts to arrive about when its last step is measured.
   clock_.set_default_latency(static_cast<StampNs>((stream_.end_step + 1) * identity_.step_time_s() * 1e9));
   clock_.reset();
-  if (params_.tm_samples > 0) {
-    const auto c = session_.measure_clock(static_cast<int>(params_.tm_samples));
-    if (c) {
-      clock_.seed_from_tm(c->sensor_ms, c->host_mid_ns);
-    } else if (c.error() == Error::kDisconnected) {
-      note_failure("TM", c.error());
-      return false;
-    }
-  }
-  auto s = session_.start_stream(stream_);
-  if (!s && s.error() == Error::kLaserOff) {
-    ++health_.laser_off;
-    s = session_.start_stream(stream_);
-  }
-  if (!s) {
-    if (s.error() == Error::kStatus) ++health_.status_errors;
+  laser_off_retried_ = false;
+  if (auto s = start_plan(false, false, static_cast<int>(params_.tm_samples), true); !s) {
     note_failure("stream start", s.error());
-    return false;
+    return;
+  }
+  link_ = Link::kStarting;
+}
+
+void ScipDriver::on_started(StampNs now) noexcept {
+  if (const ClockSample* c = session_.clock_sample(); c != nullptr && params_.tm_samples > 0) {
+    clock_.seed_from_tm(c->sensor_ms, c->host_mid_ns);
   }
   ++health_.connects;
   backoff_ms_ = 0;
   timeouts_in_row_ = 0;
-  last_scan_ns_ = monotonic_now_ns();
+  last_scan_ns_ = now;
+  link_ = Link::kStreaming;
   logf(LogLevel::kInfo, "scip: connected to %s on %s: serial %s, firmware %s, %s%s", identity_.product.c_str(),
        transport_->name(), identity_.serial.c_str(), identity_.firmware.c_str(),
        stream_.intensity ? "ME" : "MD", clock_.has_tm() ? ", TM clock sync" : ", no TM");
-  return true;
 }
 
-bool ScipDriver::restart_stream() noexcept {
-  ++health_.stream_restarts;
-  if (auto q = session_.stop(); !q && q.error() == Error::kDisconnected) {
-    drop_connection(true);
-    return false;
+void ScipDriver::schedule_restart(const char* why, StampNs now) noexcept {
+  ++errors_in_row_;
+  const int min_ms = static_cast<int>(std::lround(params_.reconnect_min_s * 1000.0));
+  const int max_ms = static_cast<int>(std::lround(params_.reconnect_max_s * 1000.0));
+  if (errors_in_row_ <= 1) {
+    restart_backoff_ms_ = 0;  // one fault: restart at once
+  } else {
+    restart_backoff_ms_ = restart_backoff_ms_ == 0 ? min_ms : std::min(restart_backoff_ms_ * 2, max_ms);
+    const auto st = session_.last_status();
+    logf(LogLevel::kWarning, "scip %s: %s, %d in a row without a good scan (last error status %.2s): next stream restart in %.2f s",
+         params_.transport.c_str(), why, errors_in_row_, st.data(), restart_backoff_ms_ * 1e-3);
   }
-  auto s = session_.start_stream(stream_);
-  if (!s && s.error() == Error::kLaserOff) {
-    ++health_.laser_off;
-    s = session_.start_stream(stream_);
+  health_.backoff_ms = restart_backoff_ms_;
+  restart_due_ns_ = now + static_cast<StampNs>(restart_backoff_ms_) * 1'000'000;
+  link_ = Link::kWaitRestart;
+}
+
+void ScipDriver::step_link(StampNs now, StampNs until) noexcept {
+  switch (link_) {
+    case Link::kDown: {
+      hotplug_.poll();
+      if (hotplug_.take_arrival()) next_connect_ns_ = now;
+      if (now < next_connect_ns_) {
+        sleep_ns((next_connect_ns_ < until ? next_connect_ns_ : until) - now);
+        return;
+      }
+      auto t = open_transport();
+      if (!t) {
+        note_failure("open", t.error());
+        return;
+      }
+      transport_ = std::move(*t);
+      session_.attach(transport_.get());
+      link_ = Link::kOpening;
+      connect_deadline_ns_ = now + static_cast<StampNs>(kConnectTimeoutMs) * 1'000'000;
+      return;
+    }
+    case Link::kOpening: {
+      const StampNs wait_until = connect_deadline_ns_ < until ? connect_deadline_ns_ : until;
+      const auto c = transport_->finish_connect(static_cast<int>((wait_until - now + 999'999) / 1'000'000));
+      if (!c) {
+        if (c.error() == Error::kTimeout && monotonic_now_ns() < connect_deadline_ns_) return;
+        note_failure("connect", c.error());
+        return;
+      }
+      if (auto s = start_plan(false, true, 0, false); !s) {
+        note_failure("handshake", s.error());
+        return;
+      }
+      link_ = Link::kHandshake;
+      return;
+    }
+    case Link::kHandshake:
+    case Link::kStarting:
+    case Link::kRestarting: {
+      const auto s = session_.step(until);
+      now = monotonic_now_ns();
+      if (!s) {
+        const Error e = s.error();
+        if (e == Error::kPending) return;
+        if (e == Error::kLaserOff) ++health_.laser_off;
+        if (e == Error::kStatus) ++health_.status_errors;
+        if (e == Error::kLaserOff && link_ != Link::kHandshake && !laser_off_retried_) {
+          laser_off_retried_ = true;  // BM turns the laser on: one more try
+          if (auto b = start_plan(false, false, 0, true); b) return;
+        }
+        if (link_ == Link::kRestarting) {
+          drop_connection(e == Error::kDisconnected);
+          return;
+        }
+        char what[32];
+        std::snprintf(what, sizeof what, "%s %s", link_ == Link::kHandshake ? "handshake" : "stream start",
+                      session_.failed_command());
+        note_failure(what, e);
+        return;
+      }
+      if (link_ == Link::kHandshake) {
+        on_handshake_done();
+      } else if (link_ == Link::kStarting) {
+        on_started(now);
+      } else {
+        link_ = Link::kStreaming;
+        last_scan_ns_ = now;
+      }
+      return;
+    }
+    case Link::kWaitRestart: {
+      if (now < restart_due_ns_) {
+        sleep_ns((restart_due_ns_ < until ? restart_due_ns_ : until) - now);
+        return;
+      }
+      ++health_.stream_restarts;
+      laser_off_retried_ = false;
+      if (heard_ns_ < now) heard_ns_ = now;  // the wait was ours, not the sensor's silence
+      if (auto s = start_plan(true, false, 0, true); !s) {
+        drop_connection(s.error() == Error::kDisconnected);
+        return;
+      }
+      link_ = Link::kRestarting;
+      return;
+    }
+    case Link::kStreaming: return;
   }
-  if (!s) {
-    if (s.error() == Error::kStatus) ++health_.status_errors;
-    drop_connection(s.error() == Error::kDisconnected);
-    return false;
+}
+
+bool ScipDriver::read_stream(DriverScan& out, StampNs now, StampNs until) noexcept {
+  const auto no_scan_ns = static_cast<StampNs>(params_.timeout_s * 1e9);
+  const StampNs no_scan_deadline = last_scan_ns_ + no_scan_ns;
+  const StampNs wait_until = no_scan_deadline < until ? no_scan_deadline : until;
+  const int wait_ms = static_cast<int>((wait_until - now + 999'999) / 1'000'000);
+  const auto r = session_.read_scan(wait_ms < 1 ? 1 : wait_ms);
+  if (r) {
+    const ScipScan& s = *scan_;
+    const StampNs rx = session_.last_frame_host_ns();
+    const StampNs step0 = clock_.update(s.timestamp_ms, rx);
+    to_laser_scan(s, identity_, step0, out.scan);
+    out.scan.sequence = sequence_++;
+    for (std::size_t i = 0; i < s.count; ++i) out.codes[i] = s.codes[i];
+    out.sensor_time_ms = s.timestamp_ms;
+    out.sensor_time_unwrapped_ms = clock_.unwrapped_ms();
+    out.receive_ns = rx;
+    ++health_.scans;
+    timeouts_in_row_ = 0;
+    errors_in_row_ = 0;
+    restart_backoff_ms_ = 0;
+    health_.backoff_ms = 0;
+    last_scan_ns_ = monotonic_now_ns();
+    return true;
   }
-  last_scan_ns_ = monotonic_now_ns();
-  return true;
+  now = monotonic_now_ns();
+  switch (r.error()) {
+    case Error::kTimeout:
+      if (now < no_scan_deadline) return false;  // only the caller's slice ended
+      ++health_.timeouts;
+      session_.abort_reply();
+      if (++timeouts_in_row_ >= kTimeoutsBeforeReconnect) {
+        timeouts_in_row_ = 0;
+        drop_connection(false);
+      } else {
+        schedule_restart("no scan within timeout_s", now);
+      }
+      break;
+    case Error::kLaserOff:
+      ++health_.laser_off;
+      schedule_restart("laser off (status 10)", now);
+      break;
+    case Error::kStatus:
+      ++health_.status_errors;
+      schedule_restart("error status on the stream", now);
+      break;
+    default:
+      drop_connection(true);
+      break;
+  }
+  return false;
+}
+
+const char* ScipDriver::link_name() const noexcept {
+  switch (link_) {
+    case Link::kDown: return "down";
+    case Link::kOpening: return "TCP connect";
+    case Link::kHandshake: return "handshake";
+    case Link::kStarting: return "stream start";
+    case Link::kStreaming: return "stream";
+    case Link::kWaitRestart: return "restart wait";
+    case Link::kRestarting: return "stream restart";
+  }
+  return "?";
+}
+
+StampNs ScipDriver::check_silence(StampNs now) noexcept {
+  // Silence is measured from the last byte heard from the sensor (across
+  // reconnects: a sensor that fails every handshake is still silent), or from
+  // the first attempt / the end of a deliberate restart wait.
+  const StampNs rx = session_.last_rx_mono_ns();
+  if (rx > heard_ns_) heard_ns_ = rx;
+  if (heard_ns_ == 0) heard_ns_ = now;
+  if (silent_ && heard_ns_ > silent_mark_ns_) {
+    silent_ = false;
+    logf(LogLevel::kInfo, "scip %s: sensor answering again after %.2f s of silence", params_.transport.c_str(),
+         static_cast<double>(heard_ns_ - silent_since_ns_) * 1e-9);
+  }
+  const bool waiting = link_ != Link::kDown && link_ != Link::kWaitRestart;
+  if (!waiting || silent_) return std::numeric_limits<StampNs>::max();
+  if (now - heard_ns_ < kSilenceReportNs) return heard_ns_ + kSilenceReportNs;
+  silent_ = true;
+  silent_since_ns_ = heard_ns_;
+  silent_mark_ns_ = now;
+  ++health_.silences;
+  const auto st = session_.last_status();
+  const bool has_status = !(st[0] == '0' && st[1] == '0');
+  logf(LogLevel::kWarning, "scip %s: sensor silent for %.2f s during %s (%s)%s%.2s", params_.transport.c_str(),
+       static_cast<double>(now - heard_ns_) * 1e-9, link_name(), transport_ != nullptr ? transport_->name() : "-",
+       has_status ? ", last error status " : "", has_status ? st.data() : "");
+  return std::numeric_limits<StampNs>::max();
 }
 
 bool ScipDriver::poll(DriverScan& out, int timeout_ms) noexcept {
   const StampNs deadline = monotonic_now_ns() + static_cast<StampNs>(timeout_ms) * 1'000'000;
-  const auto no_scan_ns = static_cast<StampNs>(params_.timeout_s * 1e9);
   bool got = false;
   for (;;) {
-    StampNs now = monotonic_now_ns();
+    const StampNs now = monotonic_now_ns();
+    const StampNs silence_due = check_silence(now);
     if (now >= deadline) break;
-    if (!transport_) {
-      hotplug_.poll();
-      if (hotplug_.take_arrival()) next_connect_ns_ = now;
-      if (now < next_connect_ns_) {
-        sleep_ns((next_connect_ns_ < deadline ? next_connect_ns_ : deadline) - now);
-        continue;
+    const StampNs until = silence_due < deadline ? silence_due : deadline;
+    if (link_ == Link::kStreaming) {
+      if (read_stream(out, now, until)) {
+        got = true;
+        break;
       }
-      (void)connect();
       continue;
     }
-    const StampNs no_scan_deadline = last_scan_ns_ + no_scan_ns;
-    const StampNs wait_until = no_scan_deadline < deadline ? no_scan_deadline : deadline;
-    const int wait_ms = static_cast<int>((wait_until - now + 999'999) / 1'000'000);
-    const auto r = session_.read_scan(wait_ms < 1 ? 1 : wait_ms);
-    if (r) {
-      const ScipScan& s = *scan_;
-      const StampNs rx = session_.last_frame_host_ns();
-      const StampNs step0 = clock_.update(s.timestamp_ms, rx);
-      to_laser_scan(s, identity_, step0, out.scan);
-      out.scan.sequence = sequence_++;
-      for (std::size_t i = 0; i < s.count; ++i) out.codes[i] = s.codes[i];
-      out.sensor_time_ms = s.timestamp_ms;
-      out.sensor_time_unwrapped_ms = clock_.unwrapped_ms();
-      out.receive_ns = rx;
-      ++health_.scans;
-      timeouts_in_row_ = 0;
-      last_scan_ns_ = monotonic_now_ns();
-      got = true;
-      break;
-    }
-    now = monotonic_now_ns();
-    switch (r.error()) {
-      case Error::kTimeout:
-        if (now < no_scan_deadline) continue;  // only our own deadline passed
-        ++health_.timeouts;
-        session_.abort_reply();
-        if (++timeouts_in_row_ >= kTimeoutsBeforeReconnect) {
-          timeouts_in_row_ = 0;
-          drop_connection(false);
-        } else {
-          (void)restart_stream();
-        }
-        break;
-      case Error::kLaserOff:
-        ++health_.laser_off;
-        (void)restart_stream();
-        break;
-      case Error::kStatus:
-        ++health_.status_errors;
-        (void)restart_stream();
-        break;
-      default:
-        drop_connection(true);
-        break;
-    }
+    step_link(now, until);
   }
+  health_.silent = silent_;
   log_bursts(monotonic_now_ns());
   if (got) out.health = health();
   return got;
@@ -346,11 +475,14 @@ bool ScipDriver::poll(DriverScan& out, int timeout_ms) noexcept {
 
 void ScipDriver::shutdown() noexcept {
   if (transport_) {
-    if (session_.state() == ScipSession::State::kStreaming) (void)session_.stop();
+    if (session_.state() == ScipSession::State::kStreaming || link_ == Link::kRestarting) {
+      if (start_plan(true, false, 0, false)) (void)session_.step(monotonic_now_ns() + kShutdownBudgetNs);
+    }
     session_.detach();
     transport_->close();
     transport_.reset();
   }
+  link_ = Link::kDown;
 }
 
 }  // namespace agriloc::scip

@@ -50,6 +50,7 @@ const char* to_string(Error e) noexcept {
     case Error::kUnexpectedReply: return "unexpected reply";
     case Error::kUnsupported: return "command not supported";
     case Error::kInvalidArgument: return "invalid argument";
+    case Error::kPending: return "in progress";
   }
   return "?";
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <limits>
 #include <numbers>
 
 namespace agriloc::scip {
@@ -44,6 +45,9 @@ double SensorIdentity::step_angle_rad(double step) const noexcept {
 
 void ScipSession::attach(Transport* t) noexcept {
   transport_ = t;
+  cmd_pending_ = false;
+  phase_ = Phase::kNone;
+  last_rx_mono_ns_ = 0;
   parser_.reset();
   rx_pos_ = rx_len_ = 0;
   state_ = t != nullptr ? State::kIdle : State::kDetached;
@@ -74,17 +78,45 @@ Result<ParseEvent> ScipSession::next_event(StampNs deadline_ns) noexcept {
     const auto n = transport_->read(rx_, static_cast<int>((left_ns + 999'999) / 1'000'000));
     if (!n) return tl::unexpected(n.error());
     rx_host_ns_ = clock_();
+    last_rx_mono_ns_ = monotonic_now_ns();
     rx_pos_ = 0;
     rx_len_ = *n;
   }
 }
 
-Result<const Reply*> ScipSession::command(std::string_view cmd, int timeout_ms) noexcept {
-  if (auto s = send(cmd); !s) return tl::unexpected(s.error());
-  const StampNs deadline = monotonic_now_ns() + static_cast<StampNs>(timeout_ms) * 1'000'000;
+void ScipSession::note_status(const Reply& r) noexcept {
+  if (r.legacy_status || r.ok() || (r.status[0] == '9' && r.status[1] == '9')) return;
+  last_status_ = r.status;
+}
+
+Status ScipSession::begin_command(std::string_view cmd, int timeout_ms) noexcept {
+  if (cmd.size() >= cmd_.size()) return tl::unexpected(Error::kInvalidArgument);
+  for (std::size_t i = 0; i < cmd.size(); ++i) cmd_[i] = cmd[i];
+  cmd_len_ = cmd.size();
+  cmd_pending_ = false;
+  if (auto s = send(cmd); !s) return s;
+  cmd_pending_ = true;
+  cmd_sent_host_ns_ = clock_();
+  cmd_deadline_ns_ = monotonic_now_ns() + static_cast<StampNs>(timeout_ms) * 1'000'000;
+  return {};
+}
+
+Result<const Reply*> ScipSession::await_reply(StampNs until_ns) noexcept {
+  if (!cmd_pending_) return tl::unexpected(Error::kInvalidArgument);
+  const std::string_view cmd(cmd_.data(), cmd_len_);
+  const StampNs deadline = until_ns < cmd_deadline_ns_ ? until_ns : cmd_deadline_ns_;
   for (;;) {
     const auto ev = next_event(deadline);
-    if (!ev) return tl::unexpected(ev.error());
+    if (!ev) {
+      if (ev.error() != Error::kTimeout) {
+        cmd_pending_ = false;
+        return tl::unexpected(ev.error());
+      }
+      if (monotonic_now_ns() < cmd_deadline_ns_) return tl::unexpected(Error::kPending);
+      cmd_pending_ = false;
+      parser_.abort_reply();
+      return tl::unexpected(Error::kTimeout);
+    }
     if (*ev == ParseEvent::kScan) {
       ++drained_;
       continue;
@@ -92,114 +124,262 @@ Result<const Reply*> ScipSession::command(std::string_view cmd, int timeout_ms) 
     if (*ev != ParseEvent::kReply) continue;  // parser errors are counted in its stats
     const Reply& r = parser_.reply();
     if (r.echo_view() == cmd) {
-      last_status_ = r.status;
+      cmd_pending_ = false;
       return &r;
     }
     ++unexpected_;
   }
 }
 
-Status ScipSession::handshake(SensorIdentity& id) noexcept {
-  if (transport_ == nullptr) return tl::unexpected(Error::kDisconnected);
-  transport_->discard_input();
-  parser_.reset();
-  rx_pos_ = rx_len_ = 0;
-  Result<const Reply*> qt = tl::unexpected(Error::kTimeout);
-  for (int i = 0; i < kQtAttempts && !qt; ++i) {
-    qt = command("QT", reply_timeout_ms_);
-    if (!qt && qt.error() != Error::kTimeout) return tl::unexpected(qt.error());
-    if (qt && !(*qt)->ok()) {
-      // Refused: probably left in time-adjust mode by a previous client.
-      (void)command("TM2", reply_timeout_ms_);
-      qt = command("QT", reply_timeout_ms_);
+Result<const Reply*> ScipSession::command(std::string_view cmd, int timeout_ms) noexcept {
+  if (auto s = begin_command(cmd, timeout_ms); !s) return tl::unexpected(s.error());
+  const auto r = await_reply(std::numeric_limits<StampNs>::max());
+  if (r) note_status(**r);
+  return r;
+}
+
+ScipSession::Phase ScipSession::next_phase(Phase from) const noexcept {
+  switch (from) {
+    case Phase::kNone:
+      if (plan_.stop) return Phase::kStopQt;
+      [[fallthrough]];
+    case Phase::kStopQt:
+      if (plan_.handshake) return Phase::kQt;
+      [[fallthrough]];
+    case Phase::kQt:
+    case Phase::kQtTm2:
+    case Phase::kScip2:
+    case Phase::kVv:
+    case Phase::kPp:
+    case Phase::kIi:
+      if (plan_.tm_samples > 0) return Phase::kTm0;
+      [[fallthrough]];
+    case Phase::kTm0:
+    case Phase::kTm1:
+    case Phase::kTm2:
+      if (plan_.stream) return Phase::kBm;
+      return Phase::kNone;
+    case Phase::kBm:
+    case Phase::kMd:
+      return Phase::kNone;
+  }
+  return Phase::kNone;
+}
+
+Status ScipSession::enter(Phase p) noexcept {
+  phase_ = p;
+  const int t = reply_timeout_ms_;
+  switch (p) {
+    case Phase::kNone: return {};
+    case Phase::kStopQt: return begin_command("QT", t * kStopDrainFactor);
+    case Phase::kQt: return begin_command("QT", t);
+    case Phase::kQtTm2: return begin_command("TM2", t);
+    case Phase::kScip2: return begin_command("SCIP2.0", t);
+    case Phase::kVv: return begin_command("VV", t);
+    case Phase::kPp: return begin_command("PP", t);
+    case Phase::kIi: return begin_command("II", t);
+    case Phase::kTm0: return begin_command("TM0", t);
+    case Phase::kTm1: return begin_command("TM1", t);
+    case Phase::kTm2: return begin_command("TM2", t);
+    case Phase::kBm: return begin_command("BM", t);
+    case Phase::kMd: {
+      const StreamConfig& c = plan_.stream_cfg;
+      char cmd[24];
+      std::snprintf(cmd, sizeof cmd, "%s%04d%04d%02d%01d00", c.intensity ? "ME" : "MD", c.start_step, c.end_step,
+                    c.cluster, c.skip);
+      stream_cmd_len_ = 13;
+      for (std::size_t i = 0; i < stream_cmd_len_; ++i) stream_cmd_[i] = cmd[i];
+      return begin_command(cmd, t);
     }
   }
-  if (!qt) return tl::unexpected(qt.error());
-  state_ = State::kIdle;
-  const auto scip = command("SCIP2.0", reply_timeout_ms_);
-  if (!scip) return tl::unexpected(scip.error());
-  id.scip2_native = !(*scip)->legacy_status;
+  return {};
+}
 
-  const auto vv = command("VV", reply_timeout_ms_);
-  if (!vv) return tl::unexpected(vv.error());
-  if (!(*vv)->ok()) return tl::unexpected(Error::kStatus);
-  id.vendor.assign((*vv)->field("VEND"));
-  id.product.assign((*vv)->field("PROD"));
-  id.firmware.assign((*vv)->field("FIRM"));
-  id.protocol.assign((*vv)->field("PROT"));
-  id.serial.assign((*vv)->field("SERI"));
-
-  const auto pp = command("PP", reply_timeout_ms_);
-  if (!pp) return tl::unexpected(pp.error());
-  if (!(*pp)->ok()) return tl::unexpected(Error::kStatus);
-  const Reply& p = **pp;
-  id.model.assign(p.field("MODL"));
-  const bool ok = parse_u32(p.field("DMIN"), id.dmin_mm) && parse_u32(p.field("DMAX"), id.dmax_mm) &&
-                  parse_u32(p.field("ARES"), id.ares) && parse_u32(p.field("AMIN"), id.amin) &&
-                  parse_u32(p.field("AMAX"), id.amax) && parse_u32(p.field("AFRT"), id.afrt) &&
-                  parse_u32(p.field("SCAN"), id.scan_rpm);
-  if (!ok || id.ares == 0 || id.scan_rpm == 0 || id.amin > id.amax || id.dmin_mm >= id.dmax_mm ||
-      id.amax - id.amin + 1 > static_cast<std::uint32_t>(kMaxSteps)) {
-    return tl::unexpected(Error::kMalformed);
+Status ScipSession::begin(const SessionPlan& plan, SensorIdentity* id) noexcept {
+  phase_ = Phase::kNone;
+  failed_ = "";
+  if (transport_ == nullptr) return tl::unexpected(Error::kDisconnected);
+  const StreamConfig& c = plan.stream_cfg;
+  if (plan.stream && (c.start_step < 0 || c.end_step < c.start_step || c.end_step > 9999 || c.cluster < 0 ||
+                      c.cluster > 99 || c.skip < 0 || c.skip > 9)) {
+    return tl::unexpected(Error::kInvalidArgument);
   }
-  parser_.set_range_limits(id.dmin_mm, id.dmax_mm);
-
-  const auto ii = command("II", reply_timeout_ms_);
-  if (ii && (*ii)->ok()) {
-    id.laser_state.assign((*ii)->field("LASR"));
-    id.sensor_state.assign((*ii)->field("STAT"));
-  } else if (!ii && ii.error() == Error::kDisconnected) {
-    return tl::unexpected(Error::kDisconnected);
+  if (plan.handshake && id == nullptr) return tl::unexpected(Error::kInvalidArgument);
+  plan_ = plan;
+  id_ = id != nullptr ? id : &scratch_id_;
+  qt_attempts_ = 0;
+  if (plan.tm_samples > 0) have_tm_ = false;
+  tm_left_ = plan.tm_samples;
+  const Phase first = next_phase(Phase::kNone);
+  if (first == Phase::kQt) {
+    transport_->discard_input();
+    parser_.reset();
+    rx_pos_ = rx_len_ = 0;
+  }
+  if (auto s = enter(first); !s) {
+    failed_ = "write";
+    phase_ = Phase::kNone;
+    return s;
   }
   return {};
+}
+
+Status ScipSession::on_reply(const Reply& r) noexcept {
+  SensorIdentity& id = *id_;  // begin() points it at scratch_id_ when the caller gave none
+  const bool tm_only = !plan_.stream;
+  switch (phase_) {
+    case Phase::kNone: return {};
+    case Phase::kStopQt:
+      state_ = State::kIdle;
+      return enter(next_phase(phase_));
+    case Phase::kQt:
+      ++qt_attempts_;
+      if (!r.ok() && qt_attempts_ == 1) return enter(Phase::kQtTm2);  // left in time-adjust mode?
+      state_ = State::kIdle;
+      return enter(Phase::kScip2);
+    case Phase::kQtTm2: return enter(Phase::kQt);
+    case Phase::kScip2:
+      id.scip2_native = !r.legacy_status;
+      return enter(Phase::kVv);
+    case Phase::kVv:
+      if (!r.ok()) {
+        note_status(r);
+        return tl::unexpected(Error::kStatus);
+      }
+      id.vendor.assign(r.field("VEND"));
+      id.product.assign(r.field("PROD"));
+      id.firmware.assign(r.field("FIRM"));
+      id.protocol.assign(r.field("PROT"));
+      id.serial.assign(r.field("SERI"));
+      return enter(Phase::kPp);
+    case Phase::kPp: {
+      if (!r.ok()) {
+        note_status(r);
+        return tl::unexpected(Error::kStatus);
+      }
+      id.model.assign(r.field("MODL"));
+      const bool ok = parse_u32(r.field("DMIN"), id.dmin_mm) && parse_u32(r.field("DMAX"), id.dmax_mm) &&
+                      parse_u32(r.field("ARES"), id.ares) && parse_u32(r.field("AMIN"), id.amin) &&
+                      parse_u32(r.field("AMAX"), id.amax) && parse_u32(r.field("AFRT"), id.afrt) &&
+                      parse_u32(r.field("SCAN"), id.scan_rpm);
+      if (!ok || id.ares == 0 || id.scan_rpm == 0 || id.amin > id.amax || id.dmin_mm >= id.dmax_mm ||
+          id.amax - id.amin + 1 > static_cast<std::uint32_t>(kMaxSteps)) {
+        return tl::unexpected(Error::kMalformed);
+      }
+      parser_.set_range_limits(id.dmin_mm, id.dmax_mm);
+      return enter(Phase::kIi);
+    }
+    case Phase::kIi:
+      if (r.ok()) {
+        id.laser_state.assign(r.field("LASR"));
+        id.sensor_state.assign(r.field("STAT"));
+      }
+      return enter(next_phase(phase_));
+    case Phase::kTm0:
+      if (!r.ok() && !status_is(r, "02")) {
+        if (tm_only) return tl::unexpected(Error::kUnsupported);
+        return enter(next_phase(Phase::kTm2));
+      }
+      state_ = State::kTimeAdjust;
+      return enter(tm_left_ > 0 ? Phase::kTm1 : Phase::kTm2);
+    case Phase::kTm1: {
+      const StampNs t1 = clock_();
+      const StampNs t0 = cmd_sent_host_ns_;
+      if (r.ok() && r.has_time && (!have_tm_ || t1 - t0 < tm_best_.round_trip_ns)) {
+        tm_best_ = {r.time_ms, t0 + (t1 - t0) / 2, t1 - t0};
+        have_tm_ = true;
+      }
+      return enter(--tm_left_ > 0 ? Phase::kTm1 : Phase::kTm2);
+    }
+    case Phase::kTm2:
+      state_ = State::kIdle;
+      if (tm_only && !have_tm_) return tl::unexpected(Error::kTimeout);
+      return enter(next_phase(phase_));
+    case Phase::kBm:
+      if (!r.ok() && !status_is(r, "02")) {
+        note_status(r);
+        return tl::unexpected(Error::kStatus);
+      }
+      return enter(Phase::kMd);
+    case Phase::kMd:
+      if (!r.ok()) {
+        note_status(r);
+        return tl::unexpected(status_is(r, "10") ? Error::kLaserOff : Error::kStatus);
+      }
+      state_ = State::kStreaming;
+      return enter(Phase::kNone);
+  }
+  return {};
+}
+
+Status ScipSession::step(StampNs until_ns) noexcept {
+  while (phase_ != Phase::kNone) {
+    const auto r = await_reply(until_ns);
+    Status s{};
+    if (r) {
+      s = on_reply(**r);
+    } else if (r.error() == Error::kPending) {
+      return tl::unexpected(Error::kPending);
+    } else if (r.error() == Error::kDisconnected) {
+      s = tl::unexpected(r.error());
+    } else {
+      // A reply deadline passed (or another read error): some commands may fail.
+      const bool tm_only = !plan_.stream;
+      switch (phase_) {
+        case Phase::kStopQt:
+          state_ = State::kIdle;
+          s = (plan_.handshake || plan_.stream) ? enter(next_phase(phase_)) : Status(tl::unexpected(r.error()));
+          break;
+        case Phase::kQt:
+          s = ++qt_attempts_ < kQtAttempts ? enter(Phase::kQt) : Status(tl::unexpected(r.error()));
+          break;
+        case Phase::kIi: s = enter(next_phase(phase_)); break;
+        case Phase::kTm0:
+          s = tm_only ? Status(tl::unexpected(r.error())) : enter(next_phase(Phase::kTm2));
+          break;
+        case Phase::kTm1: s = enter(--tm_left_ > 0 ? Phase::kTm1 : Phase::kTm2); break;
+        case Phase::kTm2:
+          state_ = State::kIdle;
+          s = tm_only ? Status(tl::unexpected(r.error())) : enter(next_phase(phase_));
+          break;
+        default: s = tl::unexpected(r.error()); break;
+      }
+    }
+    if (!s) {
+      static constexpr const char* kNames[] = {"",   "QT",  "QT",  "TM2", "SCIP2.0", "VV", "PP",
+                                               "II", "TM0", "TM1", "TM2", "BM",      "MD"};
+      failed_ = kNames[static_cast<std::size_t>(phase_)];
+      phase_ = Phase::kNone;
+      return s;
+    }
+  }
+  return {};
+}
+
+Status ScipSession::run_to_end() noexcept { return step(std::numeric_limits<StampNs>::max()); }
+
+Status ScipSession::handshake(SensorIdentity& id) noexcept {
+  SessionPlan p;
+  p.handshake = true;
+  if (auto s = begin(p, &id); !s) return s;
+  return run_to_end();
 }
 
 Result<ClockSample> ScipSession::measure_clock(int samples) noexcept {
-  const auto tm0 = command("TM0", reply_timeout_ms_);
-  if (!tm0) return tl::unexpected(tm0.error());
-  if (!(*tm0)->ok() && !status_is(**tm0, "02")) return tl::unexpected(Error::kUnsupported);
-  state_ = State::kTimeAdjust;
-  ClockSample best{};
-  best.round_trip_ns = -1;
-  for (int i = 0; i < samples; ++i) {
-    const StampNs t0 = clock_();
-    const auto tm1 = command("TM1", reply_timeout_ms_);
-    const StampNs t1 = clock_();
-    if (!tm1) {
-      if (tm1.error() == Error::kDisconnected) return tl::unexpected(tm1.error());
-      continue;
-    }
-    if (!(*tm1)->ok() || !(*tm1)->has_time) continue;
-    if (best.round_trip_ns < 0 || t1 - t0 < best.round_trip_ns) {
-      best = {(*tm1)->time_ms, t0 + (t1 - t0) / 2, t1 - t0};
-    }
-  }
-  const auto tm2 = command("TM2", reply_timeout_ms_);
-  if (!tm2) return tl::unexpected(tm2.error());
-  state_ = State::kIdle;
-  if (best.round_trip_ns < 0) return tl::unexpected(Error::kTimeout);
-  return best;
+  SessionPlan p;
+  p.tm_samples = samples < 1 ? 1 : samples;
+  if (auto s = begin(p, nullptr); !s) return tl::unexpected(s.error());
+  if (auto s = run_to_end(); !s) return tl::unexpected(s.error());
+  if (!have_tm_) return tl::unexpected(Error::kTimeout);
+  return tm_best_;
 }
 
 Status ScipSession::start_stream(const StreamConfig& cfg) noexcept {
-  if (cfg.start_step < 0 || cfg.end_step < cfg.start_step || cfg.end_step > 9999 || cfg.cluster < 0 ||
-      cfg.cluster > 99 || cfg.skip < 0 || cfg.skip > 9) {
-    return tl::unexpected(Error::kInvalidArgument);
-  }
-  const auto bm = command("BM", reply_timeout_ms_);
-  if (!bm) return tl::unexpected(bm.error());
-  if (!(*bm)->ok() && !status_is(**bm, "02")) return tl::unexpected(Error::kStatus);
-  char cmd[24];
-  std::snprintf(cmd, sizeof cmd, "%s%04d%04d%02d%01d00", cfg.intensity ? "ME" : "MD", cfg.start_step,
-                cfg.end_step, cfg.cluster, cfg.skip);
-  stream_cmd_len_ = 13;
-  for (std::size_t i = 0; i < stream_cmd_len_; ++i) stream_cmd_[i] = cmd[i];
-  const auto md = command(cmd, reply_timeout_ms_);
-  if (!md) return tl::unexpected(md.error());
-  if (status_is(**md, "10")) return tl::unexpected(Error::kLaserOff);
-  if (!(*md)->ok()) return tl::unexpected(Error::kStatus);
-  state_ = State::kStreaming;
-  return {};
+  SessionPlan p;
+  p.stream = true;
+  p.stream_cfg = cfg;
+  if (auto s = begin(p, nullptr); !s) return s;
+  return run_to_end();
 }
 
 Status ScipSession::read_scan(int timeout_ms) noexcept {
@@ -224,18 +404,20 @@ Status ScipSession::read_scan(int timeout_ms) noexcept {
       ++unexpected_;
       continue;
     }
-    last_status_ = r.status;
     if (r.ok()) continue;  // a late 00 ack
+    note_status(r);
     state_ = State::kIdle;
     return tl::unexpected(status_is(r, "10") ? Error::kLaserOff : Error::kStatus);
   }
 }
 
 Status ScipSession::stop() noexcept {
-  const auto qt = command("QT", reply_timeout_ms_ * kStopDrainFactor);
+  SessionPlan p;
+  p.stop = true;
+  if (auto s = begin(p, nullptr); !s) return s;
+  const auto s = run_to_end();
   state_ = State::kIdle;
-  if (!qt) return tl::unexpected(qt.error());
-  return {};
+  return s;
 }
 
 }  // namespace agriloc::scip

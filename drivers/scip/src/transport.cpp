@@ -29,7 +29,27 @@ std::int64_t now_ms() noexcept {
 
 class FdTransport final : public Transport {
  public:
-  FdTransport(int fd, std::string name, bool is_tty) : fd_(fd), name_(std::move(name)), tty_(is_tty) {}
+  FdTransport(int fd, std::string name, bool is_tty, bool connecting = false)
+      : fd_(fd), name_(std::move(name)), tty_(is_tty), connecting_(connecting) {}
+
+  Status finish_connect(int timeout_ms) noexcept override {
+    if (fd_ < 0) return tl::unexpected(Error::kDisconnected);
+    if (!connecting_) return {};
+    pollfd p{fd_, POLLOUT, 0};
+    int rc = 0;
+    do {
+      rc = ::poll(&p, 1, timeout_ms);
+    } while (rc < 0 && errno == EINTR);
+    if (rc == 0) return tl::unexpected(Error::kTimeout);
+    int err = rc < 0 ? errno : 0;
+    socklen_t len = sizeof err;
+    if (rc > 0) (void)::getsockopt(fd_, SOL_SOCKET, SO_ERROR, &err, &len);
+    if (err != 0) return tl::unexpected(error_from_errno(err));
+    connecting_ = false;
+    const int one = 1;
+    (void)::setsockopt(fd_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    return {};
+  }
   ~FdTransport() override { close(); }
   FdTransport(const FdTransport&) = delete;
   FdTransport& operator=(const FdTransport&) = delete;
@@ -104,6 +124,7 @@ class FdTransport final : public Transport {
   int fd_;
   std::string name_;
   bool tty_;
+  bool connecting_;
 };
 
 }  // namespace
@@ -135,41 +156,43 @@ Result<std::unique_ptr<Transport>> open_tty(const std::string& path) {
   return fd_transport(fd, path, true);
 }
 
-Result<std::unique_ptr<Transport>> open_tcp(const std::string& host, int port) {
+Result<std::unique_ptr<Transport>> start_tcp(const std::string& host, int port) {
   addrinfo hints{};
   hints.ai_family = AF_INET;
   hints.ai_socktype = SOCK_STREAM;
   addrinfo* res = nullptr;
   const std::string service = std::to_string(port);
+  hints.ai_flags = AI_NUMERICHOST;
   if (::getaddrinfo(host.c_str(), service.c_str(), &hints, &res) != 0 || res == nullptr) {
-    return tl::unexpected(Error::kNotFound);
+    hints.ai_flags = 0;
+    if (::getaddrinfo(host.c_str(), service.c_str(), &hints, &res) != 0 || res == nullptr) {
+      return tl::unexpected(Error::kNotFound);
+    }
   }
   const int fd = ::socket(res->ai_family, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (fd < 0) {
     ::freeaddrinfo(res);
     return tl::unexpected(error_from_errno(errno));
   }
-  int rc = ::connect(fd, res->ai_addr, res->ai_addrlen);
+  const int rc = ::connect(fd, res->ai_addr, res->ai_addrlen);
   ::freeaddrinfo(res);
   if (rc != 0 && errno != EINPROGRESS) {
     const int err = errno;
     ::close(fd);
     return tl::unexpected(error_from_errno(err));
   }
-  if (rc != 0) {
-    pollfd p{fd, POLLOUT, 0};
-    rc = ::poll(&p, 1, kConnectTimeoutMs);
-    int err = ETIMEDOUT;
-    socklen_t len = sizeof err;
-    if (rc > 0) (void)::getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len);
-    if (err != 0) {
-      ::close(fd);
-      return tl::unexpected(error_from_errno(err));
-    }
+  auto t = std::make_unique<FdTransport>(fd, host + ":" + service, false, true);
+  if (rc == 0) (void)t->finish_connect(0);
+  return std::unique_ptr<Transport>(std::move(t));
+}
+
+Result<std::unique_ptr<Transport>> open_tcp(const std::string& host, int port) {
+  auto t = start_tcp(host, port);
+  if (!t) return t;
+  if (auto c = (*t)->finish_connect(kConnectTimeoutMs); !c) {
+    return tl::unexpected(c.error() == Error::kTimeout ? Error::kTimeout : c.error());
   }
-  const int one = 1;
-  (void)::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-  return fd_transport(fd, host + ":" + service, false);
+  return t;
 }
 
 std::vector<std::string> list_tty_candidates(const std::string& dir, const std::string& prefix) {

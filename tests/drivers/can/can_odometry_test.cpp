@@ -274,3 +274,34 @@ TEST(CanOdometry, SocketInterfaceLossDegradesAndRecovers) {
 
 }  // namespace
 }  // namespace agriloc::can
+
+namespace agriloc::can {
+namespace {
+
+TEST(CanOdometry, BusGapIsOneSilenceEpisodeAndOverspeedIsRejectedAndCounted) {
+  CanParams p;
+  p.max_wheel_speed_radps = 20.0;
+  auto samples = constant_twist(p, 0.5, 0.0, 200);
+  // A 1.2 s gap in the middle (cable half-pulled), and one frame claiming 30 rad/s.
+  for (std::size_t k = 100; k < samples.size(); ++k) samples[k].stamp_ns += 1'200'000'000;
+  samples[150].wheel_radps[1] = 30.0;
+  std::ostringstream log;
+  write_lynx_candump(log, samples, p);
+  const TempLog file(log.str());
+  auto odo = replay(file.path(), p);
+  OdometrySample s;
+  int n = 0;
+  while (!odo->finished()) n += odo->poll(s, 0) ? 1 : 0;
+  const CanHealth h = odo->health();
+  EXPECT_EQ(h.silences, 1U);
+  EXPECT_FALSE(h.silent);
+  EXPECT_NEAR(ns_to_seconds(h.longest_silence_ns), 1.22, 1e-3);  // wheels are staggered in a cycle
+  EXPECT_EQ(h.decoder.rejected_speeds, 1U);
+  EXPECT_DOUBLE_EQ(h.decoder.max_rejected_speed_radps, 30.0);
+  EXPECT_EQ(h.decoder.count(FrameClass::kRejectedValue), 1U);
+  EXPECT_EQ(odo->decoder_limit_radps(), 20.0);
+  EXPECT_GT(n, 190);
+}
+
+}  // namespace
+}  // namespace agriloc::can

@@ -114,16 +114,18 @@ TEST_F(LynxDecoderTest, MalformedIndexedFrames) {
 
 TEST_F(LynxDecoderTest, RejectsNonFiniteAndImpossibleValues) {
   const float bad[] = {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
-                       -std::numeric_limits<float>::infinity(), 41.0F, -1000.0F};
+                       -std::numeric_limits<float>::infinity(), 21.0F, -1000.0F};
   LynxDecoder dec(params_);
   for (const float v : bad) {
     EXPECT_EQ(dec.feed(feedback(101, lynx::kFeedbackVelocity, v)).cls, FrameClass::kRejectedValue) << v;
   }
-  EXPECT_EQ(dec.feed(feedback(101, lynx::kFeedbackVelocity, 39.5F)).cls, FrameClass::kFeedback);
+  EXPECT_EQ(dec.feed(feedback(101, lynx::kFeedbackVelocity, 19.5F)).cls, FrameClass::kFeedback);
   EXPECT_EQ(dec.feed(feedback(101, lynx::kFeedbackVoltage, -1.0F)).cls, FrameClass::kRejectedValue);
   EXPECT_EQ(dec.feed(feedback(101, lynx::kFeedbackCurrent, 1e6F)).cls, FrameClass::kRejectedValue);
   EXPECT_EQ(dec.counters().count(FrameClass::kRejectedValue), 7U);
-  EXPECT_DOUBLE_EQ(dec.wheel(0).velocity_radps, 39.5);  // rejected values never reach the state
+  EXPECT_EQ(dec.counters().rejected_speeds, 5U);  // the velocity ones, NaN and infinities included
+  EXPECT_DOUBLE_EQ(dec.counters().max_rejected_speed_radps, -1000.0);
+  EXPECT_DOUBLE_EQ(dec.wheel(0).velocity_radps, 19.5);  // rejected values never reach the state
 }
 
 TEST_F(LynxDecoderTest, StatusFlagsEstopAndProtection) {

@@ -15,3 +15,4 @@ agriloc_add_test(NAME scip_driver_test SOURCES driver_test.cpp LIBS agriloc_scip
 if(TARGET agriloc_io)
   agriloc_add_test(NAME scip_log_replay_test SOURCES log_replay_test.cpp LIBS agriloc_scip agriloc_io TIMEOUT 120)
 endif()
+agriloc_add_test(NAME scip_deadline_test SOURCES deadline_test.cpp LIBS agriloc_scip TIMEOUT 120)

@@ -32,9 +32,10 @@ struct CanParams {
   double stale_periods{3.5};
   /// Longest interval integrated between two velocity frames of one wheel [s].
   double max_integration_dt_s{0.1};
-  /// Wheel speeds beyond this are physically impossible and rejected [rad/s]
-  /// (A300 limit 2 m/s = 12.3 rad/s).
-  double max_wheel_speed_radps{40.0};
+  /// Wheel speeds beyond this are physically impossible and rejected and
+  /// counted [rad/s] (A300 limit 2 m/s = 12.3 rad/s; 20 leaves 60 % margin
+  /// for wheel slip spikes).
+  double max_wheel_speed_radps{20.0};
   /// Odometry covariance growth (random walk): variance added per metre
   /// travelled along / across the base x axis, and per radian turned.
   double var_forward_per_m{0.0025};

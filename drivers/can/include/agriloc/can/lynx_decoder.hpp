@@ -57,7 +57,7 @@ inline constexpr double kMaxTemperatureC = 250.0;
 struct LynxDeviceMap {
   std::array<std::uint32_t, kWheelCount> device_ids{101, 102, 103, 104};
   std::array<double, kWheelCount> joint_directions{1.0, 1.0, -1.0, -1.0};
-  double max_wheel_speed_radps{40.0};
+  double max_wheel_speed_radps{20.0};
 
   [[nodiscard]] static LynxDeviceMap from(const CanParams& p) noexcept;
   /// Wheel index of `device`, or -1.
@@ -115,6 +115,10 @@ struct DecoderCounters {
   std::array<std::uint64_t, kFrameClassCount> by_class{};
   std::uint64_t total{0};
   std::uint32_t last_error_class{0};  ///< CAN_ERR_* bits of the last error frame
+  /// Velocity frames rejected (NaN, inf or above max_wheel_speed_radps), a
+  /// subset of kRejectedValue, and the largest finite one seen [rad/s].
+  std::uint64_t rejected_speeds{0};
+  double max_rejected_speed_radps{0.0};
 
   [[nodiscard]] std::uint64_t count(FrameClass c) const noexcept {
     return by_class[static_cast<std::size_t>(c)];

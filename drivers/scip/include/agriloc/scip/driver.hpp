@@ -16,12 +16,27 @@
 // poll() connects on first use and after every failure (exponential backoff
 // from reconnect_min_s to reconnect_max_s), runs the handshake (QT,
 // SCIP2.0, VV, PP, II), measures the clock offset with TM (if supported),
-// starts MD (or ME with intensity) and then returns scans. It returns within
-// timeout_ms, except while (re)connecting, when the handshake may add a few
-// reply timeouts (timeout_s each; QT is tried up to 3 times on a silent
-// line). True iff `out` holds a new scan. It never throws, never blocks without a deadline, and after the
-// first successful connection allocates nothing per scan (reconnecting
-// re-opens the transport, which allocates once).
+// starts MD (or ME with intensity) and then returns scans. Every step is
+// non-blocking with its own deadline (TCP connect kConnectTimeoutMs, each
+// reply timeout_s), and poll() returns by timeout_ms in every state (plus at
+// most a millisecond): a sensor fault never stalls the calling thread, so its
+// heartbeat (and the systemd watchdog) keeps going. True iff `out` holds a
+// new scan. It never throws, and after the first successful connection
+// allocates nothing per scan (reconnecting re-opens the transport, which
+// allocates once). Exception: selecting a sensor by `serial` probes every
+// candidate with a blocking handshake when (re)connecting.
+//
+// A sensor that says nothing for kSilenceReportNs while the driver waits for
+// it (connect, any reply, the stream) is reported at once (warning, counted in
+// `silences`, `silent` set) long before timeout_s; the line names the phase.
+// An error status, a laser-off or a no-scan timeout restarts the stream; when
+// they persist without a good scan in between, each restart waits a doubling
+// delay from reconnect_min_s up to reconnect_max_s (health.backoff_ms). The
+// log names the sensor's real error status (last_status keeps the last error
+// code, never the 00 of a later QT).
+//
+// shutdown() returns within kShutdownBudgetNs in every state: it sends QT if
+// streaming, waits for it at most that long, and closes.
 //
 // Faults are counted in ScipHealth and logged once per burst through the
 // LogSink (first occurrence, then a summary when the burst is over):
@@ -62,6 +77,12 @@ namespace agriloc::scip {
 
 enum class LogLevel : std::uint8_t { kDebug, kInfo, kWarning, kError };
 
+/// Silence while waiting for the sensor that is reported (0.5 s is the
+/// promise; one poll slice of margin).
+inline constexpr StampNs kSilenceReportNs = 400'000'000;
+/// The most shutdown() waits for the sensor's QT reply.
+inline constexpr StampNs kShutdownBudgetNs = 150'000'000;
+
 /// Where the driver's messages go. log() is called from the driver's thread
 /// with a NUL-terminated message (valid only during the call); it must not
 /// block (the daemon queues it to its logging thread).
@@ -91,14 +112,17 @@ struct ScipHealth {
   std::uint64_t unexpected_replies{0};
   std::uint64_t clock_warps{0};
   std::uint64_t clock_wraps{0};        ///< 24-bit timestamp wraps
+  std::uint64_t silences{0};           ///< episodes of kSilenceReportNs without a byte while waiting
+  std::int64_t backoff_ms{0};          ///< current delay before the next restart / reconnect
   bool connected{false};
   bool streaming{false};
-  std::array<char, 2> last_status{{'0', '0'}};
+  bool silent{false};                  ///< in a silence episode now
+  std::array<char, 2> last_status{{'0', '0'}};  ///< last error status ("00": none yet)
   double clock_drift_ppm{0.0};
   StampNs clock_latency_ns{0};         ///< learnt frame latency after step 0
   [[nodiscard]] std::uint64_t faults() const noexcept {
     return timeouts + checksum_errors + garbage_lines + overlong_lines + truncated + malformed + status_errors +
-           laser_off + disconnects + connect_failures + port_busy;
+           laser_off + disconnects + connect_failures + port_busy + silences;
   }
 };
 static_assert(std::is_trivially_copyable_v<ScipHealth>);
@@ -142,12 +166,29 @@ class ScipDriver {
   [[nodiscard]] ScipHealth health() const noexcept;
   /// Valid once health().connects > 0 (the last sensor connected to).
   [[nodiscard]] const SensorIdentity& identity() const noexcept { return identity_; }
-  [[nodiscard]] bool connected() const noexcept { return transport_ != nullptr; }
+  [[nodiscard]] bool connected() const noexcept { return link_ != Link::kDown && link_ != Link::kOpening; }
 
  private:
-  bool connect() noexcept;
+  /// Where the connection is; poll() advances it one non-blocking step at a time.
+  enum class Link : std::uint8_t {
+    kDown,         ///< no transport; waiting for next_connect_ns_
+    kOpening,      ///< TCP connect in progress (deadline connect_deadline_ns_)
+    kHandshake,    ///< QT, SCIP2.0, VV, PP, II in progress
+    kStarting,     ///< TM, BM, MD/ME in progress after the handshake
+    kStreaming,    ///< frames expected
+    kWaitRestart,  ///< stream fault: restart at restart_due_ns_
+    kRestarting,   ///< QT, BM, MD/ME in progress
+  };
+  void step_link(StampNs now, StampNs until) noexcept;
+  bool read_stream(DriverScan& out, StampNs now, StampNs until) noexcept;
+  Status start_plan(bool stop, bool handshake, int tm_samples, bool stream) noexcept;
+  void on_handshake_done() noexcept;
+  void on_started(StampNs now) noexcept;
+  void schedule_restart(const char* why, StampNs now) noexcept;
+  /// Report a silence episode once; returns when the next report would be due.
+  StampNs check_silence(StampNs now) noexcept;
+  [[nodiscard]] const char* link_name() const noexcept;
   Result<std::unique_ptr<Transport>> open_transport() noexcept;
-  bool restart_stream() noexcept;
   void drop_connection(bool count_disconnect) noexcept;
   void note_failure(const char* what, Error e) noexcept;
   void log_bursts(StampNs now) noexcept;
@@ -166,6 +207,16 @@ class ScipDriver {
   ScipHealth health_{};
   StampNs next_connect_ns_{0};  ///< monotonic
   int backoff_ms_{0};
+  Link link_{Link::kDown};
+  StampNs connect_deadline_ns_{0};
+  StampNs restart_due_ns_{0};
+  int restart_backoff_ms_{0};
+  int errors_in_row_{0};          ///< stream faults since the last good scan
+  bool laser_off_retried_{false};
+  bool silent_{false};
+  StampNs silent_since_ns_{0};
+  StampNs silent_mark_ns_{0};
+  StampNs heard_ns_{0};           ///< monotonic time the sensor last sent bytes (see check_silence)
   StampNs last_scan_ns_{0};     ///< monotonic time of the last delivered scan
   int timeouts_in_row_{0};
   std::uint32_t sequence_{0};

@@ -13,6 +13,17 @@
 // CR). Every wait has a deadline; nothing blocks longer than the configured
 // reply timeout. One session per transport, driven by one thread; after
 // attach() no call allocates.
+//
+// Sliced operation (what the driver uses, so that no call outlives the
+// caller's period): begin(plan) arms a sequence of commands (stop, handshake,
+// clock measurement, stream start, in that order, each part optional), and
+// step(until) advances it, waiting at most until `until` (monotonic). step()
+// returns kPending while the sequence is unfinished at `until`, an Error when a
+// command failed (failed_command() names it) or {} when done. Each command
+// still has its own reply deadline, so a silent sensor fails the sequence after
+// one reply timeout (QT: kQtAttempts of them), however the caller slices time.
+// The blocking calls (handshake, measure_clock, start_stream, stop) are
+// begin() + step() until done.
 
 #include <array>
 #include <cstdint>
@@ -89,9 +100,21 @@ using HostClockFn = StampNs (*)() noexcept;
 [[nodiscard]] StampNs realtime_now_ns() noexcept;
 [[nodiscard]] StampNs monotonic_now_ns() noexcept;
 
+/// What begin() runs, in this order: QT (drain a stream), the handshake, TM
+/// clock measurement, BM + MD/ME.
+struct SessionPlan {
+  bool stop{false};
+  bool handshake{false};
+  int tm_samples{0};   ///< 0: no TM
+  bool stream{false};
+  StreamConfig stream_cfg{};
+};
+
 class ScipSession {
  public:
   enum class State : std::uint8_t { kDetached, kIdle, kStreaming, kTimeAdjust };
+  /// The command a sliced sequence is at (kNone: no sequence armed).
+  enum class Phase : std::uint8_t { kNone, kStopQt, kQt, kQtTm2, kScip2, kVv, kPp, kIi, kTm0, kTm1, kTm2, kBm, kMd };
 
   /// Scans are decoded into `scan`, which must outlive the session.
   explicit ScipSession(ScipScan& scan, HostClockFn clock = realtime_now_ns) noexcept
@@ -101,6 +124,20 @@ class ScipSession {
   void attach(Transport* t) noexcept;
   void detach() noexcept;
   void set_reply_timeout_ms(int ms) noexcept { reply_timeout_ms_ = ms; }
+
+  /// Arm a sliced sequence (see the file comment); `id` receives the
+  /// handshake's results and must outlive the sequence.
+  Status begin(const SessionPlan& plan, SensorIdentity* id) noexcept;
+  /// Advance the armed sequence until it ends or `until_ns` (monotonic) passes
+  /// (kPending). Errors as the blocking calls; kTimeout when a reply deadline passed.
+  Status step(StampNs until_ns) noexcept;
+  [[nodiscard]] Phase phase() const noexcept { return phase_; }
+  /// The command the last failed sequence stopped at ("QT", "PP", "MD", ...).
+  [[nodiscard]] const char* failed_command() const noexcept { return failed_; }
+  /// The best TM1 sample of the last sequence with tm_samples > 0, if any.
+  [[nodiscard]] const ClockSample* clock_sample() const noexcept { return have_tm_ ? &tm_best_ : nullptr; }
+  /// Monotonic time bytes last arrived (0: none since attach()).
+  [[nodiscard]] StampNs last_rx_mono_ns() const noexcept { return last_rx_mono_ns_; }
 
   Status handshake(SensorIdentity& out) noexcept;
   /// TM0, `samples` x TM1, TM2. kUnsupported if the sensor refuses TM0.
@@ -122,6 +159,9 @@ class ScipSession {
 
   [[nodiscard]] State state() const noexcept { return state_; }
   [[nodiscard]] const ParserStats& parser_stats() const noexcept { return parser_.stats(); }
+  /// The last error status the sensor sent (any status but 00 / 99); "00"
+  /// until one came. A later successful reply (e.g. the QT of a restart) does
+  /// not overwrite it, so logs name the code that caused the trouble.
   [[nodiscard]] std::array<char, 2> last_status() const noexcept { return last_status_; }
   [[nodiscard]] StampNs last_frame_host_ns() const noexcept { return frame_host_ns_; }
   [[nodiscard]] std::uint64_t drained_frames() const noexcept { return drained_; }
@@ -132,6 +172,17 @@ class ScipSession {
   /// Next parser event before `deadline_ns` (monotonic); kTimeout otherwise.
   Result<ParseEvent> next_event(StampNs deadline_ns) noexcept;
   Status send(std::string_view cmd) noexcept;
+  /// Send `cmd` and arm its reply deadline.
+  Status begin_command(std::string_view cmd, int timeout_ms) noexcept;
+  /// The reply to the pending command; kPending if `until_ns` passed first,
+  /// kTimeout if the command's own deadline did.
+  Result<const Reply*> await_reply(StampNs until_ns) noexcept;
+  void note_status(const Reply& r) noexcept;
+  /// The first command of the plan from phase `from` on (kNone: nothing left).
+  [[nodiscard]] Phase next_phase(Phase from) const noexcept;
+  Status enter(Phase p) noexcept;
+  Status on_reply(const Reply& r) noexcept;
+  Status run_to_end() noexcept;
 
   ScipParser parser_;
   ScipScan* scan_;
@@ -150,6 +201,23 @@ class ScipSession {
   std::array<char, 2> last_status_{{'0', '0'}};
   std::uint64_t drained_{0};
   std::uint64_t unexpected_{0};
+  StampNs last_rx_mono_ns_{0};
+  // Pending command.
+  std::array<char, 24> cmd_{};
+  std::size_t cmd_len_{0};
+  bool cmd_pending_{false};
+  StampNs cmd_deadline_ns_{0};
+  StampNs cmd_sent_host_ns_{0};
+  // Sliced sequence.
+  SessionPlan plan_{};
+  SensorIdentity* id_{nullptr};
+  SensorIdentity scratch_id_{};
+  Phase phase_{Phase::kNone};
+  const char* failed_{""};
+  int qt_attempts_{0};
+  int tm_left_{0};
+  bool have_tm_{false};
+  ClockSample tm_best_{};
 };
 
 }  // namespace agriloc::scip

@@ -35,6 +35,10 @@ class Transport {
   virtual Result<std::size_t> read(std::span<std::uint8_t> buf, int timeout_ms) noexcept = 0;
   virtual Status write(std::span<const std::uint8_t> bytes) noexcept = 0;
   virtual void close() noexcept = 0;
+  /// For a transport opened with a connection still in progress (TCP from
+  /// start_tcp()): wait at most timeout_ms for it. {} once connected,
+  /// kTimeout while still pending, the error if it failed. Others: {} at once.
+  virtual Status finish_connect(int /*timeout_ms*/) noexcept { return {}; }
   /// Discard whatever input is already buffered (tcflush on a tty, a quick
   /// drain elsewhere).
   virtual void discard_input() noexcept = 0;
@@ -50,6 +54,11 @@ class Transport {
 
 /// Connect to host:port (numeric IPv4 or a name) within kConnectTimeoutMs.
 [[nodiscard]] Result<std::unique_ptr<Transport>> open_tcp(const std::string& host, int port);
+
+/// Start a non-blocking connect to host:port and return at once; complete it
+/// with finish_connect(). Name resolution is numeric-first (a name may block
+/// in getaddrinfo: configure an address on a robot).
+[[nodiscard]] Result<std::unique_ptr<Transport>> start_tcp(const std::string& host, int port);
 
 /// The tty devices a USB Hokuyo may appear as: `dir`/`prefix`* sorted
 /// (default /dev/ttyACM*). Tests point this at a temporary directory.

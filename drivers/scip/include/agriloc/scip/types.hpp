@@ -73,6 +73,7 @@ enum class Error : std::uint8_t {
   kUnexpectedReply,  ///< the echo did not match the command sent
   kUnsupported,      ///< the sensor does not implement the command (0E etc.)
   kInvalidArgument,  ///< a bad parameter given by the caller
+  kPending,          ///< the caller's slice ended first; the operation goes on at the next call
 };
 
 [[nodiscard]] const char* to_string(Error e) noexcept;
