@@ -1,6 +1,7 @@
 # agriloc_io: map_server maps (YAML + PGM), CARMEN logs, TUM trajectories.
 add_library(agriloc_io STATIC
   src/carmen.cpp
+  src/carmen_writer.cpp
   src/map_loader.cpp
   src/tum.cpp)
 target_include_directories(agriloc_io PUBLIC
