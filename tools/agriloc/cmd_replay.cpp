@@ -245,6 +245,10 @@ int cmd_replay(int argc, char** argv) {
     }
   }
   out.close();
+  // What the reader skipped and why, always (also with --quiet): a log that
+  // lost lines must never look clean.
+  std::fprintf(stderr, "replay: input skipped: %s; %lld laser records without odometry\n",
+               reader.stats().summary().c_str(), static_cast<long long>(no_odometry));
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (tty) std::fputs("\r\033[K", stderr);
   const localizer::LocalizerOutput& o = loc.output();

@@ -29,12 +29,13 @@ bool looks_like_type(std::string_view s) noexcept {
 /// Cursor over the tokens of one line; the first failure sets `reason`.
 class Fields {
  public:
-  Fields(const std::vector<std::string_view>& t, std::string_view type, std::string& reason)
-      : t_(t), type_(type), reason_(reason) {}
+  Fields(const std::vector<std::string_view>& t, std::string_view type, std::string& reason, CarmenSkip& cause)
+      : t_(t), type_(type), reason_(reason), cause_(cause) {}
 
   [[nodiscard]] std::size_t size() const noexcept { return t_.size(); }
   bool need(std::size_t at_least, const char* what) {
     if (t_.size() >= at_least) return true;
+    cause_ = CarmenSkip::kFieldCount;
     return fail(std::string("line ends early: missing ") + what + " (" + std::to_string(t_.size()) +
                 " fields)");
   }
@@ -60,6 +61,7 @@ class Fields {
   }
   bool exact(std::size_t n, std::string_view what) {
     if (t_.size() == n) return true;
+    cause_ = CarmenSkip::kFieldCount;
     return fail(std::string("expected ") + std::to_string(n) + " fields" + std::string(what) + ", got " +
                 std::to_string(t_.size()));
   }
@@ -83,6 +85,7 @@ class Fields {
   const std::vector<std::string_view>& t_;
   std::string_view type_;
   std::string& reason_;
+  CarmenSkip& cause_;  ///< kBadValue unless a field-count check failed
 };
 
 void reset(CarmenRecord& r) noexcept {
@@ -220,22 +223,60 @@ OdometrySample to_odometry(const CarmenRecord& r) noexcept {
   return s;
 }
 
+std::string_view to_string(CarmenSkip s) noexcept {
+  switch (s) {
+    case CarmenSkip::kFieldCount: return "field count";
+    case CarmenSkip::kBadValue: return "bad value";
+    case CarmenSkip::kNotCarmen: return "not CARMEN";
+    case CarmenSkip::kTooLong: return "too long";
+    case CarmenSkip::kReadError: return "read error";
+  }
+  return "?";
+}
+
+std::string CarmenStats::summary() const {
+  if (malformed == 0 && unknown == 0) return "none";
+  std::string s = std::to_string(malformed) + " malformed";
+  if (malformed > 0) {
+    s += " (";
+    bool first = true;
+    for (std::size_t i = 0; i < kCarmenSkipCount; ++i) {
+      if (skipped[i] == 0) continue;
+      if (!first) s += ", ";
+      first = false;
+      s += std::string(to_string(static_cast<CarmenSkip>(i))) + " " + std::to_string(skipped[i]);
+    }
+    s += "; " + std::to_string(malformed_lasers) + " laser, " + std::to_string(malformed_odom) + " ODOM)";
+  }
+  s += ", " + std::to_string(unknown) + " unknown type";
+  return s;
+}
+
 LineResult parse_carmen_line(std::string_view line, const LogParams& params, CarmenRecord& out,
                              std::vector<std::string_view>& tokens, std::string& reason) {
+  CarmenSkip cause = CarmenSkip::kBadValue;
+  return parse_carmen_line(line, params, out, tokens, reason, cause);
+}
+
+LineResult parse_carmen_line(std::string_view line, const LogParams& params, CarmenRecord& out,
+                             std::vector<std::string_view>& tokens, std::string& reason, CarmenSkip& cause) {
+  cause = CarmenSkip::kBadValue;
   std::size_t first = 0;
   while (first < line.size() && detail::is_space(line[first])) ++first;
   if (first == line.size() || line[first] == '#') return LineResult::kSkip;
   if (!detail::split(line, tokens, kMaxTokens)) {
     reason = "too many fields (more than " + std::to_string(kMaxTokens) + ")";
+    cause = CarmenSkip::kFieldCount;
     return LineResult::kMalformed;
   }
   const std::string_view type = tokens[0];
   if (!looks_like_type(type)) {
     reason = "not a CARMEN message: line starts with " + detail::quote(type);
+    cause = CarmenSkip::kNotCarmen;
     return LineResult::kMalformed;
   }
   reset(out);
-  Fields f(tokens, type, reason);
+  Fields f(tokens, type, reason, cause);
   if (type == "ODOM") {
     if (!f.exact(10, "") || !f.pose(1, "x y theta", out.odom_pose) || !f.real(4, "tv", out.tv_mps) ||
         !f.real(5, "rv", out.rv_radps) || !f.real(6, "accel", out.accel_mps2) || !f.triplet(7, out)) {
@@ -323,7 +364,8 @@ CarmenReader::~CarmenReader() {
 
 std::string CarmenReader::format(const CarmenDiagnostic& d) const { return source_message(path_, d.line, d.reason); }
 
-void CarmenReader::add_diagnostic(int line, std::string reason) {
+void CarmenReader::add_diagnostic(int line, std::string reason, CarmenSkip cause) {
+  ++stats_.skipped[static_cast<std::size_t>(cause)];
   ++stats_.malformed;
   if (diagnostics_.size() < kMaxDiagnostics) diagnostics_.push_back({line, std::move(reason)});
 }
@@ -342,7 +384,7 @@ bool CarmenReader::read_line(std::string_view& line) {
       buf_begin_ = 0;
       buf_end_ = n;
       if (n == 0) {
-        if (std::ferror(file_) != 0) add_diagnostic(line_no_ + 1, "read error: " + std::string(std::strerror(errno)));
+        if (std::ferror(file_) != 0) add_diagnostic(line_no_ + 1, "read error: " + std::string(std::strerror(errno)), CarmenSkip::kReadError);
         eof_ = true;
       }
       continue;
@@ -377,10 +419,11 @@ bool CarmenReader::next(CarmenRecord& out) {
     ++line_no_;
     ++stats_.lines;
     if (too_long_) {
-      add_diagnostic(line_no_, "line longer than " + std::to_string(kMaxLineBytes) + " bytes");
+      add_diagnostic(line_no_, "line longer than " + std::to_string(kMaxLineBytes) + " bytes", CarmenSkip::kTooLong);
       continue;
     }
-    switch (parse_carmen_line(line, params_, out, tokens_, reason_)) {
+    CarmenSkip cause = CarmenSkip::kBadValue;
+    switch (parse_carmen_line(line, params_, out, tokens_, reason_, cause)) {
       case LineResult::kRecord:
         out.line = line_no_;
         if (out.is_laser()) out.scan.sequence = laser_sequence_++;
@@ -402,7 +445,15 @@ bool CarmenReader::next(CarmenRecord& out) {
           unknown_types_.push_back(reason_);
         }
         break;
-      case LineResult::kMalformed: add_diagnostic(line_no_, reason_); break;
+      case LineResult::kMalformed: {
+        const std::string_view type = tokens_.empty() ? std::string_view{} : tokens_[0];
+        if (type == "ODOM") ++stats_.malformed_odom;
+        if (type == "FLASER" || type == "ROBOTLASER1" || (type.size() == 9 && type.substr(0, 8) == "RAWLASER")) {
+          ++stats_.malformed_lasers;
+        }
+        add_diagnostic(line_no_, reason_, cause);
+        break;
+      }
     }
   }
   return false;

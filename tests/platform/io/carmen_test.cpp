@@ -203,6 +203,40 @@ TEST(CarmenReader, SkipsBadLinesWithFileAndLineAndKeepsGoing) {
   EXPECT_EQ(r.stats().unknown, 1);
   ASSERT_EQ(r.unknown_types().size(), 1u);
   EXPECT_EQ(r.unknown_types()[0], "SYNC");
+  EXPECT_EQ(r.stats().skipped_by(CarmenSkip::kFieldCount), 1);
+  EXPECT_EQ(r.stats().skipped_by(CarmenSkip::kNotCarmen), 1);
+  EXPECT_EQ(r.stats().malformed_odom, 1);
+  EXPECT_EQ(r.stats().malformed_lasers, 0);
+  EXPECT_EQ(r.stats().summary(), "2 malformed (field count 1, not CARMEN 1; 0 laser, 1 ODOM), 1 unknown type");
+}
+
+// Lines torn at every byte (a log cut by a crash, a truncated copy) are each
+// counted with their cause; the intact lines around them still come through.
+TEST(CarmenReader, TruncatedLaserLinesAreCountedByCause) {
+  TempDir dir;
+  const std::string good = "FLASER 3 1 2 3 0.5 0.25 0.1 0.5 0.25 0.1 1.5 h 1";
+  std::string text;
+  int torn = 0;
+  for (std::size_t cut = 1; cut < good.size(); ++cut) {
+    if (good[cut - 1] == ' ' || good[cut] != ' ') continue;  // cut right after a whole field
+    text += good.substr(0, cut) + "\n" + good + "\n";
+    ++torn;
+  }
+  text += "FLASER 3 1 2 x 0 0 0 0 0 0 1.5 h 1\n";  // a bad value
+  const std::string path = dir.write("torn.clf", text);
+  CarmenReader r(path, LogParams{});
+  CarmenRecord rec;
+  int lasers = 0;
+  while (r.next(rec)) lasers += rec.is_laser() ? 1 : 0;
+  ASSERT_GT(torn, 8);
+  EXPECT_EQ(lasers, torn);
+  EXPECT_EQ(r.stats().malformed, torn + 1);
+  EXPECT_EQ(r.stats().malformed_lasers, torn + 1);
+  EXPECT_EQ(r.stats().skipped_by(CarmenSkip::kBadValue), 1);
+  // A cut after "FLASER" alone or after the count reads as a field-count error
+  // or as a value out of range (the count no longer matches): every line is one or the other.
+  EXPECT_EQ(r.stats().skipped_by(CarmenSkip::kFieldCount) + r.stats().skipped_by(CarmenSkip::kBadValue), torn + 1);
+  EXPECT_GE(r.stats().skipped_by(CarmenSkip::kFieldCount), torn - 1);
 }
 
 // Lines straddling reads at every possible offset give the same records and

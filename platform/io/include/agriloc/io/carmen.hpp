@@ -116,12 +116,27 @@ enum class LineResult : std::uint8_t {
   kMalformed,  ///< `reason` says why
 };
 
+/// Why a line was skipped as malformed.
+enum class CarmenSkip : std::uint8_t {
+  kFieldCount,  ///< too few fields (a truncated line) or too many for its type
+  kBadValue,    ///< a field that is not a finite number, or out of its range
+  kNotCarmen,   ///< the line does not start with a message type (binary junk, a torn line)
+  kTooLong,     ///< longer than CarmenReader::kMaxLineBytes
+  kReadError,   ///< the file could not be read
+};
+inline constexpr std::size_t kCarmenSkipCount = 5;
+[[nodiscard]] std::string_view to_string(CarmenSkip s) noexcept;
+
 /// Pure line parser (no I/O): parses `line` (without its '\n') into `out`.
 /// `tokens` is scratch space reused across calls. `reason` is set for
 /// kUnknown / kMalformed. Never throws for any input except std::bad_alloc.
 [[nodiscard]] LineResult parse_carmen_line(std::string_view line, const LogParams& params,
                                            CarmenRecord& out, std::vector<std::string_view>& tokens,
                                            std::string& reason);
+/// The same, also telling why a kMalformed line was rejected.
+[[nodiscard]] LineResult parse_carmen_line(std::string_view line, const LogParams& params,
+                                           CarmenRecord& out, std::vector<std::string_view>& tokens,
+                                           std::string& reason, CarmenSkip& cause);
 
 /// A skipped line.
 struct CarmenDiagnostic {
@@ -135,6 +150,16 @@ struct CarmenStats {
   std::int64_t comments{0};    ///< blank and '#' lines
   std::int64_t malformed{0};   ///< skipped as malformed (also in diagnostics, up to a cap)
   std::int64_t unknown{0};     ///< unknown message types skipped
+  /// Malformed lines by cause (they sum to `malformed`).
+  std::array<std::int64_t, kCarmenSkipCount> skipped{};
+  std::int64_t malformed_lasers{0};  ///< malformed lines whose type is a laser message
+  std::int64_t malformed_odom{0};    ///< malformed ODOM lines
+  [[nodiscard]] std::int64_t skipped_by(CarmenSkip c) const noexcept {
+    return skipped[static_cast<std::size_t>(c)];
+  }
+  /// One line: "12 malformed (field count 10, bad value 2; 11 laser, 1 ODOM), 3 unknown"
+  /// or "none" (for the tools' reports).
+  [[nodiscard]] std::string summary() const;
   std::int64_t odom{0};
   std::int64_t flaser{0};
   std::int64_t rawlaser{0};
@@ -174,7 +199,7 @@ class CarmenReader {
 
  private:
   bool read_line(std::string_view& line);
-  void add_diagnostic(int line, std::string reason);
+  void add_diagnostic(int line, std::string reason, CarmenSkip cause);
 
   std::string path_;
   LogParams params_;
