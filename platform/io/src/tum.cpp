@@ -1,5 +1,8 @@
 #include "agriloc/io/tum.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cinttypes>
 #include <cmath>
@@ -164,22 +167,42 @@ std::vector<TumPose> read_tum(const std::string& path) {
   return parse_tum(ss.str(), path);
 }
 
+namespace {
+
+/// All of `data` in as few write(2) calls as the kernel allows (one for a
+/// line on a regular file). False on an error other than EINTR.
+bool write_all(int fd, const char* data, std::size_t n) noexcept {
+  while (n > 0) {
+    const ssize_t w = ::write(fd, data, n);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    data += w;
+    n -= static_cast<std::size_t>(w);
+  }
+  return true;
+}
+
+}  // namespace
+
 TumWriter::TumWriter(const std::string& path, const std::string& header) : path_(path) {
-  file_ = std::fopen(path.c_str(), "wb");
-  if (file_ == nullptr) {
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) {
     throw IoError(source_message(path, 0, std::string("cannot create: ") + std::strerror(errno)));
   }
   if (!header.empty()) {
-    std::string h = header;
+    std::string h = "# " + header;
     for (char& c : h) {
       if (c == '\n' || c == '\r') c = ' ';
     }
-    if (std::fprintf(file_, "# %s\n", h.c_str()) < 0) failed_ = true;
+    h += '\n';
+    if (!write_all(fd_, h.data(), h.size())) failed_ = true;
   }
 }
 
 TumWriter::~TumWriter() {
-  if (file_ != nullptr) std::fclose(file_);
+  if (fd_ >= 0) ::close(fd_);
 }
 
 void TumWriter::write(StampNs stamp_ns, const Pose2& map_T_base) {
@@ -189,23 +212,25 @@ void TumWriter::write(StampNs stamp_ns, const Pose2& map_T_base) {
 void TumWriter::write(double t_s, const Pose2& map_T_base) { write(seconds_to_ns(t_s), map_T_base); }
 
 void TumWriter::write(const TumPose& p) {
-  if (file_ == nullptr) throw IoError(source_message(path_, 0, "write after close"));
+  if (fd_ < 0) throw IoError(source_message(path_, 0, "write after close"));
   // +0.0 avoids printing "-0.000000000" for tiny negative values.
   const auto fix = [](double v) { return std::abs(v) < 5e-10 ? 0.0 : v; };
   const std::string t = format_stamp(p.stamp_ns);
-  if (std::fprintf(file_, "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", t.c_str(), fix(p.x), fix(p.y),
-                   fix(p.z), fix(p.qx), fix(p.qy), fix(p.qz), fix(p.qw)) < 0) {
+  char line[384];
+  const int n = std::snprintf(line, sizeof line, "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", t.c_str(), fix(p.x),
+                              fix(p.y), fix(p.z), fix(p.qx), fix(p.qy), fix(p.qz), fix(p.qw));
+  // A line that does not fit (|x| > 1e300) is not written: never half a line.
+  if (n < 0 || static_cast<std::size_t>(n) >= sizeof line || !write_all(fd_, line, static_cast<std::size_t>(n))) {
     failed_ = true;
   }
   ++count_;
 }
 
 void TumWriter::close() {
-  if (file_ == nullptr) return;
-  const bool flush_failed = std::fflush(file_) != 0 || std::ferror(file_) != 0;
-  const bool close_failed = std::fclose(file_) != 0;
-  file_ = nullptr;
-  if (failed_ || flush_failed || close_failed) {
+  if (fd_ < 0) return;
+  const bool close_failed = ::close(fd_) != 0;
+  fd_ = -1;
+  if (failed_ || close_failed) {
     throw IoError(source_message(path_, 0, "write failed (disk full or I/O error)"));
   }
 }

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <numbers>
 
@@ -97,6 +101,44 @@ TEST(Tum, WriterFormatAndRoundTrip) {
   EXPECT_EQ(back[1].stamp_ns, 1'500'000'000);
   EXPECT_NEAR(back[1].pose().x, 0.1, 1e-9);
   EXPECT_NEAR(back[1].pose().yaw, 3.0, 1e-8);
+}
+
+// A child writes poses as fast as it can and is SIGKILLed mid-run (after it
+// said, through a pipe, that it wrote 2000 poses): the file holds only whole
+// lines and parses, with at least those 2000 poses, in order.
+TEST(Tum, WriterKilledMidRunLeavesOnlyWholeLines) {
+  TempDir dir;
+  const std::string path = dir.file("killed.tum");
+  int ready[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::close(ready[0]);
+    TumWriter w(path, "killed mid-run");
+    for (std::int64_t k = 0;; ++k) {
+      w.write(1'000'000'000 + k * 25'000'000, Pose2{0.001 * static_cast<double>(k), -2.5, 0.25});
+      if (k == 2000) (void)!::write(ready[1], "x", 1);
+    }
+  }
+  ::close(ready[1]);
+  char c = 0;
+  ASSERT_EQ(::read(ready[0], &c, 1), 1);  // an event, not a sleep
+  ::close(ready[0]);
+  ASSERT_EQ(::kill(pid, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  const std::string text = test::read_text(path);
+  ASSERT_FALSE(text.empty());
+  EXPECT_EQ(text.back(), '\n');
+  std::vector<TumPose> poses;
+  ASSERT_NO_THROW(poses = read_tum(path));
+  ASSERT_GT(poses.size(), 2000u);
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    ASSERT_EQ(poses[k].stamp_ns, 1'000'000'000 + static_cast<StampNs>(k) * 25'000'000) << k;
+    ASSERT_NEAR(poses[k].x, 0.001 * static_cast<double>(k), 1e-9) << k;
+  }
 }
 
 TEST(Tum, WriterFailsOnUnwritablePath) {

@@ -54,8 +54,11 @@ struct TumPose {
 /// Writes a TUM file line by line:
 ///   "%d.%09d x y z qx qy qz qw"   (stamp exact to the nanosecond)
 /// with x, y, z and the quaternion printed with 9 decimals, single spaces,
-/// '\n' line ends. Writing is buffered; close() (or the destructor) flushes.
-/// Errors (cannot create, disk full) throw IoError naming the file.
+/// '\n' line ends. Every line goes to the file in one write(2) as soon as it
+/// is written (no user-space buffer), so a process killed at any moment
+/// (SIGKILL, power loss after the kernel wrote back) leaves only whole lines:
+/// at most the pose being written is lost. Errors (cannot create, disk full)
+/// throw IoError naming the file, at construction or at close().
 class TumWriter {
  public:
   /// Creates or truncates `path`. An optional header line is written as "# header".
@@ -77,7 +80,7 @@ class TumWriter {
 
  private:
   std::string path_;
-  std::FILE* file_{nullptr};
+  int fd_{-1};
   std::size_t count_{0};
   bool failed_{false};
 };
