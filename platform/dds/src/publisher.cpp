@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <array>
 #include <vector>
 
 #include "agriloc/dds/log_limiter.hpp"
@@ -54,7 +55,9 @@ struct Publisher::Impl {
   std::string ns;
   LogSink* log;
   InitialPoseFilter filter;
-  LogLimiter reject_log;  ///< rejections come from any peer: rate-limited, the rest counted
+  /// Rejections come from any peer: rate-limited per verdict (each reason is
+  /// still seen at once), the rest counted.
+  std::array<LogLimiter, kInitialPoseVerdictCount> reject_log;
   Entity participant;
   dds_entity_t w_pose{0}, w_tf{0}, w_cloud{0}, w_scan{0}, w_odom{0}, w_diag{0}, r_initial{0};
 
@@ -375,16 +378,16 @@ bool Publisher::poll_initial_pose(InitialPoseRequest& out) noexcept {
         m.logf(LogLevel::kInfo, "initialpose accepted: x=%.3f y=%.3f yaw=%.4f std=(%.3f, %.3f, %.4f)",
                out.map_T_base.x, out.map_T_base.y, out.map_T_base.yaw, std::sqrt(out.cov[0]),
                std::sqrt(out.cov[4]), std::sqrt(out.cov[8]));
-      } else if (m.reject_log.allow(now_ns)) {
+      } else if (LogLimiter& lim = m.reject_log[static_cast<std::size_t>(v)]; lim.allow(now_ns)) {
         const MapBounds& b = m.filter.bounds();
         m.logf(LogLevel::kWarn,
                "initialpose rejected (%s): frame='%.64s' (expected '%s') x=%g y=%g yaw=%g |q|=%g "
-               "var=(%g, %g, %g) map=[%g, %g]x[%g, %g] (%llu rejected so far, %llu not logged since the last line)",
+               "var=(%g, %g, %g) map=[%g, %g]x[%g, %g] (%llu rejected so far, %llu of this kind not logged since its last line)",
                to_string(v), s->header.frame_id != nullptr ? s->header.frame_id : "",
                m.params.global_frame_id.c_str(), msg.position[0], msg.position[1], yaw,
                std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w), c[0], c[7], c[35], b.min_x_m,
                b.max_x_m, b.min_y_m, b.max_y_m, static_cast<unsigned long long>(m.filter.stats().rejected()),
-               static_cast<unsigned long long>(m.reject_log.suppressed()));
+               static_cast<unsigned long long>(lim.suppressed()));
       }
     }
     dds_return_loan(m.r_initial, samples, n);

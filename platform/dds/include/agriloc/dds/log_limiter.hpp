@@ -20,7 +20,8 @@ class LogLimiter {
   static constexpr int kDefaultBurst = 5;
   static constexpr StampNs kDefaultPeriodNs = 10'000'000'000;  ///< one line per 10 s once the burst is spent
 
-  explicit LogLimiter(int burst = kDefaultBurst, StampNs period_ns = kDefaultPeriodNs) noexcept
+  LogLimiter() noexcept : LogLimiter(kDefaultBurst, kDefaultPeriodNs) {}
+  LogLimiter(int burst, StampNs period_ns) noexcept
       : burst_(burst < 1 ? 1 : burst), period_ns_(period_ns < 1 ? 1 : period_ns), tokens_(burst_) {}
 
   /// True if a line may be written at `now_ns`. When true, suppressed() is the
