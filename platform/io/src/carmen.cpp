@@ -29,12 +29,13 @@ bool looks_like_type(std::string_view s) noexcept {
 /// Cursor over the tokens of one line; the first failure sets `reason`.
 class Fields {
  public:
-  Fields(const std::vector<std::string_view>& t, std::string_view type, std::string& reason)
-      : t_(t), type_(type), reason_(reason) {}
+  Fields(const std::vector<std::string_view>& t, std::string_view type, std::string& reason, CarmenSkip& cause)
+      : t_(t), type_(type), reason_(reason), cause_(cause) {}
 
   [[nodiscard]] std::size_t size() const noexcept { return t_.size(); }
   bool need(std::size_t at_least, const char* what) {
     if (t_.size() >= at_least) return true;
+    cause_ = CarmenSkip::kFieldCount;
     return fail(std::string("line ends early: missing ") + what + " (" + std::to_string(t_.size()) +
                 " fields)");
   }
@@ -60,6 +61,7 @@ class Fields {
   }
   bool exact(std::size_t n, std::string_view what) {
     if (t_.size() == n) return true;
+    cause_ = CarmenSkip::kFieldCount;
     return fail(std::string("expected ") + std::to_string(n) + " fields" + std::string(what) + ", got " +
                 std::to_string(t_.size()));
   }
@@ -83,6 +85,7 @@ class Fields {
   const std::vector<std::string_view>& t_;
   std::string_view type_;
   std::string& reason_;
+  CarmenSkip& cause_;  ///< kBadValue unless a field-count check failed
 };
 
 void reset(CarmenRecord& r) noexcept {
@@ -241,22 +244,60 @@ OdometrySample to_odometry(const CarmenRecord& r) noexcept {
   return s;
 }
 
+std::string_view to_string(CarmenSkip s) noexcept {
+  switch (s) {
+    case CarmenSkip::kFieldCount: return "field count";
+    case CarmenSkip::kBadValue: return "bad value";
+    case CarmenSkip::kNotCarmen: return "not CARMEN";
+    case CarmenSkip::kTooLong: return "too long";
+    case CarmenSkip::kReadError: return "read error";
+  }
+  return "?";
+}
+
+std::string CarmenStats::summary() const {
+  if (malformed == 0 && unknown == 0) return "none";
+  std::string s = std::to_string(malformed) + " malformed";
+  if (malformed > 0) {
+    s += " (";
+    bool first = true;
+    for (std::size_t i = 0; i < kCarmenSkipCount; ++i) {
+      if (skipped[i] == 0) continue;
+      if (!first) s += ", ";
+      first = false;
+      s += std::string(to_string(static_cast<CarmenSkip>(i))) + " " + std::to_string(skipped[i]);
+    }
+    s += "; " + std::to_string(malformed_lasers) + " laser, " + std::to_string(malformed_odom) + " ODOM)";
+  }
+  s += ", " + std::to_string(unknown) + " unknown type";
+  return s;
+}
+
 LineResult parse_carmen_line(std::string_view line, const LogParams& params, CarmenRecord& out,
                              std::vector<std::string_view>& tokens, std::string& reason) {
+  CarmenSkip cause = CarmenSkip::kBadValue;
+  return parse_carmen_line(line, params, out, tokens, reason, cause);
+}
+
+LineResult parse_carmen_line(std::string_view line, const LogParams& params, CarmenRecord& out,
+                             std::vector<std::string_view>& tokens, std::string& reason, CarmenSkip& cause) {
+  cause = CarmenSkip::kBadValue;
   std::size_t first = 0;
   while (first < line.size() && detail::is_space(line[first])) ++first;
   if (first == line.size() || line[first] == '#') return LineResult::kSkip;
   if (!detail::split(line, tokens, kMaxTokens)) {
     reason = "too many fields (more than " + std::to_string(kMaxTokens) + ")";
+    cause = CarmenSkip::kFieldCount;
     return LineResult::kMalformed;
   }
   const std::string_view type = tokens[0];
   if (!looks_like_type(type)) {
     reason = "not a CARMEN message: line starts with " + detail::quote(type);
+    cause = CarmenSkip::kNotCarmen;
     return LineResult::kMalformed;
   }
   reset(out);
-  Fields f(tokens, type, reason);
+  Fields f(tokens, type, reason, cause);
   if (type == "ODOM") {
     if (!f.exact(10, "") || !f.pose(1, "x y theta", out.odom_pose) || !f.real(4, "tv", out.tv_mps) ||
         !f.real(5, "rv", out.rv_radps) || !f.real(6, "accel", out.accel_mps2) || !f.triplet(7, out)) {
@@ -345,7 +386,8 @@ CarmenReader::~CarmenReader() {
 
 std::string CarmenReader::format(const CarmenDiagnostic& d) const { return source_message(path_, d.line, d.reason); }
 
-void CarmenReader::add_diagnostic(int line, std::string reason) {
+void CarmenReader::add_diagnostic(int line, std::string reason, CarmenSkip cause) {
+  ++stats_.skipped[static_cast<std::size_t>(cause)];
   ++stats_.malformed;
   if (diagnostics_.size() < kMaxDiagnostics) diagnostics_.push_back({line, std::move(reason)});
 }
@@ -364,7 +406,7 @@ bool CarmenReader::read_line(std::string_view& line) {
       buf_begin_ = 0;
       buf_end_ = n;
       if (n == 0) {
-        if (std::ferror(file_) != 0) add_diagnostic(line_no_ + 1, "read error: " + std::string(std::strerror(errno)));
+        if (std::ferror(file_) != 0) add_diagnostic(line_no_ + 1, "read error: " + std::string(std::strerror(errno)), CarmenSkip::kReadError);
         eof_ = true;
       }
       continue;
@@ -399,10 +441,11 @@ bool CarmenReader::next(CarmenRecord& out) {
     ++line_no_;
     ++stats_.lines;
     if (too_long_) {
-      add_diagnostic(line_no_, "line longer than " + std::to_string(kMaxLineBytes) + " bytes");
+      add_diagnostic(line_no_, "line longer than " + std::to_string(kMaxLineBytes) + " bytes", CarmenSkip::kTooLong);
       continue;
     }
-    switch (parse_carmen_line(line, params_, out, tokens_, reason_)) {
+    CarmenSkip cause = CarmenSkip::kBadValue;
+    switch (parse_carmen_line(line, params_, out, tokens_, reason_, cause)) {
       case LineResult::kRecord:
         out.line = line_no_;
         if (out.is_laser()) out.scan.sequence = laser_sequence_++;
@@ -425,176 +468,18 @@ bool CarmenReader::next(CarmenRecord& out) {
           unknown_types_.push_back(reason_);
         }
         break;
-      case LineResult::kMalformed: add_diagnostic(line_no_, reason_); break;
+      case LineResult::kMalformed: {
+        const std::string_view type = tokens_.empty() ? std::string_view{} : tokens_[0];
+        if (type == "ODOM") ++stats_.malformed_odom;
+        if (type == "FLASER" || type == "ROBOTLASER1" || (type.size() == 9 && type.substr(0, 8) == "RAWLASER")) {
+          ++stats_.malformed_lasers;
+        }
+        add_diagnostic(line_no_, reason_, cause);
+        break;
+      }
     }
   }
   return false;
-}
-
-// ---------------------------------------------------------------------------
-// Writer
-// ---------------------------------------------------------------------------
-namespace {
-
-void put_fixed(std::string& s, double v, int decimals) {
-  if (std::abs(v) < 0.5 * std::pow(10.0, -decimals)) v = 0.0;  // no "-0.000"
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
-  s += ' ';
-  s.append(buf, r.ptr);
-}
-
-void put_shortest(std::string& s, double v) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  s += ' ';
-  s.append(buf, r.ptr);
-}
-
-void put_pose(std::string& s, const Pose2& p) {
-  put_fixed(s, p.x, 6);
-  put_fixed(s, p.y, 6);
-  put_fixed(s, p.yaw, 6);
-}
-
-bool is_token(std::string_view s) noexcept {
-  return !s.empty() && std::none_of(s.begin(), s.end(), [](char c) {
-    return detail::is_space(c) || c == '\n' || c == '\0';
-  });
-}
-
-}  // namespace
-
-CarmenWriter::CarmenWriter(const std::string& path, std::string host) : path_(path), host_(std::move(host)) {
-  if (!is_token(host_)) throw IoError(source_message(path, 0, "host name '" + host_ + "' must be one word"));
-  file_ = std::fopen(path.c_str(), "wb");
-  if (file_ == nullptr) throw IoError(source_message(path, 0, std::string("cannot create: ") + std::strerror(errno)));
-}
-
-CarmenWriter::~CarmenWriter() {
-  if (file_ != nullptr) std::fclose(file_);
-}
-
-void CarmenWriter::triplet(StampNs stamp_ns) {
-  if (!have_first_) {
-    have_first_ = true;
-    first_stamp_ns_ = stamp_ns;
-  }
-  line_ += ' ';
-  line_ += format_stamp(stamp_ns);
-  line_ += ' ';
-  line_ += host_;
-  put_fixed(line_, ns_to_seconds(stamp_ns - first_stamp_ns_), 6);
-}
-
-void CarmenWriter::end_line() {
-  if (file_ == nullptr) throw IoError(source_message(path_, 0, "write after close"));
-  line_ += '\n';
-  if (std::fwrite(line_.data(), 1, line_.size(), file_) != line_.size()) failed_ = true;
-  ++lines_;
-}
-
-void CarmenWriter::write_comment(std::string_view text) {
-  line_ = "# ";
-  line_.append(text);
-  for (std::size_t i = 2; i < line_.size(); ++i) {
-    if (line_[i] == '\n' || line_[i] == '\r') line_[i] = ' ';
-  }
-  end_line();
-}
-
-void CarmenWriter::write_param(std::string_view name, std::string_view value, StampNs stamp_ns) {
-  if (!is_token(name) || !is_token(value)) {
-    throw IoError(source_message(path_, 0, "PARAM name and value must be single words"));
-  }
-  line_ = "PARAM ";
-  line_.append(name);
-  line_ += ' ';
-  line_.append(value);
-  triplet(stamp_ns);
-  end_line();
-}
-
-void CarmenWriter::write_odom(StampNs stamp_ns, const Pose2& odom_T_base, double tv_mps, double rv_radps,
-                              double accel_mps2) {
-  line_ = "ODOM";
-  put_pose(line_, odom_T_base);
-  put_fixed(line_, tv_mps, 6);
-  put_fixed(line_, rv_radps, 6);
-  put_fixed(line_, accel_mps2, 6);
-  triplet(stamp_ns);
-  end_line();
-}
-
-void CarmenWriter::write_robotlaser1(const LaserScan& scan, const Pose2& laser_pose, const Pose2& robot_odom_pose,
-                                     double tv_mps, double rv_radps, const RobotLaserMeta& meta) {
-  const int n = std::clamp(scan.count, 0, kMaxBeams);
-  line_ = "ROBOTLASER1 ";
-  line_ += std::to_string(meta.laser_type);
-  put_shortest(line_, scan.angle_min_rad);
-  put_shortest(line_, n > 0 ? static_cast<double>(n - 1) * scan.angle_increment_rad : 0.0);
-  put_shortest(line_, scan.angle_increment_rad);
-  put_shortest(line_, scan.range_max_m);
-  put_shortest(line_, meta.accuracy_m);
-  line_ += ' ';
-  line_ += std::to_string(meta.remission_mode);
-  line_ += ' ';
-  line_ += std::to_string(n);
-  for (int i = 0; i < n; ++i) {
-    const float r = scan.ranges_m[static_cast<std::size_t>(i)];
-    double v = static_cast<double>(r);
-    if (std::isnan(r) || r == std::numeric_limits<float>::infinity()) v = scan.range_max_m;
-    if (r == -std::numeric_limits<float>::infinity()) v = 0.0;
-    put_fixed(line_, v, 3);
-  }
-  const int m = scan.has_intensities ? n : 0;
-  line_ += ' ';
-  line_ += std::to_string(m);
-  for (int i = 0; i < m; ++i) {
-    const float v = scan.intensities[static_cast<std::size_t>(i)];
-    char buf[32];
-    const auto res = std::to_chars(buf, buf + sizeof buf, std::isfinite(v) ? v : 0.0f);
-    line_ += ' ';
-    line_.append(buf, res.ptr);
-  }
-  put_pose(line_, laser_pose);
-  put_pose(line_, robot_odom_pose);
-  put_fixed(line_, tv_mps, 6);
-  put_fixed(line_, rv_radps, 6);
-  put_fixed(line_, meta.forward_safety_m, 6);
-  put_fixed(line_, meta.side_safety_m, 6);
-  put_fixed(line_, meta.turn_axis_m, 6);
-  triplet(scan.stamp_ns);
-  end_line();
-}
-
-void CarmenWriter::write_truepos(StampNs stamp_ns, const Pose2& true_pose, const Pose2& odom_pose) {
-  line_ = "TRUEPOS";
-  put_pose(line_, true_pose);
-  put_pose(line_, odom_pose);
-  triplet(stamp_ns);
-  end_line();
-}
-
-void CarmenWriter::write_imu(StampNs stamp_ns, const std::array<double, 3>& accel_mps2,
-                             const std::array<double, 4>& q_wxyz, const std::array<double, 3>& gyro_radps) {
-  line_ = "IMU";
-  for (double v : accel_mps2) put_fixed(line_, v, 6);
-  for (double v : q_wxyz) put_fixed(line_, v, 6);
-  for (int i = 0; i < 3; ++i) put_fixed(line_, 0.0, 1);
-  for (double v : gyro_radps) put_fixed(line_, v, 6);
-  triplet(stamp_ns);
-  end_line();
-}
-
-void CarmenWriter::close() {
-  if (file_ == nullptr) return;
-  const bool flush_failed = std::fflush(file_) != 0 || std::ferror(file_) != 0;
-  const bool close_failed = std::fclose(file_) != 0;
-  file_ = nullptr;
-  if (failed_ || flush_failed || close_failed) {
-    throw IoError(source_message(path_, 0, "write failed (disk full or I/O error)"));
-  }
 }
 
 }  // namespace agriloc::io
