@@ -80,7 +80,7 @@ struct SilentPty {
 
 ScipParams silent_params(double timeout_s) {
   ScipParams p;
-  p.transport = "tcp";
+  p.transport = TransportKind::kTcp;
   p.host = "127.0.0.1";
   p.timeout_s = timeout_s;
   p.reconnect_min_s = 0.05;
@@ -129,7 +129,7 @@ TEST(ScipDeadlines, SilentTcpSensorIsReportedBeforeAnyReplyTimeout) {
 TEST(ScipDeadlines, SilentPtyIsReportedAndEveryPollReturnsOnTime) {
   SilentPty pty;
   ScipParams p = silent_params(20.0);
-  p.transport = "tty";
+  p.transport = TransportKind::kTty;
   p.device = pty.slave;
   Sink sink;
   ScipDriver d(p, &sink);
