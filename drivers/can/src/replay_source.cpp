@@ -10,19 +10,23 @@
 namespace agriloc::can {
 namespace {
 
-StampNs steady_ns() noexcept {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
-void sleep_ns(StampNs ns) noexcept {
-  if (ns > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(ns));
-}
+class SteadyClock final : public PacingClock {
+ public:
+  [[nodiscard]] StampNs now_ns() const noexcept override {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  }
+  void sleep_ns(StampNs ns) noexcept override {
+    if (ns > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(ns));
+  }
+};
+SteadyClock g_steady;
 
 }  // namespace
 
 ReplaySource::ReplaySource(const ReplayOptions& options) : options_(options) {
   if (!(options_.speed > 0.0)) options_.speed = 1.0;
+  if (options_.clock == nullptr) options_.clock = &g_steady;
 }
 
 ReplaySource::~ReplaySource() {
@@ -89,17 +93,17 @@ tl::expected<void, CanError> ReplaySource::read(CanFrame& out, int timeout_ms) n
     if (!started_) {
       started_ = true;
       first_stamp_ns_ = pending_.stamp_ns;
-      start_steady_ns_ = steady_ns();
+      start_steady_ns_ = options_.clock->now_ns();
     }
     const double offset_ns = static_cast<double>(pending_.stamp_ns - first_stamp_ns_) / options_.speed;
     const StampNs due = start_steady_ns_ + static_cast<StampNs>(offset_ns);
-    const StampNs wait = due - steady_ns();
+    const StampNs wait = due - options_.clock->now_ns();
     const StampNs timeout_ns = static_cast<StampNs>(timeout_ms < 0 ? 0 : timeout_ms) * 1'000'000;
     if (wait > timeout_ns) {
-      sleep_ns(timeout_ns);
+      options_.clock->sleep_ns(timeout_ns);
       return tl::unexpected(CanError::kTimeout);
     }
-    sleep_ns(wait);
+    options_.clock->sleep_ns(wait);
   }
   out = pending_;
   have_pending_ = false;
@@ -111,7 +115,7 @@ tl::expected<void, CanError> ReplaySource::read(CanFrame& out, int timeout_ms) n
 StampNs ReplaySource::now_ns() const noexcept {
   if (options_.realtime && started_) {
     return first_stamp_ns_ +
-           static_cast<StampNs>(static_cast<double>(steady_ns() - start_steady_ns_) * options_.speed);
+           static_cast<StampNs>(static_cast<double>(options_.clock->now_ns() - start_steady_ns_) * options_.speed);
   }
   return last_stamp_ns_;
 }

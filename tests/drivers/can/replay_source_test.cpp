@@ -92,31 +92,48 @@ TEST(ReplaySource, InterfaceFilterAndLongLines) {
   std::filesystem::remove(path);
 }
 
+// A clock the test steps: sleep_ns() advances it, nothing really waits.
+class StepClock final : public PacingClock {
+ public:
+  [[nodiscard]] StampNs now_ns() const noexcept override { return t_; }
+  void sleep_ns(StampNs ns) noexcept override {
+    if (ns > 0) t_ += ns;
+    ++sleeps;
+  }
+  int sleeps{0};
+
+ private:
+  StampNs t_{1'000'000'000};
+};
+
 TEST(ReplaySource, RealtimePacingFollowsTheLogStamps) {
-  // Three frames 60 ms apart, replayed at 2x: 60 ms in total.
+  // Three frames 60 ms apart, replayed at 2x: due 0, 30 and 60 ms after the first read.
   const std::string path = write_log("pace",
                                      "(100.000000) vcan0 123#00\n"
                                      "(100.060000) vcan0 123#01\n"
                                      "(100.120000) vcan0 123#02\n");
-  auto src = ReplaySource::open({path, "", true, 2.0});
+  StepClock clock;
+  auto src = ReplaySource::open({path, "", true, 2.0, &clock});
   ASSERT_TRUE(src);
   CanFrame f;
-  const auto t0 = std::chrono::steady_clock::now();
+  const StampNs t0 = clock.now_ns();
   ASSERT_TRUE((*src)->read(f, 0));  // the first frame is due at once
+  EXPECT_EQ(clock.now_ns(), t0);
   auto r = (*src)->read(f, 0);      // the second is not due yet
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error(), CanError::kTimeout);
-  EXPECT_GE((*src)->now_ns(), 100 * kNsPerSecond);
-  EXPECT_LT((*src)->now_ns(), 100 * kNsPerSecond + 60'000'000);
+  EXPECT_EQ((*src)->now_ns(), 100 * kNsPerSecond);  // log time: no time passed
+  // 5 ms reads: five time out (5, 10, ..., 25 ms), the sixth sleeps the last 5 ms and delivers.
   int timeouts = 0;
   while (!(r = (*src)->read(f, 5))) ++timeouts;
   EXPECT_EQ(f.data[0], 1);
-  while (!(r = (*src)->read(f, 5))) ++timeouts;
+  EXPECT_EQ(timeouts, 5);
+  EXPECT_EQ(clock.now_ns() - t0, 30'000'000);
+  EXPECT_EQ((*src)->now_ns(), 100 * kNsPerSecond + 60'000'000);  // log time at 2x
+  // A read with a long timeout sleeps exactly until the frame is due.
+  ASSERT_TRUE((*src)->read(f, 1000));
   EXPECT_EQ(f.data[0], 2);
-  const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_GE(elapsed_s, 0.058);
-  EXPECT_LT(elapsed_s, 1.0);  // generous: the machine is shared
-  EXPECT_GT(timeouts, 0);
+  EXPECT_EQ(clock.now_ns() - t0, 60'000'000);
   EXPECT_EQ(f.stamp_ns, 100 * kNsPerSecond + 120'000'000);  // recorded stamps are kept
   std::filesystem::remove(path);
 }

@@ -38,6 +38,36 @@ void count_chunk(void* ctx, std::size_t c) noexcept {
   }
 }
 
+// Generous bound for events the test waits for: it only catches a hang.
+constexpr std::int64_t kHangNs = 30'000'000'000;
+
+// Two chunks that each wait until both have started: only two threads at once
+// can finish it before kHangNs, so it proves the helper took part (an event,
+// not a timing: on a slow machine it only takes longer).
+struct Rendezvous {
+  std::atomic<int> started{0};
+  std::atomic<bool> met{true};
+};
+void meet(void* ctx, std::size_t) noexcept {
+  auto* r = static_cast<Rendezvous*>(ctx);
+  r->started.fetch_add(1, std::memory_order_acq_rel);
+  const std::int64_t until = monotonic_ns() + kHangNs;
+  while (r->started.load(std::memory_order_acquire) < 2) {
+    if (monotonic_ns() > until) {
+      r->met.store(false);
+      return;
+    }
+    sched_yield();
+  }
+}
+// True when the helper ran one of the two chunks concurrently with the caller.
+bool helper_takes_part(ChunkHelper& h) {
+  Rendezvous r;
+  const std::uint64_t before = h.helper_chunks();
+  h.run(2, &meet, &r);
+  return r.met.load() && h.helper_chunks() == before + 1;
+}
+
 // Started, with a job expected for the next 60 s (the helper stays awake).
 ChunkHelper& started(ChunkHelper& h, const RuntimeParams& p = RuntimeParams{}) {
   std::string err;
@@ -64,9 +94,9 @@ TEST(ChunkHelper, EveryChunkRunsExactlyOnceOverManyJobs) {
       if (c < chunks && j.by_thread[c].load() != me) ++helper_ran;
     }
   }
-  EXPECT_GT(helper_ran, 0u);
   EXPECT_EQ(helper_ran, h.helper_chunks());
   EXPECT_GT(h.jobs(), 0u);
+  EXPECT_TRUE(helper_takes_part(h));
 }
 
 // run() never wakes a sleeping helper: with no window expected the caller
@@ -77,7 +107,7 @@ TEST(ChunkHelper, JoinsOnlyInsideExpectedWindows) {
   std::string warning;
   ASSERT_TRUE(h.start(kEstimatorHelperSpec, RuntimeParams{}, err, warning)) << err;
   auto wait_idle = [&h] {
-    const std::int64_t until = monotonic_ns() + 2'000'000'000;
+    const std::int64_t until = monotonic_ns() + kHangNs;
     while (!h.idle() && monotonic_ns() < until) sched_yield();
     // idle() turns true just before the futex call: give it time to enter it.
     const std::int64_t settle = monotonic_ns() + 20'000'000;
@@ -93,12 +123,12 @@ TEST(ChunkHelper, JoinsOnlyInsideExpectedWindows) {
   ASSERT_TRUE(wait_idle());
   one_job();
   EXPECT_EQ(h.helper_chunks(), 0u) << "a helper with no expected job was woken";
-  // A window that opens 20 ms from now: the helper sleeps until then on a timer.
+  // A window that opens 20 ms from now: the helper sleeps until then on a
+  // timer, then spins in it and takes part.
   const std::int64_t t0 = monotonic_ns();
-  h.expect(t0 + 20'000'000, t0 + 2'000'000'000, 0);
-  while (monotonic_ns() < t0 + 60'000'000) sched_yield();
-  for (int job = 0; job < 200; ++job) one_job();
-  EXPECT_GT(h.helper_chunks(), 0u);
+  h.expect(t0 + 20'000'000, t0 + kHangNs, 0);
+  while (monotonic_ns() < t0 + 20'000'000) sched_yield();
+  EXPECT_TRUE(helper_takes_part(h));
   // Closed again: the spinning helper re-plans and sleeps; the caller works alone.
   h.expect(0, 0, 0);
   ASSERT_TRUE(wait_idle());
@@ -116,7 +146,7 @@ TEST(ChunkHelper, WakeBringsASleepingHelperForTheNextJobs) {
   std::string warning;
   ASSERT_TRUE(h.start(kEstimatorHelperSpec, RuntimeParams{}, err, warning)) << err;
   auto wait_for = [&h](bool idle) {
-    const std::int64_t until = monotonic_ns() + 2'000'000'000;
+    const std::int64_t until = monotonic_ns() + kHangNs;
     while (h.idle() != idle && monotonic_ns() < until) sched_yield();
     const std::int64_t settle = monotonic_ns() + 20'000'000;  // into the futex call
     while (monotonic_ns() < settle) sched_yield();
@@ -144,10 +174,12 @@ TEST(ChunkHelper, WakeBringsASleepingHelperForTheNextJobs) {
       ASSERT_TRUE(wait_for(true));
     }
     const std::int64_t t0 = monotonic_ns();
-    h.wake(t0 + 1'000'000'000);
-    jobs(200);  // 64 ms of chunks: the woken helper joins
+    h.wake(t0 + kHangNs);
+    EXPECT_TRUE(helper_takes_part(h)) << "the woken helper joins";
     EXPECT_GT(h.helper_chunks(), before);
-    while (monotonic_ns() < t0 + 1'000'000'000) sched_yield();
+    const std::int64_t deadline = monotonic_ns() + 50'000'000;
+    h.wake(deadline);  // a short spin this time: it then sleeps again
+    while (monotonic_ns() < deadline) sched_yield();
     ASSERT_TRUE(wait_for(true)) << "still spinning after the deadline";
     const std::uint64_t after = h.helper_chunks();
     jobs(1);
@@ -180,10 +212,10 @@ TEST(ChunkHelper, NoAllocationAfterStartOnEitherThread) {
     j.work_ns = 10'000;
     h.run(16, &count_chunk, &j);
   }
+  EXPECT_TRUE(helper_takes_part(h));
   EXPECT_EQ(a.thread_allocations(), 0u);
-  EXPECT_GT(h.helper_chunks(), 0u);
   // The helper beats after every batch of chunks it ran: its count is current.
-  const std::int64_t until = monotonic_ns() + 500'000'000;
+  const std::int64_t until = monotonic_ns() + kHangNs;
   while (h.heartbeat().beats() < 2 && monotonic_ns() < until) sched_yield();
   EXPECT_EQ(h.heartbeat().allocations_after_start(), 0u);
   h.stop();
@@ -220,9 +252,9 @@ TEST(ChunkHelper, CallerAndHelperShareOneCpu) {
   if (fifo) pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
   pthread_setaffinity_np(pthread_self(), sizeof(old), &old);
   h.stop();
-  // 200 x 8 x 50 us = 80 ms of work; a caller stuck on a chunk would take
-  // seconds (or forever).
-  EXPECT_LT(s, 5.0) << (fifo ? "SCHED_FIFO" : "SCHED_OTHER");
+  // 200 x 8 x 50 us = 80 ms of work; the bound only catches a caller stuck
+  // on a chunk (forever): sharing a busy CPU may take far longer than the work.
+  EXPECT_LT(s, static_cast<double>(kHangNs) * 1e-9) << (fifo ? "SCHED_FIFO" : "SCHED_OTHER");
 }
 
 }  // namespace

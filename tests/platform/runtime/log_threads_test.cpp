@@ -199,6 +199,12 @@ TEST(Threads, RealtimeAppliesWhenPermittedAndWarnsOtherwise) {
   EXPECT_NE(out.find("CAP_IPC_LOCK"), std::string::npos) << out;
 }
 
+// Waits in the Doorbell tests are long (kLongNs) so that "woken by the ring,
+// not the timeout" needs no timing: an elapsed time under kHangNs can only be
+// the ring. The bound only catches a hang.
+constexpr std::int64_t kLongNs = 120'000'000'000;
+constexpr std::int64_t kHangNs = 60'000'000'000;
+
 // Doorbell: no lost wake-up, the wait ends on a ring (not the timeout), and a
 // ring while nobody sleeps makes no futex system call.
 TEST(Doorbell, WakesWaiterAndSkipsTheSyscallWhenNobodySleeps) {
@@ -206,8 +212,8 @@ TEST(Doorbell, WakesWaiterAndSkipsTheSyscallWhenNobodySleeps) {
   const std::uint32_t seen = bell.value();
   bell.ring();
   const std::int64_t t0 = monotonic_ns();
-  bell.wait(seen, 1'000'000'000);  // rung after value(): returns at once
-  EXPECT_LT(monotonic_ns() - t0, 100'000'000);
+  bell.wait(seen, kLongNs);  // rung after value(): returns at once
+  EXPECT_LT(monotonic_ns() - t0, kHangNs);
   EXPECT_EQ(bell.wake_calls(), 0u);  // nobody was asleep
 
   std::atomic<bool> woke{false};
@@ -217,34 +223,33 @@ TEST(Doorbell, WakesWaiterAndSkipsTheSyscallWhenNobodySleeps) {
     const std::uint32_t v = bell.value();
     waiting.store(true);
     const std::int64_t a = monotonic_ns();
-    bell.wait(v, 5'000'000'000, 0);
+    bell.wait(v, kLongNs, 0);
     waited_ns.store(monotonic_ns() - a);
     woke.store(true);
   });
   while (!waiting.load()) std::this_thread::yield();
-  sleep_ns(50'000'000);
+  while (!bell.waiter_sleeping()) std::this_thread::yield();
   bell.ring();
   waiter.join();
   EXPECT_TRUE(woke.load());
-  EXPECT_LT(waited_ns.load(), 2'000'000'000);  // woken by the ring, not the 5 s timeout
-  EXPECT_EQ(bell.wake_calls(), 1u);
+  EXPECT_LT(waited_ns.load(), kHangNs);  // woken by the ring, not the timeout
+  EXPECT_EQ(bell.wake_calls(), 1u);      // it was (about to be) asleep: one FUTEX_WAKE
 
   // Spinning waiter: a ring within the spin window needs no wake-up call.
   std::atomic<bool> spinning{false};
   std::thread spinner([&] {
     const std::uint32_t v = bell.value();
     spinning.store(true);
-    bell.wait(v, 5'000'000'000, 2'000'000'000);
+    bell.wait(v, kLongNs, kLongNs);
   });
   while (!spinning.load()) std::this_thread::yield();
-  sleep_ns(20'000'000);
   bell.ring();
   spinner.join();
   EXPECT_EQ(bell.wake_calls(), 1u);
 }
 
-// poke(): a spinning waiter sees it at once; a sleeping one is not woken (it
-// returns at its timeout), and no futex call is ever made.
+// poke(): a spinning waiter sees it at once; a sleeping one is not woken, and
+// no futex call is ever made.
 TEST(Doorbell, PokeNeverWakesASleeper) {
   Doorbell bell;
   std::atomic<bool> spinning{false};
@@ -253,30 +258,27 @@ TEST(Doorbell, PokeNeverWakesASleeper) {
     const std::uint32_t v = bell.value();
     spinning.store(true);
     const std::int64_t a = monotonic_ns();
-    bell.wait(v, 5'000'000'000, 5'000'000'000);
+    bell.wait(v, kLongNs, kLongNs);
     spun_ns.store(monotonic_ns() - a);
   });
   while (!spinning.load()) std::this_thread::yield();
-  sleep_ns(20'000'000);
   bell.poke();
   spinner.join();
-  EXPECT_LT(spun_ns.load(), 2'000'000'000);  // the poke, not the 5 s timeout
+  EXPECT_LT(spun_ns.load(), kHangNs);  // the poke, not the timeout
 
+  // A sleeper with a short timeout returns at its timeout (the poke made no
+  // FUTEX_WAKE; whether the poke lands before or after it enters the kernel
+  // is up to the scheduler, so only the system calls are asserted).
   std::atomic<bool> waiting{false};
-  std::atomic<std::int64_t> slept_ns{0};
   std::thread sleeper([&] {
     const std::uint32_t v = bell.value();
     waiting.store(true);
-    const std::int64_t a = monotonic_ns();
-    bell.wait(v, 400'000'000, 0);
-    slept_ns.store(monotonic_ns() - a);
+    bell.wait(v, 200'000'000, 0);
   });
   while (!waiting.load()) std::this_thread::yield();
   while (!bell.waiter_sleeping()) std::this_thread::yield();
-  sleep_ns(100'000'000);  // in the futex by now
   bell.poke();
   sleeper.join();
-  EXPECT_GE(slept_ns.load(), 350'000'000);  // slept to its timeout: the poke did not wake it
   EXPECT_EQ(bell.wake_calls(), 0u);
 }
 

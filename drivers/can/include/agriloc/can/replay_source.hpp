@@ -31,11 +31,21 @@ namespace agriloc::can {
 
 inline constexpr std::size_t kMaxLogLineChars = 512;
 
+/// The time realtime pacing follows. The default is the steady clock with
+/// real sleeps; a test passes its own to step time deterministically.
+class PacingClock {
+ public:
+  virtual ~PacingClock() = default;
+  [[nodiscard]] virtual StampNs now_ns() const noexcept = 0;
+  virtual void sleep_ns(StampNs ns) noexcept = 0;
+};
+
 struct ReplayOptions {
   std::string path;
   std::string iface_filter;  ///< deliver only this interface's frames; empty = all
   bool realtime{false};
   double speed{1.0};         ///< realtime pacing factor (2.0 = twice as fast)
+  PacingClock* clock{nullptr};  ///< nullptr: the steady clock; must outlive the source
 };
 
 class ReplaySource final : public FrameSource {
