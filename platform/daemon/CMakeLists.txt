@@ -3,6 +3,12 @@
 add_library(agriloc_daemon STATIC
   src/daemon.cpp
   src/report.cpp
+  src/publish_stage.cpp
+  src/scip_source.cpp
+  src/scan_log_source.cpp
+  src/can_source.cpp
+  src/pose_recorder.cpp
+  src/supervision.cpp
   src/agrilocd_main.cpp
   src/carmen_provider.cpp
   src/replay.cpp)

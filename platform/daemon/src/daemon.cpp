@@ -19,6 +19,14 @@
 #include "agriloc/can/replay_source.hpp"
 #include "agriloc/daemon/carmen_provider.hpp"
 #include "latency_histogram.hpp"
+#include "links.hpp"
+#include "can_source.hpp"
+#include "lockstep.hpp"
+#include "publish_stage.hpp"
+#include "scan_log_source.hpp"
+#include "scip_source.hpp"
+#include "source.hpp"
+#include "supervision.hpp"
 #include "agriloc/dds/publisher.hpp"
 #include "agriloc/io/carmen.hpp"
 #include "agriloc/io/map_loader.hpp"
@@ -41,8 +49,6 @@ namespace {
 using runtime::LogLevel;
 using runtime::ThreadId;
 
-constexpr std::int64_t kMs = 1'000'000;
-constexpr std::int64_t kSupervisorTickNs = 50 * kMs;     ///< main loop period
 constexpr std::int64_t kEstimatorIdleWaitNs = 20 * kMs;  ///< doorbell wait when idle
 constexpr std::int64_t kEstimatorSpinNs = 100'000;       ///< spin before sleeping (hand-off without a futex wake)
 // Predictive spin: scans come at a steady rate, so the estimator sleeps until
@@ -60,21 +66,9 @@ constexpr std::int64_t kSpinStallNs = kMs / 2;             ///< taken this late 
 constexpr std::int64_t kMinScanPeriodNs = 5 * kMs;       ///< periods outside [5, 200] ms: no prediction
 constexpr std::int64_t kMaxScanPeriodNs = 200 * kMs;
 constexpr std::int64_t kNominalScanPeriodNs = 25 * kMs;  ///< UTM-30LX, until the rate is measured
-constexpr std::int64_t kPublishIdleWaitNs = 10 * kMs;    ///< publish doorbell wait (also polls /initialpose)
-constexpr std::int64_t kLockstepPollNs = 20'000;         ///< unpaced log replay: wait step of a source
-constexpr StampNs kLockstepLeadNs = 200'000'000;         ///< unpaced replay: odometry at most this ahead of scans
 constexpr std::int64_t kSlowScanNs = 1 * kMs;            ///< scans slower than this are broken down by stage
-constexpr int kScipPollMs = 50;                          ///< driver poll timeout
-constexpr double kFirstConnectTimeoutS = 5.0;            ///< start-up wait for the first scan
-constexpr int kCanPollMs = 20;
-constexpr std::int64_t kDiagnosticsPeriodNs = 1'000 * kMs;  ///< diagnostics + check_matches period
-constexpr std::int64_t kDefaultPingPeriodNs = 250 * kMs;
 constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate limit
-constexpr std::size_t kReinitQueueCapacity = 4;
-constexpr std::size_t kRecordQueueCapacity = 4096;      ///< estimator -> supervisor (TUM, state)
 constexpr std::size_t kArrivalRing = 64;                ///< scan arrival times by sequence
-constexpr std::size_t kServedRing = 256;                ///< recent served scans (in-process replay)
-constexpr StampNs kServedMatchSlackNs = 2'000'000;      ///< fetch-to-first-byte slack of the in-process fake
 // Degradation ladder: each level sheds more work; the estimator climbs one
 // level when its compute time nears the budget and steps down when there is
 // room again (after kDegradeHoldScans at a level either way).
@@ -95,23 +89,8 @@ constexpr double kDegradeUpFraction = 0.6;    ///< compute EWMA above this share
 constexpr double kDegradeDownFraction = 0.25; ///< below this (at the lower level's cost): restore
 constexpr int kDegradeHoldScans = 40;
 
-/// Unpaced replay: a push will succeed. The slot the consumer may still be
-/// copying out of is the one just behind the head, so one slot is kept free.
-template <typename T>
-bool has_room(const runtime::SpscQueue<T>& q) noexcept {
-  return q.size() + 1 < std::max<std::size_t>(q.capacity(), 2);
-}
-
 std::atomic<bool> g_signal_stop{false};
 void on_signal(int) { g_signal_stop.store(true); }
-
-/// Scan as queued by the scip thread: the scan plus when its first byte came
-/// in and when it was queued (both monotonic).
-struct ScanMsg {
-  LaserScan scan;
-  std::int64_t received_ns{0};
-  std::int64_t arrival_ns{0};
-};
 
 /// Per-scan stage times (monotonic), kept by sequence number on the estimator.
 struct ScanTimes {
@@ -119,81 +98,6 @@ struct ScanTimes {
   std::int64_t arrival_ns{0};   ///< queued by the scip thread
   std::int64_t popped_ns{0};    ///< taken from the queue by the estimator
 };
-static_assert(std::is_trivially_copyable_v<ScanMsg>);
-
-/// What the estimator hands to the publisher and the supervisor.
-struct PoseMsg {
-  PoseEstimate estimate{};
-  Pose2 odom_T_base{};
-  std::array<double, 3> std_dev{};
-  double ndt_score{0.0};
-  double ndt_inlier_fraction{0.0};  ///< diagnostics' ndt_score (fitness in [0, 1])
-  double eig_along{0.0};            ///< NDT translation information, weak / strong axis
-  double eig_cross{0.0};
-  bool ndt_ran{false};
-  std::int32_t particles{0};
-  // Multi-hypothesis search (global localisation, lost belief): the candidate
-  // poses for the diagnostics topic, best first (at most 8 travel).
-  std::array<localizer::PoseCandidate, dds::kMaxDiagnosticsCandidates> candidates{};
-  std::int32_t candidate_count{0};
-  bool search_active{false};
-  double search_lead_nats{0.0};
-  std::int64_t received_ns{0};  ///< monotonic: the scan's first byte
-  std::int64_t queued_ns{0};    ///< monotonic: pose queued for publishing
-};
-static_assert(std::is_trivially_copyable_v<PoseMsg>);
-
-/// Particle snapshot handed from the estimator to the publish thread: one
-/// preallocated slot (capacity amcl.max_particles). The estimator fills it only
-/// while `full` is false and then releases it; the publish thread reads it only
-/// while `full` is true and then clears it. A snapshot due while the previous
-/// one is still unread is dropped and counted (the estimator never waits).
-struct CloudSlot {
-  std::unique_ptr<dds::WeightedPose[]> particles;
-  std::size_t capacity{0};
-  std::size_t count{0};
-  StampNs stamp_ns{0};
-  std::atomic<bool> full{false};
-};
-
-/// Diagnostics observability from the NDT translation information: the weak
-/// axis relative to the strong one (1 = isotropic, 0 = unconstrained along the
-/// row); the strong axis is 1 when NDT produced information, else both are 0.
-void set_observability(dds::LocalizationDiagnostics& d, const PoseMsg& pm) noexcept {
-  d.observability_along = 0.0F;
-  d.observability_across = 0.0F;
-  if (!pm.ndt_ran || !(pm.eig_cross > 0.0) || !std::isfinite(pm.eig_along)) return;
-  d.observability_along = static_cast<float>(std::clamp(pm.eig_along / pm.eig_cross, 0.0, 1.0));
-  d.observability_across = 1.0F;
-}
-
-LogLevel map_level(scip::LogLevel l) {
-  switch (l) {
-    case scip::LogLevel::kDebug: return LogLevel::kDebug;
-    case scip::LogLevel::kInfo: return LogLevel::kInfo;
-    case scip::LogLevel::kWarning: return LogLevel::kWarning;
-    case scip::LogLevel::kError: return LogLevel::kErr;
-  }
-  return LogLevel::kInfo;
-}
-
-class ScipLog final : public scip::LogSink {
- public:
-  void log(scip::LogLevel level, const char* message) noexcept override {
-    runtime::log(map_level(level), "%s", message);
-  }
-};
-
-class DdsLog final : public dds::LogSink {
- public:
-  void log(dds::LogLevel level, const char* message) noexcept override {
-    const LogLevel l = level == dds::LogLevel::kError ? LogLevel::kErr
-                       : level == dds::LogLevel::kWarn ? LogLevel::kWarning
-                                                       : LogLevel::kInfo;
-    runtime::log(l, "dds: %s", message);
-  }
-};
-
 std::int64_t read_status_kib(const char* key) {
   std::ifstream in("/proc/self/status");
   std::string line;
@@ -203,17 +107,6 @@ std::int64_t read_status_kib(const char* key) {
   return 0;
 }
 std::int64_t read_vm_hwm_kib() { return read_status_kib("VmHWM:"); }
-
-/// Stamp of the first frame of a candump -l log, 0 if it has none (start-up).
-StampNs first_candump_stamp(const std::string& path) {
-  std::ifstream in(path);
-  std::string line;
-  while (std::getline(in, line)) {
-    const can::LogLine l = can::parse_candump_line(line);
-    if (l.kind == can::LogLineKind::kFrame) return l.frame.stamp_ns;
-  }
-  return 0;
-}
 
 runtime::MergerConfig merger_config(const runtime::RuntimeParams& p) {
   runtime::MergerConfig m;
@@ -270,7 +163,6 @@ struct Daemon::Impl {
   int degrade_max_seen{0};
   std::array<std::uint64_t, kLadder.size()> level_scans{};
   std::array<double, kLadder.size()> level_particles{};
-  std::atomic<std::int64_t> particle_cap_shared{0};
   bool injected_stall_done{false};
   // Scan arrival prediction (estimator thread).
   std::int64_t last_arrival_ns{0};
@@ -299,59 +191,16 @@ struct Daemon::Impl {
   rusage est_ru0{};
   rusage est_ru1{};
 
-  // Sources.
-  ScipLog scip_log;
-  DdsLog dds_log;
-  std::unique_ptr<scip::ScipDriver> scip;
-  std::unique_ptr<scip::DriverScan> driver_scan = std::make_unique<scip::DriverScan>();
-  std::unique_ptr<ScanMsg> scan_out = std::make_unique<ScanMsg>();
-  std::unique_ptr<can::CanOdometry> can;
-  // scan_source log: the daemon reads the CARMEN log itself.
-  bool scan_from_log{false};
-  bool lockstep{false};  // both logs unpaced: sources wait for each other by stamp
-  StampNs scan_pace_origin{0};  // paced: log time at the thread start (first odometry frame), 0 = first scan
-  std::unique_ptr<io::CarmenReader> scan_log;
-  std::unique_ptr<io::CarmenRecord> scan_record;
-  std::atomic<bool> scans_finished{false};
-  std::atomic<StampNs> scan_pending_stamp{INT64_MIN};  // lockstep: stamp the scan source wants to push
-  std::atomic<StampNs> odom_next_stamp{INT64_MIN};     // lockstep: stamp of the sample the can thread holds
-  bool replay_stamps{false};
-  StampNs replay_log0{0};
-  StampNs replay_host0{0};
-  bool replay_anchored{false};
-  std::array<ServedScan, kServedRing> served{};  // scip thread: recent served scans
-  std::size_t n_served{0};
-  std::uint64_t restamp_misses{0};
-  StampNs last_matched_log_ns{INT64_MIN};
-
-  // Publishing.
-  std::unique_ptr<dds::Publisher> pub;
-  CloudSlot cloud;
   StampNs cloud_period_ns{0};  // 0: particle cloud off
   StampNs cloud_last_ns{0};    // estimator-owned rate limiter (mirrors Publisher::particle_cloud_due)
   bool cloud_have_last{false};
   std::atomic<std::uint64_t> clouds_dropped{0};
-  std::atomic<std::uint64_t> clouds_published{0};
-  std::atomic<std::uint64_t> diagnostics_published{0};
-
-  // Queues.
-  std::unique_ptr<runtime::SpscQueue<ScanMsg>> scan_q;
-  std::unique_ptr<runtime::SpscQueue<OdometrySample>> odom_q;
-  std::unique_ptr<runtime::SpscQueue<PoseMsg>> pose_q;      // estimator -> publish
-  std::unique_ptr<runtime::SpscQueue<PoseMsg>> record_q;    // estimator -> supervisor
-  std::unique_ptr<runtime::SpscQueue<LaserScan>> pubscan_q; // scip -> publish (dds.publish_scan)
-  std::unique_ptr<runtime::SpscQueue<dds::InitialPoseRequest>> reinit_q;  // publish -> estimator
-  runtime::Doorbell bell;       // -> estimator
-  runtime::Doorbell pose_bell;  // -> publish
-  Histogram stage_publish;      // publish thread: pose queued -> written
-  Histogram end_to_end;         // publish thread: first byte -> written
 
   // Threads and health.
   std::array<runtime::Heartbeat, runtime::kWorkerThreadCount> hb{};
   struct WorkerStart {
     Impl* self{nullptr};
     ThreadId id{ThreadId::kScip};
-    void (Impl::*fn)() noexcept {nullptr};
   };
   std::array<WorkerStart, runtime::kWorkerThreadCount> worker_start{};
   std::array<pthread_t, runtime::kWorkerThreadCount> threads{};
@@ -361,7 +210,7 @@ struct Daemon::Impl {
     const runtime::ApplyResult r = runtime::apply_thread_settings(runtime::thread_spec(w->id), w->self->cfg.daemon);
     runtime::log_attach(w->id);
     if (!r.ok) runtime::log(LogLevel::kWarning, "%s", r.message);
-    (w->self->*(w->fn))();
+    w->self->run_worker(w->id);
     runtime::log_detach();
     return nullptr;
   }
@@ -397,55 +246,43 @@ struct Daemon::Impl {
         thread_running[i] = false;
       }
   }
-  std::atomic<bool> stop{false};
-  std::atomic<bool> input_ended{false};
-  std::atomic<bool> estimator_drained{false};
-  std::atomic<bool> estimator_wants_odom{true};  // a scan waits in the merger: odometry rings the estimator
   std::atomic<bool> is_ready{false};
-  std::atomic<std::uint64_t> scans_received{0};
-  std::atomic<std::uint64_t> scans_processed{0};
-  std::atomic<std::uint64_t> odom_received{0};
-  std::atomic<std::uint64_t> deadline_misses{0};
-  std::atomic<std::uint64_t> degraded_scans{0};
-  std::atomic<std::int64_t> last_scan_ns{0};   // monotonic
-  std::atomic<std::int64_t> last_odom_ns{0};
-  std::atomic<bool> last_odom_degraded{false};
-  std::atomic<bool> can_finished{false};
-  std::atomic<int> degrade_level_shared{0};
-  std::atomic<std::uint8_t> loc_state{0};
-  DaemonReport report;
 
-  // Supervisor-side outputs.
-  std::unique_ptr<io::TumWriter> tum;
-  std::unique_ptr<runtime::StateFileWriter> state_writer;
-  PoseMsg last_pose{};
-  PoseMsg last_good_pose{};  // the last pose with state kTracking (what the state file keeps)
-  bool have_good_pose{false};
+  // Links between the stages (links.hpp, source.hpp).
+  RunControl ctl;
+  EstimatorInbox est_in;
+  PublishInbox pub_in;
+  PoseRecordQueue records{kRecordQueueCapacity};
+  InputCounters inputs;
+  EstimatorStatus status;
+  ScanOutlet scan_out{est_in, cfg.dds.enabled && cfg.dds.publish_scan ? &pub_in : nullptr, inputs};
+  OdomOutlet odom_out{est_in, inputs};
+  std::unique_ptr<Lockstep> lockstep;  // unpaced log replay only
+  // Stages.
+  std::vector<std::unique_ptr<Source>> sources;
+  std::unique_ptr<PublishStage> publish;
+  std::unique_ptr<Supervision> supervision;
 
-  Impl(const config::Config& c, DaemonHooks h) : cfg(c), hooks(h) {}
+  static std::size_t cloud_capacity(const config::Config& c) {
+    return c.dds.enabled && c.dds.particle_cloud_rate_hz > 0.0 ? static_cast<std::size_t>(c.amcl.max_particles) : 0;
+  }
+  Impl(const config::Config& c, DaemonHooks h)
+      : cfg(c), hooks(h), est_in(cfg.daemon), pub_in(cfg.daemon, cloud_capacity(cfg)) {}
 
   void build();
-  void scip_thread() noexcept;
-  void scan_log_thread() noexcept;
-  bool lockstep_wait_scan(runtime::Heartbeat& h, StampNs stamp) noexcept;
+  /// The body of worker thread `id` (each stage runs its own loop).
+  void run_worker(ThreadId id) noexcept {
+    runtime::Heartbeat& h = hb[static_cast<std::size_t>(id)];
+    if (id == ThreadId::kEstimator) return estimator_thread();
+    if (id == ThreadId::kPublish) return publish->run(h);
+    for (const auto& src : sources)
+      if (src->thread() == id) return src->run(h);
+  }
   void apply_degrade_level() noexcept;
-  void can_thread() noexcept;
   void estimator_thread() noexcept;
-  void publish_thread() noexcept;
   void process(const runtime::MergedInput& in) noexcept;
   void hand_over_cloud(const PoseEstimate& e) noexcept;
-  bool save_pose() noexcept {
-    runtime::SavedPose sp;
-    sp.stamp_ns = last_good_pose.estimate.stamp_ns;
-    sp.written_wall_ns = runtime::wall_ns();
-    sp.map_T_base = last_good_pose.estimate.map_T_base;
-    sp.cov = last_good_pose.estimate.cov;
-    if (const int e = state_writer->write(sp); e != 0) {
-      runtime::log(LogLevel::kWarning, "state file %s not written: %s", state_writer->path().c_str(), std::strerror(e));
-      return false;
-    }
-    return true;
-  }
+  void start_workers();
   DaemonReport supervise();
 };
 
@@ -460,7 +297,8 @@ void Daemon::Impl::build() {
     throw std::runtime_error(e.what());
   }
   budget_ns.store(static_cast<std::int64_t>(d.deadline_ms * 1e6));
-  scan_from_log = d.scan_source == "log";
+  const bool scan_from_log = d.scan_source == "log";
+  bool lockstep_on = false;
   const bool odom_from_log = d.odom_source == "candump" || cfg.can.source == "replay";
   if (scan_from_log) {
     if (d.replay_log.empty()) throw std::runtime_error("daemon.scan_source 'log' needs daemon.replay_log (a CARMEN log)");
@@ -471,7 +309,7 @@ void Daemon::Impl::build() {
       throw std::runtime_error(std::string("daemon.replay_realtime (") + (d.replay_realtime ? "true" : "false") +
                                ") must equal can.replay_realtime (" + (cfg.can.replay_realtime ? "true" : "false") +
                                "): both logs paced by their stamps, or both as fast as processed");
-    lockstep = !d.replay_realtime;
+    lockstep_on = !d.replay_realtime;
   }
   if (d.cpu_affinity >= 0 && !d.realtime)
     runtime::log(LogLevel::kWarning,
@@ -500,50 +338,11 @@ void Daemon::Impl::build() {
   else loc->init_gaussian(start.map_T_base, start.cov);
   merger = std::make_unique<runtime::Merger>(merger_config(d));
 
-  // Queues.
-  scan_q = std::make_unique<runtime::SpscQueue<ScanMsg>>(static_cast<std::size_t>(d.scan_queue_capacity));
-  odom_q = std::make_unique<runtime::SpscQueue<OdometrySample>>(static_cast<std::size_t>(d.odom_queue_capacity));
-  pose_q = std::make_unique<runtime::SpscQueue<PoseMsg>>(static_cast<std::size_t>(d.pose_queue_capacity));
-  record_q = std::make_unique<runtime::SpscQueue<PoseMsg>>(kRecordQueueCapacity);
-  pubscan_q = std::make_unique<runtime::SpscQueue<LaserScan>>(2);
-  reinit_q = std::make_unique<runtime::SpscQueue<dds::InitialPoseRequest>>(kReinitQueueCapacity);
-
   // Sources.
-  if (scan_from_log) {
-    (void)first_laser_stamp(d.replay_log, cfg.log);  // readable, has laser records
-    scan_log = std::make_unique<io::CarmenReader>(d.replay_log, cfg.log);
-    scan_record = std::make_unique<io::CarmenRecord>();
-    // Paced: both replays start together at the thread start; the candump
-    // replay puts its first frame there, so the scans are paced on the same
-    // origin (a log whose laser starts later than its wheels keeps its offset).
-    const std::string odom_log = d.odom_source == "candump" && !d.candump_log.empty() ? d.candump_log : cfg.can.replay_file;
-    if (!lockstep && !odom_log.empty()) scan_pace_origin = first_candump_stamp(odom_log);
-
-  } else {
-    if (!d.replay_log.empty()) {
-      replay_stamps = true;
-      replay_log0 = first_laser_stamp(d.replay_log, cfg.log);
-    }
-    scip = std::make_unique<scip::ScipDriver>(cfg.scip, &scip_log);
-  }
-  can::CanParams cp = cfg.can;
-  if (d.odom_source == "candump") {
-    cp.source = "replay";
-    if (!d.candump_log.empty()) cp.replay_file = d.candump_log;
-  }
-  if (cp.source == "replay") {
-    can::ReplayOptions ro;
-    ro.path = cp.replay_file;
-    ro.realtime = cp.replay_realtime;
-    ro.speed = d.replay_speed;
-    auto src = can::ReplaySource::open(ro);
-    if (!src) throw std::runtime_error("can: " + src.error());
-    can = std::make_unique<can::CanOdometry>(std::move(*src), cp);
-  } else {
-    auto o = can::CanOdometry::open(cp);
-    if (!o) throw std::runtime_error("can: " + o.error());
-    can = std::move(*o);
-  }
+  if (lockstep_on) lockstep = std::make_unique<Lockstep>();
+  if (scan_from_log) sources.push_back(std::make_unique<ScanLogSource>(cfg, scan_out, lockstep.get(), ctl));
+  else sources.push_back(std::make_unique<ScipSource>(cfg, scan_out, hooks.served_scans, ctl));
+  sources.push_back(std::make_unique<CanSource>(cfg, odom_out, lockstep.get(), ctl));
 
   // Publisher.
   if (d.realtime) {
@@ -552,237 +351,13 @@ void Daemon::Impl::build() {
     const runtime::ApplyResult st = runtime::set_default_thread_stack(runtime::kThreadStackBytes);
     if (!st.ok) runtime::log(LogLevel::kWarning, "%s", st.message);
   }
-  if (cfg.dds.enabled) {
-    auto p = dds::Publisher::create(cfg.dds, map_bounds,
-                                    static_cast<std::size_t>(cfg.amcl.max_particles), &dds_log);
-    if (!p) throw std::runtime_error("dds: " + p.error());
-    pub = std::move(*p);
-    if (cfg.dds.particle_cloud_rate_hz > 0.0) {
-      cloud.capacity = static_cast<std::size_t>(cfg.amcl.max_particles);
-      cloud.particles = std::make_unique<dds::WeightedPose[]>(cloud.capacity);
-      cloud_period_ns = static_cast<StampNs>(std::llround(1e9 / cfg.dds.particle_cloud_rate_hz));
-    }
-  }
+  publish = std::make_unique<PublishStage>(cfg, map_bounds, pub_in, est_in, inputs, status, ctl);
+  if (publish->enabled() && cfg.dds.particle_cloud_rate_hz > 0.0)
+    cloud_period_ns = static_cast<StampNs>(std::llround(1e9 / cfg.dds.particle_cloud_rate_hz));
 
-  // Supervisor outputs.
-  if (!d.trajectory_tum.empty()) tum = std::make_unique<io::TumWriter>(d.trajectory_tum, "agrilocd trajectory (map_T_base)");
-  if (d.save_pose_rate_hz > 0.0 && !d.state_file.empty())
-    state_writer = std::make_unique<runtime::StateFileWriter>(d.state_file);
-}
-
-// ---- scip thread -------------------------------------------------------------
-void Daemon::Impl::scip_thread() noexcept {
-  runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kScip)];
-  const runtime::RuntimeParams& d = cfg.daemon;
-  const bool pub_scan = pub != nullptr && cfg.dds.publish_scan;
-  // Start-up of this thread includes the first connection (opening the
-  // transport allocates once), bounded so a missing sensor does not block
-  // READY: the daemon then starts with "scan LOST" and keeps reconnecting.
-  const std::int64_t connect_deadline = runtime::monotonic_ns() + seconds_to_ns(kFirstConnectTimeoutS);
-  bool have_scan = false;
-  while (!stop.load(std::memory_order_relaxed) && runtime::monotonic_ns() < connect_deadline) {
-    h.beat();
-    if (scip->poll(*driver_scan, kScipPollMs)) {
-      have_scan = true;
-      break;
-    }
-  }
-  if (!have_scan) runtime::log(LogLevel::kErr, "no scan from the laser within %.0f s of start-up", kFirstConnectTimeoutS);
-  h.mark_started();
-  while (!stop.load(std::memory_order_relaxed)) {
-    if (have_scan || scip->poll(*driver_scan, kScipPollMs)) {
-      have_scan = false;
-      ScanMsg& m = *scan_out;
-      m.scan = driver_scan->scan;
-      m.arrival_ns = runtime::monotonic_ns();
-      // First byte on the monotonic clock (the driver stamps it on the wall clock).
-      m.received_ns = m.arrival_ns - std::max<std::int64_t>(0, runtime::wall_ns() - driver_scan->receive_ns);
-      if (replay_stamps && hooks.served_scans != nullptr) {
-        // Exact: the served scan whose emission matches this frame.
-        ServedScan e;
-        while (hooks.served_scans->try_pop(e)) {
-          if (n_served == kServedRing) {
-            for (std::size_t i = 1; i < kServedRing; ++i) served[i - 1] = served[i];
-            --n_served;
-          }
-          served[n_served++] = e;
-        }
-        // The frame left the fake right after it fetched the scan: the newest
-        // served scan at or before the frame's first byte arrived (+ slack),
-        // newer than the one matched last time.
-        const StampNs received = driver_scan->receive_ns + kServedMatchSlackNs;
-        std::size_t best = kServedRing;
-        for (std::size_t i = 0; i < n_served; ++i)
-          if (served[i].served_wall_ns <= received && served[i].log_stamp_ns > last_matched_log_ns) best = i;
-        if (best < kServedRing) {
-          m.scan.stamp_ns = served[best].log_stamp_ns;
-          last_matched_log_ns = served[best].log_stamp_ns;
-        } else {
-          ++restamp_misses;  // no match: keep the previous mapping
-          if (!replay_anchored) replay_host0 = m.scan.stamp_ns;
-          m.scan.stamp_ns = replay_log0 + static_cast<StampNs>(std::llround(
-              static_cast<double>(m.scan.stamp_ns - replay_host0) * d.replay_speed));
-        }
-        replay_log0 = m.scan.stamp_ns;  // re-anchor the fallback on the last exact stamp
-        replay_host0 = driver_scan->scan.stamp_ns;
-        replay_anchored = true;
-      } else if (replay_stamps) {
-        if (!replay_anchored) {
-          replay_host0 = m.scan.stamp_ns;
-          replay_anchored = true;
-        }
-        const double dt = static_cast<double>(m.scan.stamp_ns - replay_host0) * d.replay_speed;
-        m.scan.stamp_ns = replay_log0 + static_cast<StampNs>(std::llround(dt));
-      }
-      scan_q->push_drop_oldest(m);
-      if (pub_scan) {
-        pubscan_q->push_drop_oldest(m.scan);
-        pose_bell.ring();
-      }
-      scans_received.fetch_add(1, std::memory_order_relaxed);
-      last_scan_ns.store(m.arrival_ns, std::memory_order_relaxed);
-      bell.ring();
-    }
-    h.beat();
-  }
-  scip->shutdown();
-  if (restamp_misses > 0)
-    runtime::log(LogLevel::kWarning, "replay: %llu scans had no matching served scan (stamp mapped by time)",
-                 static_cast<unsigned long long>(restamp_misses));
-  h.mark_finished();
-}
-
-// ---- scan log thread (scan_source log; runs as "scip") ----------------------
-// Unpaced replay: wait until the odometry source has read up to this scan's
-// stamp (or ended) and the scan queue has room, so neither source outruns the
-// other or the estimator and nothing is dropped. False when stopping.
-bool Daemon::Impl::lockstep_wait_scan(runtime::Heartbeat& h, StampNs stamp) noexcept {
-  scan_pending_stamp.store(stamp, std::memory_order_release);
-  while (!can_finished.load(std::memory_order_acquire) && odom_next_stamp.load(std::memory_order_acquire) < stamp) {
-    if (stop.load(std::memory_order_relaxed)) return false;
-    h.beat();
-    runtime::sleep_ns(kLockstepPollNs);
-  }
-  while (!has_room(*scan_q)) {
-    if (stop.load(std::memory_order_relaxed)) return false;
-    h.beat();
-    runtime::sleep_ns(kLockstepPollNs);
-  }
-  return true;
-}
-
-void Daemon::Impl::scan_log_thread() noexcept {
-  runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kScip)];
-  const runtime::RuntimeParams& d = cfg.daemon;
-  const bool pub_scan = pub != nullptr && cfg.dds.publish_scan;
-  bool anchored = false;
-  std::int64_t mono0 = 0;
-  StampNs log0 = 0;
-  std::uint32_t sequence = 0;
-  std::uint64_t read_errors = 0;
-  auto next_laser = [&]() noexcept {
-    try {
-      while (scan_log->next(*scan_record)) {
-        const io::CarmenKind k = scan_record->kind;
-        if (k == io::CarmenKind::kFlaser || k == io::CarmenKind::kRawLaser || k == io::CarmenKind::kRobotLaser1)
-          return true;
-      }
-    } catch (...) {
-      ++read_errors;  // a read error ends the log, like its end
-    }
-    return false;
-  };
-  // Start-up of this thread includes the first record (the reader sizes its
-  // line and token buffers on it), like the scip thread's first scan.
-  bool got = next_laser();
-  h.mark_started();
-  while (got && !stop.load(std::memory_order_relaxed)) {
-    const StampNs stamp = scan_record->stamp_ns;
-    if (lockstep) {
-      if (!lockstep_wait_scan(h, stamp)) break;
-    } else {
-      // Paced by the log's stamps at replay_speed, anchored at the first scan.
-      if (!anchored) {
-        anchored = true;
-        mono0 = runtime::monotonic_ns();
-        log0 = scan_pace_origin != 0 && scan_pace_origin <= stamp ? scan_pace_origin : stamp;
-      }
-      const std::int64_t due =
-          mono0 + static_cast<std::int64_t>(static_cast<double>(stamp - log0) / d.replay_speed);
-      for (std::int64_t now = runtime::monotonic_ns(); now < due && !stop.load(std::memory_order_relaxed);
-           now = runtime::monotonic_ns()) {
-        runtime::sleep_ns(std::min<std::int64_t>(due - now, static_cast<std::int64_t>(kScipPollMs) * kMs));
-        h.beat();
-      }
-      if (stop.load(std::memory_order_relaxed)) break;
-    }
-    ScanMsg& m = *scan_out;
-    m.scan = scan_record->scan;
-    m.scan.stamp_ns = stamp;
-    m.scan.sequence = sequence++;
-    m.arrival_ns = runtime::monotonic_ns();
-    m.received_ns = m.arrival_ns;
-    scan_q->push_drop_oldest(m);
-    if (pub_scan) {
-      pubscan_q->push_drop_oldest(m.scan);
-      pose_bell.ring();
-    }
-    scans_received.fetch_add(1, std::memory_order_relaxed);
-    last_scan_ns.store(m.arrival_ns, std::memory_order_relaxed);
-    bell.ring();
-    h.beat();
-    got = next_laser();
-  }
-  scans_finished.store(true, std::memory_order_release);
-  if (read_errors > 0) runtime::log(LogLevel::kErr, "scan log %s: read error, treated as its end", d.replay_log.c_str());
-  runtime::log(LogLevel::kNotice, "scan log %s ended after %u scans", d.replay_log.c_str(), sequence);
-  // Keep beating until stopped: a finished replay source is not a hung thread.
-  while (!stop.load(std::memory_order_relaxed)) {
-    h.beat();
-    runtime::sleep_ns(static_cast<std::int64_t>(kScipPollMs) * kMs);
-  }
-  h.mark_finished();
-}
-
-// ---- can thread --------------------------------------------------------------
-void Daemon::Impl::can_thread() noexcept {
-  runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kCan)];
-  OdometrySample s;
-  h.mark_started();
-  while (!stop.load(std::memory_order_relaxed)) {
-    if (can->poll(s, kCanPollMs)) {
-      if (lockstep) {
-        // Unpaced replay: at most kLockstepLeadNs ahead of the scan source,
-        // and wait for room instead of rejecting (nothing is lost).
-        odom_next_stamp.store(s.stamp_ns, std::memory_order_release);
-        for (;;) {
-          if (stop.load(std::memory_order_relaxed) || scans_finished.load(std::memory_order_acquire)) break;
-          const StampNs pending = scan_pending_stamp.load(std::memory_order_acquire);
-          if (pending != INT64_MIN && s.stamp_ns <= pending + kLockstepLeadNs) break;
-          h.beat();
-          runtime::sleep_ns(kLockstepPollNs);
-        }
-        while (!has_room(*odom_q) && !stop.load(std::memory_order_relaxed)) {
-          h.beat();
-          runtime::sleep_ns(kLockstepPollNs);
-        }
-      }
-      odom_q->try_push(s);  // full: rejected and counted (the estimator stalled)
-      odom_received.fetch_add(1, std::memory_order_relaxed);
-      last_odom_ns.store(runtime::monotonic_ns(), std::memory_order_relaxed);
-      last_odom_degraded.store(s.degraded, std::memory_order_relaxed);
-      // Odometry matters to the estimator only when a scan waits for it; else
-      // it is merged when the next scan wakes the estimator. Not waking it 50
-      // times a second spares a futex call here and a wake-up of its CPU.
-      if (estimator_wants_odom.load(std::memory_order_seq_cst)) bell.ring();
-      else bell.poke();
-    } else if (can->finished()) {
-      can_finished.store(true, std::memory_order_release);
-      runtime::sleep_ns(kCanPollMs * kMs);  // keep beating; nothing more will come
-    }
-    h.beat();
-  }
-  h.mark_finished();
+  // Supervision (opens the TUM file).
+  supervision = std::make_unique<Supervision>(d, *sink, records, inputs, status, est_in, sources,
+                                              hooks.handle_signals ? &g_signal_stop : nullptr);
 }
 
 // ---- estimator thread --------------------------------------------------------
@@ -797,8 +372,10 @@ void Daemon::Impl::apply_degrade_level() noexcept {
     b.particle_limit = static_cast<std::int32_t>(particle_cap);
   }
   loc->set_budget(b);
-  degrade_level_shared.store(degrade_level, std::memory_order_relaxed);
-  particle_cap_shared.store(particle_cap, std::memory_order_relaxed);
+  status.degrade_level.store(degrade_level, std::memory_order_relaxed);
+  status.particle_cap.store(particle_cap, std::memory_order_relaxed);
+  status.beam_stride.store(st.beam_stride, std::memory_order_relaxed);
+  status.ndt_skipped.store(st.skip_ndt, std::memory_order_relaxed);
   degrade_max_seen = std::max(degrade_max_seen, degrade_level);
 }
 
@@ -825,7 +402,7 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
     scan = &ds;
     ++beam_reduced;
   }
-  if (degrade_level > 0) degraded_scans.fetch_add(1, std::memory_order_relaxed);
+  if (degrade_level > 0) status.degraded_scans.fetch_add(1, std::memory_order_relaxed);
   if (particle_cap > 0) ++particle_limited;
   // The pose first (with publish_before_update the filter update of this scan
   // waits for finish(), after the pose is queued), then the rest of the scan.
@@ -854,10 +431,10 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   }
   pm.received_ns = tm.received_ns > 0 ? tm.received_ns : t0;
   pm.queued_ns = t1;
-  pose_q->push_drop_oldest(pm);
-  record_q->try_push(pm);
-  pose_bell.ring();
-  loc_state.store(static_cast<std::uint8_t>(out.estimate.state), std::memory_order_relaxed);
+  pub_in.poses.push_drop_oldest(pm);
+  records.try_push(pm);
+  pub_in.bell.ring();
+  status.state.store(static_cast<std::uint8_t>(out.estimate.state), std::memory_order_relaxed);
   if (finish_pending) {
     // The pose is out: a wake-up that takes long now delays nothing that counts.
     if (helper.running() && loc->amcl().particles().size() >= amcl::Amcl::kParallelMinParticles)
@@ -866,7 +443,7 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   }
   const std::int64_t t2 = runtime::monotonic_ns();
   if (cloud_period_ns > 0) hand_over_cloud(out.estimate);
-  scans_processed.fetch_add(1, std::memory_order_relaxed);
+  status.scans_processed.fetch_add(1, std::memory_order_relaxed);
   if (out.ndt_skipped) ++ndt_skipped;
   if (finish_pending) ++early_poses;
   late_corrections = out.late_corrections_total;
@@ -895,7 +472,7 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
     if (out.filter_updated) ++slow.filter_updates;
     if (out.ndt_ran) ++slow.ndt_runs;
   }
-  if (lat > budget) deadline_misses.fetch_add(1, std::memory_order_relaxed);
+  if (lat > budget) status.deadline_misses.fetch_add(1, std::memory_order_relaxed);
 
   // Adaptive degradation on the compute time (the part the estimator
   // controls). Two limits: the pose's own compute against the deadline, and
@@ -936,16 +513,16 @@ void Daemon::Impl::hand_over_cloud(const PoseEstimate& e) noexcept {
   if (cloud_have_last && t >= cloud_last_ns && t - cloud_last_ns < cloud_period_ns) return;  // not due
   cloud_have_last = true;
   cloud_last_ns = t;
-  if (cloud.full.load(std::memory_order_acquire)) {  // previous snapshot not published yet
+  if (pub_in.cloud.full.load(std::memory_order_acquire)) {  // previous snapshot not published yet
     clouds_dropped.fetch_add(1, std::memory_order_relaxed);
     return;
   }
   const auto ps = loc->amcl().particles();
-  const std::size_t n = std::min(ps.size(), cloud.capacity);
-  for (std::size_t i = 0; i < n; ++i) cloud.particles[i] = dds::WeightedPose{ps[i].pose, ps[i].weight};
-  cloud.count = n;
-  cloud.stamp_ns = t;
-  cloud.full.store(true, std::memory_order_release);
+  const std::size_t n = std::min(ps.size(), pub_in.cloud.capacity);
+  for (std::size_t i = 0; i < n; ++i) pub_in.cloud.particles[i] = dds::WeightedPose{ps[i].pose, ps[i].weight};
+  pub_in.cloud.count = n;
+  pub_in.cloud.stamp_ns = t;
+  pub_in.cloud.full.store(true, std::memory_order_release);
 }
 
 void Daemon::Impl::estimator_thread() noexcept {
@@ -956,21 +533,21 @@ void Daemon::Impl::estimator_thread() noexcept {
   runtime::RateLimit reinit_log(kLogBurstNs);
   getrusage(RUSAGE_THREAD, &est_ru0);
   h.mark_started();
-  while (!stop.load(std::memory_order_relaxed)) {
-    const std::uint32_t seen = bell.value();
+  while (!ctl.stop.load(std::memory_order_relaxed)) {
+    const std::uint32_t seen = est_in.bell.value();
     bool work = false;
-    while (reinit_q->try_pop(req)) {
+    while (est_in.reinit.try_pop(req)) {
       loc->init_gaussian(req.map_T_base, req.cov);
       if (reinit_log.allow(runtime::monotonic_ns()))
         runtime::log(LogLevel::kNotice, "re-initialised at (%.3f, %.3f, %.3f) from /initialpose", req.map_T_base.x,
                      req.map_T_base.y, req.map_T_base.yaw);
       work = true;
     }
-    while (odom_q->try_pop(s)) {
+    while (est_in.odometry.try_pop(s)) {
       merger->add_odometry(s);
       work = true;
     }
-    while (scan_q->try_pop(*scan_in)) {
+    while (est_in.scans.try_pop(*scan_in)) {
       times[scan_in->scan.sequence % kArrivalRing] =
           ScanTimes{scan_in->received_ns, scan_in->arrival_ns, runtime::monotonic_ns()};
       note_arrival(scan_in->arrival_ns);
@@ -984,7 +561,7 @@ void Daemon::Impl::estimator_thread() noexcept {
       merger->add_scan(scan_in->scan);
       work = true;
     }
-    const bool ended = input_ended.load(std::memory_order_acquire);
+    const bool ended = ctl.input_ended.load(std::memory_order_acquire);
     if (ended) merger->flush();
     bool processed = false;
     while (merger->next(in)) {
@@ -1002,26 +579,26 @@ void Daemon::Impl::estimator_thread() noexcept {
       else
         helper.expect(0, 0, 0);
     }
-    if (ended && !work && scan_q->empty()) estimator_drained.store(true, std::memory_order_release);
+    if (ended && !work && est_in.scans.empty()) status.drained.store(true, std::memory_order_release);
     if (hooks.stall_estimator_ms > 0 && !injected_stall_done &&
-        scans_processed.load(std::memory_order_relaxed) >= hooks.stall_estimator_after_scans) {
+        status.scans_processed.load(std::memory_order_relaxed) >= hooks.stall_estimator_after_scans) {
       injected_stall_done = true;  // a hung estimator: no heartbeat for stall_estimator_ms
       const std::int64_t until = runtime::monotonic_ns() + hooks.stall_estimator_ms * kMs;
-      while (runtime::monotonic_ns() < until && !stop.load(std::memory_order_relaxed)) runtime::sleep_ns(kMs);
+      while (runtime::monotonic_ns() < until && !ctl.stop.load(std::memory_order_relaxed)) runtime::sleep_ns(kMs);
     }
     h.beat();
-    estimator_wants_odom.store(merger->waiting_scans() > 0, std::memory_order_seq_cst);
+    est_in.wants_odom.store(merger->waiting_scans() > 0, std::memory_order_seq_cst);
     if (!work) {
       const std::int64_t now = runtime::monotonic_ns();
       const std::int64_t due = predicted_arrival_ns();
       spin_start_ns = 0;
       if (due == 0 || now > due + kPostSpinNs) {
-        bell.wait(seen, kEstimatorIdleWaitNs, kEstimatorSpinNs);
+        est_in.bell.wait(seen, kEstimatorIdleWaitNs, kEstimatorSpinNs);
       } else if (now < due - kPreSpinNs) {
-        bell.wait(seen, due - kPreSpinNs - now, 0);  // odometry may ring earlier
+        est_in.bell.wait(seen, due - kPreSpinNs - now, 0);  // odometry may ring earlier
       } else {
         spin_start_ns = now;
-        bell.wait(seen, due + kPostSpinNs - now, due + kPostSpinNs - now);  // spin through the window
+        est_in.bell.wait(seen, due + kPostSpinNs - now, due + kPostSpinNs - now);  // spin through the window
         if (runtime::monotonic_ns() >= due + kPostSpinNs) spin_start_ns = 0;  // window over: a later scan waited for a wake
       }
     }
@@ -1030,100 +607,11 @@ void Daemon::Impl::estimator_thread() noexcept {
   h.mark_finished();
 }
 
-// ---- publish thread ----------------------------------------------------------
-void Daemon::Impl::publish_thread() noexcept {
-  runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kPublish)];
-  PoseMsg pm;
-  std::unique_ptr<LaserScan> sc = std::make_unique<LaserScan>();
-  dds::InitialPoseRequest req;
-  PoseMsg last{};
-  bool have_pose = false;
-  dds::LocalizationDiagnostics diag{};
-  std::int64_t diag_t0 = runtime::monotonic_ns();
-  std::uint64_t diag_scans0 = scans_received.load();
-  std::uint64_t diag_odom0 = odom_received.load();
-  h.mark_started();
-  while (!stop.load(std::memory_order_relaxed)) {
-    const std::uint32_t seen = pose_bell.value();
-    bool work = false;
-    while (pose_q->try_pop(pm)) {
-      if (pub) pub->publish_pose(pm.estimate, pm.odom_T_base);
-      const std::int64_t done = runtime::monotonic_ns();
-      stage_publish.add(done - pm.queued_ns);
-      end_to_end.add(done - pm.received_ns);
-      last = pm;
-      have_pose = true;
-      work = true;
-    }
-    if (cloud.full.load(std::memory_order_acquire)) {
-      if (pub && pub->publish_particle_cloud(cloud.stamp_ns, std::span<const dds::WeightedPose>(
-                                                                 cloud.particles.get(), cloud.count)))
-        clouds_published.fetch_add(1, std::memory_order_relaxed);
-      cloud.full.store(false, std::memory_order_release);
-      work = true;
-    }
-    const std::int64_t now = runtime::monotonic_ns();
-    if (pub && now - diag_t0 >= kDiagnosticsPeriodNs) {
-      const double dt = static_cast<double>(now - diag_t0) * 1e-9;
-      const std::uint64_t n_scans = scans_received.load(std::memory_order_relaxed);
-      const std::uint64_t n_odom = odom_received.load(std::memory_order_relaxed);
-      diag.scan_rate_hz = static_cast<float>(static_cast<double>(n_scans - diag_scans0) / dt);
-      diag.odom_rate_hz = static_cast<float>(static_cast<double>(n_odom - diag_odom0) / dt);
-      diag_t0 = now;
-      diag_scans0 = n_scans;
-      diag_odom0 = n_odom;
-      if (have_pose) {
-        dds::set_pose_fields(diag, last.estimate);
-        dds::set_candidates(diag, std::span(last.candidates.data(), static_cast<std::size_t>(last.candidate_count)),
-                            last.search_active, last.search_lead_nats);
-      } else {
-        diag.stamp_ns = runtime::wall_ns();
-        diag.state = LocalizationState::kUninitialized;
-        dds::set_candidates(diag, std::span<const Pose2>{}, std::span<const double>{}, false, 0.0);
-      }
-      diag.scans_processed = static_cast<std::uint32_t>(scans_processed.load(std::memory_order_relaxed));
-      diag.scans_dropped = static_cast<std::uint32_t>(scan_q->dropped() + scan_q->rejected());
-      diag.deadline_misses = static_cast<std::uint32_t>(deadline_misses.load(std::memory_order_relaxed));
-      diag.ndt_score = have_pose && last.ndt_ran ? static_cast<float>(last.ndt_inlier_fraction)
-                                                 : std::numeric_limits<float>::quiet_NaN();
-      set_observability(diag, last);
-      if (cfg.dds.publish_diagnostics) {
-        pub->publish_diagnostics(diag);
-        diagnostics_published.fetch_add(1, std::memory_order_relaxed);
-      }
-      pub->check_matches();
-    }
-    while (pubscan_q->try_pop(*sc)) {
-      if (pub) pub->publish_scan(*sc);
-      work = true;
-    }
-    if (pub) {
-      while (pub->poll_initial_pose(req)) {
-        if (!reinit_q->try_push(req)) runtime::log(LogLevel::kWarning, "initial pose dropped: re-init queue full");
-        bell.ring();
-      }
-    }
-    h.beat();
-    if (!work) pose_bell.wait(seen, kPublishIdleWaitNs);
-  }
-  h.mark_finished();
-}
-
 // ---- supervisor (main thread) ------------------------------------------------
-DaemonReport Daemon::Impl::supervise() {
-  const runtime::RuntimeParams& d = cfg.daemon;
-  runtime::Supervisor sup(*sink, runtime::SupervisorConfig{seconds_to_ns(d.thread_stall_timeout_s),
-                                                           seconds_to_ns(1.0 / d.status_rate_hz)});
-  const std::int64_t wd = runtime::SdNotifySink::watchdog_interval_ns();
-  const std::int64_t ping_period = wd > 0 ? wd / 4 : kDefaultPingPeriodNs;
-  const std::int64_t save_period = d.save_pose_rate_hz > 0.0 ? seconds_to_ns(1.0 / d.save_pose_rate_hz) : 0;
-
-  const runtime::ApplyResult lm = runtime::lock_memory(d);
-  if (!lm.ok) runtime::log(LogLevel::kWarning, "%s", lm.message);
-
-  auto start_thread = [&](ThreadId id, void (Impl::*fn)() noexcept) {
+void Daemon::Impl::start_workers() {
+  auto start_thread = [&](ThreadId id) {
     WorkerStart& w = worker_start[static_cast<std::size_t>(id)];
-    w = WorkerStart{this, id, fn};
+    w = WorkerStart{this, id};
     pthread_attr_t attr;
     pthread_attr_init(&attr);
     // A small fixed stack: with mlockall(MCL_FUTURE) every stack page is resident.
@@ -1133,176 +621,54 @@ DaemonReport Daemon::Impl::supervise() {
     if (e != 0) throw std::runtime_error(std::string("cannot start thread ") + runtime::thread_spec(id).name + ": " + std::strerror(e));
     thread_running[static_cast<std::size_t>(id)] = true;
   };
-  if (d.estimator_helper) start_helper();
-  std::int64_t now = runtime::monotonic_ns();
-  last_scan_ns.store(now);
-  last_odom_ns.store(now);
-  start_thread(ThreadId::kEstimator, &Impl::estimator_thread);
-  start_thread(ThreadId::kPublish, &Impl::publish_thread);
-  start_thread(ThreadId::kCan, &Impl::can_thread);
-  start_thread(ThreadId::kScip, scan_from_log ? &Impl::scan_log_thread : &Impl::scip_thread);
+  const std::int64_t now = runtime::monotonic_ns();
+  inputs.last_scan_ns.store(now);
+  inputs.last_odom_ns.store(now);
+  start_thread(ThreadId::kEstimator);
+  start_thread(ThreadId::kPublish);
+  for (const auto& src : sources) start_thread(src->thread());
   for (const auto& spec : runtime::kThreadTable) {
     while (!hb[static_cast<std::size_t>(spec.id)].started()) runtime::sleep_ns(kMs);
-    sup.watch(spec.name, hb[static_cast<std::size_t>(spec.id)], runtime::monotonic_ns());
+    supervision->watch(spec.name, hb[static_cast<std::size_t>(spec.id)], runtime::monotonic_ns());
   }
+}
+
+DaemonReport Daemon::Impl::supervise() {
+  const runtime::ApplyResult lm = runtime::lock_memory(cfg.daemon);
+  if (!lm.ok) runtime::log(LogLevel::kWarning, "%s", lm.message);
+  if (cfg.daemon.estimator_helper) start_helper();
+  start_workers();
   runtime::log(LogLevel::kNotice, "%s", start.reason.c_str());
-  sup.ready("starting | scan 0.0 Hz | odom 0.0 Hz");
+  supervision->ready(runtime::monotonic_ns());
   is_ready.store(true);
   runtime::log(LogLevel::kNotice, "agrilocd ready: threads scip, can, estimator, publish running");
-
-  std::int64_t next_ping = 0;
-  std::int64_t next_save = save_period > 0 ? runtime::monotonic_ns() + save_period : INT64_MAX;
-  std::int64_t rate_t0 = runtime::monotonic_ns();
-  std::uint64_t rate_scans0 = 0;
-  std::uint64_t rate_odom0 = 0;
-  double scan_hz = 0.0;
-  double odom_hz = 0.0;
-  bool scan_lost = false;
-  bool odom_stale = false;
-  auto last_state = LocalizationState::kUninitialized;
-  std::int64_t ended_since = 0;
-  PoseMsg pm;
-  std::uint64_t poses = 0;
-  std::uint64_t state_writes = 0;
-
   for (;;) {
-    now = runtime::monotonic_ns();
-    // Poses: trajectory and the last good pose.
-    while (record_q->try_pop(pm)) {
-      if (tum) {
-        try {
-          tum->write(pm.estimate.stamp_ns, pm.estimate.map_T_base);
-          ++poses;
-        } catch (const std::exception& e) {
-          runtime::log(LogLevel::kErr, "trajectory: %s", e.what());
-          tum.reset();
-        }
-      }
-      last_pose = pm;
-      if (pm.estimate.state == LocalizationState::kTracking) {
-        have_good_pose = true;
-        last_good_pose = pm;
-      }
-    }
-    if (state_writer && have_good_pose && now >= next_save) {
-      if (save_pose()) ++state_writes;
-      next_save = now + save_period;
-    }
-
-    // Health.
-    const bool sl = now - last_scan_ns.load() > seconds_to_ns(d.scan_timeout_s);
-    const bool os = now - last_odom_ns.load() > seconds_to_ns(d.odom_timeout_s) || last_odom_degraded.load();
-    if (sl != scan_lost) {
-      if (sl) {
-        ++report.scan_lost_events;
-        runtime::log(LogLevel::kErr, "laser scans lost: none for %.1f s (driver keeps reconnecting)", d.scan_timeout_s);
-      } else {
-        ++report.scan_recovered_events;
-        runtime::log(LogLevel::kNotice, "laser scans are back");
-      }
-      scan_lost = sl;
-    }
-    if (os != odom_stale) {
-      if (os) {
-        ++report.odom_stale_events;
-        runtime::log(LogLevel::kWarning, "wheel odometry stale or degraded");
-      } else {
-        runtime::log(LogLevel::kNotice, "wheel odometry is back");
-      }
-      odom_stale = os;
-    }
-    const auto st = static_cast<LocalizationState>(loc_state.load());
-    if (st != last_state) {
-      runtime::log(st == LocalizationState::kLost ? LogLevel::kErr : LogLevel::kNotice, "localisation: %s -> %s",
-                   runtime::state_name(last_state), runtime::state_name(st));
-      last_state = st;
-    }
-    if (now - rate_t0 >= kNsPerSecond) {
-      const std::uint64_t sc = scans_received.load();
-      const std::uint64_t od = odom_received.load();
-      const double dt = static_cast<double>(now - rate_t0) * 1e-9;
-      scan_hz = static_cast<double>(sc - rate_scans0) / dt;
-      odom_hz = static_cast<double>(od - rate_odom0) / dt;
-      rate_t0 = now;
-      rate_scans0 = sc;
-      rate_odom0 = od;
-    }
-    runtime::StatusSummary ss;
-    ss.state = st;
-    ss.scan_rate_hz = scan_hz;
-    ss.odom_rate_hz = odom_hz;
-    ss.std_xy_m = std::max(last_pose.std_dev[0], last_pose.std_dev[1]);
-    ss.std_yaw_rad = last_pose.std_dev[2];
-    ss.deadline_misses = deadline_misses.load();
-    ss.scans_dropped = scan_q->dropped() + scan_q->rejected();
-    ss.scan_lost = scan_lost;
-    ss.odom_stale = odom_stale;
-    ss.degrade_level = degrade_level_shared.load();
-    ss.beam_stride = kLadder[static_cast<std::size_t>(ss.degrade_level)].beam_stride;
-    ss.particle_limit = particle_cap_shared.load();
-    ss.ndt_skipped = kLadder[static_cast<std::size_t>(ss.degrade_level)].skip_ndt;
-    char line[256];
-    runtime::format_status(ss, line);
-    sup.status(line, now);
-    if (now >= next_ping) {
-      sup.tick(now);
-      next_ping = now + ping_period;
-    }
-    runtime::log_drain();
-
-    // Stop conditions.
-    if (stop.load() || (hooks.handle_signals && g_signal_stop.load())) break;
-    if (d.exit_at_end_of_input && !input_ended.load()) {
-      const bool silent = scan_from_log ? scans_finished.load()
-                                        : now - last_scan_ns.load() > seconds_to_ns(d.end_of_input_timeout_s);
-      if (can_finished.load() && silent) {
-        runtime::log(LogLevel::kNotice, "end of replayed input");
-        input_ended.store(true);
-        bell.ring();
-      }
-    }
-    if (input_ended.load()) {
-      if (ended_since == 0) ended_since = now;
-      if ((estimator_drained.load() && record_q->empty()) || now - ended_since > 10 * kNsPerSecond) break;
-    }
+    const std::int64_t now = runtime::monotonic_ns();
+    supervision->step(now);
+    if (supervision->done(now, ctl, est_in)) break;
     runtime::sleep_ns(kSupervisorTickNs);
   }
-
-  sup.stopping();
-  stop.store(true);
-  bell.ring();
+  supervision->stopping();
+  ctl.stop.store(true);
+  est_in.bell.ring();
   join_threads();
-  while (record_q->try_pop(pm)) {
-    if (tum) {
-      tum->write(pm.estimate.stamp_ns, pm.estimate.map_T_base);
-      ++poses;
-    }
-    last_pose = pm;
-    if (pm.estimate.state == LocalizationState::kTracking) {
-      have_good_pose = true;
-      last_good_pose = pm;
-    }
-  }
-  if (tum) tum->close();
-  // A clean stop saves the last pose once more, so a restart resumes exactly
-  // where the robot stopped (a crash resumes from the last periodic write).
-  if (state_writer && have_good_pose && save_pose()) ++state_writes;
+  supervision->finish();
   runtime::log_drain();
 
-  DaemonReport& r = report;
-  r.scans_received = scans_received.load();
-  r.scans_processed = scans_processed.load();
-  r.scan_queue_dropped = scan_q->dropped() + scan_q->rejected();
-  r.odom_received = odom_received.load();
-  r.odom_queue_rejected = odom_q->rejected();
+  DaemonReport r;
+  r.scans_received = inputs.scans_received.load();
+  r.scans_processed = status.scans_processed.load();
+  r.scan_queue_dropped = est_in.scans.dropped() + est_in.scans.rejected();
+  r.odom_received = inputs.odom_received.load();
+  r.odom_queue_rejected = est_in.odometry.rejected();
   const auto& mc = merger->counters();
   r.merger_late_scans = mc.scans_late + mc.scans_overflow;
   r.merger_out_of_order_odom = mc.odom_out_of_order;
   r.odom_extrapolated = mc.odom_extrapolated;
   r.odom_stale = mc.odom_stale;
   r.odom_interpolated = mc.scans_released - mc.odom_extrapolated - mc.odom_stale;
-  r.deadline_misses = deadline_misses.load();
-  r.degraded_scans = degraded_scans.load();
+  r.deadline_misses = status.deadline_misses.load();
+  r.degraded_scans = status.degraded_scans.load();
   r.beam_reduced_scans = beam_reduced;
   r.particle_limited_scans = particle_limited;
   r.ndt_skipped_scans = ndt_skipped;
@@ -1318,9 +684,7 @@ DaemonReport Daemon::Impl::supervise() {
   }
   r.start_source = start.source;
   r.start_reason = start.reason;
-  r.poses_written = poses;
-  r.watchdog_pings = sup.pings();
-  r.state_file_writes = state_writes;
+  supervision->fill(r);
   for (std::size_t i = 0; i < hb.size(); ++i) r.allocations_after_start[i] = hb[i].allocations_after_start();
   r.helper_running = helper.running();
   r.helper_jobs = helper.jobs();
@@ -1337,11 +701,9 @@ DaemonReport Daemon::Impl::supervise() {
   r.stage_driver = stage_driver.report();
   r.stage_handoff = stage_handoff.report();
   r.stage_merge = stage_merge.report();
-  r.stage_publish = stage_publish.report();
   r.arrival_jitter = arrival_jitter.report();
   r.spin_stalls = spin_stalls;
   r.spin_stall_max_ms = static_cast<double>(spin_stall_max_ns) / 1e6;
-  r.end_to_end = end_to_end.report();
   r.slow = slow;
   if (slow.count > 0) {
     const double n = static_cast<double>(slow.count);
@@ -1354,10 +716,9 @@ DaemonReport Daemon::Impl::supervise() {
   r.estimator_involuntary_switches = static_cast<std::uint64_t>(est_ru1.ru_nivcsw - est_ru0.ru_nivcsw);
   r.estimator_voluntary_switches = static_cast<std::uint64_t>(est_ru1.ru_nvcsw - est_ru0.ru_nvcsw);
   r.vm_hwm_kib = read_vm_hwm_kib();
-  r.particle_clouds_published = clouds_published.load();
   r.particle_clouds_dropped = clouds_dropped.load();
-  r.diagnostics_published = diagnostics_published.load();
-  r.final_state = static_cast<LocalizationState>(loc_state.load());
+  publish->fill(r);
+  r.final_state = static_cast<LocalizationState>(status.state.load());
   r.exit_code = 0;
   return r;
 }
@@ -1368,8 +729,8 @@ Daemon::Daemon(const config::Config& cfg, DaemonHooks hooks) : impl_(std::make_u
 }
 Daemon::~Daemon() {
   if (impl_) {
-    impl_->stop.store(true);
-    impl_->bell.ring();
+    impl_->ctl.stop.store(true);
+    impl_->est_in.bell.ring();
     impl_->join_threads();
   }
 }
@@ -1386,15 +747,15 @@ DaemonReport Daemon::run() {
   return impl_->supervise();
 }
 
-void Daemon::request_stop() noexcept { impl_->stop.store(true); }
+void Daemon::request_stop() noexcept { impl_->ctl.stop.store(true); }
 void Daemon::set_deadline_ms(double ms) noexcept {
   impl_->budget_ns.store(static_cast<std::int64_t>(std::clamp(ms, 0.1, 1000.0) * 1e6), std::memory_order_relaxed);
 }
-std::uint64_t Daemon::scans_processed() const noexcept { return impl_->scans_processed.load(); }
-int Daemon::degrade_level() const noexcept { return impl_->degrade_level_shared.load(); }
+std::uint64_t Daemon::scans_processed() const noexcept { return impl_->status.scans_processed.load(); }
+int Daemon::degrade_level() const noexcept { return impl_->status.degrade_level.load(); }
 void Daemon::notify_end_of_input() noexcept {
-  impl_->input_ended.store(true);
-  impl_->bell.ring();
+  impl_->ctl.input_ended.store(true);
+  impl_->est_in.bell.ring();
 }
 bool Daemon::ready() const noexcept { return impl_->is_ready.load(); }
 

@@ -1,0 +1,58 @@
+#include "can_source.hpp"
+
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "agriloc/can/replay_source.hpp"
+
+namespace agriloc::daemon {
+namespace {
+constexpr int kCanPollMs = 20;
+}
+
+CanSource::CanSource(const config::Config& cfg, OdomOutlet& out, Lockstep* lockstep, const RunControl& run)
+    : out_(out), lockstep_(lockstep), run_(run) {
+  const runtime::RuntimeParams& d = cfg.daemon;
+  can::CanParams cp = cfg.can;
+  if (d.odom_source == "candump") {
+    cp.source = "replay";
+    if (!d.candump_log.empty()) cp.replay_file = d.candump_log;
+  }
+  if (cp.source == "replay") {
+    can::ReplayOptions ro;
+    ro.path = cp.replay_file;
+    ro.realtime = cp.replay_realtime;
+    ro.speed = d.replay_speed;
+    auto src = can::ReplaySource::open(ro);
+    if (!src) throw std::runtime_error("can: " + src.error());
+    can_ = std::make_unique<can::CanOdometry>(std::move(*src), cp);
+  } else {
+    auto o = can::CanOdometry::open(cp);
+    if (!o) throw std::runtime_error("can: " + o.error());
+    can_ = std::move(*o);
+  }
+}
+
+CanSource::~CanSource() = default;
+
+void CanSource::run(runtime::Heartbeat& h) noexcept {
+  OdometrySample s;
+  h.mark_started();
+  while (!run_.stop.load(std::memory_order_relaxed)) {
+    if (can_->poll(s, kCanPollMs)) {
+      // Unpaced replay: at most kLockstepLeadNs ahead of the scan source, and
+      // wait for room instead of rejecting (nothing is lost).
+      if (lockstep_ != nullptr) lockstep_->wait_odom(s.stamp_ns, out_.queue(), h, run_.stop);
+      out_.push(s);
+    } else if (can_->finished()) {
+      finished_.store(true, std::memory_order_release);
+      if (lockstep_ != nullptr) lockstep_->odom_ended();
+      runtime::sleep_ns(kCanPollMs * kMs);  // keep beating; nothing more will come
+    }
+    h.beat();
+  }
+  h.mark_finished();
+}
+
+}  // namespace agriloc::daemon

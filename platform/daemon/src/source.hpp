@@ -1,0 +1,101 @@
+#pragma once
+// Source: one input of the daemon's data path (a laser, the wheels, a log,
+// later DDS topics), run on its own thread, pushing timestamped samples into
+// the estimator's inbox through an outlet.
+//
+//   ScipSource     SCIP 2.0 laser (or the SCIP fake in a replay)  -> ScanOutlet
+//   ScanLogSource  a CARMEN log read by the daemon itself         -> ScanOutlet
+//   CanSource      Lynx CAN wheel odometry (SocketCAN or candump) -> OdomOutlet
+//
+// A new source (e.g. scans and odometry from DDS topics) is one more class
+// behind this interface, built in daemon.cpp's make_sources() and pushing
+// through the same outlets; it names the thread-table entry it runs as.
+//
+// Thread rules: the constructor runs at start-up on the main thread and may
+// throw std::runtime_error naming the file, device or key. run() is the
+// source thread's body: it does its own start-up (first connection, first
+// record), calls h.mark_started(), then loops until RunControl::stop,
+// beating h at least every 50 ms (also while waiting), and ends with
+// h.mark_finished(). ended() is called by the supervision (main thread).
+// Allocation: none in run() after h.mark_started() (counted by the
+// heartbeat's allocation probe in the tests).
+// Frames and time: scans in the laser frame, stamped at acquisition on the
+// sensor's time base (a replay maps them to the log's); odometry
+// odom_T_base, stamped by the frames' receive time (candump: the recorded
+// stamps).
+
+#include <atomic>
+#include <cstdint>
+
+#include "agriloc/runtime/clock.hpp"
+#include "agriloc/runtime/heartbeat.hpp"
+#include "agriloc/runtime/threads.hpp"
+#include "links.hpp"
+
+namespace agriloc::daemon {
+
+class Source {
+ public:
+  virtual ~Source() = default;
+  /// The thread-table entry this source runs as (name, priority, CPU).
+  [[nodiscard]] virtual runtime::ThreadId thread() const noexcept = 0;
+  /// The source thread's body (see the file comment).
+  virtual void run(runtime::Heartbeat& h) noexcept = 0;
+  /// True once this source's replayed input is over (a log ended, or no scan
+  /// for daemon.end_of_input_timeout_s from a fake that cannot say it ended);
+  /// with daemon.exit_at_end_of_input the run ends when every source is over.
+  [[nodiscard]] virtual bool ended(std::int64_t now_ns) const noexcept = 0;
+};
+
+/// Where a scan source puts each scan: the estimator's scan queue (drop
+/// oldest), with dds.publish_scan also the publish thread's scan queue, the
+/// received count and time, and both doorbells. Used by one source thread.
+class ScanOutlet {
+ public:
+  ScanOutlet(EstimatorInbox& estimator, PublishInbox* publish_scans, InputCounters& counters) noexcept
+      : estimator_(estimator), publish_(publish_scans), counters_(counters) {}
+  void push(const ScanMsg& m) noexcept {
+    estimator_.scans.push_drop_oldest(m);
+    if (publish_ != nullptr) {
+      publish_->scans.push_drop_oldest(m.scan);
+      publish_->bell.ring();
+    }
+    counters_.scans_received.fetch_add(1, std::memory_order_relaxed);
+    counters_.last_scan_ns.store(m.arrival_ns, std::memory_order_relaxed);
+    estimator_.bell.ring();
+  }
+  [[nodiscard]] const runtime::SpscQueue<ScanMsg>& queue() const noexcept { return estimator_.scans; }
+  [[nodiscard]] const InputCounters& counters() const noexcept { return counters_; }
+
+ private:
+  EstimatorInbox& estimator_;
+  PublishInbox* publish_;
+  InputCounters& counters_;
+};
+
+/// Where an odometry source puts each sample: the estimator's odometry queue
+/// (full: rejected and counted, the estimator stalled), the received count,
+/// time and degraded flag. It rings the estimator only when a scan waits for
+/// odometry in the merger; otherwise the sample is merged when the next scan
+/// wakes it (this spares a futex call here and a wake-up of its CPU 50 times
+/// a second). Used by one source thread.
+class OdomOutlet {
+ public:
+  OdomOutlet(EstimatorInbox& estimator, InputCounters& counters) noexcept
+      : estimator_(estimator), counters_(counters) {}
+  void push(const OdometrySample& s) noexcept {
+    estimator_.odometry.try_push(s);
+    counters_.odom_received.fetch_add(1, std::memory_order_relaxed);
+    counters_.last_odom_ns.store(runtime::monotonic_ns(), std::memory_order_relaxed);
+    counters_.last_odom_degraded.store(s.degraded, std::memory_order_relaxed);
+    if (estimator_.wants_odom.load(std::memory_order_seq_cst)) estimator_.bell.ring();
+    else estimator_.bell.poke();
+  }
+  [[nodiscard]] const runtime::SpscQueue<OdometrySample>& queue() const noexcept { return estimator_.odometry; }
+
+ private:
+  EstimatorInbox& estimator_;
+  InputCounters& counters_;
+};
+
+}  // namespace agriloc::daemon
