@@ -9,6 +9,10 @@ add_library(agriloc_daemon STATIC
   src/can_source.cpp
   src/pose_recorder.cpp
   src/supervision.cpp
+  src/merge_stage.cpp
+  src/scan_latency.cpp
+  src/degradation_ladder.cpp
+  src/estimator_stage.cpp
   src/agrilocd_main.cpp
   src/carmen_provider.cpp
   src/replay.cpp)
