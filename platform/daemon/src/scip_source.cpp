@@ -13,7 +13,6 @@ using runtime::LogLevel;
 
 constexpr int kScipPollMs = 50;                      ///< driver poll timeout
 constexpr double kFirstConnectTimeoutS = 5.0;        ///< start-up wait for the first scan
-constexpr StampNs kServedMatchSlackNs = 2'000'000;  ///< fetch-to-first-byte slack of the in-process fake
 
 LogLevel map_level(scip::LogLevel l) {
   switch (l) {
@@ -85,25 +84,11 @@ void ScipSource::run(runtime::Heartbeat& h) noexcept {
 // Replay: the scan's stamp on the log's time base.
 void ScipSource::restamp(ScanMsg& m) noexcept {
   if (served_q_ != nullptr) {
-    // Exact: the served scan whose emission matches this frame.
-    ServedScan e;
-    while (served_q_->try_pop(e)) {
-      if (n_served_ == kServedRing) {
-        for (std::size_t i = 1; i < kServedRing; ++i) served_[i - 1] = served_[i];
-        --n_served_;
-      }
-      served_[n_served_++] = e;
-    }
-    // The frame left the fake right after it fetched the scan: the newest
-    // served scan at or before the frame's first byte arrived (+ slack),
-    // newer than the one matched last time.
-    const StampNs received = driver_scan_->receive_ns + kServedMatchSlackNs;
-    std::size_t best = kServedRing;
-    for (std::size_t i = 0; i < n_served_; ++i)
-      if (served_[i].served_wall_ns <= received && served_[i].log_stamp_ns > last_matched_log_ns_) best = i;
-    if (best < kServedRing) {
-      m.scan.stamp_ns = served_[best].log_stamp_ns;
-      last_matched_log_ns_ = served_[best].log_stamp_ns;
+    // Exact: the log scan the fake sent in the frame with this SCIP time stamp.
+    served_.take(*served_q_);
+    StampNs log_stamp = 0;
+    if (served_.match(driver_scan_->sensor_time_ms, log_stamp)) {
+      m.scan.stamp_ns = log_stamp;
     } else {
       ++restamp_misses_;  // no match: keep the previous mapping
       if (!replay_anchored_) replay_host0_ = m.scan.stamp_ns;

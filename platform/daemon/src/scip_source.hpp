@@ -7,9 +7,10 @@
 // Replay (daemon.replay_log set): the driver talks to the SCIP fake, and
 // scan stamps are mapped to the CARMEN log's time base so they share one
 // with the candump replay's recorded stamps. With DaemonHooks::served_scans
-// (in-process replay) each frame gets the log stamp of the scan the fake
-// served for it; otherwise (an external fake) stamps are mapped from the
-// first scan, scaled by replay_speed. A fake never says it ended: the source
+// (in-process replay) each frame gets the log stamp of the scan the fake sent
+// in the frame with its SCIP time stamp (ServedScanMatcher); otherwise (an
+// external fake, or no match) stamps are mapped from the first (or last
+// matched) scan, scaled by replay_speed. A fake never says it ended: the source
 // is ended() after daemon.end_of_input_timeout_s without a scan.
 //
 // Start-up of this thread includes the first connection (opening the
@@ -42,7 +43,6 @@ class ScipSource final : public Source {
 
  private:
   class Log;
-  static constexpr std::size_t kServedRing = 256;  ///< recent served scans (in-process replay)
   void restamp(ScanMsg& m) noexcept;
 
   const runtime::RuntimeParams& d_;
@@ -58,10 +58,8 @@ class ScipSource final : public Source {
   StampNs replay_log0_{0};
   StampNs replay_host0_{0};
   bool replay_anchored_{false};
-  std::array<ServedScan, kServedRing> served_{};
-  std::size_t n_served_{0};
+  ServedScanMatcher served_;  ///< frames the in-process fake sent
   std::uint64_t restamp_misses_{0};
-  StampNs last_matched_log_ns_{INT64_MIN};
 };
 
 }  // namespace agriloc::daemon
