@@ -1,18 +1,19 @@
 # agriloc_daemon: wiring of drivers, estimator, DDS and runtime (used by agrilocd,
 # `agriloc replay-daemon` and the tests); agrilocd: the daemon executable.
 add_library(agriloc_daemon STATIC
-  src/daemon.cpp
-  src/report.cpp
-  src/publish_stage.cpp
+  # The stages in data-path order (docs/daemon.md), then the wiring.
   src/scip_source.cpp
   src/scan_log_source.cpp
   src/can_source.cpp
-  src/pose_recorder.cpp
-  src/supervision.cpp
   src/merge_stage.cpp
-  src/scan_latency.cpp
-  src/degradation_ladder.cpp
   src/estimator_stage.cpp
+  src/degradation_ladder.cpp
+  src/scan_latency.cpp
+  src/publish_stage.cpp
+  src/supervision.cpp
+  src/pose_recorder.cpp
+  src/report.cpp
+  src/daemon.cpp
   src/agrilocd_main.cpp
   src/carmen_provider.cpp
   src/replay.cpp)

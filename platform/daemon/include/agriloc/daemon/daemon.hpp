@@ -7,6 +7,12 @@
 //   STATUS, logs, state file  -> scan queue     -> odom queue      Localizer.process     /initialpose ->
 //   TUM trajectory            (drop oldest)     (reject newest)    deadline, degrade     re-init queue
 //                                                                  -> pose queues
+//   Supervision               ScipSource /      CanSource          MergeStage,           PublishStage
+//   (supervision.hpp)         ScanLogSource                        EstimatorStage
+//
+// Each column is one stage class in src/ whose header states its threads,
+// allocation and frames; src/links.hpp holds the queues between them and
+// src/daemon.cpp the wiring (docs/daemon.md).
 //
 // Start-up (constructor): validate the configuration, load the map, build the
 // Localizer (every particle buffer), the queues, the merger, the sources and
