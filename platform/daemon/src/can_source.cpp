@@ -15,11 +15,11 @@ CanSource::CanSource(const config::Config& cfg, OdomOutlet& out, Lockstep* locks
     : out_(out), lockstep_(lockstep), run_(run) {
   const runtime::RuntimeParams& d = cfg.daemon;
   can::CanParams cp = cfg.can;
-  if (d.odom_source == "candump") {
-    cp.source = "replay";
+  if (d.odom_source == runtime::OdomSource::kCandump) {
+    cp.source = can::SourceKind::kReplay;
     if (!d.candump_log.empty()) cp.replay_file = d.candump_log;
   }
-  if (cp.source == "replay") {
+  if (cp.source == can::SourceKind::kReplay) {
     can::ReplayOptions ro;
     ro.path = cp.replay_file;
     ro.realtime = cp.replay_realtime;

@@ -46,8 +46,9 @@ std::int64_t read_vm_hwm_kib() {
 /// (the sources run in Lockstep).
 bool check_sources(const config::Config& cfg) {
   const runtime::RuntimeParams& d = cfg.daemon;
-  if (d.scan_source != "log") return false;
-  const bool odom_from_log = d.odom_source == "candump" || cfg.can.source == "replay";
+  if (d.scan_source != runtime::ScanSource::kLog) return false;
+  const bool odom_from_log =
+      d.odom_source == runtime::OdomSource::kCandump || cfg.can.source == can::SourceKind::kReplay;
   if (d.replay_log.empty()) throw std::runtime_error("daemon.scan_source 'log' needs daemon.replay_log (a CARMEN log)");
   if (!odom_from_log)
     throw std::runtime_error("daemon.scan_source 'log' needs odometry from a log too (daemon.odom_source "
@@ -81,7 +82,7 @@ struct Daemon::Impl {
   InputCounters inputs;
   EstimatorStatus status;
   ScanOutlet scan_out{est_in, cfg.dds.enabled && cfg.dds.publish_scan ? &pub_in : nullptr, inputs};
-  OdomOutlet odom_out{est_in, inputs};
+  OdomOutlet odom_out{est_in, cfg.dds.enabled && cfg.dds.publish_odom ? &pub_in : nullptr, inputs};
   std::unique_ptr<Lockstep> lockstep;  // unpaced log replay only
 
   // Stages, in data-path order.
@@ -156,7 +157,7 @@ void Daemon::Impl::build() {
 // chosen here from the configuration and pushes through scan_out / odom_out.
 void Daemon::Impl::make_sources(bool lockstep_on) {
   if (lockstep_on) lockstep = std::make_unique<Lockstep>();
-  if (cfg.daemon.scan_source == "log")
+  if (cfg.daemon.scan_source == runtime::ScanSource::kLog)
     sources.push_back(std::make_unique<ScanLogSource>(cfg, scan_out, lockstep.get(), ctl));
   else
     sources.push_back(std::make_unique<ScipSource>(cfg, scan_out, hooks.served_scans, ctl));

@@ -8,7 +8,7 @@
 //   publish thread --InitialPoseRequest--> ::reinit --+        |
 //                                                              | PoseMsg
 //   scan source --LaserScan (dds.publish_scan)--+              v
-//                                               +--> PublishInbox (poses, scans, cloud)
+//   odom source --OdometrySample (publish_odom)-+--> PublishInbox (poses, scans, odometry, cloud)
 //   estimator --PoseMsg--> PoseRecordQueue --> supervision (TUM, state file)
 //
 // Ownership: the wiring (daemon.cpp) owns every link and hands each stage
@@ -41,6 +41,9 @@ inline constexpr std::int64_t kMs = 1'000'000;
 inline constexpr std::size_t kReinitQueueCapacity = 4;
 inline constexpr std::size_t kRecordQueueCapacity = 4096;  ///< estimator -> supervision (TUM, state file)
 inline constexpr std::size_t kPublishScanQueueCapacity = 2;
+/// Odometry samples waiting for the publish thread (dds.publish_odom): 8 samples
+/// = 160 ms of Husky odometry, far more than one publish-loop iteration.
+inline constexpr std::size_t kPublishOdomQueueCapacity = 8;
 
 /// Unpaced replay: a push will succeed. The slot the consumer may still be
 /// copying out of is the one just behind the head, so one slot is kept free.
@@ -119,7 +122,9 @@ struct EstimatorInbox {
 /// Everything the publish thread consumes.
 struct PublishInbox {
   PublishInbox(const runtime::RuntimeParams& d, std::size_t cloud_capacity)
-      : poses(static_cast<std::size_t>(d.pose_queue_capacity)), scans(kPublishScanQueueCapacity) {
+      : poses(static_cast<std::size_t>(d.pose_queue_capacity)),
+        scans(kPublishScanQueueCapacity),
+        odometry(kPublishOdomQueueCapacity) {
     if (cloud_capacity > 0) {
       cloud.capacity = cloud_capacity;
       cloud.particles = std::make_unique<dds::WeightedPose[]>(cloud_capacity);
@@ -127,6 +132,7 @@ struct PublishInbox {
   }
   runtime::SpscQueue<PoseMsg> poses;    ///< estimator -> publish; drop oldest
   runtime::SpscQueue<LaserScan> scans;  ///< scan source -> publish (dds.publish_scan); drop oldest
+  runtime::SpscQueue<OdometrySample> odometry;  ///< odometry source -> publish (dds.publish_odom); drop oldest
   CloudSlot cloud;                      ///< estimator -> publish (see CloudSlot)
   runtime::Doorbell bell;               ///< rung by both producers
 };

@@ -57,6 +57,7 @@ PublishStage::~PublishStage() = default;
 void PublishStage::run(runtime::Heartbeat& h) noexcept {
   PoseMsg pm;
   std::unique_ptr<LaserScan> sc = std::make_unique<LaserScan>();
+  OdometrySample od;
   dds::InitialPoseRequest req;
   PoseMsg last{};
   bool have_pose = false;
@@ -88,6 +89,10 @@ void PublishStage::run(runtime::Heartbeat& h) noexcept {
     if (pub_ && now - diag_t0_ >= kDiagnosticsPeriodNs) publish_diagnostics(now, have_pose ? &last : nullptr);
     while (in_.scans.try_pop(*sc)) {
       if (pub_) pub_->publish_scan(*sc);
+      work = true;
+    }
+    while (in_.odometry.try_pop(od)) {
+      if (pub_) pub_->publish_odometry(od);
       work = true;
     }
     if (pub_) {

@@ -3,7 +3,8 @@
 //
 // Each pose from PublishInbox::poses goes out as rt/amcl_pose + tf, each scan
 // from PublishInbox::scans as rt/scan (dds.publish_scan), a filled
-// CloudSlot as rt/particle_cloud. Once a second (kDiagnosticsPeriodNs) it
+// CloudSlot as rt/particle_cloud, each sample from PublishInbox::odometry as
+// rt/odom + tf odom -> base_link (dds.publish_odom). Once a second (kDiagnosticsPeriodNs) it
 // sends rt/agriloc/diagnostics: state and pose std of the last pose, scan /
 // odometry rates over that second (InputCounters), processed / dropped
 // scans and deadline misses (EstimatorStatus, EstimatorInbox::scans), the

@@ -31,7 +31,7 @@ ScanLogSource::ScanLogSource(const config::Config& cfg, ScanOutlet& out, Lockste
   (void)first_laser_stamp(d_.replay_log, cfg.log);  // readable, has laser records
   log_ = std::make_unique<io::CarmenReader>(d_.replay_log, cfg.log);
   const std::string odom_log =
-      d_.odom_source == "candump" && !d_.candump_log.empty() ? d_.candump_log : cfg.can.replay_file;
+      d_.odom_source == runtime::OdomSource::kCandump && !d_.candump_log.empty() ? d_.candump_log : cfg.can.replay_file;
   if (lockstep_ == nullptr && !odom_log.empty()) pace_origin_ = first_candump_stamp(odom_log);
 }
 

@@ -74,17 +74,22 @@ class ScanOutlet {
 };
 
 /// Where an odometry source puts each sample: the estimator's odometry queue
-/// (full: rejected and counted, the estimator stalled), the received count,
+/// (full: rejected and counted, the estimator stalled), with dds.publish_odom
+/// also the publish thread's odometry queue (drop oldest), the received count,
 /// time and degraded flag. It rings the estimator only when a scan waits for
 /// odometry in the merger; otherwise the sample is merged when the next scan
 /// wakes it (this spares a futex call here and a wake-up of its CPU 50 times
 /// a second). Used by one source thread.
 class OdomOutlet {
  public:
-  OdomOutlet(EstimatorInbox& estimator, InputCounters& counters) noexcept
-      : estimator_(estimator), counters_(counters) {}
+  OdomOutlet(EstimatorInbox& estimator, PublishInbox* publish_odom, InputCounters& counters) noexcept
+      : estimator_(estimator), publish_(publish_odom), counters_(counters) {}
   void push(const OdometrySample& s) noexcept {
     estimator_.odometry.try_push(s);
+    if (publish_ != nullptr) {
+      publish_->odometry.push_drop_oldest(s);
+      publish_->bell.ring();
+    }
     counters_.odom_received.fetch_add(1, std::memory_order_relaxed);
     counters_.last_odom_ns.store(runtime::monotonic_ns(), std::memory_order_relaxed);
     counters_.last_odom_degraded.store(s.degraded, std::memory_order_relaxed);
@@ -95,6 +100,7 @@ class OdomOutlet {
 
  private:
   EstimatorInbox& estimator_;
+  PublishInbox* publish_;
   InputCounters& counters_;
 };
 

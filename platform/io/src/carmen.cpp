@@ -29,12 +29,13 @@ bool looks_like_type(std::string_view s) noexcept {
 /// Cursor over the tokens of one line; the first failure sets `reason`.
 class Fields {
  public:
-  Fields(const std::vector<std::string_view>& t, std::string_view type, std::string& reason)
-      : t_(t), type_(type), reason_(reason) {}
+  Fields(const std::vector<std::string_view>& t, std::string_view type, std::string& reason, CarmenSkip& cause)
+      : t_(t), type_(type), reason_(reason), cause_(cause) {}
 
   [[nodiscard]] std::size_t size() const noexcept { return t_.size(); }
   bool need(std::size_t at_least, const char* what) {
     if (t_.size() >= at_least) return true;
+    cause_ = CarmenSkip::kFieldCount;
     return fail(std::string("line ends early: missing ") + what + " (" + std::to_string(t_.size()) +
                 " fields)");
   }
@@ -60,6 +61,7 @@ class Fields {
   }
   bool exact(std::size_t n, std::string_view what) {
     if (t_.size() == n) return true;
+    cause_ = CarmenSkip::kFieldCount;
     return fail(std::string("expected ") + std::to_string(n) + " fields" + std::string(what) + ", got " +
                 std::to_string(t_.size()));
   }
@@ -83,6 +85,7 @@ class Fields {
   const std::vector<std::string_view>& t_;
   std::string_view type_;
   std::string& reason_;
+  CarmenSkip& cause_;  ///< kBadValue unless a field-count check failed
 };
 
 void reset(CarmenRecord& r) noexcept {
@@ -98,6 +101,9 @@ void reset(CarmenRecord& r) noexcept {
   r.fov_rad = r.accuracy_m = 0.0;
   r.remission_mode = 0;
   r.forward_safety_m = r.side_safety_m = r.turn_axis_m = 0.0;
+  r.imu_accel_mps2 = {};
+  r.imu_q_wxyz = {1.0, 0.0, 0.0, 0.0};
+  r.imu_gyro_radps = {};
   r.param_name.clear();
   r.param_value.clear();
   r.scan.stamp_ns = 0;
@@ -150,7 +156,7 @@ LineResult parse_flaser(Fields& f, const LogParams& p, CarmenRecord& r) {
   r.laser_id = 1;
   r.fov_rad = std::numbers::pi;
   r.scan.angle_increment_rad = res;
-  r.scan.angle_min_rad = p.flaser_angles == "carmen" ? -0.5 * std::numbers::pi : -0.5 * res * static_cast<double>(n);
+  r.scan.angle_min_rad = p.flaser_angles == FlaserAngles::kCarmen ? -0.5 * std::numbers::pi : -0.5 * res * static_cast<double>(n);
   r.scan.range_max_m = p.flaser_max_range_m;
   return LineResult::kRecord;
 }
@@ -197,6 +203,23 @@ bool parse_laser_body(Fields& f, CarmenRecord& r, std::size_t& next) {
   return true;
 }
 
+LineResult parse_imu(Fields& f, CarmenRecord& out) {
+  double mag = 0.0;
+  if (!f.exact(17, " (accel 3, quaternion 4, magnetic field 3, gyro 3, ts host ts)")) return LineResult::kMalformed;
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!f.real(1 + i, "accel", out.imu_accel_mps2[i]) || !f.real(8 + i, "magnetic field", mag) ||
+        !f.real(11 + i, "gyro", out.imu_gyro_radps[i])) {
+      return LineResult::kMalformed;
+    }
+  }
+  for (std::size_t i = 0; i < 4; ++i) {
+    if (!f.real(4 + i, "quaternion", out.imu_q_wxyz[i])) return LineResult::kMalformed;
+  }
+  if (!f.triplet(14, out)) return LineResult::kMalformed;
+  out.kind = CarmenKind::kImu;
+  return LineResult::kRecord;
+}
+
 }  // namespace
 
 std::string_view to_string(CarmenKind k) noexcept {
@@ -207,6 +230,7 @@ std::string_view to_string(CarmenKind k) noexcept {
     case CarmenKind::kRobotLaser1: return "ROBOTLASER1";
     case CarmenKind::kTruePos: return "TRUEPOS";
     case CarmenKind::kParam: return "PARAM";
+    case CarmenKind::kImu: return "IMU";
   }
   return "?";
 }
@@ -220,22 +244,60 @@ OdometrySample to_odometry(const CarmenRecord& r) noexcept {
   return s;
 }
 
+std::string_view to_string(CarmenSkip s) noexcept {
+  switch (s) {
+    case CarmenSkip::kFieldCount: return "field count";
+    case CarmenSkip::kBadValue: return "bad value";
+    case CarmenSkip::kNotCarmen: return "not CARMEN";
+    case CarmenSkip::kTooLong: return "too long";
+    case CarmenSkip::kReadError: return "read error";
+  }
+  return "?";
+}
+
+std::string CarmenStats::summary() const {
+  if (malformed == 0 && unknown == 0) return "none";
+  std::string s = std::to_string(malformed) + " malformed";
+  if (malformed > 0) {
+    s += " (";
+    bool first = true;
+    for (std::size_t i = 0; i < kCarmenSkipCount; ++i) {
+      if (skipped[i] == 0) continue;
+      if (!first) s += ", ";
+      first = false;
+      s += std::string(to_string(static_cast<CarmenSkip>(i))) + " " + std::to_string(skipped[i]);
+    }
+    s += "; " + std::to_string(malformed_lasers) + " laser, " + std::to_string(malformed_odom) + " ODOM)";
+  }
+  s += ", " + std::to_string(unknown) + " unknown type";
+  return s;
+}
+
 LineResult parse_carmen_line(std::string_view line, const LogParams& params, CarmenRecord& out,
                              std::vector<std::string_view>& tokens, std::string& reason) {
+  CarmenSkip cause = CarmenSkip::kBadValue;
+  return parse_carmen_line(line, params, out, tokens, reason, cause);
+}
+
+LineResult parse_carmen_line(std::string_view line, const LogParams& params, CarmenRecord& out,
+                             std::vector<std::string_view>& tokens, std::string& reason, CarmenSkip& cause) {
+  cause = CarmenSkip::kBadValue;
   std::size_t first = 0;
   while (first < line.size() && detail::is_space(line[first])) ++first;
   if (first == line.size() || line[first] == '#') return LineResult::kSkip;
   if (!detail::split(line, tokens, kMaxTokens)) {
     reason = "too many fields (more than " + std::to_string(kMaxTokens) + ")";
+    cause = CarmenSkip::kFieldCount;
     return LineResult::kMalformed;
   }
   const std::string_view type = tokens[0];
   if (!looks_like_type(type)) {
     reason = "not a CARMEN message: line starts with " + detail::quote(type);
+    cause = CarmenSkip::kNotCarmen;
     return LineResult::kMalformed;
   }
   reset(out);
-  Fields f(tokens, type, reason);
+  Fields f(tokens, type, reason, cause);
   if (type == "ODOM") {
     if (!f.exact(10, "") || !f.pose(1, "x y theta", out.odom_pose) || !f.real(4, "tv", out.tv_mps) ||
         !f.real(5, "rv", out.rv_radps) || !f.real(6, "accel", out.accel_mps2) || !f.triplet(7, out)) {
@@ -282,6 +344,7 @@ LineResult parse_carmen_line(std::string_view line, const LogParams& params, Car
     out.scan.stamp_ns = out.stamp_ns;
     return LineResult::kRecord;
   }
+  if (type == "IMU") return parse_imu(f, out);
   if (type == "PARAM") {
     if (f.size() != 3 && f.size() != 6) {
       f.fail("expected 'PARAM name value' optionally followed by 'ts host ts', got " +
@@ -323,7 +386,8 @@ CarmenReader::~CarmenReader() {
 
 std::string CarmenReader::format(const CarmenDiagnostic& d) const { return source_message(path_, d.line, d.reason); }
 
-void CarmenReader::add_diagnostic(int line, std::string reason) {
+void CarmenReader::add_diagnostic(int line, std::string reason, CarmenSkip cause) {
+  ++stats_.skipped[static_cast<std::size_t>(cause)];
   ++stats_.malformed;
   if (diagnostics_.size() < kMaxDiagnostics) diagnostics_.push_back({line, std::move(reason)});
 }
@@ -342,7 +406,7 @@ bool CarmenReader::read_line(std::string_view& line) {
       buf_begin_ = 0;
       buf_end_ = n;
       if (n == 0) {
-        if (std::ferror(file_) != 0) add_diagnostic(line_no_ + 1, "read error: " + std::string(std::strerror(errno)));
+        if (std::ferror(file_) != 0) add_diagnostic(line_no_ + 1, "read error: " + std::string(std::strerror(errno)), CarmenSkip::kReadError);
         eof_ = true;
       }
       continue;
@@ -377,10 +441,11 @@ bool CarmenReader::next(CarmenRecord& out) {
     ++line_no_;
     ++stats_.lines;
     if (too_long_) {
-      add_diagnostic(line_no_, "line longer than " + std::to_string(kMaxLineBytes) + " bytes");
+      add_diagnostic(line_no_, "line longer than " + std::to_string(kMaxLineBytes) + " bytes", CarmenSkip::kTooLong);
       continue;
     }
-    switch (parse_carmen_line(line, params_, out, tokens_, reason_)) {
+    CarmenSkip cause = CarmenSkip::kBadValue;
+    switch (parse_carmen_line(line, params_, out, tokens_, reason_, cause)) {
       case LineResult::kRecord:
         out.line = line_no_;
         if (out.is_laser()) out.scan.sequence = laser_sequence_++;
@@ -392,6 +457,7 @@ bool CarmenReader::next(CarmenRecord& out) {
           case CarmenKind::kRobotLaser1: ++stats_.robotlaser1; break;
           case CarmenKind::kTruePos: ++stats_.truepos; break;
           case CarmenKind::kParam: ++stats_.param; break;
+          case CarmenKind::kImu: ++stats_.imu; break;
         }
         return true;
       case LineResult::kSkip: ++stats_.comments; break;
@@ -402,165 +468,18 @@ bool CarmenReader::next(CarmenRecord& out) {
           unknown_types_.push_back(reason_);
         }
         break;
-      case LineResult::kMalformed: add_diagnostic(line_no_, reason_); break;
+      case LineResult::kMalformed: {
+        const std::string_view type = tokens_.empty() ? std::string_view{} : tokens_[0];
+        if (type == "ODOM") ++stats_.malformed_odom;
+        if (type == "FLASER" || type == "ROBOTLASER1" || (type.size() == 9 && type.substr(0, 8) == "RAWLASER")) {
+          ++stats_.malformed_lasers;
+        }
+        add_diagnostic(line_no_, reason_, cause);
+        break;
+      }
     }
   }
   return false;
-}
-
-// ---------------------------------------------------------------------------
-// Writer
-// ---------------------------------------------------------------------------
-namespace {
-
-void put_fixed(std::string& s, double v, int decimals) {
-  if (std::abs(v) < 0.5 * std::pow(10.0, -decimals)) v = 0.0;  // no "-0.000"
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
-  s += ' ';
-  s.append(buf, r.ptr);
-}
-
-void put_shortest(std::string& s, double v) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  s += ' ';
-  s.append(buf, r.ptr);
-}
-
-void put_pose(std::string& s, const Pose2& p) {
-  put_fixed(s, p.x, 6);
-  put_fixed(s, p.y, 6);
-  put_fixed(s, p.yaw, 6);
-}
-
-bool is_token(std::string_view s) noexcept {
-  return !s.empty() && std::none_of(s.begin(), s.end(), [](char c) {
-    return detail::is_space(c) || c == '\n' || c == '\0';
-  });
-}
-
-}  // namespace
-
-CarmenWriter::CarmenWriter(const std::string& path, std::string host) : path_(path), host_(std::move(host)) {
-  if (!is_token(host_)) throw IoError(source_message(path, 0, "host name '" + host_ + "' must be one word"));
-  file_ = std::fopen(path.c_str(), "wb");
-  if (file_ == nullptr) throw IoError(source_message(path, 0, std::string("cannot create: ") + std::strerror(errno)));
-}
-
-CarmenWriter::~CarmenWriter() {
-  if (file_ != nullptr) std::fclose(file_);
-}
-
-void CarmenWriter::triplet(StampNs stamp_ns) {
-  if (!have_first_) {
-    have_first_ = true;
-    first_stamp_ns_ = stamp_ns;
-  }
-  line_ += ' ';
-  line_ += format_stamp(stamp_ns);
-  line_ += ' ';
-  line_ += host_;
-  put_fixed(line_, ns_to_seconds(stamp_ns - first_stamp_ns_), 6);
-}
-
-void CarmenWriter::end_line() {
-  if (file_ == nullptr) throw IoError(source_message(path_, 0, "write after close"));
-  line_ += '\n';
-  if (std::fwrite(line_.data(), 1, line_.size(), file_) != line_.size()) failed_ = true;
-  ++lines_;
-}
-
-void CarmenWriter::write_comment(std::string_view text) {
-  line_ = "# ";
-  line_.append(text);
-  for (std::size_t i = 2; i < line_.size(); ++i) {
-    if (line_[i] == '\n' || line_[i] == '\r') line_[i] = ' ';
-  }
-  end_line();
-}
-
-void CarmenWriter::write_param(std::string_view name, std::string_view value, StampNs stamp_ns) {
-  if (!is_token(name) || !is_token(value)) {
-    throw IoError(source_message(path_, 0, "PARAM name and value must be single words"));
-  }
-  line_ = "PARAM ";
-  line_.append(name);
-  line_ += ' ';
-  line_.append(value);
-  triplet(stamp_ns);
-  end_line();
-}
-
-void CarmenWriter::write_odom(StampNs stamp_ns, const Pose2& odom_T_base, double tv_mps, double rv_radps,
-                              double accel_mps2) {
-  line_ = "ODOM";
-  put_pose(line_, odom_T_base);
-  put_fixed(line_, tv_mps, 6);
-  put_fixed(line_, rv_radps, 6);
-  put_fixed(line_, accel_mps2, 6);
-  triplet(stamp_ns);
-  end_line();
-}
-
-void CarmenWriter::write_robotlaser1(const LaserScan& scan, const Pose2& laser_pose, const Pose2& robot_odom_pose,
-                                     double tv_mps, double rv_radps, const RobotLaserMeta& meta) {
-  const int n = std::clamp(scan.count, 0, kMaxBeams);
-  line_ = "ROBOTLASER1 ";
-  line_ += std::to_string(meta.laser_type);
-  put_shortest(line_, scan.angle_min_rad);
-  put_shortest(line_, n > 0 ? static_cast<double>(n - 1) * scan.angle_increment_rad : 0.0);
-  put_shortest(line_, scan.angle_increment_rad);
-  put_shortest(line_, scan.range_max_m);
-  put_shortest(line_, meta.accuracy_m);
-  line_ += ' ';
-  line_ += std::to_string(meta.remission_mode);
-  line_ += ' ';
-  line_ += std::to_string(n);
-  for (int i = 0; i < n; ++i) {
-    const float r = scan.ranges_m[static_cast<std::size_t>(i)];
-    double v = static_cast<double>(r);
-    if (std::isnan(r) || r == std::numeric_limits<float>::infinity()) v = scan.range_max_m;
-    if (r == -std::numeric_limits<float>::infinity()) v = 0.0;
-    put_fixed(line_, v, 3);
-  }
-  const int m = scan.has_intensities ? n : 0;
-  line_ += ' ';
-  line_ += std::to_string(m);
-  for (int i = 0; i < m; ++i) {
-    const float v = scan.intensities[static_cast<std::size_t>(i)];
-    char buf[32];
-    const auto res = std::to_chars(buf, buf + sizeof buf, std::isfinite(v) ? v : 0.0f);
-    line_ += ' ';
-    line_.append(buf, res.ptr);
-  }
-  put_pose(line_, laser_pose);
-  put_pose(line_, robot_odom_pose);
-  put_fixed(line_, tv_mps, 6);
-  put_fixed(line_, rv_radps, 6);
-  put_fixed(line_, meta.forward_safety_m, 6);
-  put_fixed(line_, meta.side_safety_m, 6);
-  put_fixed(line_, meta.turn_axis_m, 6);
-  triplet(scan.stamp_ns);
-  end_line();
-}
-
-void CarmenWriter::write_truepos(StampNs stamp_ns, const Pose2& true_pose, const Pose2& odom_pose) {
-  line_ = "TRUEPOS";
-  put_pose(line_, true_pose);
-  put_pose(line_, odom_pose);
-  triplet(stamp_ns);
-  end_line();
-}
-
-void CarmenWriter::close() {
-  if (file_ == nullptr) return;
-  const bool flush_failed = std::fflush(file_) != 0 || std::ferror(file_) != 0;
-  const bool close_failed = std::fclose(file_) != 0;
-  file_ = nullptr;
-  if (failed_ || flush_failed || close_failed) {
-    throw IoError(source_message(path_, 0, "write failed (disk full or I/O error)"));
-  }
 }
 
 }  // namespace agriloc::io
