@@ -14,6 +14,7 @@ add_executable(agriloc
   cmd_replay_daemon.cpp
   cmd_echo.cpp
   cmd_bench_robustness.cpp
+  cmd_bench_accuracy.cpp
   cmd_config.cpp)
 target_link_libraries(agriloc PRIVATE agriloc_cli agriloc_warnings Threads::Threads)
 # Every module library that exists is linked; modules register themselves by

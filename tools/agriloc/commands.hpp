@@ -14,6 +14,7 @@ int cmd_can(int argc, char** argv);               // issue 6
 int cmd_replay_daemon(int argc, char** argv);     // issue 7
 int cmd_echo(int argc, char** argv);              // issue 8
 int cmd_bench_robustness(int argc, char** argv);  // issue 9
+int cmd_bench_accuracy(int argc, char** argv);    // accuracy table on the simulator worlds
 int cmd_config(int argc, char** argv);            // issue 2: check / print configuration
 
 }  // namespace agriloc::tools

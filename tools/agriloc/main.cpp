@@ -25,6 +25,7 @@ constexpr Command kCommands[] = {
     {"replay-daemon", agriloc::tools::cmd_replay_daemon, "run agrilocd end to end on a simulated directory through the fakes"},
     {"echo", agriloc::tools::cmd_echo, "subscribe to agriloc's ROS 2 topics over DDS and print what arrives"},
     {"bench-robustness", agriloc::tools::cmd_bench_robustness, "robustness table over seeds and field conditions"},
+    {"bench-accuracy", agriloc::tools::cmd_bench_accuracy, "accuracy table over seeds on the simulator's worlds"},
     {"config", agriloc::tools::cmd_config, "validate a configuration file or print the defaults"},
 };
 

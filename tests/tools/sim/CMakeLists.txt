@@ -1,5 +1,6 @@
 agriloc_add_test(NAME sim_world_test SOURCES world_test.cpp LIBS agriloc_sim agriloc_test_alloc)
 agriloc_add_test(NAME sim_simulator_test SOURCES simulator_test.cpp LIBS agriloc_sim agriloc_io agriloc_can)
+agriloc_add_test(NAME sim_realistic_test SOURCES realistic_test.cpp LIBS agriloc_sim agriloc_io)
 if(AGRILOC_BUILD_BENCHMARKS)
   add_executable(bench_sim bench_sim.cpp)
   target_link_libraries(bench_sim PRIVATE agriloc_sim benchmark::benchmark agriloc_warnings)

@@ -66,6 +66,15 @@ OccupancyGrid draw_survey_map(const std::vector<Trunk>& trunks, double width_m, 
   return g;
 }
 
+OccupancyGrid make_map(const SimOptions& o, const World& world, MapStyle style, SlamMapStats* stats) {
+  const double res = o.plantation.resolution_m;
+  switch (style) {
+    case MapStyle::kDisk: return rasterize(world.mapped_trunks, world.width_m, world.height_m, res);
+    case MapStyle::kSlam: return build_slam_map(o, world, stats);
+    default: return draw_survey_map(world.mapped_trunks, world.width_m, world.height_m, res, style);
+  }
+}
+
 std::int8_t threshold_log_odds(float l, bool seen) noexcept {
   if (!seen) return OccupancyGrid::kUnknown;
   const double p = 1.0 / (1.0 + std::exp(-static_cast<double>(l)));

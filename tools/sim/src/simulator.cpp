@@ -346,18 +346,7 @@ SimRun simulate(const SimOptions& o) {
   run.options = o;
   run.world = build_world(o);
   const World& world = run.world;
-  switch (o.map_style) {
-    case MapStyle::kDisk:
-      run.map = rasterize(world.mapped_trunks, world.width_m, world.height_m, o.plantation.resolution_m);
-      break;
-    case MapStyle::kSlam:
-      run.map = build_slam_map(o, world, &run.slam);
-      break;
-    default:
-      run.map = draw_survey_map(world.mapped_trunks, world.width_m, world.height_m, o.plantation.resolution_m,
-                                o.map_style);
-      break;
-  }
+  run.map = make_map(o, world, o.map_style, &run.slam);
 
   const double duration_s = o.minutes * 60.0;
   const StampNs t0 = seconds_to_ns(o.start_epoch_s);

@@ -55,6 +55,11 @@ struct SlamMapStats {
 /// The SLAM-built map of `world` (see above).
 [[nodiscard]] OccupancyGrid build_slam_map(const SimOptions& options, const World& world, SlamMapStats* stats);
 
+/// The map of `world` in `style` (what simulate() stores in SimRun::map when
+/// options.map_style == style); `stats` is filled for kSlam.
+[[nodiscard]] OccupancyGrid make_map(const SimOptions& options, const World& world, MapStyle style,
+                                     SlamMapStats* stats);
+
 /// Threshold a log-odds grid like map_server (cells never updated stay unknown).
 [[nodiscard]] std::int8_t threshold_log_odds(float log_odds, bool seen) noexcept;
 
