@@ -2,8 +2,10 @@
 # `agriloc replay-daemon` and the tests); agrilocd: the daemon executable.
 add_library(agriloc_daemon STATIC
   src/daemon.cpp
+  src/report.cpp
   src/agrilocd_main.cpp
   src/carmen_provider.cpp
+  src/degradation_ladder.cpp
   src/replay.cpp)
 target_include_directories(agriloc_daemon PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -16,5 +16,6 @@ int cmd_echo(int argc, char** argv);              // issue 8
 int cmd_bench_robustness(int argc, char** argv);  // issue 9
 int cmd_bench_accuracy(int argc, char** argv);    // accuracy table on the simulator worlds
 int cmd_config(int argc, char** argv);            // issue 2: check / print configuration
+int cmd_bag(int argc, char** argv);               // rosbag2: bag info
 
 }  // namespace agriloc::tools

@@ -18,6 +18,8 @@
 #include "agriloc/can/candump_log.hpp"
 #include "agriloc/can/replay_source.hpp"
 #include "agriloc/daemon/carmen_provider.hpp"
+#include "degradation_ladder.hpp"
+#include "latency_histogram.hpp"
 #include "agriloc/dds/publisher.hpp"
 #include "agriloc/io/carmen.hpp"
 #include "agriloc/io/map_loader.hpp"
@@ -70,32 +72,12 @@ constexpr std::int64_t kDiagnosticsPeriodNs = 1'000 * kMs;  ///< diagnostics + c
 constexpr std::int64_t kDefaultPingPeriodNs = 250 * kMs;
 constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate limit
 constexpr std::size_t kReinitQueueCapacity = 4;
+/// Odometry samples waiting for the publish thread (dds.publish_odom); drop-oldest:
+/// 8 samples = 160 ms of Husky odometry, far more than one publish-loop iteration.
+constexpr std::size_t kPubOdomQueueCapacity = 8;
 constexpr std::size_t kRecordQueueCapacity = 4096;      ///< estimator -> supervisor (TUM, state)
 constexpr std::size_t kArrivalRing = 64;                ///< scan arrival times by sequence
-constexpr std::size_t kServedRing = 256;                ///< recent served scans (in-process replay)
-constexpr StampNs kServedMatchSlackNs = 2'000'000;      ///< fetch-to-first-byte slack of the in-process fake
-// Degradation ladder: each level sheds more work; the estimator climbs one
-// level when its compute time nears the budget and steps down when there is
-// room again (after kDegradeHoldScans at a level either way).
-struct DegradeStep {
-  int beam_stride;         ///< feed every beam_stride-th beam
-  int particle_divisor;    ///< particle cap = max_particles / divisor (1 = no cap)
-  bool skip_ndt;
-};
-constexpr std::array<DegradeStep, 5> kLadder{{
-    {1, 1, false},  // 0: full quality
-    {2, 1, false},  // 1: half the beams (NDT points, and AMCL's beam pool)
-    {2, 2, false},  // 2: + half the particles
-    {4, 4, false},  // 3: a quarter of the beams and of the particles
-    {4, 4, true},   // 4: + NDT skipped (odometry-tracked pose, then AMCL alone)
-}};
-constexpr int kMaxDegradeLevel = static_cast<int>(kLadder.size()) - 1;
-constexpr double kDegradeUpFraction = 0.6;    ///< compute EWMA above this share of the deadline (or period): shed
-constexpr double kDegradeDownFraction = 0.25; ///< below this (at the lower level's cost): restore
-constexpr int kDegradeHoldScans = 40;
-// Latency histogram: 10 us bins up to 200 ms.
-constexpr std::int64_t kHistBinNs = 10'000;
-constexpr std::size_t kHistBins = 20'000;
+// Degradation ladder: kLadder and its decision in degradation_ladder.hpp.
 
 /// Unpaced replay: a push will succeed. The slot the consumer may still be
 /// copying out of is the one just behind the head, so one slot is kept free.
@@ -168,37 +150,6 @@ void set_observability(dds::LocalizationDiagnostics& d, const PoseMsg& pm) noexc
   d.observability_along = static_cast<float>(std::clamp(pm.eig_along / pm.eig_cross, 0.0, 1.0));
   d.observability_across = 1.0F;
 }
-
-struct Histogram {
-  std::unique_ptr<std::uint32_t[]> bins = std::make_unique<std::uint32_t[]>(kHistBins);
-  std::uint64_t count{0};
-  std::int64_t max_ns{0};
-  void add(std::int64_t ns) noexcept {
-    const auto b = static_cast<std::size_t>(std::clamp<std::int64_t>(ns / kHistBinNs, 0, static_cast<std::int64_t>(kHistBins) - 1));
-    ++bins[b];
-    ++count;
-    max_ns = std::max(max_ns, ns);
-  }
-  [[nodiscard]] double percentile_ms(double q) const noexcept {
-    if (count == 0) return 0.0;
-    const auto want = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count)));
-    std::uint64_t acc = 0;
-    for (std::size_t i = 0; i < kHistBins; ++i) {
-      acc += bins[i];
-      if (acc >= want) return static_cast<double>((static_cast<std::int64_t>(i) + 1) * kHistBinNs) * 1e-6;
-    }
-    return static_cast<double>(max_ns) * 1e-6;
-  }
-  [[nodiscard]] LatencyReport report() const noexcept {
-    LatencyReport r;
-    r.count = count;
-    r.p50_ms = percentile_ms(0.5);
-    r.p99_ms = percentile_ms(0.99);
-    r.p999_ms = percentile_ms(0.999);
-    r.max_ms = static_cast<double>(max_ns) * 1e-6;
-    return r;
-  }
-};
 
 LogLevel map_level(scip::LogLevel l) {
   switch (l) {
@@ -286,11 +237,7 @@ struct Daemon::Impl {
   Histogram stage_handoff;
   Histogram stage_merge;
   SlowScans slow{};
-  double compute_ewma_ns{0.0};  // scans without an AMCL filter update
-  double update_ewma_ns{0.0};   // scans with one
-  double update_busy_ewma_ns{0.0};  // scans with one, pose and finish() together
-  int degrade_level{0};
-  int degrade_hold{0};
+  DegradationLadder ladder;  // estimator thread: the level and its decision
   std::atomic<std::int64_t> budget_ns{0};
   std::int64_t particle_cap{0};  // effective cap of the current level (0 = none)
   std::uint64_t beam_reduced{0};
@@ -298,9 +245,6 @@ struct Daemon::Impl {
   std::uint64_t ndt_skipped{0};
   std::uint64_t early_poses{0};       // poses queued before their scan's filter update (finish() after)
   std::uint64_t late_corrections{0};  // LocalizerOutput::late_corrections_total
-  std::uint64_t degrade_up{0};
-  std::uint64_t degrade_down{0};
-  int degrade_max_seen{0};
   std::array<std::uint64_t, kLadder.size()> level_scans{};
   std::array<double, kLadder.size()> level_particles{};
   std::atomic<std::int64_t> particle_cap_shared{0};
@@ -352,10 +296,8 @@ struct Daemon::Impl {
   StampNs replay_log0{0};
   StampNs replay_host0{0};
   bool replay_anchored{false};
-  std::array<ServedScan, kServedRing> served{};  // scip thread: recent served scans
-  std::size_t n_served{0};
+  ServedScanMatcher served;  // scip thread: frames the in-process fake sent
   std::uint64_t restamp_misses{0};
-  StampNs last_matched_log_ns{INT64_MIN};
 
   // Publishing.
   std::unique_ptr<dds::Publisher> pub;
@@ -373,6 +315,7 @@ struct Daemon::Impl {
   std::unique_ptr<runtime::SpscQueue<PoseMsg>> pose_q;      // estimator -> publish
   std::unique_ptr<runtime::SpscQueue<PoseMsg>> record_q;    // estimator -> supervisor
   std::unique_ptr<runtime::SpscQueue<LaserScan>> pubscan_q; // scip -> publish (dds.publish_scan)
+  std::unique_ptr<runtime::SpscQueue<OdometrySample>> pubodom_q;  // can -> publish (dds.publish_odom)
   std::unique_ptr<runtime::SpscQueue<dds::InitialPoseRequest>> reinit_q;  // publish -> estimator
   runtime::Doorbell bell;       // -> estimator
   runtime::Doorbell pose_bell;  // -> publish
@@ -493,8 +436,8 @@ void Daemon::Impl::build() {
     throw std::runtime_error(e.what());
   }
   budget_ns.store(static_cast<std::int64_t>(d.deadline_ms * 1e6));
-  scan_from_log = d.scan_source == "log";
-  const bool odom_from_log = d.odom_source == "candump" || cfg.can.source == "replay";
+  scan_from_log = d.scan_source == runtime::ScanSource::kLog;
+  const bool odom_from_log = d.odom_source == runtime::OdomSource::kCandump || cfg.can.source == can::SourceKind::kReplay;
   if (scan_from_log) {
     if (d.replay_log.empty()) throw std::runtime_error("daemon.scan_source 'log' needs daemon.replay_log (a CARMEN log)");
     if (!odom_from_log)
@@ -539,6 +482,7 @@ void Daemon::Impl::build() {
   pose_q = std::make_unique<runtime::SpscQueue<PoseMsg>>(static_cast<std::size_t>(d.pose_queue_capacity));
   record_q = std::make_unique<runtime::SpscQueue<PoseMsg>>(kRecordQueueCapacity);
   pubscan_q = std::make_unique<runtime::SpscQueue<LaserScan>>(2);
+  pubodom_q = std::make_unique<runtime::SpscQueue<OdometrySample>>(kPubOdomQueueCapacity);
   reinit_q = std::make_unique<runtime::SpscQueue<dds::InitialPoseRequest>>(kReinitQueueCapacity);
 
   // Sources.
@@ -549,7 +493,7 @@ void Daemon::Impl::build() {
     // Paced: both replays start together at the thread start; the candump
     // replay puts its first frame there, so the scans are paced on the same
     // origin (a log whose laser starts later than its wheels keeps its offset).
-    const std::string odom_log = d.odom_source == "candump" && !d.candump_log.empty() ? d.candump_log : cfg.can.replay_file;
+    const std::string odom_log = d.odom_source == runtime::OdomSource::kCandump && !d.candump_log.empty() ? d.candump_log : cfg.can.replay_file;
     if (!lockstep && !odom_log.empty()) scan_pace_origin = first_candump_stamp(odom_log);
 
   } else {
@@ -560,11 +504,11 @@ void Daemon::Impl::build() {
     scip = std::make_unique<scip::ScipDriver>(cfg.scip, &scip_log);
   }
   can::CanParams cp = cfg.can;
-  if (d.odom_source == "candump") {
-    cp.source = "replay";
+  if (d.odom_source == runtime::OdomSource::kCandump) {
+    cp.source = can::SourceKind::kReplay;
     if (!d.candump_log.empty()) cp.replay_file = d.candump_log;
   }
-  if (cp.source == "replay") {
+  if (cp.source == can::SourceKind::kReplay) {
     can::ReplayOptions ro;
     ro.path = cp.replay_file;
     ro.realtime = cp.replay_realtime;
@@ -631,25 +575,11 @@ void Daemon::Impl::scip_thread() noexcept {
       // First byte on the monotonic clock (the driver stamps it on the wall clock).
       m.received_ns = m.arrival_ns - std::max<std::int64_t>(0, runtime::wall_ns() - driver_scan->receive_ns);
       if (replay_stamps && hooks.served_scans != nullptr) {
-        // Exact: the served scan whose emission matches this frame.
-        ServedScan e;
-        while (hooks.served_scans->try_pop(e)) {
-          if (n_served == kServedRing) {
-            for (std::size_t i = 1; i < kServedRing; ++i) served[i - 1] = served[i];
-            --n_served;
-          }
-          served[n_served++] = e;
-        }
-        // The frame left the fake right after it fetched the scan: the newest
-        // served scan at or before the frame's first byte arrived (+ slack),
-        // newer than the one matched last time.
-        const StampNs received = driver_scan->receive_ns + kServedMatchSlackNs;
-        std::size_t best = kServedRing;
-        for (std::size_t i = 0; i < n_served; ++i)
-          if (served[i].served_wall_ns <= received && served[i].log_stamp_ns > last_matched_log_ns) best = i;
-        if (best < kServedRing) {
-          m.scan.stamp_ns = served[best].log_stamp_ns;
-          last_matched_log_ns = served[best].log_stamp_ns;
+        // Exact: the log scan the fake sent in the frame with this SCIP time stamp.
+        served.take(*hooks.served_scans);
+        StampNs log_stamp = 0;
+        if (served.match(driver_scan->sensor_time_ms, log_stamp)) {
+          m.scan.stamp_ns = log_stamp;
         } else {
           ++restamp_misses;  // no match: keep the previous mapping
           if (!replay_anchored) replay_host0 = m.scan.stamp_ns;
@@ -781,6 +711,7 @@ void Daemon::Impl::scan_log_thread() noexcept {
 void Daemon::Impl::can_thread() noexcept {
   runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kCan)];
   OdometrySample s;
+  const bool pub_odom = pub != nullptr && cfg.dds.publish_odom;
   h.mark_started();
   while (!stop.load(std::memory_order_relaxed)) {
     if (can->poll(s, kCanPollMs)) {
@@ -801,6 +732,10 @@ void Daemon::Impl::can_thread() noexcept {
         }
       }
       odom_q->try_push(s);  // full: rejected and counted (the estimator stalled)
+      if (pub_odom) {
+        pubodom_q->push_drop_oldest(s);
+        pose_bell.ring();
+      }
       odom_received.fetch_add(1, std::memory_order_relaxed);
       last_odom_ns.store(runtime::monotonic_ns(), std::memory_order_relaxed);
       last_odom_degraded.store(s.degraded, std::memory_order_relaxed);
@@ -820,7 +755,7 @@ void Daemon::Impl::can_thread() noexcept {
 
 // ---- estimator thread --------------------------------------------------------
 void Daemon::Impl::apply_degrade_level() noexcept {
-  const DegradeStep& st = kLadder[static_cast<std::size_t>(degrade_level)];
+  const DegradeStep& st = ladder.step();
   localizer::Budget b;
   b.skip_ndt = st.skip_ndt;
   particle_cap = 0;
@@ -830,16 +765,15 @@ void Daemon::Impl::apply_degrade_level() noexcept {
     b.particle_limit = static_cast<std::int32_t>(particle_cap);
   }
   loc->set_budget(b);
-  degrade_level_shared.store(degrade_level, std::memory_order_relaxed);
+  degrade_level_shared.store(ladder.level(), std::memory_order_relaxed);
   particle_cap_shared.store(particle_cap, std::memory_order_relaxed);
-  degrade_max_seen = std::max(degrade_max_seen, degrade_level);
 }
 
 void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   const runtime::RuntimeParams& d = cfg.daemon;
   const std::int64_t budget = budget_ns.load(std::memory_order_relaxed);
   const LaserScan* scan = in.scan;
-  const DegradeStep& step = kLadder[static_cast<std::size_t>(degrade_level)];
+  const DegradeStep& step = ladder.step();
   if (step.beam_stride > 1) {
     const int stride = step.beam_stride;
     LaserScan& ds = *degraded_scan;
@@ -858,7 +792,7 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
     scan = &ds;
     ++beam_reduced;
   }
-  if (degrade_level > 0) degraded_scans.fetch_add(1, std::memory_order_relaxed);
+  if (ladder.level() > 0) degraded_scans.fetch_add(1, std::memory_order_relaxed);
   if (particle_cap > 0) ++particle_limited;
   // The pose first (with publish_before_update the filter update of this scan
   // waits for finish(), after the pose is queued), then the rest of the scan.
@@ -903,8 +837,8 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   if (out.ndt_skipped) ++ndt_skipped;
   if (finish_pending) ++early_poses;
   late_corrections = out.late_corrections_total;
-  ++level_scans[static_cast<std::size_t>(degrade_level)];
-  level_particles[static_cast<std::size_t>(degrade_level)] += static_cast<double>(out.particle_count);
+  ++level_scans[static_cast<std::size_t>(ladder.level())];
+  level_particles[static_cast<std::size_t>(ladder.level())] += static_cast<double>(out.particle_count);
 
   // Stage accounting (arrival -> popped -> released by the merger -> computed).
   const bool timed = tm.arrival_ns > 0;
@@ -936,31 +870,9 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   // delays the next scan) against the scan period. A scan with an AMCL filter
   // update costs ~10x one without, and both limits hold per scan, so each kind
   // has its own EWMA and the more expensive one decides.
-  const auto c = static_cast<double>(t1 - t0);
-  double& ewma = out.filter_updated ? update_ewma_ns : compute_ewma_ns;
-  ewma = ewma == 0.0 ? c : 0.9 * ewma + 0.1 * c;
-  if (out.filter_updated) {
-    const auto cb = static_cast<double>(t2 - t0);
-    update_busy_ewma_ns = update_busy_ewma_ns == 0.0 ? cb : 0.9 * update_busy_ewma_ns + 0.1 * cb;
-  }
-  if (d.adaptive_degradation) {
-    if (degrade_hold > 0) --degrade_hold;
-    const double b = static_cast<double>(budget);
-    const double period = period_ewma_ns > 0.0 ? period_ewma_ns : static_cast<double>(kNominalScanPeriodNs);
-    const double load = std::max(std::max(compute_ewma_ns, update_ewma_ns) / b,
-                                 std::max(compute_ewma_ns, update_busy_ewma_ns) / period);
-    const bool up = load > kDegradeUpFraction && degrade_level < kMaxDegradeLevel;
-    const bool down = degrade_level > 0 && load * 2.0 < kDegradeDownFraction;
-    if (degrade_hold == 0 && (up || down)) {
-      degrade_level += up ? 1 : -1;
-      ++(up ? degrade_up : degrade_down);
-      degrade_hold = kDegradeHoldScans;
-      compute_ewma_ns = 0.0;
-      update_ewma_ns = 0.0;
-      update_busy_ewma_ns = 0.0;
-      apply_degrade_level();
-    }
-  }
+  const double period = period_ewma_ns > 0.0 ? period_ewma_ns : static_cast<double>(kNominalScanPeriodNs);
+  const ScanCost cost{static_cast<double>(t1 - t0), static_cast<double>(t2 - t0), out.filter_updated};
+  if (ladder.on_scan(cost, static_cast<double>(budget), period, d.adaptive_degradation)) apply_degrade_level();
 }
 
 void Daemon::Impl::hand_over_cloud(const PoseEstimate& e) noexcept {
@@ -1068,6 +980,7 @@ void Daemon::Impl::publish_thread() noexcept {
   runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kPublish)];
   PoseMsg pm;
   std::unique_ptr<LaserScan> sc = std::make_unique<LaserScan>();
+  OdometrySample od;
   dds::InitialPoseRequest req;
   PoseMsg last{};
   bool have_pose = false;
@@ -1128,6 +1041,10 @@ void Daemon::Impl::publish_thread() noexcept {
     }
     while (pubscan_q->try_pop(*sc)) {
       if (pub) pub->publish_scan(*sc);
+      work = true;
+    }
+    while (pubodom_q->try_pop(od)) {
+      if (pub) pub->publish_odometry(od);
       work = true;
     }
     if (pub) {
@@ -1341,10 +1258,10 @@ DaemonReport Daemon::Impl::supervise() {
   r.ndt_skipped_scans = ndt_skipped;
   r.early_poses = early_poses;
   r.late_corrections = late_corrections;
-  r.degrade_steps_up = degrade_up;
-  r.degrade_steps_down = degrade_down;
-  r.degrade_max_level = degrade_max_seen;
-  r.final_degrade_level = degrade_level;
+  r.degrade_steps_up = ladder.steps_up();
+  r.degrade_steps_down = ladder.steps_down();
+  r.degrade_max_level = ladder.max_level();
+  r.final_degrade_level = ladder.level();
   for (std::size_t i = 0; i < kLadder.size() && i < r.scans_at_level.size(); ++i) {
     r.scans_at_level[i] = level_scans[i];
     r.mean_particles_at_level[i] = level_scans[i] > 0 ? level_particles[i] / static_cast<double>(level_scans[i]) : 0.0;
@@ -1430,82 +1347,5 @@ void Daemon::notify_end_of_input() noexcept {
   impl_->bell.ring();
 }
 bool Daemon::ready() const noexcept { return impl_->is_ready.load(); }
-
-std::string format_report(const DaemonReport& r) {
-  using ull = unsigned long long;
-  std::string out;
-  char buf[512];
-  auto line = [&](const char* fmt, auto... args) {
-    std::snprintf(buf, sizeof(buf), fmt, args...);
-    out += buf;
-  };
-  auto lat = [&](const char* name, const LatencyReport& l) {
-    line("%-28s p50 %.3f  p99 %.3f  p99.9 %.3f  max %.3f  (n=%llu)\n", name, l.p50_ms, l.p99_ms, l.p999_ms,
-         l.max_ms, static_cast<ull>(l.count));
-  };
-  line("scans: received %llu, processed %llu, queue dropped %llu, merger dropped %llu\n",
-       static_cast<ull>(r.scans_received), static_cast<ull>(r.scans_processed), static_cast<ull>(r.scan_queue_dropped),
-       static_cast<ull>(r.merger_late_scans));
-  line("odometry: received %llu, queue rejected %llu, out of order %llu; per scan: interpolated %llu, "
-       "extrapolated %llu, stale %llu\n",
-       static_cast<ull>(r.odom_received), static_cast<ull>(r.odom_queue_rejected),
-       static_cast<ull>(r.merger_out_of_order_odom), static_cast<ull>(r.odom_interpolated),
-       static_cast<ull>(r.odom_extrapolated), static_cast<ull>(r.odom_stale));
-  lat("scan-to-pose latency [ms]:", r.latency);
-  lat("  stage driver [ms]:", r.stage_driver);
-  lat("  stage handoff [ms]:", r.stage_handoff);
-  lat("  stage merge [ms]:", r.stage_merge);
-  lat("  stage compute [ms]:", r.compute);
-  lat("    with filter update:", r.compute_filter_update);
-  lat("    without:", r.compute_no_filter_update);
-  lat("  after the pose (filter update) [ms]:", r.stage_finish);
-  lat("  stage publish [ms]:", r.stage_publish);
-  lat("first byte to published [ms]:", r.end_to_end);
-  lat("scan arrival vs predicted [ms]:", r.arrival_jitter);
-  line("scans taken > 0.5 ms after arriving while the estimator spun for them (its CPU did not run: host steal): "
-       "%llu, worst %.3f ms\n",
-       static_cast<ull>(r.spin_stalls), r.spin_stall_max_ms);
-  line("slow scans (> 1 ms): %llu, mean handoff %.3f merge %.3f compute %.3f ms; %llu filter updates, %llu NDT\n",
-       static_cast<ull>(r.slow.count), r.slow.handoff_ms, r.slow.merge_ms, r.slow.compute_ms,
-       static_cast<ull>(r.slow.filter_updates), static_cast<ull>(r.slow.ndt_runs));
-  line("poses queued before their filter update: %llu (the update ran after, not in the latency); "
-       "late corrections %llu\n",
-       static_cast<ull>(r.early_poses), static_cast<ull>(r.late_corrections));
-  line("estimator thread after start: %llu minor / %llu major page faults, %llu involuntary / %llu voluntary "
-       "context switches\n",
-       static_cast<ull>(r.estimator_minor_faults), static_cast<ull>(r.estimator_major_faults),
-       static_cast<ull>(r.estimator_involuntary_switches), static_cast<ull>(r.estimator_voluntary_switches));
-  line("deadline misses %llu; degraded scans %llu (fewer beams %llu, particle cap %llu, NDT skipped %llu), "
-       "steps up %llu / down %llu, max level %d, final level %d\n",
-       static_cast<ull>(r.deadline_misses), static_cast<ull>(r.degraded_scans), static_cast<ull>(r.beam_reduced_scans),
-       static_cast<ull>(r.particle_limited_scans), static_cast<ull>(r.ndt_skipped_scans),
-       static_cast<ull>(r.degrade_steps_up), static_cast<ull>(r.degrade_steps_down), r.degrade_max_level,
-       r.final_degrade_level);
-  line("scans per level 0..4: %llu %llu %llu %llu %llu; mean particles %.0f %.0f %.0f %.0f %.0f\n",
-       static_cast<ull>(r.scans_at_level[0]), static_cast<ull>(r.scans_at_level[1]),
-       static_cast<ull>(r.scans_at_level[2]), static_cast<ull>(r.scans_at_level[3]),
-       static_cast<ull>(r.scans_at_level[4]), r.mean_particles_at_level[0], r.mean_particles_at_level[1],
-       r.mean_particles_at_level[2], r.mean_particles_at_level[3], r.mean_particles_at_level[4]);
-  line("scan lost events %llu, recovered %llu; odom stale events %llu\n", static_cast<ull>(r.scan_lost_events),
-       static_cast<ull>(r.scan_recovered_events), static_cast<ull>(r.odom_stale_events));
-  line("watchdog pings %llu; state file writes %llu; poses written %llu; final state %s\n",
-       static_cast<ull>(r.watchdog_pings), static_cast<ull>(r.state_file_writes), static_cast<ull>(r.poses_written),
-       runtime::state_name(r.final_state));
-  line("allocations after start-up: scip %llu, can %llu, estimator %llu, publish %llu\n",
-       static_cast<ull>(r.allocations_after_start[0]), static_cast<ull>(r.allocations_after_start[1]),
-       static_cast<ull>(r.allocations_after_start[2]), static_cast<ull>(r.allocations_after_start[3]));
-  if (r.helper_running)
-    line("est-helper: %llu sensor updates shared, it ran %llu of %llu chunks; estimator waited > 0.1 ms for it "
-         "%llu times, longest %.3f ms; allocations after start-up %llu\n",
-         static_cast<ull>(r.helper_jobs), static_cast<ull>(r.helper_chunks), static_cast<ull>(r.helper_chunks_total),
-         static_cast<ull>(r.helper_long_waits), r.helper_max_wait_ms, static_cast<ull>(r.helper_allocations_after_start));
-  else
-    line("est-helper: off (AMCL's sensor update on the estimator)\n");
-  line("peak RSS (VmHWM) %.1f MiB\n", static_cast<double>(r.vm_hwm_kib) / 1024.0);
-  line("dds: particle clouds published %llu, dropped %llu; diagnostics %llu\n",
-       static_cast<ull>(r.particle_clouds_published), static_cast<ull>(r.particle_clouds_dropped),
-       static_cast<ull>(r.diagnostics_published));
-  return out;
-}
 
 }  // namespace agriloc::daemon
