@@ -111,7 +111,7 @@ Pose2 start_pose(const Pose2& truth, std::uint64_t seed) {
 
 Metrics localise(const sim::SimRun& run, const OccupancyGrid& map, config::Config cfg, const std::string& mode,
                  Kind kind, std::FILE* trace) {
-  cfg.localizer.mode = mode;
+  cfg.localizer.mode = mode == "amcl" ? localizer::Mode::kAmcl : localizer::Mode::kAmclNdt;
   localizer::Localizer loc(map, cfg.amcl, cfg.ndt, cfg.localizer, run.options.laser);
   Metrics m;
   if (run.scans.empty()) return m;

@@ -260,7 +260,7 @@ void ScipDriver::schedule_restart(const char* why, StampNs now) noexcept {
     restart_backoff_ms_ = restart_backoff_ms_ == 0 ? min_ms : std::min(restart_backoff_ms_ * 2, max_ms);
     const auto st = session_.last_status();
     logf(LogLevel::kWarning, "scip %s: %s, %d in a row without a good scan (last error status %.2s): next stream restart in %.2f s",
-         params_.transport.c_str(), why, errors_in_row_, st.data(), restart_backoff_ms_ * 1e-3);
+         name_of(params_.transport).data(), why, errors_in_row_, st.data(), restart_backoff_ms_ * 1e-3);
   }
   health_.backoff_ms = restart_backoff_ms_;
   restart_due_ns_ = now + static_cast<StampNs>(restart_backoff_ms_) * 1'000'000;
@@ -429,7 +429,7 @@ StampNs ScipDriver::check_silence(StampNs now) noexcept {
   if (heard_ns_ == 0) heard_ns_ = now;
   if (silent_ && heard_ns_ > silent_mark_ns_) {
     silent_ = false;
-    logf(LogLevel::kInfo, "scip %s: sensor answering again after %.2f s of silence", params_.transport.c_str(),
+    logf(LogLevel::kInfo, "scip %s: sensor answering again after %.2f s of silence", name_of(params_.transport).data(),
          static_cast<double>(heard_ns_ - silent_since_ns_) * 1e-9);
   }
   const bool waiting = link_ != Link::kDown && link_ != Link::kWaitRestart;
@@ -441,7 +441,7 @@ StampNs ScipDriver::check_silence(StampNs now) noexcept {
   ++health_.silences;
   const auto st = session_.last_status();
   const bool has_status = !(st[0] == '0' && st[1] == '0');
-  logf(LogLevel::kWarning, "scip %s: sensor silent for %.2f s during %s (%s)%s%.2s", params_.transport.c_str(),
+  logf(LogLevel::kWarning, "scip %s: sensor silent for %.2f s during %s (%s)%s%.2s", name_of(params_.transport).data(),
        static_cast<double>(now - heard_ns_) * 1e-9, link_name(), transport_ != nullptr ? transport_->name() : "-",
        has_status ? ", last error status " : "", has_status ? st.data() : "");
   return std::numeric_limits<StampNs>::max();
