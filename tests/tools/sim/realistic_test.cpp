@@ -485,6 +485,28 @@ TEST(RealisticRun, WrittenLogCarriesTheMountImuAndTrueAttitude) {
   fs::remove_all(d);
 }
 
+TEST(ImuRecord, ParsesTheXsensLayoutAndRejectsShortLines) {
+  io::CarmenRecord rec;
+  std::vector<std::string_view> tokens;
+  std::string reason;
+  const io::LogParams lp{};
+  ASSERT_EQ(io::parse_carmen_line("IMU 0.1 -0.2 9.8 0.999 0.01 -0.02 0.03 5 6 7 0.001 0.002 -0.003 12.5 host 0.5", lp,
+                                  rec, tokens, reason),
+            io::LineResult::kRecord)
+      << reason;
+  EXPECT_EQ(rec.kind, io::CarmenKind::kImu);
+  EXPECT_EQ(rec.stamp_ns, 12'500'000'000);
+  EXPECT_DOUBLE_EQ(rec.imu_accel_mps2[1], -0.2);
+  EXPECT_DOUBLE_EQ(rec.imu_q_wxyz[0], 0.999);
+  EXPECT_DOUBLE_EQ(rec.imu_q_wxyz[3], 0.03);
+  EXPECT_DOUBLE_EQ(rec.imu_gyro_radps[2], -0.003);
+  EXPECT_EQ(io::parse_carmen_line("IMU 0.1 -0.2 9.8 1 0 0 0 0 0 0 0 0 12.5 host 0.5", lp, rec, tokens, reason),
+            io::LineResult::kMalformed);
+  EXPECT_NE(reason.find("IMU"), std::string::npos) << reason;
+  EXPECT_EQ(io::parse_carmen_line("IMU 0.1 x 9.8 1 0 0 0 0 0 0 0 0 0 12.5 host 0.5", lp, rec, tokens, reason),
+            io::LineResult::kMalformed);
+}
+
 TEST(RealisticRun, ValidationNamesTheField) {
   SimOptions o = small_realistic(1);
   o.field.slope_rms_deg = 20.0;
