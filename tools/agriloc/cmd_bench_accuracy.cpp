@@ -190,6 +190,7 @@ Metrics localise(const sim::SimRun& run, const OccupancyGrid& map, config::Confi
     m.rpe_rmse = r.rpe.stats.rmse;
     return m;
   }
+  if ((kind == Kind::kFault && !run.odometry_fault) || (kind == Kind::kKidnap && !run.kidnapped)) return m;
   // Events: find the first scan at or after the event.
   std::size_t k0 = 0;
   while (k0 < stamps.size() && stamps[k0] < t_event) ++k0;
