@@ -281,6 +281,28 @@ double worst(const std::vector<double>& v) {
   return w;
 }
 
+std::string json_line(const Job& j, const Result& r) {
+  std::ostringstream js;
+  js << "{\"group\": \"" << j.c->group << "\", \"seed\": " << j.seed << ", \"style\": \"" << sim::to_string(r.style)
+     << "\", \"mode\": \"" << r.mode << "\"";
+  const auto f = [&js](const char* k, double v) {
+    if (!std::isnan(v)) js << ", \"" << k << "\": " << fmt(v, "%.5f");
+  };
+  f("ape_rmse_m", r.m.ape_rmse);
+  f("ape_max_m", r.m.ape_max);
+  f("rpe_1m_rmse_m", r.m.rpe_rmse);
+  f("yaw_rmse_deg", r.m.yaw_rmse_deg);
+  f("ndt_rejected", r.m.ndt_reject);
+  f("peak_m", r.m.peak_m);
+  f("recovery_s", r.m.recovery_s);
+  f("lost_s", r.m.lost_s);
+  f("detect_m", r.m.detect_m);
+  f("recover_m", r.m.recover_m);
+  f("flagged", r.m.alarmed);
+  js << "}";
+  return js.str();
+}
+
 const Metrics* find(const Job& j, sim::MapStyle style, const std::string& mode) {
   for (const Result& r : j.results) {
     if (r.style == style && r.mode == mode) return &r.m;
@@ -299,8 +321,9 @@ options:
   --groups a,b,...     realistic,styles,fault,kidnap (default: all)
   --seeds N            seeds of the realistic group (default 3)
   --first-seed S       first seed (default 1)
-  --minutes M          length of the realistic and styles runs (default 3)
+  --minutes M          length of the realistic runs (default 3)
   --style-seeds K      seeds of the styles group (default 1)
+  --style-minutes M    length of the styles runs (default 2)
   --event-seeds E      seeds of the fault and kidnap groups (default 3)
   --event-minutes M    length of the fault and kidnap runs (default 2)
   --event-time T       fault / kidnap time [s] (default 60)
@@ -325,6 +348,7 @@ int cmd_bench_accuracy(int argc, char** argv) {
   const auto first_seed = cli.integer("--first-seed", 1);
   const double minutes = cli.real("--minutes", 3.0);
   const auto style_seeds = cli.integer("--style-seeds", 1);
+  const double style_minutes = cli.real("--style-minutes", 2.0);
   const auto event_seeds = cli.integer("--event-seeds", 3);
   const double event_minutes = cli.real("--event-minutes", 2.0);
   const double event_time = cli.real("--event-time", 60.0);
@@ -340,8 +364,9 @@ int cmd_bench_accuracy(int argc, char** argv) {
     bad("--seeds, --style-seeds and --event-seeds must be in [1, 1000]");
   }
   if (first_seed < 0) bad("--first-seed must be >= 0");
-  if (!(minutes > 0.2 && minutes <= 60.0) || !(event_minutes > 0.2 && event_minutes <= 60.0)) {
-    bad("--minutes and --event-minutes must be in (0.2, 60]");
+  if (!(minutes > 0.2 && minutes <= 60.0) || !(event_minutes > 0.2 && event_minutes <= 60.0) ||
+      !(style_minutes > 0.2 && style_minutes <= 60.0)) {
+    bad("--minutes, --style-minutes and --event-minutes must be in (0.2, 60]");
   }
   if (!(event_time >= 10.0 && event_time < event_minutes * 60.0 - 20.0)) {
     bad("--event-time must be >= 10 s and leave 20 s of the event run after it");
@@ -361,8 +386,8 @@ int cmd_bench_accuracy(int argc, char** argv) {
     if (g == "realistic") {
       cases.push_back({"realistic", sim::WorldPreset::kRealistic, Kind::kTrack, minutes, {event_style}});
     } else if (g == "styles") {
-      cases.push_back({"styles-ideal", sim::WorldPreset::kIdeal, Kind::kTrack, minutes, all_styles});
-      cases.push_back({"styles-realistic", sim::WorldPreset::kRealistic, Kind::kTrack, minutes, all_styles});
+      cases.push_back({"styles-ideal", sim::WorldPreset::kIdeal, Kind::kTrack, style_minutes, all_styles});
+      cases.push_back({"styles-realistic", sim::WorldPreset::kRealistic, Kind::kTrack, style_minutes, all_styles});
     } else if (g == "fault") {
       cases.push_back({"fault", sim::WorldPreset::kRealistic, Kind::kFault, event_minutes, {event_style}});
     } else if (g == "kidnap") {
@@ -399,8 +424,10 @@ int cmd_bench_accuracy(int argc, char** argv) {
         j.error = e.what();
       }
       const std::lock_guard<std::mutex> lock(mu);
-      std::fprintf(stderr, "[%zu/%zu] %s seed %llu%s%s\n", ++done, jobs.size(), j.c->group.c_str(),
-                   static_cast<unsigned long long>(j.seed), j.error.empty() ? "" : ": ", j.error.c_str());
+      std::fprintf(stderr, "[%zu/%zu] %s seed %llu%s%s (simulated in %.1f s)\n", ++done, jobs.size(),
+                   j.c->group.c_str(), static_cast<unsigned long long>(j.seed), j.error.empty() ? "" : ": ",
+                   j.error.c_str(), j.sim_s);
+      for (const Result& r : j.results) std::fprintf(stderr, "  %s\n", json_line(j, r).c_str());
     }
   };
   std::vector<std::thread> pool;
@@ -419,23 +446,7 @@ int cmd_bench_accuracy(int argc, char** argv) {
       continue;
     }
     for (const Result& r : j.results) {
-      js << (first_js ? "" : ",") << "\n  {\"group\": \"" << j.c->group << "\", \"seed\": " << j.seed
-         << ", \"style\": \"" << sim::to_string(r.style) << "\", \"mode\": \"" << r.mode << "\"";
-      const auto f = [&js](const char* k, double v) {
-        if (!std::isnan(v)) js << ", \"" << k << "\": " << fmt(v, "%.5f");
-      };
-      f("ape_rmse_m", r.m.ape_rmse);
-      f("ape_max_m", r.m.ape_max);
-      f("rpe_1m_rmse_m", r.m.rpe_rmse);
-      f("yaw_rmse_deg", r.m.yaw_rmse_deg);
-      f("ndt_rejected", r.m.ndt_reject);
-      f("peak_m", r.m.peak_m);
-      f("recovery_s", r.m.recovery_s);
-      f("lost_s", r.m.lost_s);
-      f("detect_m", r.m.detect_m);
-      f("recover_m", r.m.recover_m);
-      f("flagged", r.m.alarmed);
-      js << "}";
+      js << (first_js ? "" : ",") << "\n  " << json_line(j, r);
       first_js = false;
     }
   }
@@ -480,8 +491,8 @@ int cmd_bench_accuracy(int argc, char** argv) {
   for (const char* group : {"styles-ideal", "styles-realistic"}) {
     const auto v = jobs_of(group);
     if (v.empty()) continue;
-    md << "Map-style invariance, " << (group[7] == 'i' ? "ideal" : "realistic") << " world (APE RMSE [m], median over "
-       << v.size() << " seed(s))\n\n"
+    md << "Map-style invariance, " << (group[7] == 'i' ? "ideal" : "realistic") << " world, "
+       << fmt(style_minutes, "%.0f") << "-minute runs (APE RMSE [m], median over " << v.size() << " seed(s))\n\n"
        << "| map style | AMCL | AMCL+NDT | AMCL+NDT APE max | AMCL+NDT RPE 1 m | NDT rejected |\n|---|---|---|---|---|---|\n";
     double lo = NAN, hi = NAN;
     for (sim::MapStyle st : all_styles) {
