@@ -6,6 +6,8 @@ add_library(agriloc_runtime STATIC
   src/supervisor.cpp
   src/state_file.cpp
   src/merger.cpp
+  src/stamp_guard.cpp
+  src/integrity.cpp
   src/chunk_helper.cpp)
 target_include_directories(agriloc_runtime PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
