@@ -57,9 +57,6 @@ ScipDriver::ScipDriver(const ScipParams& params, LogSink* sink, DriverOptions op
       scan_(std::make_unique<ScipScan>()),
       session_(*scan_, opt_.clock) {
   auto bad = [](const std::string& what) { throw std::invalid_argument("scip: " + what); };
-  if (params_.transport != "tty" && params_.transport != "tcp" && params_.transport != "usb") {
-    bad("transport '" + params_.transport + "' must be tty, tcp or usb");
-  }
   if (params_.start_step < 0 || params_.end_step > 9999 || params_.start_step > params_.end_step) {
     bad("start_step (" + std::to_string(params_.start_step) + ") must be <= end_step (" +
         std::to_string(params_.end_step) + "), both in 0..1080 for a UTM-30LX");
@@ -75,7 +72,7 @@ ScipDriver::ScipDriver(const ScipParams& params, LogSink* sink, DriverOptions op
   stream_.skip = static_cast<int>(params_.skip);
   stream_.intensity = params_.intensity;
   session_.set_reply_timeout_ms(static_cast<int>(std::lround(params_.timeout_s * 1000.0)));
-  if (params_.transport == "usb") {
+  if (params_.transport == TransportKind::kUsb) {
     if (auto s = hotplug_.start(); !s) logf(LogLevel::kInfo, "scip: USB hotplug unavailable (%s)", to_string(s.error()));
   }
 }
@@ -138,7 +135,7 @@ void ScipDriver::log_bursts(StampNs now) noexcept {
       if (!b.active) {
         b.active = true;
         b.at_start = b.seen;
-        logf(LogLevel::kWarning, "scip %s: %s (total %llu, last status %.2s)", params_.transport.c_str(),
+        logf(LogLevel::kWarning, "scip %s: %s (total %llu, last status %.2s)", name_of(params_.transport).data(),
              counters[i].name, static_cast<unsigned long long>(v), h.last_status.data());
       }
       b.seen = v;
@@ -152,9 +149,9 @@ void ScipDriver::log_bursts(StampNs now) noexcept {
 }
 
 Result<std::unique_ptr<Transport>> ScipDriver::open_transport() noexcept {
-  if (params_.transport == "tcp") return open_tcp(params_.host, static_cast<int>(params_.port));
+  if (params_.transport == TransportKind::kTcp) return open_tcp(params_.host, static_cast<int>(params_.port));
   const bool by_serial = !params_.serial.empty();
-  if (params_.transport == "tty" && !by_serial) return open_tty(params_.device);
+  if (params_.transport == TransportKind::kTty && !by_serial) return open_tty(params_.device);
   // Probe candidates with VV until the serial matches.
   Error last = Error::kNotFound;
   auto probe = [&](Result<std::unique_ptr<Transport>> t) -> std::unique_ptr<Transport> {
@@ -169,7 +166,7 @@ Result<std::unique_ptr<Transport>> ScipDriver::open_transport() noexcept {
     session_.detach();
     return match ? std::move(*t) : nullptr;
   };
-  if (params_.transport == "tty") {
+  if (params_.transport == TransportKind::kTty) {
     for (const auto& path : list_tty_candidates(opt_.tty_dir, opt_.tty_prefix)) {
       if (auto t = probe(open_tty(path))) return t;
     }
@@ -263,7 +260,7 @@ void ScipDriver::schedule_restart(const char* why, StampNs now) noexcept {
     restart_backoff_ms_ = restart_backoff_ms_ == 0 ? min_ms : std::min(restart_backoff_ms_ * 2, max_ms);
     const auto st = session_.last_status();
     logf(LogLevel::kWarning, "scip %s: %s, %d in a row without a good scan (last error status %.2s): next stream restart in %.2f s",
-         params_.transport.c_str(), why, errors_in_row_, st.data(), restart_backoff_ms_ * 1e-3);
+         name_of(params_.transport).data(), why, errors_in_row_, st.data(), restart_backoff_ms_ * 1e-3);
   }
   health_.backoff_ms = restart_backoff_ms_;
   restart_due_ns_ = now + static_cast<StampNs>(restart_backoff_ms_) * 1'000'000;
@@ -432,7 +429,7 @@ StampNs ScipDriver::check_silence(StampNs now) noexcept {
   if (heard_ns_ == 0) heard_ns_ = now;
   if (silent_ && heard_ns_ > silent_mark_ns_) {
     silent_ = false;
-    logf(LogLevel::kInfo, "scip %s: sensor answering again after %.2f s of silence", params_.transport.c_str(),
+    logf(LogLevel::kInfo, "scip %s: sensor answering again after %.2f s of silence", name_of(params_.transport).data(),
          static_cast<double>(heard_ns_ - silent_since_ns_) * 1e-9);
   }
   const bool waiting = link_ != Link::kDown && link_ != Link::kWaitRestart;
@@ -444,7 +441,7 @@ StampNs ScipDriver::check_silence(StampNs now) noexcept {
   ++health_.silences;
   const auto st = session_.last_status();
   const bool has_status = !(st[0] == '0' && st[1] == '0');
-  logf(LogLevel::kWarning, "scip %s: sensor silent for %.2f s during %s (%s)%s%.2s", params_.transport.c_str(),
+  logf(LogLevel::kWarning, "scip %s: sensor silent for %.2f s during %s (%s)%s%.2s", name_of(params_.transport).data(),
        static_cast<double>(now - heard_ns_) * 1e-9, link_name(), transport_ != nullptr ? transport_->name() : "-",
        has_status ? ", last error status " : "", has_status ? st.data() : "");
   return std::numeric_limits<StampNs>::max();

@@ -231,20 +231,9 @@ void surface_points(const OccupancyGrid& grid, int c, int r, const Add& add) {
   if (surface) add(grid.cell_center(c, r));
 }
 
-enum class PointMode { kEdges, kSurface, kOccupied };
-
-PointMode point_mode(const std::string& name) {
-  if (name == "surface") return PointMode::kSurface;
-  if (name == "occupied") return PointMode::kOccupied;
-  if (name != "edges") {
-    throw std::invalid_argument("ndt.map_points: '" + name + "' is not one of edges, surface, occupied");
-  }
-  return PointMode::kEdges;
-}
-
 // The map points the cells are built from (NdtParams::map_points), and their bounding box.
 std::vector<Point2> extract_points(const OccupancyGrid& grid, const NdtParams& params, PointBounds& bounds) {
-  const PointMode mode = point_mode(params.map_points);
+  const MapPoints mode = params.map_points;
   std::vector<Point2> points;
   const auto add = [&](Point2 p) {
     points.push_back(p);
@@ -257,9 +246,9 @@ std::vector<Point2> extract_points(const OccupancyGrid& grid, const NdtParams& p
     for (int c = 0; c < grid.width(); ++c) {
       if (grid.at(c, r) < kOccupiedMin) continue;
       switch (mode) {
-        case PointMode::kOccupied: add(grid.cell_center(c, r)); break;
-        case PointMode::kSurface: surface_points(grid, c, r, add); break;
-        case PointMode::kEdges: edge_points(grid, c, r, add); break;
+        case MapPoints::kOccupied: add(grid.cell_center(c, r)); break;
+        case MapPoints::kSurface: surface_points(grid, c, r, add); break;
+        case MapPoints::kEdges: edge_points(grid, c, r, add); break;
       }
     }
   }

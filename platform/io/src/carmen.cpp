@@ -101,6 +101,9 @@ void reset(CarmenRecord& r) noexcept {
   r.fov_rad = r.accuracy_m = 0.0;
   r.remission_mode = 0;
   r.forward_safety_m = r.side_safety_m = r.turn_axis_m = 0.0;
+  r.imu_accel_mps2 = {};
+  r.imu_q_wxyz = {1.0, 0.0, 0.0, 0.0};
+  r.imu_gyro_radps = {};
   r.param_name.clear();
   r.param_value.clear();
   r.scan.stamp_ns = 0;
@@ -153,7 +156,7 @@ LineResult parse_flaser(Fields& f, const LogParams& p, CarmenRecord& r) {
   r.laser_id = 1;
   r.fov_rad = std::numbers::pi;
   r.scan.angle_increment_rad = res;
-  r.scan.angle_min_rad = p.flaser_angles == "carmen" ? -0.5 * std::numbers::pi : -0.5 * res * static_cast<double>(n);
+  r.scan.angle_min_rad = p.flaser_angles == FlaserAngles::kCarmen ? -0.5 * std::numbers::pi : -0.5 * res * static_cast<double>(n);
   r.scan.range_max_m = p.flaser_max_range_m;
   return LineResult::kRecord;
 }
@@ -200,6 +203,23 @@ bool parse_laser_body(Fields& f, CarmenRecord& r, std::size_t& next) {
   return true;
 }
 
+LineResult parse_imu(Fields& f, CarmenRecord& out) {
+  double mag = 0.0;
+  if (!f.exact(17, " (accel 3, quaternion 4, magnetic field 3, gyro 3, ts host ts)")) return LineResult::kMalformed;
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!f.real(1 + i, "accel", out.imu_accel_mps2[i]) || !f.real(8 + i, "magnetic field", mag) ||
+        !f.real(11 + i, "gyro", out.imu_gyro_radps[i])) {
+      return LineResult::kMalformed;
+    }
+  }
+  for (std::size_t i = 0; i < 4; ++i) {
+    if (!f.real(4 + i, "quaternion", out.imu_q_wxyz[i])) return LineResult::kMalformed;
+  }
+  if (!f.triplet(14, out)) return LineResult::kMalformed;
+  out.kind = CarmenKind::kImu;
+  return LineResult::kRecord;
+}
+
 }  // namespace
 
 std::string_view to_string(CarmenKind k) noexcept {
@@ -210,6 +230,7 @@ std::string_view to_string(CarmenKind k) noexcept {
     case CarmenKind::kRobotLaser1: return "ROBOTLASER1";
     case CarmenKind::kTruePos: return "TRUEPOS";
     case CarmenKind::kParam: return "PARAM";
+    case CarmenKind::kImu: return "IMU";
   }
   return "?";
 }
@@ -323,6 +344,7 @@ LineResult parse_carmen_line(std::string_view line, const LogParams& params, Car
     out.scan.stamp_ns = out.stamp_ns;
     return LineResult::kRecord;
   }
+  if (type == "IMU") return parse_imu(f, out);
   if (type == "PARAM") {
     if (f.size() != 3 && f.size() != 6) {
       f.fail("expected 'PARAM name value' optionally followed by 'ts host ts', got " +
@@ -435,6 +457,7 @@ bool CarmenReader::next(CarmenRecord& out) {
           case CarmenKind::kRobotLaser1: ++stats_.robotlaser1; break;
           case CarmenKind::kTruePos: ++stats_.truepos; break;
           case CarmenKind::kParam: ++stats_.param; break;
+          case CarmenKind::kImu: ++stats_.imu; break;
         }
         return true;
       case LineResult::kSkip: ++stats_.comments; break;

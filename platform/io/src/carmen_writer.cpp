@@ -106,6 +106,17 @@ void CarmenWriter::write_odom(StampNs stamp_ns, const Pose2& odom_T_base, double
   end_line();
 }
 
+void CarmenWriter::write_imu(StampNs stamp_ns, const std::array<double, 3>& accel_mps2,
+                             const std::array<double, 4>& q_wxyz, const std::array<double, 3>& gyro_radps) {
+  line_ = "IMU";
+  for (double v : accel_mps2) put_fixed(line_, v, 6);
+  for (double v : q_wxyz) put_fixed(line_, v, 6);
+  for (int i = 0; i < 3; ++i) put_fixed(line_, 0.0, 1);
+  for (double v : gyro_radps) put_fixed(line_, v, 6);
+  triplet(stamp_ns);
+  end_line();
+}
+
 void CarmenWriter::write_robotlaser1(const LaserScan& scan, const Pose2& laser_pose, const Pose2& robot_odom_pose,
                                      double tv_mps, double rv_radps, const RobotLaserMeta& meta) {
   const int n = std::clamp(scan.count, 0, kMaxBeams);
