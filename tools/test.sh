@@ -10,7 +10,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-suites=(plain)
+suites=(plain address)
 while [ $# -gt 0 ]; do
   case "$1" in
     --plain) suites=(plain) ;;
