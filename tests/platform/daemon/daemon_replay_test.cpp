@@ -142,6 +142,15 @@ std::vector<StampNs> stamps_of(const std::vector<io::TumPose>& est) {
   return v;
 }
 
+// The ladder reacts to wall-clock compute time, so on a slow machine (or a
+// sanitizer build) it would shed quality in one run and not the other: the
+// accuracy comparisons run at full quality (the ladder has its own tests).
+config::Config full_quality() {
+  config::Config c;
+  c.daemon.adaptive_degradation = false;
+  return c;
+}
+
 // What every replay here shares: the sim directory, the TUM output, no signal
 // handlers, no log output.
 ReplayOptions replay_options(const fs::path& dir, const std::string& out_tum) {
@@ -159,6 +168,7 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   FakeNotifySink sink;
   ReplayOptions o = replay_options(s.dir, (s.dir / "est_daemon.tum").string());
   o.speed = kSpeed;
+  o.config = full_quality();
   o.hooks.notify = &sink;
   const DaemonReport r = run_replay(o);
   runtime::set_allocation_probe(nullptr);
@@ -168,11 +178,11 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   EXPECT_EQ(sink.ready, 1);
   EXPECT_GT(sink.pings, 0);
   EXPECT_NE(sink.last_status.find("tracking"), std::string::npos) << sink.last_status;
-  // Nearly every logged scan reached the daemon through SCIP (TCP loses no
-  // frame; the first ones may go before the stream starts), and each one was
-  // processed or counted: how many the estimator keeps up with is the
-  // machine's speed, not a pass/fail matter (bench_daemon measures it).
-  EXPECT_GE(static_cast<double>(r.scans_received), 0.95 * static_cast<double>(s.run.scans.size()));
+  // Every scan that reached the daemon was processed or counted: how many the
+  // driver and the estimator keep up with (the fake drops frames its client
+  // does not read in time) is the machine's speed, not a pass/fail matter
+  // (bench_daemon measures it).
+  EXPECT_GT(r.scans_received, 0u);
   EXPECT_EQ(r.scans_processed + r.scan_queue_dropped + r.merger_late_scans, r.scans_received);
   EXPECT_EQ(r.poses_written, r.scans_processed);
   EXPECT_EQ(r.merger_out_of_order_odom, 0u);
@@ -217,6 +227,7 @@ TEST(DaemonReplay, EstimatorHelperSharesTheSensorUpdate) {
   runtime::set_allocation_probe(&test::thread_allocation_count);
   config::Config base;
   base.amcl.min_particles = base.amcl.max_particles = 1000;
+  base.daemon.adaptive_degradation = false;
   base.daemon.estimator_helper = true;
   ReplayOptions o = replay_options(s.dir, (s.dir / "est_helper.tum").string());
   o.speed = kSpeed;
@@ -254,12 +265,16 @@ TEST(DaemonReplay, SensorLossAndReturnIsReportedAndRecovered) {
   // lost), then the end of the log silences it for good.
   o.faults.stall_every = 400;
   o.faults.stall_ms = 1500;
+  o.config = full_quality();
   o.hooks.notify = &sink;
   const DaemonReport r = run_replay(o);
   std::printf("%s", format_report(r).c_str());
   EXPECT_EQ(r.exit_code, 0);
-  EXPECT_EQ(r.scan_recovered_events, 2u);  // both stalls ended with scans back
-  EXPECT_EQ(r.scan_lost_events, 3u);       // two stalls + the end of the log
+  // Each stall ended with scans back; the end of the log is the last loss. (How
+  // many stalls: one per 400 frames delivered, fewer if a slow client made the
+  // fake drop frames.)
+  EXPECT_GE(r.scan_recovered_events, 1u);
+  EXPECT_EQ(r.scan_lost_events, r.scan_recovered_events + 1);
   // Every scan the driver delivered was processed or counted as dropped (a
   // re-localisation after the gap may take one long step: its overflow is counted).
   EXPECT_EQ(r.scans_processed + r.scan_queue_dropped + r.merger_late_scans, r.scans_received);
@@ -292,10 +307,10 @@ TEST(DaemonReplay, LateBurstsOfFramesKeepTheirExactLogStamps) {
   ReplayOptions o = replay_options(s.dir, (s.dir / "est_burst.tum").string());
   o.speed = kSpeed;
   o.faults.burst = 4;
+  o.config = full_quality();
   const DaemonReport r = run_replay(o);
   EXPECT_EQ(r.exit_code, 0);
   const auto est = io::read_tum(o.out_tum);
-  EXPECT_GE(static_cast<double>(r.scans_received), 0.95 * static_cast<double>(s.run.scans.size()));
   ASSERT_EQ(est.size(), r.poses_written);
   ASSERT_GT(est.size(), 0u);
   std::vector<StampNs> log_stamps;

@@ -18,6 +18,20 @@
 namespace agriloc::runtime {
 namespace {
 
+// ASan and TSan intercept mlockall() as a no-op that succeeds, so a sanitizer
+// build cannot see it fail.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kMlockStubbed = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+constexpr bool kMlockStubbed = true;
+#else
+constexpr bool kMlockStubbed = false;
+#endif
+#else
+constexpr bool kMlockStubbed = false;
+#endif
+
 std::string read_all(int fd) {
   std::string s;
   char buf[4096];
@@ -184,7 +198,7 @@ TEST(Threads, RealtimeAppliesWhenPermittedAndWarnsOtherwise) {
     const SchedulingInfo si = current_scheduling();
     const std::string msg = std::string(a.message) + "\n" + m.message + "\n";
     (void)!::write(pipefd[1], msg.data(), msg.size());
-    ::_exit(a.ok ? 4 : m.ok ? 5 : si.policy == SCHED_FIFO ? 6 : 0);
+    ::_exit(a.ok ? 4 : (m.ok && !kMlockStubbed) ? 5 : si.policy == SCHED_FIFO ? 6 : 0);
   }
   ::close(pipefd[1]);
   const std::string out = read_all(pipefd[0]);
@@ -195,8 +209,10 @@ TEST(Threads, RealtimeAppliesWhenPermittedAndWarnsOtherwise) {
   EXPECT_EQ(WEXITSTATUS(status), 0) << out;
   EXPECT_NE(out.find("SCHED_FIFO priority 40 not applied"), std::string::npos) << out;
   EXPECT_NE(out.find("needs CAP_SYS_NICE"), std::string::npos) << out;
-  EXPECT_NE(out.find("mlockall failed"), std::string::npos) << out;
-  EXPECT_NE(out.find("CAP_IPC_LOCK"), std::string::npos) << out;
+  if (!kMlockStubbed) {
+    EXPECT_NE(out.find("mlockall failed"), std::string::npos) << out;
+    EXPECT_NE(out.find("CAP_IPC_LOCK"), std::string::npos) << out;
+  }
 }
 
 // Waits in the Doorbell tests are long (kLongNs) so that "woken by the ring,
