@@ -264,6 +264,7 @@ TEST(ScipDriver, EveryInjectedFaultIsCountedAndRecovered) {
     EXPECT_EQ(collect(d, 30, 10.0), 30);  // and every one intact (checked in collect)
     const ScipHealth h = d.health();
     EXPECT_GT(h.*(c.counter), 0u);
+    rig.server->stop();  // the fake's counters are read after stop() (its thread rules)
     EXPECT_GT(rig.fake->stats().faults_injected, 0u);
     EXPECT_FALSE(sink.lines.empty());
   }
@@ -352,6 +353,7 @@ TEST(ScipDriver, SequentialClientSessions) {
     ScipDriver d(tcp_params(rig), nullptr);
     EXPECT_EQ(collect(d, 3, 5.0), 3) << "session " << i;
   }
+  rig.server->stop();  // the fake's counters are read after stop()
   EXPECT_GE(rig.fake->stats().sessions, 3u);
 }
 

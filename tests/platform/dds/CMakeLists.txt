@@ -10,8 +10,12 @@ target_compile_definitions(dds_diagnostics_test PRIVATE
   AGRILOC_DIAG_IDL="${PROJECT_SOURCE_DIR}/platform/dds/idl/agriloc_msgs.idl"
   AGRILOC_README="${PROJECT_SOURCE_DIR}/README.md")
 agriloc_add_test(NAME dds_initial_pose_test SOURCES dds_initial_pose_test.cpp LIBS agriloc_dds LABELS dds)
-agriloc_add_test(NAME dds_alloc_test SOURCES dds_alloc_test.cpp
-  LIBS agriloc_dds agriloc_test_alloc TIMEOUT 60 LABELS dds)
+# It interposes malloc itself, which the sanitizers' own allocator forbids:
+# plain builds only.
+if(AGRILOC_SANITIZE STREQUAL "" AND NOT AGRILOC_FUZZ)
+  agriloc_add_test(NAME dds_alloc_test SOURCES dds_alloc_test.cpp
+    LIBS agriloc_dds agriloc_test_alloc TIMEOUT 60 LABELS dds)
+endif()
 add_executable(dds_test_peer dds_test_peer.cpp)
 target_link_libraries(dds_test_peer PRIVATE agriloc_dds agriloc_warnings)
 agriloc_add_test(NAME dds_process_test SOURCES dds_process_test.cpp LIBS agriloc_dds TIMEOUT 60 LABELS dds)
