@@ -51,13 +51,19 @@ void ScanArrivals::fill(DaemonReport& r) const noexcept {
 
 MergeStage::MergeStage(const runtime::RuntimeParams& d, EstimatorInbox& in) : in_(in), merger_(merger_config(d)) {}
 
-bool MergeStage::take() noexcept {
-  bool work = false;
+bool MergeStage::take_odometry() noexcept {
+  bool any = false;
   OdometrySample s;
   while (in_.odometry.try_pop(s)) {
     merger_.add_odometry(s);
-    work = true;
+    any = true;
   }
+  return any;
+}
+
+bool MergeStage::take() noexcept {
+  bool work = take_odometry();
+  bool scans = false;
   ScanMsg& m = *scan_in_;
   while (in_.scans.try_pop(m)) {
     ScanTimes& t = times_[m.scan.sequence % kArrivalRing];
@@ -65,9 +71,14 @@ bool MergeStage::take() noexcept {
     arrivals_.note(m.arrival_ns);
     arrivals_.taken(m.arrival_ns, t.popped_ns);
     merger_.add_scan(m.scan);
-    work = true;
+    scans = true;
   }
-  return work;
+  // Odometry queued while the scans were taken: a scan source may have
+  // queued a scan only after the odometry it needs (the unpaced replay's
+  // Lockstep does), so without this a scan could meet its successor in the
+  // merger before that odometry and be released extrapolated.
+  if (scans) take_odometry();
+  return work || scans;
 }
 
 void MergeStage::fill(DaemonReport& r) const noexcept {

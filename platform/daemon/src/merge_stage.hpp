@@ -71,8 +71,8 @@ class MergeStage {
  public:
   MergeStage(const runtime::RuntimeParams& d, EstimatorInbox& in);
 
-  /// Move the queued odometry, then the queued scans, into the merger.
-  /// True when anything was taken.
+  /// Move the queued odometry, then the queued scans, then the odometry
+  /// queued meanwhile, into the merger. True when anything was taken.
   bool take() noexcept;
   /// End of input: release the waiting scans without waiting for odometry.
   void flush() noexcept { merger_.flush(); }
@@ -90,6 +90,7 @@ class MergeStage {
 
  private:
   static constexpr std::size_t kArrivalRing = 64;
+  bool take_odometry() noexcept;
 
   EstimatorInbox& in_;
   runtime::Merger merger_;
