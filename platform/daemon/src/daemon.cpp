@@ -203,7 +203,9 @@ void Daemon::Impl::start_workers() {
   inputs.last_odom_ns.store(now);
   start_thread(ThreadId::kEstimator);
   start_thread(ThreadId::kPublish);
-  for (const auto& src : sources) start_thread(src->thread());
+  // Odometry first, then scans (make_sources() built them the other way
+  // round): a paced log replay anchors both on their threads' start.
+  for (auto it = sources.rbegin(); it != sources.rend(); ++it) start_thread((*it)->thread());
   // Each thread finishes its own start-up (first connection, first record).
   for (const auto& spec : runtime::kThreadTable) {
     while (!hb[static_cast<std::size_t>(spec.id)].started()) runtime::sleep_ns(kMs);
