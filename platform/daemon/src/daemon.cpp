@@ -60,6 +60,17 @@ bool check_sources(const config::Config& cfg) {
   return !d.replay_realtime;
 }
 
+/// The configuration, validated before any link is sized from it.
+config::Config validated(const config::Config& c) {
+  config::Config v = c;
+  try {
+    config::validate(v);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(e.what());
+  }
+  return v;
+}
+
 std::size_t cloud_capacity(const config::Config& c) {
   return c.dds.enabled && c.dds.particle_cloud_rate_hz > 0.0 ? static_cast<std::size_t>(c.amcl.max_particles) : 0;
 }
@@ -103,7 +114,7 @@ struct Daemon::Impl {
   std::array<bool, runtime::kWorkerThreadCount> thread_running{};
 
   Impl(const config::Config& c, DaemonHooks h)
-      : cfg(c), hooks(h), est_in(cfg.daemon), pub_in(cfg.daemon, cloud_capacity(cfg)) {}
+      : cfg(validated(c)), hooks(h), est_in(cfg.daemon), pub_in(cfg.daemon, cloud_capacity(cfg)) {}
 
   void build();
   void make_sources(bool lockstep_on);
@@ -115,18 +126,14 @@ struct Daemon::Impl {
   DaemonReport report() const;
 };
 
-// The wiring (start-up; every stage throws std::runtime_error naming the
-// file, key or device it could not use).
+// The wiring (start-up, after the constructor validated the configuration
+// and sized the links; every stage throws std::runtime_error naming the file,
+// key or device it could not use).
 void Daemon::Impl::build() {
   const runtime::RuntimeParams& d = cfg.daemon;
   runtime::log_init(static_cast<std::size_t>(d.log_queue_capacity));
   runtime::log_set_max_level(hooks.quiet ? LogLevel::kWarning : LogLevel::kInfo);
   sink = hooks.notify != nullptr ? hooks.notify : &sd_sink;
-  try {
-    config::validate(cfg);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(e.what());
-  }
   const bool lockstep_on = check_sources(cfg);
   if (d.cpu_affinity >= 0 && !d.realtime)
     runtime::log(LogLevel::kWarning,

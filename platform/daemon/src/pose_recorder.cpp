@@ -36,6 +36,7 @@ void PoseRecorder::take(const PoseMsg& pm) noexcept {
   if (pm.estimate.state == LocalizationState::kTracking) {
     have_good_pose_ = true;
     last_good_pose_ = pm;
+    last_good_wall_ns_ = runtime::wall_ns();
   }
 }
 
@@ -59,6 +60,7 @@ void PoseRecorder::finish(PoseRecordQueue& q) {
 bool PoseRecorder::save() noexcept {
   runtime::SavedPose sp;
   sp.stamp_ns = last_good_pose_.estimate.stamp_ns;
+  sp.good_wall_ns = last_good_wall_ns_;
   sp.written_wall_ns = runtime::wall_ns();
   sp.map_T_base = last_good_pose_.estimate.map_T_base;
   sp.cov = last_good_pose_.estimate.cov;

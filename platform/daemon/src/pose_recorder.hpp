@@ -2,7 +2,8 @@
 // PoseRecorder: what the daemon keeps of its poses on disk, on the main
 // thread (the supervision): every pose from the PoseRecordQueue as a TUM line
 // (daemon.trajectory_tum, map_T_base), and the last pose with state tracking
-// in the state file (daemon.state_file at daemon.save_pose_rate_hz, once more
+// in the state file (daemon.state_file at daemon.save_pose_rate_hz, with the
+// wall time it was taken as good_wall_ns and map_hash 0 = unknown; once more
 // on a clean stop so a restart resumes exactly where the robot stopped; a
 // crash resumes from the last periodic write).
 //
@@ -53,6 +54,7 @@ class PoseRecorder {
   PoseMsg last_pose_{};
   PoseMsg last_good_pose_{};  ///< the last pose with state kTracking (what the state file keeps)
   bool have_good_pose_{false};
+  StampNs last_good_wall_ns_{0};  ///< when it was taken (CLOCK_REALTIME): the file's good_wall_ns
   std::uint64_t poses_{0};
   std::uint64_t state_writes_{0};
 };
