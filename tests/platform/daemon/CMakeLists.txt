@@ -10,6 +10,8 @@ if(TARGET agriloc_daemon)
   agriloc_add_test(NAME daemon_served_scan_test SOURCES served_scan_test.cpp LIBS agriloc_daemon TIMEOUT 60)
   agriloc_add_test(NAME daemon_ladder_test SOURCES degradation_ladder_test.cpp LIBS agriloc_daemon TIMEOUT 60)
   target_include_directories(daemon_ladder_test PRIVATE ${PROJECT_SOURCE_DIR}/platform/daemon/src)
+  agriloc_add_test(NAME daemon_stages_test SOURCES stages_test.cpp LIBS agriloc_daemon TIMEOUT 60)
+  target_include_directories(daemon_stages_test PRIVATE ${PROJECT_SOURCE_DIR}/platform/daemon/src)
 endif()
 
 # systemd-analyze verify on the unit, with ExecStart pointing at the built agrilocd.
