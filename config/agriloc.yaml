@@ -22,6 +22,8 @@ laser:
   beams: 1081
   # scan rate [Hz]; range [1, 100]
   scan_rate_hz: 40.0
+  # rule: range_min_m must be below range_max_m
+  # rule: angle_min_rad must be below angle_max_rad
 
 # AMCL particle filter. Names follow nav2_amcl, so Nav2 settings port directly. Defaults: the
 # paper's (section III.E: alpha1..alpha4 = 0.2, update_min_d = 0.2 m, update_min_a = 0.5 rad),
@@ -113,6 +115,10 @@ amcl:
   tracking_max_std_m: 0.5
   # second-cluster weight that counts as ambiguous; range [0, 1]
   ambiguous_cluster_weight: 0.2
+  # rule: min_particles must not exceed max_particles
+  # rule: z_hit + z_short + z_max + z_rand must be > 0 for the beam model
+  # rule: z_hit + z_rand must be > 0 for the likelihood-field models
+  # rule: laser_min_range must be below laser_max_range when both are set
 
 # 2D NDT scan-to-map registration. Defaults: the paper's (section III.E: resolution 2.0 m,
 # step size 0.1, transformation epsilon 0.01, fitness-score threshold 2.0).
@@ -157,6 +163,7 @@ ndt:
   fitness_max_distance_m: 2.0
   # scale of the Hessian covariance; range [1e-06, 1e+06]
   covariance_scale: 1.0
+  # rule: overlap_grids must be 1, 2 or 4
 
 # The AMCL+NDT loop.
 localizer:
@@ -309,6 +316,8 @@ scip:
   reconnect_min_s: 0.1
   # reconnect delay cap [s]; range [0.01, 600]
   reconnect_max_s: 5.0
+  # rule: start_step must not exceed end_step
+  # rule: reconnect_min_s must not exceed reconnect_max_s
 
 # Husky A300 wheel odometry over SocketCAN (Lynx motor drivers).
 can:
@@ -475,3 +484,6 @@ log:
   flaser_angles: "gmapping"
   # FLASER readings at or beyond this are no-return (+inf) [m]; range [0.1, 1000]
   flaser_max_range_m: 80.0
+# rule: daemon.scan_source 'log' needs daemon.replay_log (a CARMEN log)
+# rule: daemon.scan_source 'log' needs odometry from a log too (daemon.odom_source 'candump' or can.source 'replay'): logged scans and live wheels share no clock
+# rule: daemon.replay_realtime must equal can.replay_realtime with daemon.scan_source 'log': both logs paced by their stamps, or both as fast as processed

@@ -1,6 +1,6 @@
 // agriloc config: validate a configuration file or print the defaults.
 //
-//   agriloc config --check FILE [--print]   OK, or the first error (exit 1)
+//   agriloc config --check FILE [--print]   OK, or every problem of FILE (exit 1)
 //   agriloc config --print-defaults         the full default file (config/agriloc.yaml)
 //   agriloc config --keys                   every parameter as section.key
 
@@ -17,7 +17,8 @@ constexpr const char* kUsage =
     "usage: agriloc config --check FILE [--print]\n"
     "       agriloc config --print-defaults\n"
     "       agriloc config --keys\n"
-    "  --check FILE      load and validate FILE; print 'FILE: OK' or the error (exit 1)\n"
+    "  --check FILE      validate FILE (no map or device needed): 'FILE: OK', or every\n"
+    "                    problem, one a line with line, key and allowed range (exit 1)\n"
     "  --print           with --check: print the effective configuration (defaults filled in)\n"
     "  --print-defaults  print every parameter with its default, help, unit and range\n"
     "  --keys            list every parameter as section.key\n";
@@ -55,7 +56,8 @@ int cmd_config(int argc, char** argv) {
     }
     return 0;
   } catch (const config::ConfigError& e) {
-    std::fprintf(stderr, "%s\n", e.what());
+    for (const auto& p : e.problems()) std::fprintf(stderr, "%s\n", p.c_str());
+    if (e.problems().size() > 1) std::fprintf(stderr, "%s: %zu problems\n", check->c_str(), e.problems().size());
     return 1;
   }
 }

@@ -55,16 +55,7 @@ ScipDriver::ScipDriver(const ScipParams& params, LogSink* sink, DriverOptions op
       sink_(sink),
       scan_(std::make_unique<ScipScan>()),
       session_(*scan_, opt_.clock) {
-  auto bad = [](const std::string& what) { throw std::invalid_argument("scip: " + what); };
-  if (params_.start_step < 0 || params_.end_step > 9999 || params_.start_step > params_.end_step) {
-    bad("start_step (" + std::to_string(params_.start_step) + ") must be <= end_step (" +
-        std::to_string(params_.end_step) + "), both in 0..1080 for a UTM-30LX");
-  }
-  if (params_.cluster < 1 || params_.cluster > 99) bad("cluster must be in 1..99");
-  if (params_.skip < 0 || params_.skip > 9) bad("skip must be in 0..9");
-  if (!(params_.timeout_s > 0.0) || !(params_.reconnect_min_s > 0.0) || params_.reconnect_max_s < params_.reconnect_min_s) {
-    bad("timeout_s and reconnect_min_s must be > 0 and reconnect_max_s >= reconnect_min_s");
-  }
+  assert_params(params_, "scip");  // validated by the configuration loader
   stream_.start_step = static_cast<int>(params_.start_step);
   stream_.end_step = static_cast<int>(params_.end_step);
   stream_.cluster = static_cast<int>(params_.cluster);

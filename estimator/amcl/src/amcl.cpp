@@ -237,16 +237,10 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
       p_(p),
       laser_(laser),
       rng_(static_cast<std::uint64_t>(p.seed)) {
+  assert_params(p, "amcl");  // validated by the loader; the map is checked here
+  assert_params(laser, "laser");
   require(!map.empty() && map.width() > 0 && map.height() > 0, "map is empty");
   require(map.resolution() > 0.0, "map resolution must be > 0");
-  require(p.min_particles >= 1, "min_particles must be >= 1");
-  require(p.max_particles >= p.min_particles,
-          "max_particles (" + std::to_string(p.max_particles) + ") must be >= min_particles (" +
-              std::to_string(p.min_particles) + ")");
-  require(p.pf_err > 0.0 && p.pf_z > 0.0 && p.pf_z < 1.0, "pf_err must be > 0 and pf_z in (0, 1)");
-  require(p.resample_interval >= 1, "resample_interval must be >= 1");
-  require(p.max_beams >= 2, "max_beams must be >= 2");
-  require(laser.range_max_m > 0.0, "laser range_max_m must be > 0");
   sensor_ = p.laser_model_type == LaserModel::kBeam ? SensorModel::kBeam : SensorModel::kLikelihoodField;
   motion_ = p.robot_model_type == RobotModel::kOmnidirectional ? MotionModel::kOmni : MotionModel::kDifferential;
   field_ = LikelihoodField(map, field_params(p, laser));

@@ -34,14 +34,9 @@ double yaw_step(double res, double r) {
 }
 
 void check_params(const OccupancyGrid& map, const GlobalMatcherParams& p) {
+  assert_params(p, "localizer.search");  // validated by the loader; the map is checked here
+  static_assert(kMaxBeams >= 1081, "GlobalMatcherParams::visit() allows max_points up to 1081");
   require(!map.empty() && map.width() > 0 && map.height() > 0, "map is empty");
-  require(std::isfinite(p.resolution_m) && p.resolution_m > 0.0, "resolution_m must be > 0");
-  require(std::isfinite(p.sigma_m) && p.sigma_m > 0.0, "sigma_m must be > 0");
-  require(std::isfinite(p.max_range_m) && p.max_range_m > 0.0, "max_range_m must be > 0");
-  require(p.max_points >= 8 && p.max_points <= kMaxBeams, "max_points must be in [8, 1081]");
-  require(p.max_candidates >= 1 && p.max_candidates <= kMaxCandidates,
-          "max_candidates must be in [1, " + std::to_string(kMaxCandidates) + "]");
-  require(p.max_nodes >= 1, "max_nodes must be >= 1");
 }
 
 }  // namespace

@@ -49,6 +49,7 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
     : params_(params), ndt_params_(ndt_params), laser_(laser), fusion_(params.fusion),
       early_matcher_(std::make_unique<global::GlobalMatcher>(map, params.search.matcher)),
       amcl_(map, amcl_params, laser) {
+  assert_params(params, "localizer");  // validated by the configuration loader
   ndt_enabled_ = params.mode == Mode::kAmclNdt;
   guess_tracking_ = params.ndt_guess == NdtGuess::kTracking;
   if (ndt_enabled_) {

@@ -197,15 +197,12 @@ void distance_field_float(const OccupancyGrid& grid, std::vector<std::uint8_t>& 
   }
 }
 
-// Start-up checks of what the configuration loader cannot see (the grid).
+// Start-up checks: the parameters were validated by the loader (asserted
+// here); the grid is what the loader cannot see.
 void check_params(const OccupancyGrid& grid, const NdtParams& params) {
+  assert_params(params, "ndt");
+  static_assert(kMaxLevels == 4, "NdtParams::visit() states levels in [1, 4]");
   if (grid.empty()) throw std::invalid_argument("ndt: the occupancy grid is empty");
-  if (params.levels < 1 || params.levels > kMaxLevels) {
-    throw std::invalid_argument("ndt.levels must be in [1, " + std::to_string(kMaxLevels) + "]");
-  }
-  if (params.overlap_grids != 1 && params.overlap_grids != 2 && params.overlap_grids != 4) {
-    throw std::invalid_argument("ndt.overlap_grids must be 1, 2 or 4");
-  }
 }
 
 constexpr std::array<std::array<int, 2>, 4> kNeighbours{{{1, 0}, {-1, 0}, {0, 1}, {0, -1}}};

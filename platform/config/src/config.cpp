@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <system_error>
 
 namespace agriloc::config {
@@ -29,6 +30,20 @@ void Config::visit(ParamVisitor& v) {
   section("dds", dds);
   section("map", map);
   section("log", log);
+  // Rules across sections (keys are full paths here).
+  using runtime::OdomSource;
+  using runtime::ScanSource;
+  const bool scan_from_log = daemon.scan_source == ScanSource::kLog;
+  v.rule(!scan_from_log || !daemon.replay_log.empty(), {"daemon.scan_source", "daemon.replay_log"},
+         "daemon.scan_source 'log' needs daemon.replay_log (a CARMEN log)");
+  v.rule(!scan_from_log || daemon.odom_source == OdomSource::kCandump || can.source == can::SourceKind::kReplay,
+         {"daemon.scan_source", "daemon.odom_source", "can.source"},
+         "daemon.scan_source 'log' needs odometry from a log too (daemon.odom_source 'candump' or can.source "
+         "'replay'): logged scans and live wheels share no clock");
+  v.rule(!scan_from_log || daemon.replay_realtime == can.replay_realtime,
+         {"daemon.replay_realtime", "can.replay_realtime"},
+         "daemon.replay_realtime must equal can.replay_realtime with daemon.scan_source 'log': both logs paced "
+         "by their stamps, or both as fast as processed");
 }
 
 namespace {
@@ -151,8 +166,9 @@ std::string check_int(std::int64_t v, std::int64_t lo, std::int64_t hi) {
 std::string check_choice(const std::string& v, std::span<const std::string_view> allowed) {
   if (std::find(allowed.begin(), allowed.end(), v) != allowed.end()) return "";
   std::vector<std::string> cands(allowed.begin(), allowed.end());
-  return "value '" + shown(v) + "' is not one of [" + join(allowed, ", ") + "] (did you mean '" +
-         nearest_name(v, cands) + "'?)";
+  const std::string near = nearest_name(v, cands);
+  return "value '" + shown(v) + "' is not one of [" + join(allowed, ", ") + "]" +
+         (near.empty() ? "" : " (did you mean '" + near + "'?)");
 }
 
 // ---------------------------------------------------------------------------
@@ -185,82 +201,157 @@ struct Frame {
   std::vector<std::string> known;  ///< names the visitor asked for
 };
 
-class LoadVisitor final : public ParamVisitor {
+/// A problem found while loading: its line (0 = none) and the message.
+struct Fault {
+  int line{0};
+  std::string text;
+};
+
+/// What the checking visitors share: the section path, every problem found
+/// (all of them, in one pass), the value of each key visited so far (for
+/// rule messages) and the keys that already failed (a rule over a key that
+/// failed is not evaluated: it would only repeat the problem).
+class Checker : public ParamVisitor {
  public:
-  LoadVisitor(const YAML::Node& root, std::string source) : source_(std::move(source)) {
+  explicit Checker(std::string source) : source_(std::move(source)) {}
+
+  void rule(bool ok, std::initializer_list<std::string_view> keys, std::string_view what) override {
+    if (ok || keys.size() == 0) return;
+    std::vector<std::string> paths;
+    for (const std::string_view k : keys) {
+      paths.push_back(path_.empty() ? std::string(k) : key_path(path_, k));
+      if (failed_.count(paths.back()) != 0) return;
+    }
+    // Report at the first key given in the file (the first key if none is).
+    std::size_t at = 0;
+    for (std::size_t i = 0; i < paths.size(); ++i) {
+      if (line_of_key(paths[i]) > 0) {
+        at = i;
+        break;
+      }
+    }
+    std::string values;  // short names within a section, full paths across sections
+    for (const auto& p : paths) {
+      const auto it = values_.find(p);
+      if (it == values_.end()) continue;
+      values += (values.empty() ? " (" : ", ") + (path_.empty() ? p : p.substr(p.rfind('.') + 1)) + " " + it->second;
+    }
+    if (!values.empty()) values += ")";
+    const int line = line_of_key(paths[at]);
+    add(line, location(source_, line) + ": key '" + paths[at] + "': " + std::string(what) + values);
+  }
+
+  /// Throws ConfigError with every problem, ordered by line (stable).
+  void throw_if_any() {
+    if (problems_.empty()) return;
+    std::stable_sort(problems_.begin(), problems_.end(),
+                     [](const Fault& a, const Fault& b) { return a.line < b.line; });
+    std::vector<std::string> texts;
+    texts.reserve(problems_.size());
+    for (auto& p : problems_) texts.push_back(std::move(p.text));
+    throw ConfigError(std::move(texts));
+  }
+
+ protected:
+  /// Line of "section.key" in the file (0 if not given or not from a file).
+  [[nodiscard]] virtual int line_of_key(const std::string& path) const = 0;
+
+  void add(int line, std::string text) { problems_.push_back({line, std::move(text)}); }
+  void failed(std::string_view key) { failed_.insert(key_path(path_, key)); }
+  void remember(std::string_view key, std::string value) { values_[key_path(path_, key)] = std::move(value); }
+
+  std::string source_;
+  std::vector<std::string> path_;
+
+ private:
+  std::vector<Fault> problems_;
+  std::map<std::string, std::string> values_;
+  std::set<std::string> failed_;
+};
+
+class LoadVisitor final : public Checker {
+ public:
+  LoadVisitor(const YAML::Node& root, std::string source) : Checker(std::move(source)) {
     Frame f;
     f.present = true;
-    fill(f, root, "");
+    guard("", [&] { fill(f, root, ""); });
     frames_.push_back(std::move(f));
   }
 
-  // Every callback records the first problem instead of throwing: the visit
-  // runs inside ParamSection scopes whose destructors call end_section(), and
-  // an exception escaping a destructor would terminate. finish() throws it.
+  // Every callback records its problem and the visit goes on, so one pass
+  // reports every problem of the file (and an exception never escapes the
+  // ParamSection destructors that call end_section()). finish() throws.
   void begin_section(std::string_view name) override {
     Frame f;
     f.name = std::string(name);
-    guard([&] { open_section(f, name); });
+    guard(name, [&] { open_section(f, name); });
     path_.push_back(f.name);
     frames_.push_back(std::move(f));
   }
 
   void end_section() override {
-    guard([&] { check_unknown(frames_.back()); });
+    check_unknown(frames_.back());
     frames_.pop_back();
     path_.pop_back();
   }
 
-  /// After the visit: unknown top-level sections, then the first problem found.
+  /// After the visit: unknown top-level sections, then every problem found.
   void finish() {
-    guard([&] { check_unknown(frames_.front()); });
-    if (!error_.empty()) throw ConfigError(error_);
+    check_unknown(frames_.front());
+    throw_if_any();
   }
 
   void real(std::string_view key, double& value, double min, double max, std::string_view help) override {
-    guard([&] { do_real(key, value, min, max, help); });
+    guard(key, [&] { do_real(key, value, min, max, help); });
+    remember(key, fmt_real(value));
   }
   void integer(std::string_view key, std::int64_t& value, std::int64_t min, std::int64_t max,
                std::string_view help) override {
-    guard([&] { do_integer(key, value, min, max, help); });
+    guard(key, [&] { do_integer(key, value, min, max, help); });
+    remember(key, std::to_string(value));
   }
   void boolean(std::string_view key, bool& value, std::string_view help) override {
-    guard([&] { do_boolean(key, value, help); });
+    guard(key, [&] { do_boolean(key, value, help); });
+    remember(key, value ? "true" : "false");
   }
   void choice_index(std::string_view key, std::size_t& index, std::span<const std::string_view> allowed,
                     std::string_view help) override {
-    guard([&] { do_choice(key, index, allowed, help); });
+    guard(key, [&] { do_choice(key, index, allowed, help); });
+    remember(key, index < allowed.size() ? std::string(allowed[index]) : "?");
   }
   void text(std::string_view key, std::string& value, std::string_view help) override {
-    guard([&] { do_text(key, value, help); });
+    guard(key, [&] { do_text(key, value, help); });
+    remember(key, "'" + shown(value) + "'");
   }
   void real_list(std::string_view key, std::span<double> value, double min, double max,
                  std::string_view help) override {
-    guard([&] { do_real_list(key, value, min, max, help); });
+    guard(key, [&] { do_real_list(key, value, min, max, help); });
   }
   void integer_list(std::string_view key, std::span<std::int64_t> value, std::int64_t min, std::int64_t max,
                     std::string_view help) override {
-    guard([&] { do_integer_list(key, value, min, max, help); });
+    guard(key, [&] { do_integer_list(key, value, min, max, help); });
   }
 
-  /// Line of "section.key" if it was present in the file (0 otherwise).
-  [[nodiscard]] int line_of_key(const std::string& path) const {
+ private:
+  [[nodiscard]] int line_of_key(const std::string& path) const override {
     const auto it = lines_.find(path);
     return it == lines_.end() ? 0 : it->second;
   }
 
- private:
   template <typename F>
-  void guard(F&& f) noexcept {
-    if (!error_.empty()) return;
+  void guard(std::string_view key, F&& f) noexcept {
     try {
       f();
-    } catch (const ConfigError& e) {
-      error_ = e.what();
+    } catch (const Fault& e) {
+      failed(key);
+      add(e.line, e.text);
     } catch (const YAML::Exception& e) {
-      error_ = location(source_, e.mark.line >= 0 ? e.mark.line + 1 : 0) + ": " + e.msg;
+      failed(key);
+      const int line = e.mark.line >= 0 ? e.mark.line + 1 : 0;
+      add(line, location(source_, line) + ": " + e.msg);
     } catch (const std::exception& e) {
-      error_ = source_ + ": " + e.what();
+      failed(key);
+      add(0, source_ + ": " + e.what());
     }
   }
 
@@ -350,18 +441,24 @@ class LoadVisitor final : public ParamVisitor {
     }
   }
 
+  /// The entries of a map; a key that is not a plain name or is given twice
+  /// is reported and left out.
   void fill(Frame& f, const YAML::Node& map, const std::string& prefix) {
     for (auto it = map.begin(); it != map.end(); ++it) {
       const YAML::Node k = it->first;
-      if (!k.IsScalar()) fail(k, line_of(k), prefix.empty() ? "?" : prefix, "keys must be plain names");
-      const std::string name = k.Scalar();
-      for (const auto& other : f.entries) {
-        if (other.key == name) {
-          fail(k, line_of(k), prefix.empty() ? name : prefix + "." + name,
-               "duplicate key (first given at line " + std::to_string(other.line) + ")");
+      try {
+        if (!k.IsScalar()) fail(k, line_of(k), prefix.empty() ? "?" : prefix, "keys must be plain names");
+        const std::string name = k.Scalar();
+        for (const auto& other : f.entries) {
+          if (other.key == name) {
+            fail(k, line_of(k), prefix.empty() ? name : prefix + "." + name,
+                 "duplicate key (first given at line " + std::to_string(other.line) + ")");
+          }
         }
+        f.entries.push_back({name, line_of(k), it->second, false});
+      } catch (const Fault& e) {
+        add(e.line, e.text);
       }
-      f.entries.push_back({name, line_of(k), it->second, false});
     }
   }
 
@@ -384,9 +481,10 @@ class LoadVisitor final : public ParamVisitor {
       const std::string suggestion = nearest_name(e.key, f.known);
       const std::string hint = suggestion.empty() ? "" : " (did you mean '" + suggestion + "'?)";
       if (path_.empty()) {
-        throw ConfigError(location(source_, e.line) + ": unknown section '" + shown(e.key) + "'" + hint);
+        add(e.line, location(source_, e.line) + ": unknown section '" + shown(e.key) + "'" + hint);
+      } else {
+        add(e.line, location(source_, e.line) + ": unknown key '" + key_path(path_, shown(e.key)) + "'" + hint);
       }
-      throw ConfigError(location(source_, e.line) + ": unknown key '" + key_path(path_, shown(e.key)) + "'" + hint);
     }
   }
 
@@ -445,36 +543,43 @@ class LoadVisitor final : public ParamVisitor {
 
   [[noreturn]] void fail(const YAML::Node& n, int fallback_line, const std::string& key, const std::string& what) {
     const int line = (n.IsDefined() && !n.IsNull() && line_of(n) > 0) ? line_of(n) : fallback_line;
-    throw ConfigError(location(source_, line) + ": key '" + key_path(path_, key) + "': " + what);
+    throw Fault{line, location(source_, line) + ": key '" + key_path(path_, key) + "': " + what};
   }
 
-  std::string source_;
   std::vector<Frame> frames_;
-  std::vector<std::string> path_;
   std::map<std::string, int> lines_;
-  std::string error_;  ///< first problem (empty: none yet)
 };
 
-/// Visitor that range-checks values already in a Config (validate()).
-class CheckVisitor final : public ParamVisitor {
+
+/// Visitor that checks values already in a Config (validate()).
+class CheckVisitor final : public Checker {
  public:
+  CheckVisitor() : Checker("config") {}
   void begin_section(std::string_view name) override { path_.emplace_back(name); }
   void end_section() override { path_.pop_back(); }
   void real(std::string_view key, double& value, double min, double max, std::string_view help) override {
     report(key, check_real(value, fmt_real(value), min, max), help);
+    remember(key, fmt_real(value));
   }
   void integer(std::string_view key, std::int64_t& value, std::int64_t min, std::int64_t max,
                std::string_view help) override {
     report(key, check_int(value, min, max), help);
+    remember(key, std::to_string(value));
   }
-  void boolean(std::string_view, bool&, std::string_view) override {}
+  void boolean(std::string_view key, bool& value, std::string_view) override {
+    remember(key, value ? "true" : "false");
+  }
   void choice_index(std::string_view key, std::size_t& index, std::span<const std::string_view> allowed,
                     std::string_view help) override {
     if (index >= allowed.size()) {
       report(key, "value #" + std::to_string(index) + " is not one of [" + join(allowed, ", ") + "]", help);
+    } else {
+      remember(key, std::string(allowed[index]));
     }
   }
-  void text(std::string_view, std::string&, std::string_view) override {}
+  void text(std::string_view key, std::string& value, std::string_view) override {
+    remember(key, "'" + shown(value) + "'");
+  }
   void real_list(std::string_view key, std::span<double> value, double min, double max,
                  std::string_view help) override {
     for (std::size_t i = 0; i < value.size(); ++i) {
@@ -489,59 +594,13 @@ class CheckVisitor final : public ParamVisitor {
   }
 
  private:
+  [[nodiscard]] int line_of_key(const std::string&) const override { return 0; }
   void report(std::string_view key, const std::string& problem, std::string_view help) {
     if (problem.empty()) return;
-    throw ConfigError("config: key '" + key_path(path_, key) + "': " + problem +
-                      (help.empty() ? "" : " (" + std::string(help) + ")"));
+    failed(key);
+    add(0, "config: key '" + key_path(path_, key) + "': " + problem + (help.empty() ? "" : " (" + std::string(help) + ")"));
   }
-  std::vector<std::string> path_;
 };
-
-/// Cross-field rules. `line(key)` gives the line of a key in the file (0 if unknown).
-template <typename LineFn>
-void cross_check(const Config& c, const std::string& source, LineFn line) {
-  const auto fail = [&](const std::string& key, const std::string& what) {
-    throw ConfigError(location(source, line(key)) + ": key '" + key + "': " + what);
-  };
-  // Report at the first of the two keys that appears in the file (a if neither does).
-  const auto first_line = [&](const std::string& a, const std::string& b) {
-    return line(a) > 0 || line(b) == 0 ? a : b;
-  };
-  if (c.amcl.min_particles > c.amcl.max_particles) {
-    fail(first_line("amcl.min_particles", "amcl.max_particles"),
-         "min_particles (" + std::to_string(c.amcl.min_particles) + ") must not exceed max_particles (" +
-             std::to_string(c.amcl.max_particles) + ")");
-  }
-  if (c.amcl.laser_model_type == amcl::LaserModel::kBeam) {
-    if (!(c.amcl.z_hit + c.amcl.z_short + c.amcl.z_max + c.amcl.z_rand > 0.0)) {
-      fail("amcl.z_hit", "z_hit + z_short + z_max + z_rand must be > 0 for laser_model_type beam");
-    }
-  } else if (!(c.amcl.z_hit + c.amcl.z_rand > 0.0)) {
-    fail(first_line("amcl.z_hit", "amcl.z_rand"),
-         "z_hit + z_rand must be > 0 for laser_model_type " + std::string(name_of(c.amcl.laser_model_type)));
-  }
-  if (c.amcl.laser_min_range > 0.0 && c.amcl.laser_max_range > 0.0 &&
-      !(c.amcl.laser_min_range < c.amcl.laser_max_range)) {
-    fail(first_line("amcl.laser_min_range", "amcl.laser_max_range"),
-         "laser_min_range (" + fmt_real(c.amcl.laser_min_range) + ") must be below laser_max_range (" +
-             fmt_real(c.amcl.laser_max_range) + ")");
-  }
-  if (c.scip.start_step > c.scip.end_step) {
-    fail(first_line("scip.start_step", "scip.end_step"),
-         "start_step (" + std::to_string(c.scip.start_step) + ") must not exceed end_step (" +
-             std::to_string(c.scip.end_step) + ")");
-  }
-  if (!(c.laser.angle_min_rad < c.laser.angle_max_rad)) {
-    fail(first_line("laser.angle_min_rad", "laser.angle_max_rad"),
-         "angle_min_rad (" + fmt_real(c.laser.angle_min_rad) + ") must be below angle_max_rad (" +
-             fmt_real(c.laser.angle_max_rad) + ")");
-  }
-  if (!(c.laser.range_min_m < c.laser.range_max_m)) {
-    fail(first_line("laser.range_min_m", "laser.range_max_m"),
-         "range_min_m (" + fmt_real(c.laser.range_min_m) + ") must be below range_max_m (" +
-             fmt_real(c.laser.range_max_m) + ")");
-  }
-}
 
 /// yaml-cpp recurses per nesting level; refuse inputs deep enough to threaten
 /// the stack before handing them over. Real configurations nest 2 levels.
@@ -669,6 +728,9 @@ class DumpVisitor final : public ParamVisitor {
     for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v[i]);
     line(key, s + "]", std::string(help) + "; each in " + range_text(min, max));
   }
+  void rule(bool, std::initializer_list<std::string_view>, std::string_view what) override {
+    out += indent() + "# rule: " + std::string(what) + "\n";
+  }
 
  private:
   [[nodiscard]] std::string indent() const { return std::string(static_cast<std::size_t>(2 * depth_), ' '); }
@@ -696,6 +758,7 @@ class KeyVisitor final : public ParamVisitor {
                     std::string_view) override {
     add(k);
   }
+  void rule(bool, std::initializer_list<std::string_view>, std::string_view) override {}
 
  private:
   void add(std::string_view k) { keys.push_back(key_path(path_, k)); }
@@ -733,8 +796,10 @@ std::string nearest_name(std::string_view name, const std::vector<std::string>& 
       best = c;
     }
   }
-  return best;
+  return best_d <= max_suggestion_distance(name) ? best : std::string{};
 }
+
+std::size_t max_suggestion_distance(std::string_view name) { return std::max<std::size_t>(2, name.size() / 3); }
 
 Config load_config_text(std::string_view yaml, const std::string& source) {
   check_shape(yaml, source);
@@ -753,7 +818,6 @@ Config load_config_text(std::string_view yaml, const std::string& source) {
     LoadVisitor v(root, source);
     c.visit(v);
     v.finish();
-    cross_check(c, source, [&v](const std::string& key) { return v.line_of_key(key); });
   } catch (const YAML::Exception& e) {
     throw ConfigError(location(source, e.mark.line >= 0 ? e.mark.line + 1 : 0) + ": " + e.msg);
   }
@@ -782,7 +846,7 @@ Config load_config(const std::string& path) {
 void validate(Config& config) {
   CheckVisitor v;
   config.visit(v);
-  cross_check(config, "config", [](const std::string&) { return 0; });
+  v.throw_if_any();
 }
 
 std::string dump_config(const Config& config) {

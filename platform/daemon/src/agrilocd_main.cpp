@@ -13,7 +13,7 @@ void usage(std::FILE* out) {
   std::fprintf(out,
                "usage: agrilocd --config FILE [--check] [--quiet] [--bench]\n"
                "  --config FILE  agriloc YAML configuration (default /etc/agriloc/agriloc.yaml)\n"
-               "  --check        load and validate configuration, map and devices, then exit\n"
+               "  --check        validate the configuration (every problem), then map and devices; exit\n"
                "  --quiet        log warnings and errors only\n"
                "  --bench        print latency / memory / allocation figures at exit\n");
 }
@@ -42,7 +42,16 @@ int agrilocd_main(int argc, char** argv) {
   }
   DaemonReport report;
   try {
-    const config::Config cfg = config::load_config(config_path);
+    // Every problem of the file, before the map or any device is opened.
+    config::Config cfg;
+    try {
+      cfg = config::load_config(config_path);
+    } catch (const config::ConfigError& e) {
+      for (const auto& p : e.problems()) std::fprintf(stderr, "<3>agrilocd: %s\n", p.c_str());
+      std::fprintf(stderr, "<3>agrilocd: start-up failed: %zu configuration problem%s\n", e.problems().size(),
+                   e.problems().size() == 1 ? "" : "s");
+      return 1;
+    }
     Daemon d(cfg, hooks);
     if (check) {
       std::fprintf(stderr, "<5>agrilocd: %s: configuration, map and sources OK\n", config_path.c_str());

@@ -393,19 +393,15 @@ TEST(ScipTransport, ErrorsAreMappedAndReadsTimeOut) {
   EXPECT_EQ(eof.error(), Error::kDisconnected);
 }
 
-TEST(ScipDriver, BadParametersFailAtStartUpNamingTheKey) {
+TEST(ScipDriverDeathTest, UnvalidatedParametersAbortNamingTheKey) {
   ScipParams p;
   p.start_step = 900;
   p.end_step = 100;
-  try {
-    ScipDriver d(p, nullptr);
-    ADD_FAILURE() << "no exception";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("start_step (900)"), std::string::npos) << e.what();
-  }
+  // The loader rejects these (config_test); built in code they are a broken invariant.
+  EXPECT_DEATH(ScipDriver(p, nullptr), "scip.start_step: start_step must not exceed end_step");
   p = ScipParams{};
   p.cluster = 0;
-  EXPECT_THROW(ScipDriver(p, nullptr), std::invalid_argument);
+  EXPECT_DEATH(ScipDriver(p, nullptr), "scip.cluster");
 }
 
 TEST(ScipDriver, SensorGoneForGoodBacksOffWithoutCrashing) {

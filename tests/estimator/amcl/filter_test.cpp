@@ -482,17 +482,13 @@ TEST(AmclFilter, KidnapTriggersRandomInjection) {
   EXPECT_GT(f.stats().injected_particles, 100U);
 }
 
-TEST(AmclFilter, ConfigurationErrorsNameTheParameter) {
+TEST(AmclFilterDeathTest, ConfigurationErrorsNameTheParameter) {
   const OccupancyGrid g = test::room(5.0);
   AmclParams p;
   p.min_particles = 3000;
   p.max_particles = 2000;
-  try {
-    Amcl f(g, p, test::test_laser());
-    FAIL() << "no throw";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("max_particles"), std::string::npos);
-  }
+  // The loader rejects this file; built in code, it is a broken invariant.
+  EXPECT_DEATH(Amcl(g, p, test::test_laser()), "amcl.min_particles: min_particles must not exceed max_particles");
   OccupancyGrid full(10, 10, 0.1, Pose2{});
   for (auto& v : full.data()) v = OccupancyGrid::kOccupied;
   EXPECT_THROW(Amcl(full, AmclParams{}, test::test_laser()), std::invalid_argument);

@@ -168,7 +168,7 @@ TEST(GlobalMatcher, DegenerateInputs) {
   EXPECT_EQ(m.search_window(Pose2{std::nan(""), 0, 0}, 1.0, 1.0).count, 0);
   GlobalMatcherParams bad;
   bad.max_candidates = 0;
-  EXPECT_THROW(GlobalMatcher(g, bad), std::invalid_argument);
+  EXPECT_DEATH(GlobalMatcher(g, bad), "localizer.search.max_candidates");  // the loader rejects it
   OccupancyGrid blank(10, 10, 0.05, Pose2{});
   EXPECT_THROW(GlobalMatcher(blank, GlobalMatcherParams{}), std::invalid_argument);
 }

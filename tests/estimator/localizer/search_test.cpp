@@ -162,11 +162,12 @@ TEST(Search, ZeroAllocationWhileSearchingAndDeterministic) {
   EXPECT_EQ(allocations, 0u);
 }
 
-TEST(Search, BadSearchConfigurationThrows) {
+TEST(SearchDeathTest, UnvalidatedSearchConfigurationAborts) {
   const Irregular& f = irregular();
   LocalizerParams lp;
-  lp.search.matcher.max_candidates = 100;
-  EXPECT_THROW(Localizer(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{}), std::invalid_argument);
+  lp.search.matcher.max_candidates = 100;  // the loader rejects it (range [1, 64])
+  EXPECT_DEATH(Localizer(f.grid, amcl::AmclParams{}, ndt::NdtParams{}, lp, LaserParams{}),
+               "localizer.search.max_candidates");
 }
 
 }  // namespace

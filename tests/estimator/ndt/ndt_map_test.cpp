@@ -190,11 +190,15 @@ TEST(NdtMap, DistanceFieldMatchesBruteForce) {
 TEST(NdtMap, StartUpErrors) {
   EXPECT_THROW(NdtMap(OccupancyGrid{}, NdtParams{}), std::invalid_argument);
   EXPECT_THROW(NdtMap(empty_grid(10, 10, 0.1), NdtParams{}), std::invalid_argument);
+}
+
+// Parameters the loader rejects are a broken invariant in the constructor.
+TEST(NdtMapDeathTest, UnvalidatedParametersAbort) {
   NdtParams bad;
   bad.overlap_grids = 3;
   OccupancyGrid g = empty_grid(10, 10, 0.1);
   g.set(1, 1, OccupancyGrid::kOccupied);
-  EXPECT_THROW(NdtMap(g, bad), std::invalid_argument);
+  EXPECT_DEATH(NdtMap(g, bad), "ndt.overlap_grids: overlap_grids must be 1, 2 or 4");
 }
 
 TEST(NdtMap, MemoryIsBoundedByTheGrid) {

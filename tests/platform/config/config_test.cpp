@@ -168,19 +168,93 @@ TEST(ConfigErrors, DuplicateKeys) {
 
 TEST(ConfigErrors, CrossFieldRules) {
   EXPECT_EQ(error_of("amcl:\n  max_particles: 100\n  min_particles: 500\n"),
-            "t.yaml:3: key 'amcl.min_particles': min_particles (500) must not exceed max_particles (100)");
+            "t.yaml:3: key 'amcl.min_particles': min_particles must not exceed max_particles "
+            "(min_particles 500, max_particles 100)");
   EXPECT_EQ(error_of("amcl:\n  max_particles: 100\n"),
-            "t.yaml:2: key 'amcl.max_particles': min_particles (500) must not exceed max_particles (100)");
+            "t.yaml:2: key 'amcl.max_particles': min_particles must not exceed max_particles "
+            "(min_particles 500, max_particles 100)");
   EXPECT_EQ(error_of("scip:\n  start_step: 900\n  end_step: 100\n"),
-            "t.yaml:2: key 'scip.start_step': start_step (900) must not exceed end_step (100)");
+            "t.yaml:2: key 'scip.start_step': start_step must not exceed end_step (start_step 900, end_step 100)");
+  EXPECT_EQ(error_of("scip:\n  reconnect_min_s: 20\n  reconnect_max_s: 10\n"),
+            "t.yaml:2: key 'scip.reconnect_min_s': reconnect_min_s must not exceed reconnect_max_s "
+            "(reconnect_min_s 20, reconnect_max_s 10)");
   EXPECT_EQ(error_of("amcl:\n  z_hit: 0\n  z_rand: 0\n"),
-            "t.yaml:2: key 'amcl.z_hit': z_hit + z_rand must be > 0 for laser_model_type likelihood_field");
+            "t.yaml:2: key 'amcl.z_hit': z_hit + z_rand must be > 0 for the likelihood-field models "
+            "(z_hit 0, z_rand 0)");
+  EXPECT_EQ(error_of("amcl:\n  laser_model_type: beam\n  z_hit: 0\n  z_rand: 0\n"), "");
   EXPECT_EQ(error_of("amcl:\n  laser_min_range: 10\n  laser_max_range: 5\n"),
-            "t.yaml:2: key 'amcl.laser_min_range': laser_min_range (10) must be below laser_max_range (5)");
+            "t.yaml:2: key 'amcl.laser_min_range': laser_min_range must be below laser_max_range when both are set "
+            "(laser_min_range 10, laser_max_range 5)");
   EXPECT_EQ(error_of("laser:\n  angle_min_rad: 1\n  angle_max_rad: -1\n"),
-            "t.yaml:2: key 'laser.angle_min_rad': angle_min_rad (1) must be below angle_max_rad (-1)");
+            "t.yaml:2: key 'laser.angle_min_rad': angle_min_rad must be below angle_max_rad "
+            "(angle_min_rad 1, angle_max_rad -1)");
   EXPECT_EQ(error_of("laser:\n  range_max_m: 5\n  range_min_m: 6\n"),
-            "t.yaml:3: key 'laser.range_min_m': range_min_m (6) must be below range_max_m (5)");
+            "t.yaml:3: key 'laser.range_min_m': range_min_m must be below range_max_m (range_min_m 6, range_max_m 5)");
+}
+
+// What the constructors used to find only at run time (after the map was
+// loaded) is a configuration error now, with the file and line.
+TEST(ConfigErrors, RulesTheConstructorsAssert) {
+  EXPECT_EQ(error_of("ndt:\n  overlap_grids: 3\n"),
+            "t.yaml:2: key 'ndt.overlap_grids': overlap_grids must be 1, 2 or 4 (overlap_grids 3)");
+  EXPECT_EQ(error_of("ndt:\n  overlap_grids: 2\n"), "");
+  EXPECT_EQ(error_of("daemon:\n  scan_source: log\n  odom_source: candump\n"),
+            "t.yaml:2: key 'daemon.scan_source': daemon.scan_source 'log' needs daemon.replay_log (a CARMEN log) "
+            "(daemon.scan_source log, daemon.replay_log '')");
+  EXPECT_EQ(error_of("daemon:\n  scan_source: log\n  replay_log: run.clf\n"),
+            "t.yaml:2: key 'daemon.scan_source': daemon.scan_source 'log' needs odometry from a log too "
+            "(daemon.odom_source 'candump' or can.source 'replay'): logged scans and live wheels share no clock "
+            "(daemon.scan_source log, daemon.odom_source can, can.source socket)");
+}
+
+// One pass reports every problem of the file, ordered by line, each with its
+// file, line, key and allowed range; a key that failed does not also fail the
+// rules over it.
+TEST(ConfigErrors, EveryProblemOfAFileInOnePass) {
+  const std::string yaml =
+      "amcl:\n"
+      "  alpha1: 12\n"                   // 2: range
+      "  max_particles: lots\n"          // 3: type (and no min/max rule on top)
+      "  laser_model_type: sonar\n"      // 4: choice
+      "ndt:\n"
+      "  overlap_grids: 3\n"             // 6: rule
+      "  resolutoin_m: 1.0\n"            // 7: unknown key, near name
+      "  step_size: .nan\n"              // 8: not finite
+      "nonsense_section:\n"              // 9: unknown section, no near name
+      "  x: 1\n"
+      "scip:\n"
+      "  start_step: 900\n"              // 12: rule
+      "  end_step: 100\n";
+  try {
+    (void)load_config_text(yaml, "t.yaml");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    const std::vector<std::string> expected = {
+        "t.yaml:2: key 'amcl.alpha1': value 12 out of range [0, 10] (rotation noise from rotation)",
+        "t.yaml:3: key 'amcl.max_particles': expected an integer, got 'lots'",
+        "t.yaml:4: key 'amcl.laser_model_type': value 'sonar' is not one of [likelihood_field, beam, "
+        "likelihood_field_prob] (sensor model)",
+        "t.yaml:6: key 'ndt.overlap_grids': overlap_grids must be 1, 2 or 4 (overlap_grids 3)",
+        "t.yaml:7: unknown key 'ndt.resolutoin_m' (did you mean 'resolution_m'?)",
+        "t.yaml:8: key 'ndt.step_size': value .nan is not a finite number (maximum step per Newton iteration [m, rad])",
+        "t.yaml:9: unknown section 'nonsense_section'",
+        "t.yaml:12: key 'scip.start_step': start_step must not exceed end_step (start_step 900, end_step 100)",
+    };
+    EXPECT_EQ(e.problems(), expected);
+    std::string joined;
+    for (const auto& p : expected) joined += (joined.empty() ? "" : "\n") + p;
+    EXPECT_EQ(std::string(e.what()), joined);
+  }
+}
+
+TEST(ConfigErrors, SuggestionsOnlyWithinASmallEditDistance) {
+  EXPECT_EQ(max_suggestion_distance("alpha"), 2u);
+  EXPECT_EQ(max_suggestion_distance("update_min_distance"), 6u);
+  EXPECT_EQ(nearest_name("alpah1", {"alpha1", "alpha2"}), "alpha1");
+  EXPECT_EQ(nearest_name("zzz", {"alpha1", "alpha2"}), "");
+  EXPECT_EQ(error_of("amcl:\n  qqqqqqqq: 1\n"), "t.yaml:2: unknown key 'amcl.qqqqqqqq'");
+  EXPECT_EQ(error_of("localizer:\n  mode: particle\n"),
+            "t.yaml:2: key 'localizer.mode': value 'particle' is not one of [amcl, amcl-ndt] (estimator pipeline)");
 }
 
 TEST(ConfigErrors, SyntaxErrorsAndMissingFiles) {
@@ -220,8 +294,114 @@ TEST(ConfigValidate, ProgrammaticConfigs) {
     validate(c);
     FAIL() << "no error";
   } catch (const ConfigError& e) {
-    EXPECT_STREQ(e.what(), "config: key 'amcl.min_particles': min_particles (5000) must not exceed max_particles (2000)");
+    EXPECT_STREQ(e.what(),
+                 "config: key 'amcl.min_particles': min_particles must not exceed max_particles "
+                 "(min_particles 5000, max_particles 2000)");
   }
+}
+
+// Every numeric key with its range, as the params structs state them.
+struct NumericKey {
+  std::string section;
+  std::string key;
+  bool integer{false};
+  double min{0.0};
+  double max{0.0};
+};
+
+class RangeLister final : public ParamVisitor {
+ public:
+  std::vector<NumericKey> keys;
+  void begin_section(std::string_view name) override { path_.emplace_back(name); }
+  void end_section() override { path_.pop_back(); }
+  void real(std::string_view k, double&, double min, double max, std::string_view) override {
+    keys.push_back({section(), std::string(k), false, min, max});
+  }
+  void integer(std::string_view k, std::int64_t&, std::int64_t min, std::int64_t max, std::string_view) override {
+    keys.push_back({section(), std::string(k), true, static_cast<double>(min), static_cast<double>(max)});
+  }
+  void boolean(std::string_view, bool&, std::string_view) override {}
+  void choice_index(std::string_view, std::size_t&, std::span<const std::string_view>, std::string_view) override {}
+  void text(std::string_view, std::string&, std::string_view) override {}
+  void real_list(std::string_view, std::span<double>, double, double, std::string_view) override {}
+  void integer_list(std::string_view, std::span<std::int64_t>, std::int64_t, std::int64_t,
+                    std::string_view) override {}
+  void rule(bool, std::initializer_list<std::string_view>, std::string_view) override {}
+
+ private:
+  std::string section() const {
+    std::string s;
+    for (const auto& p : path_) s += (s.empty() ? "" : ".") + p;
+    return s;
+  }
+  std::vector<std::string> path_;
+};
+
+/// A YAML file setting one key (nested sections as nested maps).
+std::string one_key(const NumericKey& k, const std::string& value) {
+  std::string out;
+  std::string indent;
+  std::size_t from = 0;
+  while (true) {
+    const std::size_t dot = k.section.find('.', from);
+    out += indent + k.section.substr(from, dot == std::string::npos ? std::string::npos : dot - from) + ":\n";
+    indent += "  ";
+    if (dot == std::string::npos) break;
+    from = dot + 1;
+  }
+  return out + indent + k.key + ": " + value + "\n";
+}
+
+std::string number_text(double v, bool integer) {
+  if (integer) return std::to_string(static_cast<long long>(v));
+  std::ostringstream s;
+  s.precision(17);
+  s << v;
+  return s.str();
+}
+
+// Every numeric key at both ends of its range loads (or fails a named rule,
+// never an assertion later), and just outside its range fails naming that key,
+// the file and the range. Fixed values, no randomness.
+TEST(ConfigNegative, EveryNumericKeyAtAndBeyondItsRange) {
+  Config defaults;
+  RangeLister lister;
+  defaults.visit(lister);
+  ASSERT_GT(lister.keys.size(), 100u);
+  int rule_rejections = 0;
+  for (const auto& k : lister.keys) {
+    SCOPED_TRACE(k.section + "." + k.key);
+    if (k.integer && k.max - k.min > 1e15) continue;  // a full int64 range (seed): not exact in a double
+    const std::string full = k.section + "." + k.key;
+    for (const double v : {k.min, k.max}) {
+      try {
+        Config c = load_config_text(one_key(k, number_text(v, k.integer)), "t.yaml");
+        assert_params(c.laser, "laser");  // aborts (fails the test binary) if the layers disagree
+        assert_params(c.amcl, "amcl");
+        assert_params(c.ndt, "ndt");
+        assert_params(c.localizer, "localizer");
+        assert_params(c.scip, "scip");
+        EXPECT_NO_THROW(validate(c));
+      } catch (const ConfigError& e) {
+        ++rule_rejections;  // a cross-field rule with the other keys at their defaults
+        EXPECT_NE(std::string(e.what()).find("must"), std::string::npos) << e.what();
+      }
+    }
+    const double span = std::max(1.0, k.max - k.min);
+    const std::string range = k.integer ? "[" + number_text(k.min, true) + ", " + number_text(k.max, true) + "]" : "";
+    for (const double v : {k.min - span, k.max + span}) {
+      const std::string err = error_of(one_key(k, number_text(v, k.integer)));
+      EXPECT_NE(err.find("key '" + full + "': value"), std::string::npos) << err;
+      EXPECT_NE(err.find("out of range"), std::string::npos) << err;
+      if (!range.empty()) {
+        EXPECT_NE(err.find(range), std::string::npos) << err;
+      }
+      EXPECT_EQ(err.rfind("t.yaml:", 0), 0u) << err;
+    }
+    const std::string quoted = error_of(one_key(k, "\"1\""));
+    EXPECT_NE(quoted.find("key '" + full + "': expected a"), std::string::npos) << quoted;
+  }
+  EXPECT_LT(rule_rejections, 20);  // the rules are the exception, not the rule
 }
 
 TEST(ConfigDump, RoundTripsExactlyIncludingNonDefaults) {

@@ -11,6 +11,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     agriloc::config::Config c = agriloc::config::load_config_text(in, "fuzz.yaml");
     agriloc::config::validate(c);  // a loaded config is always valid
+    // ... and passes every constructor's assertion (they abort otherwise).
+    agriloc::assert_params(c.laser, "laser");
+    agriloc::assert_params(c.amcl, "amcl");
+    agriloc::assert_params(c.ndt, "ndt");
+    agriloc::assert_params(c.localizer, "localizer");
+    agriloc::assert_params(c.scip, "scip");
   } catch (const agriloc::config::ConfigError&) {
   }
   return 0;

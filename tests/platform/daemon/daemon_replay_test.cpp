@@ -714,7 +714,7 @@ TEST(DaemonReplay, ScanSourceLogConfigurationErrorsNameTheKeys) {
   };
   config::Config c = replay_config(o, "127.0.0.1", 1, "");
   c.daemon.replay_realtime = false;  // unpaced scans, paced odometry
-  expect_error(c, "daemon.replay_realtime (false) must equal can.replay_realtime (true)");
+  expect_error(c, "daemon.replay_realtime must equal can.replay_realtime");
   c = replay_config(o, "127.0.0.1", 1, "");
   c.daemon.odom_source = runtime::OdomSource::kCan;
   c.can.source = can::SourceKind::kSocket;

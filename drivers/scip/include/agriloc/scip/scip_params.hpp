@@ -47,6 +47,9 @@ struct ScipParams {
     v.integer("tm_samples", tm_samples, 0, 100, "TM1 round trips to measure the clock offset (0 = none)");
     v.real("reconnect_min_s", reconnect_min_s, 0.01, 60.0, "first reconnect delay [s], doubled per failure");
     v.real("reconnect_max_s", reconnect_max_s, 0.01, 600.0, "reconnect delay cap [s]");
+    v.rule(start_step <= end_step, {"start_step", "end_step"}, "start_step must not exceed end_step");
+    v.rule(reconnect_min_s <= reconnect_max_s, {"reconnect_min_s", "reconnect_max_s"},
+           "reconnect_min_s must not exceed reconnect_max_s");
   }
 };
 

@@ -166,6 +166,14 @@ struct AmclParams {
            "heaviest-cluster position std below which the filter counts as converged [m]");
     v.real("ambiguous_cluster_weight", ambiguous_cluster_weight, 0.0, 1.0,
            "second-cluster weight that counts as ambiguous");
+    v.rule(min_particles <= max_particles, {"min_particles", "max_particles"},
+           "min_particles must not exceed max_particles");
+    v.rule(laser_model_type != LaserModel::kBeam || z_hit + z_short + z_max + z_rand > 0.0,
+           {"z_hit", "z_short", "z_max", "z_rand"}, "z_hit + z_short + z_max + z_rand must be > 0 for the beam model");
+    v.rule(laser_model_type == LaserModel::kBeam || z_hit + z_rand > 0.0, {"z_hit", "z_rand"},
+           "z_hit + z_rand must be > 0 for the likelihood-field models");
+    v.rule(!(laser_min_range > 0.0 && laser_max_range > 0.0) || laser_min_range < laser_max_range,
+           {"laser_min_range", "laser_max_range"}, "laser_min_range must be below laser_max_range when both are set");
   }
 };
 

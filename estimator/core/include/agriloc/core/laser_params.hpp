@@ -33,6 +33,9 @@ struct LaserParams {
     v.real("angle_max_rad", angle_max_rad, -3.1416, 3.1416, "angle of the last beam [rad]");
     v.integer("beams", beams, 2, 1081, "beams per scan");
     v.real("scan_rate_hz", scan_rate_hz, 1.0, 100.0, "scan rate [Hz]");
+    v.rule(range_min_m < range_max_m, {"range_min_m", "range_max_m"}, "range_min_m must be below range_max_m");
+    v.rule(angle_min_rad < angle_max_rad, {"angle_min_rad", "angle_max_rad"},
+           "angle_min_rad must be below angle_max_rad");
   }
 };
 

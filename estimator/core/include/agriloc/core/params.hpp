@@ -32,6 +32,9 @@
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <initializer_list>
 #include <optional>
 #include <span>
 #include <string>
@@ -101,6 +104,12 @@ class ParamVisitor {
   virtual void integer_list(std::string_view key, std::span<std::int64_t> value,
                             std::int64_t min, std::int64_t max, std::string_view help) = 0;
 
+  /// A rule over fields of this section visited before it (a cross-field
+  /// rule or an allowed set a range cannot state): `ok` false is an error of
+  /// the first of `keys` present in the file. Visitors that check report it
+  /// with the current values of `keys`; the others ignore it or print `what`.
+  virtual void rule(bool ok, std::initializer_list<std::string_view> keys, std::string_view what) = 0;
+
   /// A mode: an enum whose YAML names come from enum_names(E).
   template <NamedEnum E>
   void choice(std::string_view key, E& value, std::string_view help) {
@@ -110,6 +119,63 @@ class ParamVisitor {
     value = static_cast<E>(index);
   }
 };
+
+/// The constructors' check of their parameter struct: every range, choice and
+/// rule of its visit(). The configuration loader has already rejected a file
+/// that breaks one (with file, line and key), so a failure here is a broken
+/// invariant (a Config built in code and not passed through config::validate):
+/// it prints the first problem to stderr and aborts. Start-up only.
+class ParamAssert final : public ParamVisitor {
+ public:
+  explicit ParamAssert(std::string_view section) : section_(section) {}
+  void begin_section(std::string_view) override {}
+  void end_section() override {}
+  void real(std::string_view key, double& value, double min, double max, std::string_view) override {
+    if (!(value >= min && value <= max)) fail(key, "value out of range");
+  }
+  void integer(std::string_view key, std::int64_t& value, std::int64_t min, std::int64_t max,
+               std::string_view) override {
+    if (value < min || value > max) fail(key, "value out of range");
+  }
+  void boolean(std::string_view, bool&, std::string_view) override {}
+  void choice_index(std::string_view key, std::size_t& index, std::span<const std::string_view> names,
+                    std::string_view) override {
+    if (index >= names.size()) fail(key, "not one of the named modes");
+  }
+  void text(std::string_view, std::string&, std::string_view) override {}
+  void real_list(std::string_view key, std::span<double> value, double min, double max,
+                 std::string_view) override {
+    for (const double x : value) {
+      if (!(x >= min && x <= max)) fail(key, "list item out of range");
+    }
+  }
+  void integer_list(std::string_view key, std::span<std::int64_t> value, std::int64_t min, std::int64_t max,
+                    std::string_view) override {
+    for (const std::int64_t x : value) {
+      if (x < min || x > max) fail(key, "list item out of range");
+    }
+  }
+  void rule(bool ok, std::initializer_list<std::string_view> keys, std::string_view what) override {
+    if (!ok) fail(keys.size() > 0 ? *keys.begin() : std::string_view{}, what);
+  }
+
+ private:
+  [[noreturn]] void fail(std::string_view key, std::string_view what) const {
+    std::fprintf(stderr, "agriloc: broken invariant: %.*s.%.*s: %.*s (parameters not validated by the loader)\n",
+                 static_cast<int>(section_.size()), section_.data(), static_cast<int>(key.size()), key.data(),
+                 static_cast<int>(what.size()), what.data());
+    std::abort();
+  }
+  std::string_view section_;
+};
+
+/// Aborts unless `params` (a struct with visit()) passes its own ranges and rules.
+template <typename P>
+void assert_params(const P& params, std::string_view section) {
+  P copy = params;  // visit() takes mutable references; nothing is changed
+  ParamAssert a(section);
+  copy.visit(a);
+}
 
 /// RAII helper: `ParamSection s(v, "amcl");` ... end of scope closes it.
 class ParamSection {

@@ -95,6 +95,8 @@ struct NdtParams {
     v.real("fitness_max_distance_m", fitness_max_distance_m, 0.05, 2.5,
            "distance cap of the fitness score [m]");
     v.real("covariance_scale", covariance_scale, 1e-6, 1e6, "scale of the Hessian covariance");
+    v.rule(overlap_grids == 1 || overlap_grids == 2 || overlap_grids == 4, {"overlap_grids"},
+           "overlap_grids must be 1, 2 or 4");
   }
 };
 

@@ -14,17 +14,24 @@
 //
 // The loader knows no field names: it walks each component's visit() (see
 // agriloc/core/params.hpp), so a field added to a *_params.hpp is accepted,
-// validated, dumped and documented with no change here. Only the cross-field
-// checks in validate() name fields.
+// validated, dumped and documented with no change here. visit() is the one
+// place that states each parameter's type, range, allowed names and the
+// rules across fields (ParamVisitor::rule); the rules across sections are at
+// the end of Config::visit(). The constructors assert the same visit()
+// (assert_params): a file this loader accepts never trips them.
 //
 // Rules: a missing section or key keeps its compiled default. Everything
-// present is checked: unknown sections and keys (with the nearest valid name),
-// duplicate keys, wrong types (numbers must be plain YAML numbers, not quoted
-// strings; booleans are true/false), out-of-range values, NaN and infinities,
-// wrong list lengths, unknown choices, cross-field constraints. The first
-// problem throws ConfigError:
+// present is checked: unknown sections and keys (with the nearest valid name
+// when it is a small edit away), duplicate keys, wrong types (numbers must be
+// plain YAML numbers, not quoted strings; booleans are true/false),
+// out-of-range values, NaN and infinities, wrong list lengths, unknown
+// choices, rules. One pass finds every problem; ConfigError carries them all,
+// ordered by line:
 //
 //   FILE:LINE: key 'amcl.alpha1': value 12 out of range [0, 10] (rotation noise from rotation)
+//   FILE:LINE: key 'ndt.overlap_grids': overlap_grids must be 1, 2 or 4 (overlap_grids 3)
+//
+// Nothing here needs the map or a device.
 //
 // All of this runs at start-up (allocates, throws); nothing here is real-time.
 // Thread rules: none (pure functions over values).
@@ -48,10 +55,23 @@
 
 namespace agriloc::config {
 
-/// Any configuration problem; the message names the file, line and key.
+/// Configuration problems; each message names the file, line and key. what()
+/// is every problem, one a line, ordered by line.
 class ConfigError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit ConfigError(const std::string& problem) : std::runtime_error(problem), problems_{problem} {}
+  explicit ConfigError(std::vector<std::string> problems)
+      : std::runtime_error(joined(problems)), problems_(std::move(problems)) {}
+  /// The problems one by one (at least one).
+  [[nodiscard]] const std::vector<std::string>& problems() const noexcept { return problems_; }
+
+ private:
+  static std::string joined(const std::vector<std::string>& problems) {
+    std::string out;
+    for (const auto& p : problems) out += (out.empty() ? "" : "\n") + p;
+    return out;
+  }
+  std::vector<std::string> problems_;
 };
 
 /// Every parameter of agriloc, defaults = compiled defaults of each struct.
@@ -74,20 +94,16 @@ struct Config {
 /// The default location on a robot (installed by the Debian package / CMake install).
 inline constexpr const char* kDefaultConfigPath = "/etc/agriloc/agriloc.yaml";
 
-/// Load and validate a YAML file. ConfigError on any problem (see above),
+/// Load and validate a YAML file. ConfigError with every problem (see above),
 /// including "FILE: cannot open: ..." and "FILE:LINE: YAML syntax error: ...".
 [[nodiscard]] Config load_config(const std::string& path);
 
 /// The same over YAML text; `source` names it in messages.
 [[nodiscard]] Config load_config_text(std::string_view yaml, const std::string& source);
 
-/// Check a programmatically built Config: ranges, choices, NaN, and the
-/// cross-field rules below. Throws ConfigError "config: key '...': ...".
-/// Cross-field rules: amcl.min_particles <= amcl.max_particles;
-/// amcl z weights of the chosen laser_model_type sum to > 0;
-/// amcl.laser_min_range < amcl.laser_max_range when both are set (> 0);
-/// scip.start_step <= scip.end_step; laser.angle_min_rad < laser.angle_max_rad;
-/// laser.range_min_m < laser.range_max_m.
+/// Check a programmatically built Config: ranges, choices, NaN and every rule
+/// of the visit() functions. Throws ConfigError "config: key '...': ..." with
+/// every problem. `agriloc config --print-defaults` lists the rules ("# rule:").
 void validate(Config& config);
 
 /// The whole configuration as YAML, one commented line per parameter (help,
@@ -100,7 +116,10 @@ void validate(Config& config);
 
 /// Levenshtein edit distance (insertions, deletions, substitutions).
 [[nodiscard]] std::size_t edit_distance(std::string_view a, std::string_view b);
-/// The candidate closest to `name` by edit distance (first on ties); "" if none.
+/// The candidate closest to `name` by edit distance (first on ties), if it is
+/// within max_suggestion_distance(name); "" otherwise (no far-fetched "did you mean").
 [[nodiscard]] std::string nearest_name(std::string_view name, const std::vector<std::string>& candidates);
+/// The largest edit distance nearest_name() suggests across: max(2, length / 3).
+[[nodiscard]] std::size_t max_suggestion_distance(std::string_view name);
 
 }  // namespace agriloc::config
