@@ -13,6 +13,11 @@
 //       robot_x robot_y robot_theta tv rv forward_safety side_safety turn_axis
 //                                                                  ts host ts
 //   TRUEPOS true_x true_y true_theta odom_x odom_y odom_theta     ts host ts
+//   IMU accel_x accel_y accel_z q0 q1 q2 q3 mag_x mag_y mag_z
+//       gyro_x gyro_y gyro_z                                       ts host ts
+//       (CARMEN's xsens record: specific force [m/s^2] and angular rate
+//       [rad/s] in the body frame, orientation quaternion with q0 the
+//       scalar part; the magnetic field is read and ignored)
 //   PARAM name value [ts host ts]
 //   # comment
 //
@@ -61,6 +66,7 @@ enum class CarmenKind : std::uint8_t {
   kRobotLaser1,
   kTruePos,
   kParam,
+  kImu,
 };
 
 /// Name of the message ("ODOM", "FLASER", ...; RAWLASER without its number).
@@ -95,6 +101,11 @@ struct CarmenRecord {
   double side_safety_m{0.0};     ///< ROBOTLASER1
   double turn_axis_m{0.0};       ///< ROBOTLASER1
 
+  // IMU.
+  std::array<double, 3> imu_accel_mps2{};
+  std::array<double, 4> imu_q_wxyz{1.0, 0.0, 0.0, 0.0};
+  std::array<double, 3> imu_gyro_radps{};
+
   // PARAM.
   std::string param_name;
   std::string param_value;
@@ -116,12 +127,27 @@ enum class LineResult : std::uint8_t {
   kMalformed,  ///< `reason` says why
 };
 
+/// Why a line was skipped as malformed.
+enum class CarmenSkip : std::uint8_t {
+  kFieldCount,  ///< too few fields (a truncated line) or too many for its type
+  kBadValue,    ///< a field that is not a finite number, or out of its range
+  kNotCarmen,   ///< the line does not start with a message type (binary junk, a torn line)
+  kTooLong,     ///< longer than CarmenReader::kMaxLineBytes
+  kReadError,   ///< the file could not be read
+};
+inline constexpr std::size_t kCarmenSkipCount = 5;
+[[nodiscard]] std::string_view to_string(CarmenSkip s) noexcept;
+
 /// Pure line parser (no I/O): parses `line` (without its '\n') into `out`.
 /// `tokens` is scratch space reused across calls. `reason` is set for
 /// kUnknown / kMalformed. Never throws for any input except std::bad_alloc.
 [[nodiscard]] LineResult parse_carmen_line(std::string_view line, const LogParams& params,
                                            CarmenRecord& out, std::vector<std::string_view>& tokens,
                                            std::string& reason);
+/// The same, also telling why a kMalformed line was rejected.
+[[nodiscard]] LineResult parse_carmen_line(std::string_view line, const LogParams& params,
+                                           CarmenRecord& out, std::vector<std::string_view>& tokens,
+                                           std::string& reason, CarmenSkip& cause);
 
 /// A skipped line.
 struct CarmenDiagnostic {
@@ -135,12 +161,23 @@ struct CarmenStats {
   std::int64_t comments{0};    ///< blank and '#' lines
   std::int64_t malformed{0};   ///< skipped as malformed (also in diagnostics, up to a cap)
   std::int64_t unknown{0};     ///< unknown message types skipped
+  /// Malformed lines by cause (they sum to `malformed`).
+  std::array<std::int64_t, kCarmenSkipCount> skipped{};
+  std::int64_t malformed_lasers{0};  ///< malformed lines whose type is a laser message
+  std::int64_t malformed_odom{0};    ///< malformed ODOM lines
+  [[nodiscard]] std::int64_t skipped_by(CarmenSkip c) const noexcept {
+    return skipped[static_cast<std::size_t>(c)];
+  }
+  /// One line: "12 malformed (field count 10, bad value 2; 11 laser, 1 ODOM), 3 unknown"
+  /// or "none" (for the tools' reports).
+  [[nodiscard]] std::string summary() const;
   std::int64_t odom{0};
   std::int64_t flaser{0};
   std::int64_t rawlaser{0};
   std::int64_t robotlaser1{0};
   std::int64_t truepos{0};
   std::int64_t param{0};
+  std::int64_t imu{0};
 };
 
 /// Streaming reader. The constructor throws IoError if the file cannot be
@@ -174,7 +211,7 @@ class CarmenReader {
 
  private:
   bool read_line(std::string_view& line);
-  void add_diagnostic(int line, std::string reason);
+  void add_diagnostic(int line, std::string reason, CarmenSkip cause);
 
   std::string path_;
   LogParams params_;
@@ -228,6 +265,9 @@ class CarmenWriter {
   void write_robotlaser1(const LaserScan& scan, const Pose2& laser_pose, const Pose2& robot_odom_pose,
                          double tv_mps, double rv_radps, const RobotLaserMeta& meta = {});
   void write_truepos(StampNs stamp_ns, const Pose2& true_pose, const Pose2& odom_pose);
+  /// IMU record (magnetic field written as 0 0 0); values with 6 decimals.
+  void write_imu(StampNs stamp_ns, const std::array<double, 3>& accel_mps2, const std::array<double, 4>& q_wxyz,
+                 const std::array<double, 3>& gyro_radps);
   /// Flush and close; throws IoError if any write failed. Idempotent.
   void close();
   [[nodiscard]] std::size_t lines_written() const noexcept { return lines_; }
