@@ -362,7 +362,15 @@ int cmd_replay(int argc, char** argv) {
                  static_cast<unsigned long long>(o.late_corrections_total), static_cast<long long>(no_odometry));
     if (std::fclose(f) != 0) throw std::runtime_error(*stats_json + ": write failed");
   }
-  return scans > 0 ? 0 : 1;
+  if (scans == 0) {
+    // A start-up failure like any other: say why, naming the input (the
+    // trajectory file is written, empty).
+    const std::string input = bag_path ? *bag_path : log_path;
+    throw std::runtime_error(input + ": no scan processed (" + std::to_string(no_odometry) +
+                             " skipped without odometry at their stamp; check --skip-until, --start-at-gt and "
+                             "--max-scans)");
+  }
+  return 0;
 }
 
 }  // namespace agriloc::tools

@@ -140,6 +140,9 @@ TEST_F(ReplayE2e, UsageAndInputErrors) {
   EXPECT_NE(out.find("missing.clf"), std::string::npos) << out;
   EXPECT_EQ(run(replay_args("amcl", kTmp + "/x.tum") + " --fusion magic", &out), 2);
   EXPECT_NE(out.find("fusion"), std::string::npos) << out;
+  // No scan processed: a start-up error naming the log, not a silent exit 1.
+  EXPECT_EQ(run(replay_args("amcl", kTmp + "/x.tum") + " --max-scans 0 --quiet", &out), 1);
+  EXPECT_NE(out.find("run.clf: no scan processed"), std::string::npos) << out;
 }
 
 }  // namespace
