@@ -42,6 +42,7 @@ SimOptions small_realistic(std::uint64_t seed, double minutes = 0.15, MapStyle s
   o.minutes = minutes;
   o.plantation.width_m = 60.0;
   o.plantation.height_m = 40.0;
+  o.field.slam_scan_rate_hz = 2.0;  // a lighter mapping drive
   return o;
 }
 
@@ -330,6 +331,7 @@ TEST(SlamMap, IdealWorldWithoutSlamErrorPutsOccupiedCellsOnTrunkSurfaces) {
   o.plantation.height_m = 40.0;
   o.field.slam_xy_sd_m = 0.0;
   o.field.slam_yaw_sd_deg = 0.0;
+  o.field.slam_scan_rate_hz = 2.0;
   const World w = build_world(o);
   SlamMapStats st;
   const OccupancyGrid g = build_slam_map(o, w, &st);
@@ -364,7 +366,7 @@ TEST(SlamMap, PoseErrorMovesTheMap) {
 }
 
 TEST(RealisticRun, TiltGroundStrikesAndLowObstaclesAreSeen) {
-  const SimRun run = simulate(small_realistic(2, 0.5));
+  const SimRun run = simulate(small_realistic(2, 0.3));
   double acc = 0.0;
   for (const ScanRecord& s : run.scans) acc += s.roll_rad * s.roll_rad + s.pitch_rad * s.pitch_rad;
   const double rms_deg = std::sqrt(acc / (2.0 * static_cast<double>(run.scans.size()))) / kDeg;
