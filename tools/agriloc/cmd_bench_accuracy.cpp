@@ -69,6 +69,7 @@ enum class Kind { kTrack, kFault, kKidnap };
 struct Case {
   std::string group;
   sim::WorldPreset world{sim::WorldPreset::kRealistic};
+  double slope_deg{-1.0};  ///< < 0: the preset's terrain
   Kind kind{Kind::kTrack};
   double minutes{3.0};
   std::vector<sim::MapStyle> styles;
@@ -243,6 +244,7 @@ void run_job(Job& j, const config::Config& cfg, double event_time_s, std::FILE* 
   sim::SimOptions o = sim::preset_options(c.world, j.seed);
   o.minutes = c.minutes;
   o.map_style = c.styles.front();
+  if (c.slope_deg >= 0.0) o.field.slope_rms_deg = c.slope_deg;
   if (c.kind == Kind::kFault) o.timing.fault_start_s = event_time_s;
   if (c.kind == Kind::kKidnap) {
     o.scenario.kidnap_time_s = event_time_s;
@@ -318,7 +320,8 @@ odometry-fault recovery and kidnap (two rows over) detection and recovery.
 Every run starts 0.36 m / 3 deg off the truth; APE/yaw skip the first 5 s.
 
 options:
-  --groups a,b,...     realistic,styles,fault,kidnap (default: all)
+  --groups a,b,...     realistic,styles,fault,kidnap (default: these four), realistic-flat
+                       (the realistic world on flat ground: the tilt's share of the error)
   --seeds N            seeds of the realistic group (default 3)
   --first-seed S       first seed (default 1)
   --minutes M          length of the realistic runs (default 3)
@@ -384,21 +387,23 @@ int cmd_bench_accuracy(int argc, char** argv) {
   std::string g;
   while (std::getline(gs, g, ',')) {
     if (g == "realistic") {
-      cases.push_back({"realistic", sim::WorldPreset::kRealistic, Kind::kTrack, minutes, {event_style}});
+      cases.push_back({"realistic", sim::WorldPreset::kRealistic, -1.0, Kind::kTrack, minutes, {event_style}});
+    } else if (g == "realistic-flat") {
+      cases.push_back({"realistic-flat", sim::WorldPreset::kRealistic, 0.0, Kind::kTrack, minutes, {event_style}});
     } else if (g == "styles") {
-      cases.push_back({"styles-ideal", sim::WorldPreset::kIdeal, Kind::kTrack, style_minutes, all_styles});
-      cases.push_back({"styles-realistic", sim::WorldPreset::kRealistic, Kind::kTrack, style_minutes, all_styles});
+      cases.push_back({"styles-ideal", sim::WorldPreset::kIdeal, -1.0, Kind::kTrack, style_minutes, all_styles});
+      cases.push_back({"styles-realistic", sim::WorldPreset::kRealistic, -1.0, Kind::kTrack, style_minutes, all_styles});
     } else if (g == "fault") {
-      cases.push_back({"fault", sim::WorldPreset::kRealistic, Kind::kFault, event_minutes, {event_style}});
+      cases.push_back({"fault", sim::WorldPreset::kRealistic, -1.0, Kind::kFault, event_minutes, {event_style}});
     } else if (g == "kidnap") {
-      cases.push_back({"kidnap", sim::WorldPreset::kRealistic, Kind::kKidnap, event_minutes, {event_style}});
+      cases.push_back({"kidnap", sim::WorldPreset::kRealistic, -1.0, Kind::kKidnap, event_minutes, {event_style}});
     } else {
-      bad("unknown group '" + g + "' (realistic, styles, fault, kidnap)");
+      bad("unknown group '" + g + "' (realistic, realistic-flat, styles, fault, kidnap)");
     }
   }
   std::vector<Job> jobs;
   for (const Case& c : cases) {
-    const std::int64_t n = c.group == "realistic" ? seeds : (c.kind == Kind::kTrack ? style_seeds : event_seeds);
+    const std::int64_t n = c.group.rfind("realistic", 0) == 0 ? seeds : (c.kind == Kind::kTrack ? style_seeds : event_seeds);
     for (std::int64_t s = 0; s < n; ++s) {
       Job j;
       j.c = &c;
@@ -459,8 +464,10 @@ int cmd_bench_accuracy(int argc, char** argv) {
     }
     return v;
   };
-  if (const auto v = jobs_of("realistic"); !v.empty()) {
-    md << "Realistic world (" << style_name << " map), " << fmt(minutes, "%.0f") << "-minute runs, start 0.36 m / 3 deg off\n\n"
+  for (const char* rg : {"realistic", "realistic-flat"}) {
+    const auto v = jobs_of(rg);
+    if (v.empty()) continue;
+    md << (rg[9] == '-' ? "Realistic world on flat ground (" : "Realistic world (") << style_name << " map), " << fmt(minutes, "%.0f") << "-minute runs, start 0.36 m / 3 deg off\n\n"
        << "| seed | APE RMSE AMCL | APE RMSE AMCL+NDT | APE max AMCL | APE max AMCL+NDT | RPE 1 m AMCL | "
           "RPE 1 m AMCL+NDT | yaw RMSE AMCL [deg] | yaw RMSE AMCL+NDT [deg] | NDT rejected | flagged not tracking AMCL / AMCL+NDT |\n"
        << "|---|---|---|---|---|---|---|---|---|---|---|\n";
