@@ -71,6 +71,9 @@ constexpr std::int64_t kDiagnosticsPeriodNs = 1'000 * kMs;  ///< diagnostics + c
 constexpr std::int64_t kDefaultPingPeriodNs = 250 * kMs;
 constexpr std::int64_t kLogBurstNs = 2'000 * kMs;        ///< hot-path log rate limit
 constexpr std::size_t kReinitQueueCapacity = 4;
+// can -> publish (dds.publish_odom): a few samples, so a publish thread busy with a
+// particle cloud does not lose the odometry written meanwhile (drop-oldest beyond).
+constexpr std::size_t kPublishOdomQueueCapacity = 16;
 constexpr std::size_t kRecordQueueCapacity = 4096;      ///< estimator -> supervisor (TUM, state)
 constexpr std::size_t kArrivalRing = 64;                ///< scan arrival times by sequence
 // Degradation ladder: each level sheds more work; the estimator climbs one
@@ -336,6 +339,7 @@ struct Daemon::Impl {
   std::unique_ptr<runtime::SpscQueue<PoseMsg>> pose_q;      // estimator -> publish
   std::unique_ptr<runtime::SpscQueue<PoseMsg>> record_q;    // estimator -> supervisor
   std::unique_ptr<runtime::SpscQueue<LaserScan>> pubscan_q; // scip -> publish (dds.publish_scan)
+  std::unique_ptr<runtime::SpscQueue<OdometrySample>> pubodom_q;  // can -> publish (dds.publish_odom)
   std::unique_ptr<runtime::SpscQueue<dds::InitialPoseRequest>> reinit_q;  // publish -> estimator
   runtime::Doorbell bell;       // -> estimator
   runtime::Doorbell pose_bell;  // -> publish
@@ -502,6 +506,7 @@ void Daemon::Impl::build() {
   pose_q = std::make_unique<runtime::SpscQueue<PoseMsg>>(static_cast<std::size_t>(d.pose_queue_capacity));
   record_q = std::make_unique<runtime::SpscQueue<PoseMsg>>(kRecordQueueCapacity);
   pubscan_q = std::make_unique<runtime::SpscQueue<LaserScan>>(2);
+  pubodom_q = std::make_unique<runtime::SpscQueue<OdometrySample>>(kPublishOdomQueueCapacity);
   reinit_q = std::make_unique<runtime::SpscQueue<dds::InitialPoseRequest>>(kReinitQueueCapacity);
 
   // Sources.
@@ -729,6 +734,7 @@ void Daemon::Impl::scan_log_thread() noexcept {
 // ---- can thread --------------------------------------------------------------
 void Daemon::Impl::can_thread() noexcept {
   runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kCan)];
+  const bool pub_odom = pub != nullptr && cfg.dds.publish_odom;
   OdometrySample s;
   h.mark_started();
   while (!stop.load(std::memory_order_relaxed)) {
@@ -750,6 +756,10 @@ void Daemon::Impl::can_thread() noexcept {
         }
       }
       odom_q->try_push(s);  // full: rejected and counted (the estimator stalled)
+      if (pub_odom) {
+        pubodom_q->push_drop_oldest(s);  // rt/odom + odom->base_link; the newest sample matters most
+        pose_bell.ring();
+      }
       odom_received.fetch_add(1, std::memory_order_relaxed);
       last_odom_ns.store(runtime::monotonic_ns(), std::memory_order_relaxed);
       last_odom_degraded.store(s.degraded, std::memory_order_relaxed);
@@ -1017,6 +1027,7 @@ void Daemon::Impl::publish_thread() noexcept {
   runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kPublish)];
   PoseMsg pm;
   std::unique_ptr<LaserScan> sc = std::make_unique<LaserScan>();
+  OdometrySample od;
   dds::InitialPoseRequest req;
   PoseMsg last{};
   bool have_pose = false;
@@ -1077,6 +1088,10 @@ void Daemon::Impl::publish_thread() noexcept {
     }
     while (pubscan_q->try_pop(*sc)) {
       if (pub) pub->publish_scan(*sc);
+      work = true;
+    }
+    while (pubodom_q->try_pop(od)) {
+      if (pub) pub->publish_odometry(od);
       work = true;
     }
     if (pub) {

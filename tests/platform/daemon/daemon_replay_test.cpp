@@ -358,6 +358,8 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   EchoCapture pose(dds::Topic::kAmclPose, kDomain, ns, stop);
   EchoCapture cloud(dds::Topic::kParticleCloud, kDomain, ns, stop);
   EchoCapture diag(dds::Topic::kDiagnostics, kDomain, ns, stop);
+  EchoCapture odom(dds::Topic::kOdom, kDomain, ns, stop);
+  EchoCapture tf(dds::Topic::kTf, kDomain, ns, stop);
 
   ReplayOptions o = replay_options(s.dir, (s.dir / "est_dds.tum").string());
   o.speed = kSpeed;
@@ -367,6 +369,7 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   base.dds.ros_namespace = ns;
   base.dds.particle_cloud_rate_hz = 2.0;
   base.dds.publish_diagnostics = true;
+  base.dds.publish_odom = true;
   o.config = base;
   FakeNotifySink sink;
   o.hooks.notify = &sink;
@@ -378,6 +381,10 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   const auto pose_lines = pose.lines();
   const auto cloud_lines = cloud.lines();
   const auto diag_lines = diag.lines();
+  const auto odom_lines = odom.lines();
+  const auto tf_lines = tf.lines();
+  ASSERT_TRUE(odom.ok) << odom.error;
+  ASSERT_TRUE(tf.ok) << tf.error;
   ASSERT_TRUE(pose.ok) << pose.error;
   ASSERT_TRUE(cloud.ok) << cloud.error;
   ASSERT_TRUE(diag.ok) << diag.error;
@@ -441,6 +448,40 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   }
   EXPECT_GE(tracking, diag_lines.size() / 2) << diag_lines.back();
   EXPECT_GE(flowing + 3, tracking) << diag_lines.back();
+
+  // publish_odom: every wheel sample on rt/odom (odom -> base_link) and the same pose as
+  // odom -> base_link on rt/tf; map->odom composed with the last odom->base_link is the pose.
+  std::printf("received: odom %zu, tf %zu (odometry samples %llu)\n", odom_lines.size(), tf_lines.size(),
+              static_cast<unsigned long long>(r.odom_received));
+  ASSERT_GE(odom_lines.size(), 10u);
+  EXPECT_GE(static_cast<double>(odom_lines.size()), 0.9 * static_cast<double>(r.odom_received));
+  EXPECT_LE(odom_lines.size(), r.odom_received);
+  EXPECT_NE(odom_lines.back().find(" odom->base_link "), std::string::npos) << odom_lines.back();
+  std::string last_map_odom;
+  std::string last_odom_base;
+  std::size_t odom_base_tfs = 0;
+  for (const auto& l : tf_lines) {
+    if (l.find(" map->odom ") != std::string::npos) last_map_odom = l;
+    if (l.find(" odom->base_link ") != std::string::npos) {
+      last_odom_base = l;
+      ++odom_base_tfs;
+    }
+  }
+  ASSERT_FALSE(last_map_odom.empty());
+  ASSERT_FALSE(last_odom_base.empty());
+  EXPECT_GE(static_cast<double>(odom_base_tfs), 0.9 * static_cast<double>(odom_lines.size()));
+  // The last odom message and the last odom->base_link transform carry the same sample.
+  const std::string& ol = odom_lines.back();
+  const std::string t_odom = ol.substr(ol.find(" t=") + 3, ol.find(' ', ol.find(" t=") + 3) - ol.find(" t=") - 3);
+  EXPECT_NE(last_odom_base.find("t=" + t_odom + " odom->base_link"), std::string::npos) << ol << " / " << last_odom_base;
+  EXPECT_DOUBLE_EQ(field(ol, "x"), field(last_odom_base, "x"));
+  EXPECT_DOUBLE_EQ(field(ol, "y"), field(last_odom_base, "y"));
+  EXPECT_DOUBLE_EQ(field(ol, "yaw"), field(last_odom_base, "yaw"));
+  const Pose2 map_T_odom{field(last_map_odom, "x"), field(last_map_odom, "y"), field(last_map_odom, "yaw")};
+  const Pose2 odom_T_base{field(last_odom_base, "x"), field(last_odom_base, "y"), field(last_odom_base, "yaw")};
+  const Pose2 map_T_base = map_T_odom * odom_T_base;
+  EXPECT_NEAR(map_T_base.x, truth_end.x, 0.5) << last_map_odom << " / " << last_odom_base;
+  EXPECT_NEAR(map_T_base.y, truth_end.y, 0.5) << last_map_odom << " / " << last_odom_base;
 }
 
 // ---- scan_source log, degradation, resume ------------------------------------
