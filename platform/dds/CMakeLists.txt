@@ -5,7 +5,7 @@ find_program(AGRILOC_IDLC idlc REQUIRED)
 set(_gen ${CMAKE_CURRENT_BINARY_DIR}/gen)
 set(_idl ${CMAKE_CURRENT_SOURCE_DIR}/idl)
 file(MAKE_DIRECTORY ${_gen})
-foreach(_name ros2_types agriloc_msgs)
+foreach(_name ros2_types agriloc_msgs ros2_node)
   add_custom_command(
     OUTPUT ${_gen}/${_name}.c ${_gen}/${_name}.h
     COMMAND ${AGRILOC_IDLC} -l c -x final -I ${_idl} -o ${_gen} ${_idl}/${_name}.idl
@@ -18,9 +18,11 @@ add_library(agriloc_dds STATIC
   src/wire.cpp
   src/initial_pose.cpp
   src/publisher.cpp
+  src/ros_node.cpp
   src/echo.cpp
   ${_gen}/ros2_types.c
-  ${_gen}/agriloc_msgs.c)
+  ${_gen}/agriloc_msgs.c
+  ${_gen}/ros2_node.c)
 target_include_directories(agriloc_dds PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 # Generated headers: SYSTEM, so the project's C++ warning set does not apply to idlc output.

@@ -340,7 +340,7 @@ struct Daemon::Impl {
   std::unique_ptr<runtime::SpscQueue<PoseMsg>> record_q;    // estimator -> supervisor
   std::unique_ptr<runtime::SpscQueue<LaserScan>> pubscan_q; // scip -> publish (dds.publish_scan)
   std::unique_ptr<runtime::SpscQueue<OdometrySample>> pubodom_q;  // can -> publish (dds.publish_odom)
-  std::unique_ptr<runtime::SpscQueue<dds::InitialPoseRequest>> reinit_q;  // publish -> estimator
+  std::unique_ptr<runtime::SpscQueue<dds::Command>> reinit_q;  // publish -> estimator (initialpose, services)
   runtime::Doorbell bell;       // -> estimator
   runtime::Doorbell pose_bell;  // -> publish
   Histogram stage_publish;      // publish thread: pose queued -> written
@@ -507,7 +507,7 @@ void Daemon::Impl::build() {
   record_q = std::make_unique<runtime::SpscQueue<PoseMsg>>(kRecordQueueCapacity);
   pubscan_q = std::make_unique<runtime::SpscQueue<LaserScan>>(2);
   pubodom_q = std::make_unique<runtime::SpscQueue<OdometrySample>>(kPublishOdomQueueCapacity);
-  reinit_q = std::make_unique<runtime::SpscQueue<dds::InitialPoseRequest>>(kReinitQueueCapacity);
+  reinit_q = std::make_unique<runtime::SpscQueue<dds::Command>>(kReinitQueueCapacity);
 
   // Sources.
   if (scan_from_log) {
@@ -943,7 +943,7 @@ void Daemon::Impl::hand_over_cloud(const PoseEstimate& e) noexcept {
 void Daemon::Impl::estimator_thread() noexcept {
   runtime::Heartbeat& h = hb[static_cast<std::size_t>(ThreadId::kEstimator)];
   OdometrySample s;
-  dds::InitialPoseRequest req;
+  dds::Command cmd;
   runtime::MergedInput in;
   runtime::RateLimit reinit_log(kLogBurstNs);
   getrusage(RUSAGE_THREAD, &est_ru0);
@@ -951,11 +951,24 @@ void Daemon::Impl::estimator_thread() noexcept {
   while (!stop.load(std::memory_order_relaxed)) {
     const std::uint32_t seen = bell.value();
     bool work = false;
-    while (reinit_q->try_pop(req)) {
-      loc->init_gaussian(req.map_T_base, req.cov);
-      if (reinit_log.allow(runtime::monotonic_ns()))
-        runtime::log(LogLevel::kNotice, "re-initialised at (%.3f, %.3f, %.3f) from /initialpose", req.map_T_base.x,
-                     req.map_T_base.y, req.map_T_base.yaw);
+    while (reinit_q->try_pop(cmd)) {
+      switch (cmd.kind) {
+        case dds::CommandKind::kSetPose: {
+          const dds::InitialPoseRequest& req = cmd.pose;
+          loc->init_gaussian(req.map_T_base, req.cov);
+          if (reinit_log.allow(runtime::monotonic_ns()))
+            runtime::log(LogLevel::kNotice, "re-initialised at (%.3f, %.3f, %.3f) from /initialpose or set_initial_pose",
+                         req.map_T_base.x, req.map_T_base.y, req.map_T_base.yaw);
+          break;
+        }
+        case dds::CommandKind::kGlobalLocalization:
+          loc->init_global();
+          runtime::log(LogLevel::kNotice, "global localisation requested (reinitialize_global_localization)");
+          break;
+        case dds::CommandKind::kNoMotionUpdate:
+          loc->amcl().request_update();  // the next scan runs the filter update without motion
+          break;
+      }
       work = true;
     }
     while (odom_q->try_pop(s)) {
@@ -1029,6 +1042,7 @@ void Daemon::Impl::publish_thread() noexcept {
   std::unique_ptr<LaserScan> sc = std::make_unique<LaserScan>();
   OdometrySample od;
   dds::InitialPoseRequest req;
+  std::array<dds::Command, dds::kMaxCommandsPerPoll> commands{};
   PoseMsg last{};
   bool have_pose = false;
   dds::LocalizationDiagnostics diag{};
@@ -1080,8 +1094,13 @@ void Daemon::Impl::publish_thread() noexcept {
       diag.ndt_score = have_pose && last.ndt_ran ? static_cast<float>(last.ndt_inlier_fraction)
                                                  : std::numeric_limits<float>::quiet_NaN();
       set_observability(diag, last);
-      if (cfg.dds.publish_diagnostics) {
-        pub->publish_diagnostics(diag);
+      dds::InputHealth inputs;
+      inputs.scan_age_s = static_cast<double>(now - last_scan_ns.load(std::memory_order_relaxed)) * 1e-9;
+      inputs.odom_age_s = static_cast<double>(now - last_odom_ns.load(std::memory_order_relaxed)) * 1e-9;
+      inputs.scan_stale = inputs.scan_age_s > cfg.daemon.scan_timeout_s;
+      inputs.odom_stale = inputs.odom_age_s > cfg.daemon.odom_timeout_s || last_odom_degraded.load(std::memory_order_relaxed);
+      if (cfg.dds.publish_diagnostics || cfg.dds.publish_ros_diagnostics) {
+        pub->publish_diagnostics(diag, inputs);
         diagnostics_published.fetch_add(1, std::memory_order_relaxed);
       }
       pub->check_matches();
@@ -1096,7 +1115,13 @@ void Daemon::Impl::publish_thread() noexcept {
     }
     if (pub) {
       while (pub->poll_initial_pose(req)) {
-        if (!reinit_q->try_push(req)) runtime::log(LogLevel::kWarning, "initial pose dropped: re-init queue full");
+        if (!reinit_q->try_push(dds::Command{dds::CommandKind::kSetPose, req}))
+          runtime::log(LogLevel::kWarning, "initial pose dropped: command queue full");
+        bell.ring();
+      }
+      const std::size_t nc = pub->poll_services(commands);
+      for (std::size_t i = 0; i < nc; ++i) {
+        if (!reinit_q->try_push(commands[i])) runtime::log(LogLevel::kWarning, "service command dropped: command queue full");
         bell.ring();
       }
     }

@@ -90,9 +90,14 @@ struct Fixture {
     d.stamp_ns = stamp;
     d.state = LocalizationState::kAmbiguous;
     set_candidates(d, candidates, candidate_weights, true, 2.5);  // the daemon's call, per diagnostics
-    pub->publish_diagnostics(d);
+    InputHealth in;
+    in.scan_age_s = 0.02;
+    in.odom_stale = true;  // the formatted-message branch of every status
+    pub->publish_diagnostics(d, in);  // rt/agriloc/diagnostics and rt/diagnostics
     InitialPoseRequest req;
     pub->poll_initial_pose(req);
+    std::array<Command, kMaxCommandsPerPoll> commands{};
+    pub->poll_services(commands);
     pub->check_matches();
   }
 };
@@ -105,8 +110,8 @@ void measure(Fixture& f, const char* label) {
   const double mallocs_per_iteration = static_cast<double>(t_mallocs - mallocs_before) / kIterations;
   EXPECT_EQ(c.thread_allocations(), 0U) << label;
   // Informational (README): C mallocs inside dds_write per iteration of 7 writes
-  // (amcl_pose, tf x2, scan, odom, particle_cloud, diagnostics).
-  std::printf("[ dds_alloc ] %s: %.1f Cyclone malloc/calloc/realloc calls per iteration (7 writes)\n", label,
+  // (amcl_pose, tf x2, scan, odom, particle_cloud, agriloc/diagnostics, diagnostics).
+  std::printf("[ dds_alloc ] %s: %.1f Cyclone malloc/calloc/realloc calls per iteration (8 writes)\n", label,
               mallocs_per_iteration);
   ::testing::Test::RecordProperty(std::string("mallocs_per_iteration_") + label,
                                   std::to_string(mallocs_per_iteration));
@@ -114,6 +119,7 @@ void measure(Fixture& f, const char* label) {
   EXPECT_EQ(s.write_errors + s.write_timeouts, 0U);
   EXPECT_EQ(s.amcl_pose_written, static_cast<std::uint64_t>(kWarmup + kIterations));
   EXPECT_EQ(s.particle_cloud_written, static_cast<std::uint64_t>(kWarmup + kIterations));
+  EXPECT_EQ(s.ros_diagnostics_written, static_cast<std::uint64_t>(kWarmup + kIterations));
 }
 
 TEST(DdsAlloc, PublishPathsWithoutSubscribersAllocateNothingOfTheirOwn) {

@@ -5,7 +5,10 @@
 //
 // Topic names (with ros_namespace "robot1" -> "rt/robot1/amcl_pose"; empty -> "rt/amcl_pose"):
 //   rt/<ns>/amcl_pose, rt/<ns>/tf, rt/<ns>/particle_cloud, rt/<ns>/scan, rt/<ns>/odom,
-//   rt/<ns>/agriloc/diagnostics (published) and rt/<ns>/initialpose (subscribed).
+//   rt/<ns>/agriloc/diagnostics, rt/diagnostics, ros_discovery_info (published),
+//   rt/<ns>/initialpose (subscribed) and the services rq/<ns>/<node>/change_stateRequest,
+//   .../get_state, rq/<ns>/{reinitialize_global_localization, request_nomotion_update,
+//   set_initial_pose}Request (replies on rr/...Reply).
 
 #include <cstdint>
 #include <numbers>
@@ -29,6 +32,15 @@ struct DdsParams {
   bool publish_scan{true};
   bool publish_odom{false};
   bool publish_diagnostics{true};
+  bool publish_ros_diagnostics{true};   ///< rt/diagnostics (diagnostic_msgs/DiagnosticArray)
+  /// ROS node name (ros_discovery_info, `<node>/change_state`, `<node>/get_state`); with
+  /// ros_namespace "robot1" the node is /robot1/amcl. "amcl" is what nav2 bringup expects.
+  std::string node_name{"amcl"};
+  /// "autostart": active from start-up (standalone, as before). "managed": starts
+  /// unconfigured and publishes only once a lifecycle manager has configured and activated it.
+  std::string lifecycle{"autostart"};
+  /// "jazzy" (Iron and later: 16-byte GIDs on ros_discovery_info) or "humble" (24-byte).
+  std::string ros_distro{"jazzy"};
   /// Longest a reliable write may wait for a slow reader's acknowledgements before it is
   /// dropped and counted (Cyclone's max_blocking_time; rmw uses infinity, which would let a
   /// stalled subscriber block the publish thread).
@@ -53,6 +65,12 @@ struct DdsParams {
     v.boolean("publish_scan", publish_scan, "republish scans on rt/scan");
     v.boolean("publish_odom", publish_odom, "publish rt/odom and odom->base_link");
     v.boolean("publish_diagnostics", publish_diagnostics, "publish rt/agriloc/diagnostics");
+    v.boolean("publish_ros_diagnostics", publish_ros_diagnostics,
+              "publish rt/diagnostics (diagnostic_msgs/DiagnosticArray)");
+    v.text("node_name", node_name, "ROS node name (ros2 node list, lifecycle services)");
+    v.choice("lifecycle", lifecycle, {"autostart", "managed"},
+             "autostart: active at start; managed: a nav2 lifecycle manager activates it");
+    v.choice("ros_distro", ros_distro, {"jazzy", "humble"}, "ros_discovery_info GID size (16 / 24 bytes)");
     v.real("max_blocking_time_ms", max_blocking_time_ms, 0.0, 100.0,
            "longest a reliable write waits for slow readers [ms]");
     v.real("initial_pose_min_interval_s", initial_pose_min_interval_s, 0.0, 60.0,

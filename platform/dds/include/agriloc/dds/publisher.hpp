@@ -9,7 +9,28 @@
 //   rt/<ns>/scan                 sensor_msgs/LaserScan                 best effort, volatile, 5
 //   rt/<ns>/odom                 nav_msgs/Odometry (publish_odom)      reliable, volatile, 10
 //   rt/<ns>/agriloc/diagnostics  agriloc_msgs/LocalizationDiagnostics  reliable, volatile, 10
+//   rt/diagnostics               diagnostic_msgs/DiagnosticArray       reliable, volatile, 1
+//   ros_discovery_info           rmw_dds_common/ParticipantEntitiesInfo reliable, transient local, 1
 //   rt/<ns>/initialpose (read)   geometry_msgs/PoseWithCovarianceStamped  reliable, volatile
+//
+// SERVICES (rmw_cyclonedds layout: request rq/<name>Request, reply rr/<name>Reply, each
+// sample prefixed by the request header {client guid, sequence number}, which the reply
+// echoes; reliable, volatile, depth 10 = rmw_qos_profile_services_default):
+//   <ns>/<node>/change_state, <ns>/<node>/get_state   lifecycle_msgs (answered here)
+//   <ns>/reinitialize_global_localization, <ns>/request_nomotion_update   std_srvs/Empty
+//   <ns>/set_initial_pose                              nav2_msgs/SetInitialPose
+// The nav2 services become Commands (poll_services) for the daemon's estimator.
+//
+// LIFECYCLE (dds.lifecycle). "autostart": active from create(). "managed": unconfigured
+// until change_state configure + activate. While not active nothing is written on
+// amcl_pose, tf, particle_cloud, scan and odom, and /initialpose and set_initial_pose are
+// refused (as nav2_amcl does); the diagnostics topics, ros_discovery_info and the
+// services keep working.
+//
+// ros_discovery_info: one ParticipantEntitiesInfo written at create() (transient local,
+// so late joiners get it): the participant GID, node <node_name> in namespace "/<ns>",
+// and the GIDs (DDS GUIDs, zero-padded to 24 bytes for humble) of every reader and writer
+// above, service endpoints included. That is what `ros2 node list` / `ros2 node info` read.
 //
 // THREAD CONTRACT. create() and the destructor run at start-up / shutdown. Every other
 // member is called from ONE thread only, the daemon's publish thread. The estimator never
@@ -48,6 +69,7 @@
 #include "agriloc/dds/diagnostics.hpp"
 #include "agriloc/dds/initial_pose.hpp"
 #include "agriloc/dds/log_sink.hpp"
+#include "agriloc/dds/ros_node.hpp"
 
 namespace agriloc::dds {
 
@@ -69,6 +91,10 @@ struct PublisherStats {
   std::uint64_t invalid_inputs{0};      ///< non-finite pose / odometry, scan with bad count
   std::uint64_t skipped_uninitialized{0};  ///< publish_pose calls with state kUninitialized
   std::uint64_t particles_truncated{0}; ///< clouds larger than max_particles (tail dropped)
+  std::uint64_t ros_diagnostics_written{0};  ///< rt/diagnostics DiagnosticArrays
+  std::uint64_t skipped_inactive{0};    ///< pose/tf/cloud/scan/odom not written: lifecycle not active
+  std::uint64_t service_requests{0};    ///< requests answered, all services
+  std::uint64_t service_rejected{0};    ///< answered with failure / refused (bad transition, bad pose, inactive)
   std::uint32_t matched_readers{0};      ///< readers currently matched, all topics (check_matches)
   std::uint32_t incompatible_readers{0}; ///< readers refused for incompatible QoS since start (check_matches)
   InitialPoseStats initial_pose{};
@@ -114,15 +140,25 @@ class Publisher {
   /// True if a cloud stamped `stamp_ns` would be published (lets the caller skip work).
   [[nodiscard]] bool particle_cloud_due(StampNs stamp_ns) const noexcept;
 
-  /// rt/agriloc/diagnostics (publish_diagnostics). The initial_pose_* fields are taken from
-  /// this Publisher's counters.
-  void publish_diagnostics(const LocalizationDiagnostics& diagnostics) noexcept;
+  /// rt/agriloc/diagnostics (publish_diagnostics) and rt/diagnostics (publish_ros_diagnostics,
+  /// RosDiagnostics in ros_node.hpp, with `inputs` for the input ages). The initial_pose_*
+  /// fields are taken from this Publisher's counters. Written in every lifecycle state.
+  void publish_diagnostics(const LocalizationDiagnostics& diagnostics, const InputHealth& inputs = {}) noexcept;
+
+  /// Answers at most one waiting request per service (lifecycle ones here, by the
+  /// Lifecycle state machine) and returns the commands the nav2 services ask for, in `out`
+  /// (at most kMaxCommandsPerPoll). set_initial_pose is validated like /initialpose (same
+  /// filter, same rate limit, refused while not active). Every reply echoes the request
+  /// header. Call it every publish-loop iteration; it does not wait.
+  std::size_t poll_services(std::array<Command, kMaxCommandsPerPoll>& out) noexcept;
+  [[nodiscard]] LifecycleState lifecycle_state() const noexcept;
 
   /// Takes the samples waiting on rt/initialpose, validates them (InitialPoseFilter, rate
   /// limit on the steady clock) and returns true with the first accepted one. Each rejection
   /// is logged (LogLevel::kWarn, naming the reason and the offending value) and counted.
   /// Call it every publish-loop iteration; it does not wait and takes at most 10 samples per
-  /// call (the reader's depth), so a flood cannot hold the publish thread.
+  /// call (the reader's depth), so a flood cannot hold the publish thread. While the
+  /// lifecycle is not active every sample is refused (logged, counted as rejected).
   bool poll_initial_pose(InitialPoseRequest& out) noexcept;
 
   /// Reads each writer's match and offered-incompatible-QoS status; logs (kWarn) every new
