@@ -13,6 +13,7 @@ PACKAGES=(
   libexpected-dev
   liblz4-dev libzstd-dev libsqlite3-dev
   libgtest-dev libgmock-dev
+  libfastrtps-dev libfastcdr-dev
   libbenchmark-dev
   clang libclang-rt-14-dev
   can-utils

@@ -38,3 +38,14 @@ if(AGRILOC_BUILD_BENCHMARKS)
 endif()
 agriloc_add_fuzzer(NAME dds_input_fuzz SOURCES dds_input_fuzz.cpp LIBS agriloc_dds)
 agriloc_add_test(NAME dds_node_test SOURCES dds_node_test.cpp LIBS agriloc_dds TIMEOUT 120 LABELS dds)
+
+# Interop against a second DDS implementation: eProsima Fast DDS 2.9 (Debian libfastrtps-dev,
+# installed by tools/install-deps.sh). Skipped, with a note, when it is not installed.
+find_package(fastrtps QUIET)
+find_package(fastcdr QUIET)
+if(fastrtps_FOUND AND fastcdr_FOUND)
+  agriloc_add_test(NAME dds_fastdds_interop_test SOURCES dds_fastdds_interop_test.cpp
+    LIBS agriloc_dds fastrtps fastcdr TIMEOUT 180 LABELS dds)
+else()
+  message(STATUS "Fast DDS (libfastrtps-dev) not found: dds_fastdds_interop_test not built")
+endif()
