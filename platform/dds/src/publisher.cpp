@@ -5,9 +5,11 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <array>
 #include <cstring>
 #include <vector>
 
+#include "agriloc/dds/log_limiter.hpp"
 #include "agriloc/dds/wire.hpp"
 
 namespace agriloc::dds {
@@ -102,6 +104,9 @@ struct Publisher::Impl {
   std::string ns;
   LogSink* log;
   InitialPoseFilter filter;
+  /// Rejections come from any peer: rate-limited per verdict (each reason is
+  /// still seen at once), the rest counted.
+  std::array<LogLimiter, kInitialPoseVerdictCount> reject_log;
   Entity participant;
   dds_entity_t w_pose{0}, w_tf{0}, w_cloud{0}, w_scan{0}, w_odom{0}, w_diag{0}, r_initial{0};
 
@@ -165,13 +170,18 @@ struct Publisher::Impl {
            out.map_T_base.y, out.map_T_base.yaw, std::sqrt(out.cov[0]), std::sqrt(out.cov[4]), std::sqrt(out.cov[8]));
       return true;
     }
-    const MapBounds& b = filter.bounds();
-    logf(LogLevel::kWarn,
-         "%s rejected (%s): frame='%.64s' (expected '%s') x=%g y=%g yaw=%g |q|=%g "
-         "var=(%g, %g, %g) map=[%g, %g]x[%g, %g] (%llu rejected so far)",
-         source, to_string(v), s.header.frame_id != nullptr ? s.header.frame_id : "", params.global_frame_id.c_str(),
-         msg.position[0], msg.position[1], yaw, std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w), c[0], c[7],
-         c[35], b.min_x_m, b.max_x_m, b.min_y_m, b.max_y_m, static_cast<unsigned long long>(filter.stats().rejected()));
+    if (LogLimiter& lim = reject_log[static_cast<std::size_t>(v)]; lim.allow(now_ns)) {
+      const MapBounds& b = filter.bounds();
+      logf(LogLevel::kWarn,
+           "%s rejected (%s): frame='%.64s' (expected '%s') x=%g y=%g yaw=%g |q|=%g "
+           "var=(%g, %g, %g) map=[%g, %g]x[%g, %g] (%llu rejected so far, %llu of this kind not logged since "
+           "its last line)",
+           source, to_string(v), s.header.frame_id != nullptr ? s.header.frame_id : "",
+           params.global_frame_id.c_str(), msg.position[0], msg.position[1], yaw,
+           std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w), c[0], c[7], c[35], b.min_x_m, b.max_x_m,
+           b.min_y_m, b.max_y_m, static_cast<unsigned long long>(filter.stats().rejected()),
+           static_cast<unsigned long long>(lim.suppressed()));
+    }
     return false;
   }
 
