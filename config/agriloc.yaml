@@ -450,6 +450,14 @@ dds:
   publish_odom: false
   # publish rt/agriloc/diagnostics; true or false
   publish_diagnostics: true
+  # publish rt/diagnostics (diagnostic_msgs/DiagnosticArray); true or false
+  publish_ros_diagnostics: true
+  # ROS node name (ros2 node list, lifecycle services)
+  node_name: "amcl"
+  # autostart: active at start; managed: a nav2 lifecycle manager activates it; one of autostart, managed
+  lifecycle: "autostart"
+  # ros_discovery_info GID size (jazzy 16 / humble 24 bytes); one of jazzy, humble
+  ros_distro: "jazzy"
   # longest a reliable write waits for slow readers [ms]; range [0, 100]
   max_blocking_time_ms: 2.0
   # rt/initialpose rate limit: minimum time between accepted poses [s]; range [0, 60]

@@ -97,7 +97,7 @@ struct Publisher::Impl {
         log(sink),
         filter(p, bounds),
         particles(max_particles),
-        lifecycle(p.lifecycle == "managed" ? LifecycleState::kUnconfigured : LifecycleState::kActive),
+        lifecycle(p.lifecycle == LifecycleMode::kManaged ? LifecycleState::kUnconfigured : LifecycleState::kActive),
         ros_diag(ns.empty() ? p.node_name : ns + "/" + p.node_name) {}
 
   DdsParams params;
@@ -290,12 +290,6 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
     return tl::make_unexpected("dds.node_name '" + params.node_name +
                                "': must be one ROS name token ([A-Za-z_][A-Za-z0-9_]*)");
   }
-  if (params.lifecycle != "autostart" && params.lifecycle != "managed") {
-    return tl::make_unexpected("dds.lifecycle '" + params.lifecycle + "': must be autostart or managed");
-  }
-  if (params.ros_distro != "jazzy" && params.ros_distro != "humble") {
-    return tl::make_unexpected("dds.ros_distro '" + params.ros_distro + "': must be jazzy or humble");
-  }
   auto make_endpoint = [&](const dds_topic_descriptor_t& desc, const std::string& name, const QosProfile& p,
                            bool writer, dds_entity_t& out) -> tl::expected<void, std::string> {
     const dds_entity_t topic = dds_create_topic(participant, &desc, name.c_str(), nullptr, nullptr);
@@ -334,7 +328,7 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
   }
   if (!ok) return tl::make_unexpected(ok.error());
   {
-    const bool humble = params.ros_distro == "humble";
+    const bool humble = params.ros_distro == RosDistro::kHumble;
     ok = make_endpoint(humble ? kDiscovery24Desc : kDiscovery16Desc, "ros_discovery_info", kDiscoveryQos, true,
                        impl->w_discovery);
     if (!ok) return tl::make_unexpected(ok.error());
@@ -409,7 +403,8 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
   }
   m.logf(LogLevel::kInfo, "dds: node /%s (lifecycle %s, %s), services %s/change_state, %s/get_state, "
          "reinitialize_global_localization, request_nomotion_update, set_initial_pose",
-         node_path.c_str(), lifecycle_label(m.lifecycle.state()), params.lifecycle.c_str(), node_path.c_str(),
+         node_path.c_str(), lifecycle_label(m.lifecycle.state()),
+         params.lifecycle == LifecycleMode::kManaged ? "managed" : "autostart", node_path.c_str(),
          node_path.c_str());
   m.logf(LogLevel::kInfo, "dds: domain %lld, publishing %s, %s%s%s%s%s; listening on %s",
          static_cast<long long>(params.domain_id), dds_topic_name(m.ns, "amcl_pose").c_str(),

@@ -34,7 +34,7 @@ struct Fixture {
   std::string ns = test::unique_ns("fastdds");
   std::unique_ptr<Publisher> pub;
   fp::Peer peer{static_cast<std::uint32_t>(kDomain)};
-  Fixture(const char* lifecycle = "autostart") {
+  explicit Fixture(LifecycleMode lifecycle = LifecycleMode::kAutostart) {
     DdsParams p;
     p.domain_id = kDomain;
     p.ros_namespace = ns;
@@ -272,7 +272,7 @@ TEST(FastDdsInterop, EveryPublishedTopicDecodesToTheValuesGiven) {
 }
 
 TEST(FastDdsInterop, DiscoveryInfoServicesAndInitialPoseFromFastDds) {
-  Fixture f("managed");
+  Fixture f(LifecycleMode::kManaged);
   ASSERT_TRUE(f.pub);
   ASSERT_TRUE(f.peer.ok());
   // ros_discovery_info (Jazzy layout: 16-byte GIDs).

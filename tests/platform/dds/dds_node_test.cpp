@@ -81,7 +81,7 @@ using GetState = Client<lifecycle_msgs_srv_dds__GetState_Request_, lifecycle_msg
 using EmptySrv = Client<std_srvs_srv_dds__Empty_Request_, std_srvs_srv_dds__Empty_Response_>;
 using SetPose = Client<nav2_msgs_srv_dds__SetInitialPose_Request_, nav2_msgs_srv_dds__SetInitialPose_Response_>;
 
-DdsParams params_for(const std::string& ns, const char* lifecycle) {
+DdsParams params_for(const std::string& ns, LifecycleMode lifecycle) {
   DdsParams p;
   p.domain_id = kDomain;
   p.ros_namespace = ns;
@@ -137,7 +137,7 @@ TEST(DdsNode, PureLifecycleFollowsTheManagedNodeStateMachine) {
 
 TEST(DdsNode, LifecycleServicesGateThePublishedTopics) {
   const std::string ns = unique_ns("lifecycle");
-  auto made = Publisher::create(params_for(ns, "managed"), kBounds, 10);
+  auto made = Publisher::create(params_for(ns, LifecycleMode::kManaged), kBounds, 10);
   ASSERT_TRUE(made) << made.error();
   Publisher& pub = **made;
   ChangeState cs(ns + "/amcl/change_state", lifecycle_msgs_srv_dds__ChangeState_Request__desc,
@@ -202,7 +202,7 @@ TEST(DdsNode, LifecycleServicesGateThePublishedTopics) {
 
 TEST(DdsNode, Nav2ServicesBecomeCommandsAndRepliesEchoTheHeader) {
   const std::string ns = unique_ns("nav2srv");
-  auto made = Publisher::create(params_for(ns, "autostart"), kBounds, 10);
+  auto made = Publisher::create(params_for(ns, LifecycleMode::kAutostart), kBounds, 10);
   ASSERT_TRUE(made) << made.error();
   Publisher& pub = **made;
   EmptySrv global(ns + "/reinitialize_global_localization", std_srvs_srv_dds__Empty_Request__desc,
@@ -271,11 +271,12 @@ TEST(DdsNode, Nav2ServicesBecomeCommandsAndRepliesEchoTheHeader) {
 }
 
 TEST(DdsNode, DiscoveryInfoListsTheNodeAndItsEndpoints) {
-  for (const char* distro : {"jazzy", "humble"}) {
+  for (const RosDistro distro_id : {RosDistro::kJazzy, RosDistro::kHumble}) {
+    const char* distro = distro_id == RosDistro::kHumble ? "humble" : "jazzy";
     SCOPED_TRACE(distro);
     const std::string ns = unique_ns(std::string("graph_") + distro);
-    DdsParams p = params_for(ns, "autostart");
-    p.ros_distro = distro;
+    DdsParams p = params_for(ns, LifecycleMode::kAutostart);
+    p.ros_distro = distro_id;
     p.node_name = "amcl";
     auto made = Publisher::create(p, kBounds, 10);
     ASSERT_TRUE(made) << made.error();
@@ -358,7 +359,7 @@ TEST(DdsNode, DiscoveryInfoListsTheNodeAndItsEndpoints) {
 
 TEST(DdsNode, RosDiagnosticsCarryLevelsMessagesAndValues) {
   const std::string ns = unique_ns("rosdiag");
-  auto made = Publisher::create(params_for(ns, "autostart"), kBounds, 10);
+  auto made = Publisher::create(params_for(ns, LifecycleMode::kAutostart), kBounds, 10);
   ASSERT_TRUE(made) << made.error();
   Publisher& pub = **made;
   Entity pp = std::move(*create_ros_participant(kDomain));
@@ -435,16 +436,15 @@ TEST(DdsNode, RosDiagnosticsCarryLevelsMessagesAndValues) {
 }
 
 TEST(DdsNode, BadNodeParametersNameTheKey) {
-  DdsParams p = params_for(unique_ns("badnode"), "autostart");
+  DdsParams p = params_for(unique_ns("badnode"), LifecycleMode::kAutostart);
   p.node_name = "am/cl";
   auto a = Publisher::create(p, kBounds, 10);
   ASSERT_FALSE(a);
   EXPECT_NE(a.error().find("dds.node_name"), std::string::npos) << a.error();
-  p.node_name = "amcl";
-  p.lifecycle = "sometimes";
+  p.node_name = "2amcl";
   auto b = Publisher::create(p, kBounds, 10);
   ASSERT_FALSE(b);
-  EXPECT_NE(b.error().find("dds.lifecycle"), std::string::npos) << b.error();
+  EXPECT_NE(b.error().find("dds.node_name"), std::string::npos) << b.error();
 }
 
 }  // namespace

@@ -10,13 +10,22 @@
 //   .../get_state, rq/<ns>/{reinitialize_global_localization, request_nomotion_update,
 //   set_initial_pose}Request (replies on rr/...Reply).
 
+#include <array>
 #include <cstdint>
 #include <numbers>
 #include <string>
+#include <string_view>
 
 #include "agriloc/core/params.hpp"
 
 namespace agriloc::dds {
+
+/// dds.lifecycle: active from start-up, or driven by a lifecycle manager.
+enum class LifecycleMode : std::uint8_t { kAutostart, kManaged };
+constexpr std::array<std::string_view, 2> enum_names(LifecycleMode) { return {"autostart", "managed"}; }
+/// dds.ros_distro: the ros_discovery_info layout (Gid is 16 bytes from Iron on, 24 on Humble).
+enum class RosDistro : std::uint8_t { kJazzy, kHumble };
+constexpr std::array<std::string_view, 2> enum_names(RosDistro) { return {"jazzy", "humble"}; }
 
 struct DdsParams {
   bool enabled{true};
@@ -38,9 +47,9 @@ struct DdsParams {
   std::string node_name{"amcl"};
   /// "autostart": active from start-up (standalone, as before). "managed": starts
   /// unconfigured and publishes only once a lifecycle manager has configured and activated it.
-  std::string lifecycle{"autostart"};
+  LifecycleMode lifecycle{LifecycleMode::kAutostart};
   /// "jazzy" (Iron and later: 16-byte GIDs on ros_discovery_info) or "humble" (24-byte).
-  std::string ros_distro{"jazzy"};
+  RosDistro ros_distro{RosDistro::kJazzy};
   /// Longest a reliable write may wait for a slow reader's acknowledgements before it is
   /// dropped and counted (Cyclone's max_blocking_time; rmw uses infinity, which would let a
   /// stalled subscriber block the publish thread).
@@ -68,9 +77,8 @@ struct DdsParams {
     v.boolean("publish_ros_diagnostics", publish_ros_diagnostics,
               "publish rt/diagnostics (diagnostic_msgs/DiagnosticArray)");
     v.text("node_name", node_name, "ROS node name (ros2 node list, lifecycle services)");
-    v.choice("lifecycle", lifecycle, {"autostart", "managed"},
-             "autostart: active at start; managed: a nav2 lifecycle manager activates it");
-    v.choice("ros_distro", ros_distro, {"jazzy", "humble"}, "ros_discovery_info GID size (16 / 24 bytes)");
+    v.choice("lifecycle", lifecycle, "autostart: active at start; managed: a nav2 lifecycle manager activates it");
+    v.choice("ros_distro", ros_distro, "ros_discovery_info GID size (jazzy 16 / humble 24 bytes)");
     v.real("max_blocking_time_ms", max_blocking_time_ms, 0.0, 100.0,
            "longest a reliable write waits for slow readers [ms]");
     v.real("initial_pose_min_interval_s", initial_pose_min_interval_s, 0.0, 60.0,
