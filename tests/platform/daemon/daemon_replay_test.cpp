@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <numbers>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
@@ -21,6 +22,8 @@
 #include "alloc_counter.hpp"
 #include "agriloc/daemon/replay.hpp"
 #include "agriloc/dds/echo.hpp"
+#include "agriloc/dds/ros_node.hpp"
+#include "agriloc/dds/wire.hpp"
 #include "agriloc/io/tum.hpp"
 #include "agriloc/localizer/localizer.hpp"
 #include "agriloc/runtime/heartbeat.hpp"
@@ -482,6 +485,212 @@ TEST(DaemonReplay, PublishesPoseParticleCloudAndDiagnosticsOverDds) {
   const Pose2 map_T_base = map_T_odom * odom_T_base;
   EXPECT_NEAR(map_T_base.x, truth_end.x, 0.5) << last_map_odom << " / " << last_odom_base;
   EXPECT_NEAR(map_T_base.y, truth_end.y, 0.5) << last_map_odom << " / " << last_odom_base;
+}
+
+// dds.lifecycle managed, end to end through the daemon: nothing on amcl_pose until a
+// lifecycle client (the role of nav2's lifecycle manager) configures and activates the node,
+// then poses flow; a set_initial_pose call reaches the estimator through the command queue
+// (the next poses take the requested heading). Clients are built like rmw_cyclonedds ones.
+template <class Rq, class Rr>
+struct SrvClient {
+  dds::Entity pp;
+  dds_topic_descriptor_t rq_desc;
+  dds_topic_descriptor_t rr_desc;
+  dds_entity_t w{0};
+  dds_entity_t r{0};
+  std::int64_t seq{0};
+  SrvClient(std::int64_t domain, const std::string& name, const dds_topic_descriptor_t& rq,
+            const dds_topic_descriptor_t& rr)
+      : rq_desc(dds::without_type_information(rq)), rr_desc(dds::without_type_information(rr)) {
+    pp = std::move(*dds::create_ros_participant(domain));
+    const dds_entity_t trq = dds_create_topic(pp.get(), &rq_desc, ("rq/" + name + "Request").c_str(), nullptr, nullptr);
+    const dds_entity_t trr = dds_create_topic(pp.get(), &rr_desc, ("rr/" + name + "Reply").c_str(), nullptr, nullptr);
+    dds::Qos q;
+    dds::fill_ros_qos(q.get(), dds::QosProfile{true, false, 10}, DDS_INFINITY);
+    w = dds_create_writer(pp.get(), trq, q.get(), nullptr);
+    r = dds_create_reader(pp.get(), trr, q.get(), nullptr);
+  }
+  /// Send and wait (bounded, a hang guard) for the reply with our header.
+  bool call(Rq rq, Rr& out) {
+    rq.request_guid = 0x77;
+    rq.request_seq = ++seq;
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    dds_publication_matched_status_t pm{};
+    dds_subscription_matched_status_t sm{};
+    while (std::chrono::steady_clock::now() < end) {  // the daemon's endpoints must be known first
+      dds_get_publication_matched_status(w, &pm);
+      dds_get_subscription_matched_status(r, &sm);
+      if (pm.current_count > 0 && sm.current_count > 0) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    if (dds_write(w, &rq) != DDS_RETCODE_OK) return false;
+    while (std::chrono::steady_clock::now() < end) {
+      void* s[1] = {nullptr};
+      dds_sample_info_t info{};
+      if (dds_take(r, s, &info, 1, 1) > 0) {
+        const auto* m = static_cast<const Rr*>(s[0]);
+        const bool mine = info.valid_data && m->request_guid == 0x77 && m->request_seq == seq;
+        if (mine) out = *m;
+        dds_return_loan(r, s, 1);
+        if (mine) return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return false;
+  }
+};
+
+TEST(DaemonReplay, ManagedLifecycleAndSetInitialPoseOverDds) {
+  Sim& s = shared_sim();
+  constexpr std::int64_t kDomain = 33;
+  const std::string ns = "agriloc_lifecycle_test_" + std::to_string(static_cast<long>(::getpid()));
+  ReplayOptions o = replay_options(s.dir, (s.dir / "est_lifecycle.tum").string());
+  o.speed = kSpeed;
+  o.dds = true;
+  config::Config base;
+  base.dds.domain_id = kDomain;
+  base.dds.ros_namespace = ns;
+  base.dds.lifecycle = dds::LifecycleMode::kManaged;
+  base.dds.initial_pose_min_interval_s = 0.0;
+  o.config = base;
+  FakeNotifySink sink;
+  o.hooks.notify = &sink;
+
+  // An amcl_pose reader (volatile: only what is written after it matched).
+  dds::Entity pp = std::move(*dds::create_ros_participant(kDomain));
+  const std::string pose_topic = dds::dds_topic_name(ns, "amcl_pose");
+  const dds_entity_t t_pose =
+      dds_create_topic(pp.get(), &dds::ros_descriptor(dds::Topic::kAmclPose), pose_topic.c_str(), nullptr, nullptr);
+  dds::Qos q;
+  dds::fill_ros_qos(q.get(), dds::QosProfile{true, false, 100}, DDS_INFINITY);
+  const dds_entity_t pose_r = dds_create_reader(pp.get(), t_pose, q.get(), nullptr);
+  const std::string diag_topic = dds::dds_topic_name(ns, "agriloc/diagnostics");
+  const dds_entity_t t_diag = dds_create_topic(pp.get(), &dds::ros_descriptor(dds::Topic::kDiagnostics),
+                                               diag_topic.c_str(), nullptr, nullptr);
+  const dds_entity_t diag_r = dds_create_reader(pp.get(), t_diag, q.get(), nullptr);
+  bool scans_seen_unconfigured = false;
+  std::atomic<int> poses{0};
+  std::vector<double> yaws_after_set;
+  std::atomic<bool> after_set{false};
+  auto drain = [&] {
+    void* smp[8] = {};
+    dds_sample_info_t info[8];
+    const dds_return_t n = dds_take(pose_r, smp, info, 8, 8);
+    for (dds_return_t i = 0; i < n; ++i) {
+      if (!info[i].valid_data) continue;
+      ++poses;
+      const auto& m = *static_cast<const geometry_msgs_msg_dds__PoseWithCovarianceStamped_*>(smp[i]);
+      const auto& qq = m.pose.pose.orientation;
+      if (after_set) yaws_after_set.push_back(dds::quaternion_to_yaw(qq.x, qq.y, qq.z, qq.w));
+    }
+    if (n > 0) dds_return_loan(pose_r, smp, n);
+  };
+
+  using ChangeState = SrvClient<lifecycle_msgs_srv_dds__ChangeState_Request_, lifecycle_msgs_srv_dds__ChangeState_Response_>;
+  using GetState = SrvClient<lifecycle_msgs_srv_dds__GetState_Request_, lifecycle_msgs_srv_dds__GetState_Response_>;
+  using SetPose = SrvClient<nav2_msgs_srv_dds__SetInitialPose_Request_, nav2_msgs_srv_dds__SetInitialPose_Response_>;
+  ChangeState change(kDomain, ns + "/amcl/change_state", lifecycle_msgs_srv_dds__ChangeState_Request__desc,
+                     lifecycle_msgs_srv_dds__ChangeState_Response__desc);
+  GetState get(kDomain, ns + "/amcl/get_state", lifecycle_msgs_srv_dds__GetState_Request__desc,
+               lifecycle_msgs_srv_dds__GetState_Response__desc);
+  SetPose setpose(kDomain, ns + "/set_initial_pose", nav2_msgs_srv_dds__SetInitialPose_Request__desc,
+                  nav2_msgs_srv_dds__SetInitialPose_Response__desc);
+
+  std::uint8_t first_state = 0, active_state = 0;
+  bool configured = false, activated = false, set_replied = false;
+  int poses_while_unconfigured = -1;
+  double requested_yaw = 0.0;
+  std::thread client([&] {
+    lifecycle_msgs_srv_dds__GetState_Response_ gr{};
+    if (!get.call({}, gr)) return;
+    first_state = gr.current_state.id;
+    // Wait until the daemon reports processed scans (its diagnostics flow in every
+    // lifecycle state), then check that none of them was published.
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    bool processed = false;
+    while (!processed && std::chrono::steady_clock::now() < end) {
+      void* smp[1] = {};
+      dds_sample_info_t info{};
+      if (dds_take(diag_r, smp, &info, 1, 1) > 0) {
+        const auto& m = *static_cast<const agriloc_msgs_msg_dds__LocalizationDiagnostics_*>(smp[0]);
+        processed = info.valid_data && m.scans_processed >= 10;
+        dds_return_loan(diag_r, smp, 1);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    scans_seen_unconfigured = processed;
+    drain();
+    poses_while_unconfigured = poses.load();
+    lifecycle_msgs_srv_dds__ChangeState_Request_ rq{};
+    lifecycle_msgs_srv_dds__ChangeState_Response_ rr{};
+    static char kEmpty[] = "";
+    rq.transition.label = kEmpty;
+    rq.transition.id = 1;
+    configured = change.call(rq, rr) && rr.success;
+    rq.transition.id = 3;
+    activated = change.call(rq, rr) && rr.success;
+    if (!get.call({}, gr)) return;
+    active_state = gr.current_state.id;
+    while (poses.load() < 5 && std::chrono::steady_clock::now() < end + std::chrono::seconds(20)) {
+      drain();
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    // set_initial_pose at the current position with the heading turned by 90 degrees.
+    void* smp[1] = {};
+    dds_sample_info_t info{};
+    nav2_msgs_srv_dds__SetInitialPose_Request_ sp{};
+    static char kMap[] = "map";
+    sp.pose.header.frame_id = kMap;
+    // The last pose received gives a position on the map.
+    dds::Qos lq;
+    dds::fill_ros_qos(lq.get(), dds::QosProfile{true, true, 1}, DDS_INFINITY);
+    const dds_entity_t latched = dds_create_reader(pp.get(), t_pose, lq.get(), nullptr);
+    double x = 0.0, y = 0.0, yaw = 0.0;
+    bool have = false;
+    while (!have && std::chrono::steady_clock::now() < end + std::chrono::seconds(40)) {
+      if (dds_take(latched, smp, &info, 1, 1) > 0) {
+        const auto& m = *static_cast<const geometry_msgs_msg_dds__PoseWithCovarianceStamped_*>(smp[0]);
+        if (info.valid_data) {
+          x = m.pose.pose.position.x;
+          y = m.pose.pose.position.y;
+          const auto& qq = m.pose.pose.orientation;
+          yaw = dds::quaternion_to_yaw(qq.x, qq.y, qq.z, qq.w);
+          have = true;
+        }
+        dds_return_loan(latched, smp, 1);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    requested_yaw = normalize_angle(yaw + std::numbers::pi / 2.0);
+    sp.pose.pose.pose.position = {x, y, 0.0};
+    sp.pose.pose.pose.orientation = dds::yaw_to_quaternion(requested_yaw);
+    sp.pose.pose.covariance[0] = 0.01;
+    sp.pose.pose.covariance[7] = 0.01;
+    sp.pose.pose.covariance[35] = 0.001;
+    drain();
+    after_set = true;
+    nav2_msgs_srv_dds__SetInitialPose_Response_ spr{};
+    set_replied = setpose.call(sp, spr);
+    while (yaws_after_set.size() < 20 && std::chrono::steady_clock::now() < end + std::chrono::seconds(60)) {
+      drain();
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
+  const DaemonReport r = run_replay(o);
+  client.join();
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(first_state, 1) << "managed: unconfigured at start";
+  EXPECT_TRUE(scans_seen_unconfigured) << "the daemon processed scans while unconfigured";
+  EXPECT_EQ(poses_while_unconfigured, 0);
+  EXPECT_TRUE(configured);
+  EXPECT_TRUE(activated);
+  EXPECT_EQ(active_state, 3);
+  EXPECT_GE(poses.load(), 5);
+  EXPECT_TRUE(set_replied);
+  // Some pose after the call carries the requested heading (the estimator re-initialised).
+  bool turned = false;
+  for (double yw : yaws_after_set) turned = turned || std::abs(normalize_angle(yw - requested_yaw)) < 0.2;
+  EXPECT_TRUE(turned) << yaws_after_set.size() << " poses after set_initial_pose, requested yaw " << requested_yaw;
 }
 
 // ---- scan_source log, degradation, resume ------------------------------------
