@@ -1072,6 +1072,7 @@ void Daemon::Impl::publish_thread() noexcept {
           runtime::log(LogLevel::kWarning, "initial pose dropped: command queue full");
         bell.ring();
       }
+      pub->tick(runtime::monotonic_ns());  // bond heartbeat (managed lifecycle)
       const std::size_t nc = pub->poll_services(commands);
       for (std::size_t i = 0; i < nc; ++i) {
         if (!reinit_q->try_push(commands[i])) runtime::log(LogLevel::kWarning, "service command dropped: command queue full");

@@ -41,9 +41,15 @@ constexpr QosProfile kDiscoveryQos{true, true, 1};
 // rmw_qos_profile_services_default: reliable, volatile, keep last 10.
 constexpr QosProfile kServiceQos{true, false, 10};
 
+constexpr dds_duration_t kReplyWaitNs = DDS_MSECS(2000);  // longest a request waits for its client's reply reader
 constexpr char kDiscoveryTypeName[] = "rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_";
 
 // Descriptors without type information (matched by type name, like rmw's sertypes).
+// bondcpp's publisher: rclcpp QoS(KeepLast(5)) = reliable, volatile.
+constexpr QosProfile kBondQos{true, false, 5};
+constexpr std::int64_t kBondPeriodNs = 100'000'000;  // nav2: setHeartbeatPeriod(0.10)
+constexpr float kBondTimeoutS = 4.0F;                // nav2: setHeartbeatTimeout(4.0)
+const dds_topic_descriptor_t kBondDesc = without_type_information(bond_msg_dds__Status__desc);
 const dds_topic_descriptor_t kDiagArrayDesc = without_type_information(diagnostic_msgs_msg_dds__DiagnosticArray__desc);
 const dds_topic_descriptor_t kDiscovery16Desc =
     without_type_information(agriloc_graph_ParticipantEntitiesInfo16_desc, kDiscoveryTypeName);
@@ -122,7 +128,11 @@ struct Publisher::Impl {
 
   Lifecycle lifecycle;
   RosDiagnostics ros_diag;
-  dds_entity_t w_ros_diag{0}, w_discovery{0};
+  dds_entity_t w_ros_diag{0}, w_discovery{0}, w_bond{0};
+  bond_msg_dds__Status_ bond_msg{};
+  std::string bond_instance_id;
+  bool bond_due_valid{false};
+  std::int64_t bond_next_ns{0};
   std::array<ServiceEndpoints, kServiceCount> services{};
 
   PublisherStats stats{};
@@ -187,10 +197,41 @@ struct Publisher::Impl {
 
   /// Take one request of service `id` into `req` (a generated C struct; strings in it
   /// point into Cyclone's loan until `give_back`). Returns the sample count taken (0 or 1).
+  /// A request is answered only once the reply writer has matched a reader of the calling
+  /// client's participant (found through the request writer's discovery data), or after
+  /// kReplyWaitNs: discovery is asymmetric, and a volatile reply sent before the client's
+  /// reply reader is known would be lost. rmw_cyclonedds waits for the same reason.
+  /// Looking the endpoints up mallocs inside Cyclone (service calls only, not per scan).
+  bool client_reachable(ServiceId id, const dds_sample_info_t& info) noexcept {
+    if (dds_time() - info.source_timestamp > kReplyWaitNs) return true;  // give up waiting: reply anyway
+    dds_builtintopic_endpoint_t* client = dds_get_matched_publication_data(services[id].rq, info.publication_handle);
+    if (client == nullptr) return false;
+    const dds_guid_t client_pp = client->participant_key;
+    dds_builtintopic_free_endpoint(client);
+    std::array<dds_instance_handle_t, 16> readers{};
+    const dds_return_t n = dds_get_matched_subscriptions(services[id].rr, readers.data(), readers.size());
+    bool found = false;
+    for (dds_return_t i = 0; i < n && i < static_cast<dds_return_t>(readers.size()) && !found; ++i) {
+      dds_builtintopic_endpoint_t* r = dds_get_matched_subscription_data(services[id].rr, readers[static_cast<std::size_t>(i)]);
+      if (r == nullptr) continue;
+      found = std::memcmp(&r->participant_key, &client_pp, sizeof client_pp) == 0;
+      dds_builtintopic_free_endpoint(r);
+    }
+    return found;
+  }
+
+  /// Take the oldest request of service `id` whose client can receive the reply (above);
+  /// returns the sample count taken (0 or 1). Strings in it point into Cyclone's loan.
   dds_return_t take_request(ServiceId id, void** sample, dds_sample_info_t& info) noexcept {
     if (services[id].rq <= 0) return 0;
     sample[0] = nullptr;
-    const dds_return_t n = dds_take(services[id].rq, sample, &info, 1, 1);
+    dds_return_t n = dds_read(services[id].rq, sample, &info, 1, 1);
+    if (n <= 0) return 0;
+    const bool ready = !info.valid_data || client_reachable(id, info);
+    dds_return_loan(services[id].rq, sample, n);
+    if (!ready) return 0;  // stays in the reader for the next poll
+    sample[0] = nullptr;
+    n = dds_take(services[id].rq, sample, &info, 1, 1);
     return n < 0 ? 0 : n;
   }
   void reply(ServiceId id, const void* sample, const char* what) noexcept {
@@ -308,6 +349,9 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
   if (ok && params.publish_ros_diagnostics) {
     ok = make_endpoint(kDiagArrayDesc, "rt/diagnostics", kRosDiagnosticsQos, true, impl->w_ros_diag);
   }
+  if (ok && params.lifecycle == LifecycleMode::kManaged) {
+    ok = make_endpoint(kBondDesc, dds_topic_name(impl->ns, "bond"), kBondQos, true, impl->w_bond);
+  }
   struct SrvDef {
     ServiceId id;
     std::string name;
@@ -334,7 +378,7 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
     if (!ok) return tl::make_unexpected(ok.error());
     Impl& m = *impl;
     std::vector<dds_entity_t> readers{m.r_initial};
-    std::vector<dds_entity_t> writers{m.w_pose, m.w_tf, m.w_cloud, m.w_scan, m.w_odom, m.w_diag, m.w_ros_diag};
+    std::vector<dds_entity_t> writers{m.w_pose, m.w_tf, m.w_cloud, m.w_scan, m.w_odom, m.w_diag, m.w_ros_diag, m.w_bond};
     for (const auto& sv : m.services) {
       readers.push_back(sv.rq);
       writers.push_back(sv.rr);
@@ -382,6 +426,21 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
 
   // Constant parts of every sample; frame ids point into impl->params (stable for its life).
   Impl& m = *impl;
+  {
+    // The bond instance id: unique per process, from the participant's GUID.
+    dds_guid_t g{};
+    (void)dds_get_guid(participant, &g);
+    char hex[33];
+    for (std::size_t i = 0; i < 16; ++i) std::snprintf(hex + 2 * i, 3, "%02x", g.v[i]);
+    m.bond_instance_id = hex;
+    static char kNoFrame[] = "";
+    m.bond_msg.header.frame_id = kNoFrame;
+    m.bond_msg.id = c_str(m.params.node_name);
+    m.bond_msg.instance_id = c_str(m.bond_instance_id);
+    m.bond_msg.active = true;
+    m.bond_msg.heartbeat_timeout = kBondTimeoutS;
+    m.bond_msg.heartbeat_period = static_cast<float>(static_cast<double>(kBondPeriodNs) * 1e-9);
+  }
   m.pose_msg.header.frame_id = c_str(m.params.global_frame_id);
   m.map_odom.header.frame_id = c_str(m.params.global_frame_id);
   m.map_odom.child_frame_id = c_str(m.params.odom_frame_id);
@@ -670,6 +729,22 @@ std::size_t Publisher::poll_services(std::array<Command, kMaxCommandsPerPoll>& o
 }
 
 LifecycleState Publisher::lifecycle_state() const noexcept { return impl_->lifecycle.state(); }
+
+void Publisher::tick(std::int64_t now_ns) noexcept {
+  Impl& m = *impl_;
+  if (m.w_bond <= 0) return;
+  if (!m.lifecycle.active()) {
+    m.bond_due_valid = false;  // the next activation beats at once
+    return;
+  }
+  if (m.bond_due_valid && now_ns < m.bond_next_ns) return;
+  m.bond_due_valid = true;
+  m.bond_next_ns = now_ns + kBondPeriodNs;
+  m.bond_msg.header.stamp = to_ros_time(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                            std::chrono::system_clock::now().time_since_epoch())
+                                            .count());
+  m.write(m.w_bond, &m.bond_msg, m.stats.bond_written, "bond");
+}
 
 void Publisher::check_matches() noexcept {
   Impl& m = *impl_;

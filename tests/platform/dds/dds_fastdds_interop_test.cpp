@@ -79,6 +79,14 @@ TEST(FastDdsInterop, EveryPublishedTopicDecodesToTheValuesGiven) {
       },
       kTimeoutS))
       << "Fast DDS did not match every agriloc writer";
+  // Discovery is asymmetric: agriloc's volatile writers must know the readers too.
+  ASSERT_TRUE(wait_until(
+      [&] {
+        f.pub->check_matches();
+        return f.pub->stats().matched_readers >= 6;
+      },
+      kTimeoutS))
+      << "agriloc's writers did not match the Fast DDS readers";
 
   // amcl_pose (latched: published once, read after).
   PoseEstimate e;
@@ -227,6 +235,7 @@ TEST(FastDdsInterop, EveryPublishedTopicDecodesToTheValuesGiven) {
   in.odom_age_s = 3.0;
   f.pub->publish_diagnostics(diag, in);
   ASSERT_TRUE(await(adiag_r, s, [] {}));
+  f.pub->publish_diagnostics(diag, in);  // rt/diagnostics is checked below, matched or not yet
   {
     fp::Decoder d(s);
     EXPECT_EQ(d.header().sec, 40);
@@ -237,7 +246,10 @@ TEST(FastDdsInterop, EveryPublishedTopicDecodesToTheValuesGiven) {
   }
   ASSERT_TRUE(wait_until(
       [&] {
-        if (!fp::take(diag_r, s)) return false;
+        if (!fp::take(diag_r, s)) {
+          f.pub->publish_diagnostics(diag, in);  // until the rt/diagnostics writer has matched
+          return false;
+        }
         fp::Decoder d(s);
         (void)d.header();
         if (d.get<std::uint32_t>() != 3u) return false;
@@ -298,7 +310,7 @@ TEST(FastDdsInterop, DiscoveryInfoServicesAndInitialPoseFromFastDds) {
       kTimeoutS));
   EXPECT_EQ(node_name, "amcl");
   EXPECT_EQ(n_readers, 6u);   // initialpose + 5 service requests
-  EXPECT_EQ(n_writers, 12u);  // 7 topics (odom on, rt/diagnostics included) + 5 service replies
+  EXPECT_EQ(n_writers, 13u);  // 7 topics (odom on, rt/diagnostics included) + bond + 5 service replies
 
   const std::string node = f.ns + "/amcl";
   struct Srv {

@@ -185,6 +185,34 @@ TEST(DdsNode, LifecycleServicesGateThePublishedTopics) {
   EXPECT_EQ(state, 3);
   EXPECT_EQ(pub.lifecycle_state(), LifecycleState::kActive);
 
+  // Active: the bond heartbeat nav2's lifecycle manager waits for, at most one per period.
+  Entity bond_pp = std::move(*create_ros_participant(kDomain));
+  const dds_topic_descriptor_t bond_desc = without_type_information(bond_msg_dds__Status__desc);
+  const dds_entity_t bond_t =
+      dds_create_topic(bond_pp.get(), &bond_desc, dds_topic_name(ns, "bond").c_str(), nullptr, nullptr);
+  Qos bq;
+  fill_ros_qos(bq.get(), QosProfile{true, false, 100}, DDS_INFINITY);
+  const dds_entity_t bond_r = dds_create_reader(bond_pp.get(), bond_t, bq.get(), nullptr);
+  ASSERT_TRUE(wait_until([&] { return reader_matches(bond_r) > 0; }));
+  pub.tick(1'000'000'000);
+  pub.tick(1'050'000'000);  // within the 0.1 s period: nothing
+  EXPECT_EQ(pub.stats().bond_written, 1u);
+  pub.tick(1'100'000'000);
+  EXPECT_EQ(pub.stats().bond_written, 2u);
+  std::string bond_id;
+  bool bond_active = false;
+  float period = 0.0F, timeout = 0.0F;
+  ASSERT_TRUE(test::take_one<bond_msg_dds__Status_>(bond_r, [&](const auto& m) {
+    bond_id = m.id;
+    bond_active = m.active;
+    period = m.heartbeat_period;
+    timeout = m.heartbeat_timeout;
+  }));
+  EXPECT_EQ(bond_id, "amcl");
+  EXPECT_TRUE(bond_active);
+  EXPECT_FLOAT_EQ(period, 0.1F);
+  EXPECT_FLOAT_EQ(timeout, 4.0F);
+
   pub.publish_pose(e, Pose2{});
   EXPECT_EQ(pub.stats().amcl_pose_written, 1u);
   double x = 0.0;
@@ -196,6 +224,8 @@ TEST(DdsNode, LifecycleServicesGateThePublishedTopics) {
   EXPECT_TRUE(ok);
   pub.publish_pose(e, Pose2{});
   EXPECT_EQ(pub.stats().amcl_pose_written, 1u) << "deactivated: nothing more is written";
+  pub.tick(2'000'000'000);
+  EXPECT_EQ(pub.stats().bond_written, 2u) << "no heartbeat while inactive";
   EXPECT_EQ(pub.stats().service_rejected, 1u);
   EXPECT_TRUE(commands.empty()) << "lifecycle calls are answered inside the Publisher";
 }

@@ -27,6 +27,10 @@
 // refused (as nav2_amcl does); the diagnostics topics, ros_discovery_info and the
 // services keep working.
 //
+// BOND (dds.lifecycle managed): while active, tick() writes a bond/msg/Status heartbeat on
+// rt/<ns>/bond every 0.1 s (id = node name, active, timeout 4 s: nav2's settings), so nav2's
+// lifecycle manager sees the bond it creates after activating the node formed.
+//
 // ros_discovery_info: one ParticipantEntitiesInfo written at create() (transient local,
 // so late joiners get it): the participant GID, node <node_name> in namespace "/<ns>",
 // and the GIDs (DDS GUIDs, zero-padded to 24 bytes for humble) of every reader and writer
@@ -92,6 +96,7 @@ struct PublisherStats {
   std::uint64_t skipped_uninitialized{0};  ///< publish_pose calls with state kUninitialized
   std::uint64_t particles_truncated{0}; ///< clouds larger than max_particles (tail dropped)
   std::uint64_t ros_diagnostics_written{0};  ///< rt/diagnostics DiagnosticArrays
+  std::uint64_t bond_written{0};        ///< bond heartbeats (managed lifecycle, active)
   std::uint64_t skipped_inactive{0};    ///< pose/tf/cloud/scan/odom not written: lifecycle not active
   std::uint64_t service_requests{0};    ///< requests answered, all services
   std::uint64_t service_rejected{0};    ///< answered with failure / refused (bad transition, bad pose, inactive)
@@ -152,6 +157,10 @@ class Publisher {
   /// header. Call it every publish-loop iteration; it does not wait.
   std::size_t poll_services(std::array<Command, kMaxCommandsPerPoll>& out) noexcept;
   [[nodiscard]] LifecycleState lifecycle_state() const noexcept;
+
+  /// Periodic duties by the monotonic clock `now_ns`: the bond heartbeat (above). Call it
+  /// every publish-loop iteration; it writes at most one sample per call.
+  void tick(std::int64_t now_ns) noexcept;
 
   /// Takes the samples waiting on rt/initialpose, validates them (InitialPoseFilter, rate
   /// limit on the steady clock) and returns true with the first accepted one. Each rejection
