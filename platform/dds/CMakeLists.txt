@@ -19,6 +19,7 @@ add_library(agriloc_dds STATIC
   src/initial_pose.cpp
   src/publisher.cpp
   src/ros_node.cpp
+  src/inputs.cpp
   src/echo.cpp
   ${_gen}/ros2_types.c
   ${_gen}/agriloc_msgs.c

@@ -37,6 +37,7 @@ if(AGRILOC_BUILD_BENCHMARKS)
   target_link_libraries(bench_dds PRIVATE agriloc_dds agriloc_dds_loopback benchmark::benchmark agriloc_warnings)
 endif()
 agriloc_add_fuzzer(NAME dds_input_fuzz SOURCES dds_input_fuzz.cpp LIBS agriloc_dds)
+agriloc_add_test(NAME dds_inputs_test SOURCES dds_inputs_test.cpp LIBS agriloc_dds TIMEOUT 120 LABELS dds)
 agriloc_add_test(NAME dds_node_test SOURCES dds_node_test.cpp LIBS agriloc_dds TIMEOUT 120 LABELS dds)
 
 # Interop against a second DDS implementation: eProsima Fast DDS 2.9 (Debian libfastrtps-dev,
