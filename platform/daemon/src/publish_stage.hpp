@@ -10,8 +10,9 @@
 // scans and deadline misses (EstimatorStatus, EstimatorInbox::scans), the
 // NDT inlier fraction as ndt_score and observability = NDT weak-axis
 // information / strong-axis information; then Publisher::check_matches().
-// /initialpose requests go to EstimatorInbox::reinit (full: dropped and
-// logged), ringing the estimator. With dds.enabled false the thread still
+// /initialpose requests and the nav2 service calls (Publisher::poll_services)
+// go to EstimatorInbox::reinit as dds::Commands (full: dropped and logged),
+// ringing the estimator; Publisher::tick writes the bond heartbeat. With dds.enabled false the thread still
 // drains its inbox (poses are timed for the report) and writes nothing.
 //
 // Thread rules: the constructor (start-up, main thread) creates the DDS
