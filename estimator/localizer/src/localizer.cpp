@@ -81,10 +81,9 @@ void Localizer::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
   pending_ = false;  // a scan process_pose() left open is dropped
   early_blocked_ = false;
   amcl_.init_gaussian(mean, cov);
-  tracking_ = false;
-  rejections_in_row_ = 0;
+  tracker_.drop();
   search_->cancel();
-  ndt_misses_in_row_ = ndt_rejects_in_row_ = 0;
+  ndt_misses_in_row_ = 0;
   const SearchParams& sp = params_.search;
   const double sxy = std::sqrt(std::max({cov[0], cov[4], 0.0}));
   const double syaw = std::sqrt(std::max(cov[8], 0.0));
@@ -98,10 +97,9 @@ void Localizer::init_global() noexcept {
   pending_ = false;  // a scan process_pose() left open is dropped
   early_blocked_ = false;
   amcl_.init_global();
-  tracking_ = false;
-  rejections_in_row_ = 0;
+  tracker_.drop();
   search_->cancel();
-  ndt_misses_in_row_ = ndt_rejects_in_row_ = 0;
+  ndt_misses_in_row_ = 0;
   if (params_.search.global) {
     search_->start_global();
     ++out_.searches_started;
@@ -136,8 +134,7 @@ void Localizer::publish_search_pose(const PoseEstimate& pub) noexcept {
 // kGlobal until AMCL has updated (then tracking is reported).
 void Localizer::start_tracking_at(const PoseEstimate& decision, StampNs stamp_ns) noexcept {
   amcl_.init_gaussian(decision.map_T_base, decision.cov);
-  tracking_ = false;
-  rejections_in_row_ = 0;
+  tracker_.drop();
   publish_search_pose({stamp_ns, decision.map_T_base, decision.cov, LocalizationState::kGlobal});
 }
 
@@ -153,7 +150,7 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
 }
 
 bool Localizer::can_publish_early(const OdometrySample& odom) const noexcept {
-  if (!(publishes_before_update() && tracking_ && !early_blocked_ &&
+  if (!(publishes_before_update() && tracker_.tracking() && !early_blocked_ &&
         !budget_.skip_ndt && !search_->active() && amcl_.initialized() && have_last_odom_ && amcl_.update_due(odom)))
     return false;
   // The re-seed test against AMCL's prior (its last estimate moved by the
@@ -171,9 +168,7 @@ bool Localizer::can_publish_early(const OdometrySample& odom) const noexcept {
          std::abs(angle_diff(tracked.yaw, prior.yaw)) <= gate_rad;
 }
 
-Pose2 Localizer::tracked_at(const OdometrySample& odom) const noexcept {
-  return tracked_map_T_base_ * tracked_odom_T_base_.between(odom.odom_T_base);
-}
+Pose2 Localizer::tracked_at(const OdometrySample& odom) const noexcept { return tracker_.at(odom.odom_T_base); }
 
 void Localizer::reseed_gate(const std::array<double, 3>& amcl_std, double& gate_m, double& gate_rad) const noexcept {
   gate_m = std::max(params_.reseed_min_m, params_.reseed_sigmas * std::max(amcl_std[0], amcl_std[1]));
@@ -186,7 +181,7 @@ bool Localizer::accept_registration(const ndt::NdtResult& r, const Pose2& guess,
   double gate_m = params_.max_correction_m;
   double gate_rad = params_.max_correction_rad;
   if (!reseed) {
-    const Pose2 motion = tracked_odom_T_base_.between(odom.odom_T_base);
+    const Pose2 motion = tracker_.odom_reference().between(odom.odom_T_base);
     const double d = std::hypot(motion.x, motion.y);
     const double k = params_.tracking_gate_motion_fraction;
     gate_m = params_.max_tracking_correction_m + k * d;
@@ -295,102 +290,105 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
   o.filter_updated = updated;
   clear_scan_fields(o);
 
-  const amcl::AmclEstimate& e = amcl_.estimate();
-  PoseEstimate pub = e.to_pose_estimate();
+  PoseEstimate pub = amcl_.estimate().to_pose_estimate();
   pub.stamp_ns = scan.stamp_ns;
-
-  if (ndt_enabled_ && amcl_.initialized()) {
-    // Guess: tracking (previous output + odometry delta) unless it left AMCL's belief.
-    Pose2 guess = e.map_T_base;
-    if (!guess_tracking_) tracking_ = false;
-    bool reseed = !tracking_;
-    if (tracking_) {
-      const Pose2 tracked = tracked_at(odom);
-      double gate_m = 0.0;
-      double gate_rad = 0.0;
-      reseed_gate(e.std_dev, gate_m, gate_rad);
-      const bool far = std::hypot(tracked.x - e.map_T_base.x, tracked.y - e.map_T_base.y) > gate_m ||
-                       std::abs(angle_diff(tracked.yaw, e.map_T_base.yaw)) > gate_rad;
-      if (far) {
-        reseed = true;
-        ++o.reseeds_total;
-      } else {
-        guess = tracked;
-      }
-    }
-    o.ndt_reseeded = reseed;
-    pub.map_T_base = guess;
-
-    const bool ndt_due = updated || params_.ndt_every_scan;
-    o.ndt_skipped = ndt_due && budget_.skip_ndt;
-    if (ndt_due && !budget_.skip_ndt) {
-      ndt::NdtResult r;
-      const bool same_guess = early != nullptr && !reseed && identical(guess, early->guess);
-      if (same_guess) {
-        r = early->result;  // registered before the filter update: same scan, same guess
-      } else {
-        matcher_->set_scan(scan, laser_.base_T_laser_pose());
-        // Always coarse to fine: at 5 Hz with poor odometry (MIT CSAIL) even a
-        // tracked guess can be beyond the finest level's capture range.
-        r = matcher_->align(guess);
-      }
-      const bool accepted = accept_registration(r, guess, reseed, odom);
-      copy_registration(r, guess, accepted);
-      if (accepted) {
-        ++o.ndt_accepted_total;
-        rejections_in_row_ = 0;
-        pub.map_T_base = r.map_T_base;
-        pub.cov = r.cov;
-        tracking_ = true;
-        tracked_map_T_base_ = r.map_T_base;
-        tracked_odom_T_base_ = odom.odom_T_base;
-        if (updated && fusion_ != Fusion::kNone) feed_back(r.map_T_base, r);
-      } else {
-        ++o.ndt_rejected_total;
-        if (tracking_ && !reseed && rejections_in_row_ < params_.max_tracking_rejections) {
-          ++rejections_in_row_;
-          ++o.bridged_total;
-          tracked_map_T_base_ = guess;  // bridge with odometry; AMCL untouched
-          tracked_odom_T_base_ = odom.odom_T_base;
-        } else {
-          pub.map_T_base = e.map_T_base;  // AMCL untouched; tracking restarts from it
-          tracking_ = false;
-        }
-      }
-    } else if (o.ndt_skipped && tracking_ && !reseed && rejections_in_row_ < params_.max_tracking_rejections) {
-      ++rejections_in_row_;  // a skipped registration bridges like a rejected one
-      ++o.bridged_total;
-      tracked_map_T_base_ = guess;
-      tracked_odom_T_base_ = odom.odom_T_base;
-    } else if (!o.ndt_skipped && tracking_ && !reseed) {
-      tracked_map_T_base_ = guess;
-      tracked_odom_T_base_ = odom.odom_T_base;
-    } else {
-      pub.map_T_base = e.map_T_base;  // degraded to AMCL; tracking restarts from it
-      tracking_ = false;
-    }
-  }
-
+  if (ndt_enabled_ && amcl_.initialized()) track(odom, scan, early, updated, pub);
   set_published(pub);
-  const amcl::AmclEstimate& after = amcl_.estimate();
-  copy_amcl_fields(o, after);
-  // Lost belief: NDT registrations rejected with few inliers for
-  // lost_ndt_scans in a row, or AMCL's likelihood-drop detector (kLost).
+  copy_amcl_fields(o, amcl_.estimate());
   if (o.ndt_ran) {
     const bool miss = !o.ndt_accepted && o.ndt_inlier_fraction < params_.lost_max_inlier_fraction;
     ndt_misses_in_row_ = miss ? ndt_misses_in_row_ + 1 : 0;
-    ndt_rejects_in_row_ = o.ndt_accepted ? 0 : ndt_rejects_in_row_ + 1;
   }
+  advance_odometry(odom);
+  watch_belief(odom, scan, updated);
+  return o;
+}
+
+Localizer::Guess Localizer::choose_guess(const amcl::AmclEstimate& e, const OdometrySample& odom) noexcept {
+  if (!guess_tracking_) tracker_.drop();
+  if (!tracker_.tracking()) return {e.map_T_base, true};
+  const Pose2 tracked = tracked_at(odom);
+  double gate_m = 0.0;
+  double gate_rad = 0.0;
+  reseed_gate(e.std_dev, gate_m, gate_rad);
+  const bool far = std::hypot(tracked.x - e.map_T_base.x, tracked.y - e.map_T_base.y) > gate_m ||
+                   std::abs(angle_diff(tracked.yaw, e.map_T_base.yaw)) > gate_rad;
+  if (!far) return {tracked, false};
+  ++out_.reseeds_total;
+  return {e.map_T_base, true};
+}
+
+ndt::NdtResult Localizer::register_guess(const Guess& g, const LaserScan& scan,
+                                         const EarlyRegistration* early) noexcept {
+  if (early != nullptr && !g.reseed && identical(g.pose, early->guess)) {
+    return early->result;  // registered before the filter update: same scan, same guess
+  }
+  matcher_->set_scan(scan, laser_.base_T_laser_pose());
+  // Always coarse to fine: at 5 Hz with poor odometry (MIT CSAIL) even a
+  // tracked guess can be beyond the finest level's capture range.
+  return matcher_->align(g.pose);
+}
+
+void Localizer::track(const OdometrySample& odom, const LaserScan& scan, const EarlyRegistration* early,
+                      bool updated, PoseEstimate& pub) noexcept {
+  LocalizerOutput& o = out_;
+  const amcl::AmclEstimate& e = amcl_.estimate();
+  const Guess g = choose_guess(e, odom);
+  o.ndt_reseeded = g.reseed;
+  pub.map_T_base = g.pose;
+  const bool ndt_due = updated || params_.ndt_every_scan;
+  o.ndt_skipped = ndt_due && budget_.skip_ndt;
+  if (ndt_due && !budget_.skip_ndt) {
+    const ndt::NdtResult r = register_guess(g, scan, early);
+    const bool accepted = accept_registration(r, g.pose, g.reseed, odom);
+    copy_registration(r, g.pose, accepted);
+    if (accepted) {
+      ++o.ndt_accepted_total;
+      pub.map_T_base = r.map_T_base;
+      pub.cov = r.cov;
+      tracker_.lock(r.map_T_base, odom.odom_T_base);
+      if (updated && fusion_ != Fusion::kNone) feed_back(r.map_T_base, r);
+      return;
+    }
+    ++o.ndt_rejected_total;
+    bridge_or_drop(g, e.map_T_base, odom, pub);
+  } else if (o.ndt_skipped) {
+    bridge_or_drop(g, e.map_T_base, odom, pub);  // a skipped registration bridges like a rejected one
+  } else if (tracker_.tracking() && !g.reseed) {
+    tracker_.coast(g.pose, odom.odom_T_base);
+  } else {
+    pub.map_T_base = e.map_T_base;  // degraded to AMCL; tracking restarts from it
+    tracker_.drop();
+  }
+}
+
+void Localizer::bridge_or_drop(const Guess& g, const Pose2& amcl_map_T_base, const OdometrySample& odom,
+                               PoseEstimate& pub) noexcept {
+  if (tracker_.can_bridge(g.reseed, params_.max_tracking_rejections)) {
+    ++out_.bridged_total;
+    tracker_.bridge(g.pose, odom.odom_T_base);  // AMCL untouched
+  } else {
+    pub.map_T_base = amcl_map_T_base;  // AMCL untouched; tracking restarts from it
+    tracker_.drop();
+  }
+}
+
+void Localizer::advance_odometry(const OdometrySample& odom) noexcept {
   if (have_last_odom_) {
     const Pose2 d = last_odom_.between(odom.odom_T_base);
     travelled_m_ += std::hypot(d.x, d.y);
   }
   last_odom_ = odom.odom_T_base;
   have_last_odom_ = true;
-  // AMCL's kLost alone is trusted again lost_cooldown_m after a search found
-  // the belief right (the search runs beside the tracker, so a false alarm
-  // costs only CPU).
-  const bool amcl_lost = updated && after.state == LocalizationState::kLost &&
+}
+
+// Lost belief: NDT registrations rejected with few inliers for lost_ndt_scans
+// in a row, or AMCL's likelihood-drop detector (kLost). AMCL's kLost alone is
+// trusted again lost_cooldown_m after a search found the belief right (the
+// search runs beside the tracker, so a false alarm costs only CPU).
+void Localizer::watch_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept {
+  LocalizerOutput& o = out_;
+  const bool amcl_lost = updated && amcl_.estimate().state == LocalizationState::kLost &&
                          travelled_m_ - false_alarm_at_m_ >= params_.lost_cooldown_m;
   bool lost = amcl_lost;
   if (ndt_enabled_) {
@@ -400,7 +398,7 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
   if (search_->active()) {
     check_lost_belief(odom, scan, updated);
   } else if (lost) {
-    ndt_misses_in_row_ = ndt_rejects_in_row_ = 0;
+    ndt_misses_in_row_ = 0;
     o.estimate.state = LocalizationState::kLost;
     ++o.lost_total;
     if (params_.search.on_lost == "search") {
@@ -408,7 +406,6 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
       search_->start_lost(o.estimate.map_T_base);
     }
   }
-  return o;
 }
 
 // A lost-belief search runs beside the tracker: AMCL+NDT keep tracking and

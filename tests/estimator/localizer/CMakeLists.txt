@@ -15,3 +15,5 @@ endif()
 agriloc_add_test(NAME localizer_search_test SOURCES search_test.cpp
   LIBS agriloc_localizer agriloc_test_alloc)
 target_include_directories(localizer_search_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/estimator/ndt)
+
+agriloc_add_test(NAME localizer_tracker_test SOURCES tracker_test.cpp LIBS agriloc_localizer)

@@ -37,6 +37,7 @@
 #include "agriloc/core/types.hpp"
 #include "agriloc/localizer/hypothesis_search.hpp"
 #include "agriloc/localizer/localizer_params.hpp"
+#include "agriloc/localizer/tracker.hpp"
 #include "agriloc/ndt/ndt_matcher.hpp"
 #include "agriloc/ndt/ndt_params.hpp"
 
@@ -194,6 +195,27 @@ class Localizer {
   /// `early` when the guess turns out to be the same.
   const LocalizerOutput& run_scan(const OdometrySample& odom, const LaserScan& scan,
                                   const EarlyRegistration* early) noexcept;
+  /// The NDT guess of a scan and whether it is AMCL's (a re-seed) rather than the tracked pose.
+  struct Guess {
+    Pose2 pose{};
+    bool reseed{true};
+  };
+  /// Tracked pose unless tracking is off or has left AMCL's belief (counted as a re-seed).
+  [[nodiscard]] Guess choose_guess(const amcl::AmclEstimate& e, const OdometrySample& odom) noexcept;
+  /// NDT from the guess (reusing the early registration of the same guess).
+  [[nodiscard]] ndt::NdtResult register_guess(const Guess& g, const LaserScan& scan,
+                                              const EarlyRegistration* early) noexcept;
+  /// NDT stage of one scan: guess, registration, acceptance, the tracker's
+  /// transition, feedback; sets the published pose in `pub`.
+  void track(const OdometrySample& odom, const LaserScan& scan, const EarlyRegistration* early, bool updated,
+             PoseEstimate& pub) noexcept;
+  /// A rejected or skipped registration: bridge with odometry, or fall back to AMCL.
+  void bridge_or_drop(const Guess& g, const Pose2& amcl_map_T_base, const OdometrySample& odom,
+                      PoseEstimate& pub) noexcept;
+  /// Odometry distance travelled and the last odometry pose.
+  void advance_odometry(const OdometrySample& odom) noexcept;
+  /// Lost-belief detection (NDT misses, AMCL's kLost) and the search beside the tracker.
+  void watch_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept;
   [[nodiscard]] bool can_publish_early(const OdometrySample& odom) const noexcept;
   /// The previous published pose moved by the odometry since it (the tracked guess).
   [[nodiscard]] Pose2 tracked_at(const OdometrySample& odom) const noexcept;
@@ -210,16 +232,12 @@ class Localizer {
   bool early_blocked_{false};  ///< the last early pose was corrected: the next scan in the paper order
   LocalizerOutput out_{};
   Budget budget_{};
-  bool tracking_{false};
-  std::int64_t rejections_in_row_{0};
-  std::int64_t ndt_misses_in_row_{0};   ///< rejected low-inlier registrations in a row (lost detector)
-  std::int64_t ndt_rejects_in_row_{0};  ///< rejected registrations in a row
+  Tracker tracker_{};
+  std::int64_t ndt_misses_in_row_{0};  ///< rejected low-inlier registrations in a row (lost detector)
   Pose2 last_odom_{};
   bool have_last_odom_{false};
   double travelled_m_{0.0};          ///< odometry distance since construction
   double false_alarm_at_m_{-1e300};  ///< travelled_m_ when a lost search last found the belief right
-  Pose2 tracked_map_T_base_{};
-  Pose2 tracked_odom_T_base_{};
 };
 
 }  // namespace agriloc::localizer
