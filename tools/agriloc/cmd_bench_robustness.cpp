@@ -186,24 +186,24 @@ RunResult run_one(const Condition& cond, std::uint64_t seed, double minutes,
     odom.wz_radps = rec.w_radps;
     const localizer::LocalizerOutput& out = loc.process(odom, *scan);
 
-    const Pose2& est = out.estimate.map_T_base;
+    const Pose2& est = out.pose.estimate.map_T_base;
     const double err = std::hypot(est.x - rec.map_T_base.x, est.y - rec.map_T_base.y);
-    const double std_xy = std::max(out.std_dev[0], out.std_dev[1]);
-    const bool confident = out.estimate.state == LocalizationState::kTracking && std_xy < kConfidentStdM;
+    const double std_xy = std::max(out.pose.std_dev[0], out.pose.std_dev[1]);
+    const bool confident = out.pose.estimate.state == LocalizationState::kTracking && std_xy < kConfidentStdM;
     if (trace != nullptr) {
       const amcl::AmclEstimate& a = loc.amcl().estimate();
       std::fprintf(trace, "%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%.4f,%.4f,%.4f,%.4f,%.3f,%.3f,%d,%d,%d,%.3f,%.3f,%d,%d,%.1f,%d,%.3f\n",
                    t - t0, rec.map_T_base.x, rec.map_T_base.y, est.x, est.y, err, std_xy,
                    std::hypot(a.map_T_base.x - rec.map_T_base.x, a.map_T_base.y - rec.map_T_base.y),
-                   static_cast<int>(out.estimate.state), a.mean_log_likelihood_per_beam, a.w_slow, a.w_fast,
-                   out.ndt_fitness_m2, out.ndt_inlier_fraction, a.cluster_weight, a.particle_count,
-                   out.ndt_accepted ? 1 : 0, a.cluster_count, a.second_cluster_weight, dist,
-                   out.search_active ? 1 : 0, out.candidate_count, out.search_lead_nats,
+                   static_cast<int>(out.pose.estimate.state), a.mean_log_likelihood_per_beam, a.w_slow, a.w_fast,
+                   out.diag.ndt_fitness_m2, out.diag.ndt_inlier_fraction, a.cluster_weight, a.particle_count,
+                   out.diag.ndt_accepted ? 1 : 0, a.cluster_count, a.second_cluster_weight, dist,
+                   out.diag.search_active ? 1 : 0, out.diag.candidate_count, out.diag.search_lead_nats,
                    loc.search().status().conclusive ? 1 : 0, loc.search().status().best_score);
     }
     ++r.scans;
     if (confident && err > kWrongM) ++r.false_confident_scans;
-    if (out.estimate.state == LocalizationState::kAmbiguous) ++r.ambiguous_scans;
+    if (out.pose.estimate.state == LocalizationState::kAmbiguous) ++r.ambiguous_scans;
     if (after_kidnap && !r.detected && t - t_ref <= kDetectWindowS && !confident) {
       r.detected = true;
       r.detect_delay_s = t - t_ref;

@@ -235,7 +235,7 @@ int cmd_replay(int argc, char** argv) {
     const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
     process_s += dt;
     process_max_s = std::max(process_max_s, dt);
-    out.write(rec->scan.stamp_ns, o.estimate.map_T_base);
+    out.write(rec->scan.stamp_ns, o.pose.estimate.map_T_base);
     ++scans;
     if (tty && std::chrono::steady_clock::now() - last_progress > std::chrono::milliseconds(250)) {
       last_progress = std::chrono::steady_clock::now();
@@ -257,12 +257,12 @@ int cmd_replay(int argc, char** argv) {
                  "poses before their filter update %llu, late corrections %llu\n",
                  out_path.c_str(), s.localizer.mode.c_str(), s.localizer.fusion.c_str(),
                  static_cast<long long>(scans), wall_s, rate, mean_ms, 1e3 * process_max_s,
-                 static_cast<unsigned long long>(o.filter_updates),
-                 static_cast<unsigned long long>(o.ndt_accepted_total),
-                 static_cast<unsigned long long>(o.ndt_rejected_total),
-                 static_cast<unsigned long long>(o.reseeds_total),
-                 static_cast<unsigned long long>(o.early_poses_total),
-                 static_cast<unsigned long long>(o.late_corrections_total));
+                 static_cast<unsigned long long>(o.totals.filter_updates),
+                 static_cast<unsigned long long>(o.totals.ndt_accepted_total),
+                 static_cast<unsigned long long>(o.totals.ndt_rejected_total),
+                 static_cast<unsigned long long>(o.totals.reseeds_total),
+                 static_cast<unsigned long long>(o.totals.early_poses_total),
+                 static_cast<unsigned long long>(o.totals.late_corrections_total));
     if (no_odometry > 0) {
       std::fprintf(stderr, "replay: %lld scans skipped (no odometry at their stamp)\n",
                    static_cast<long long>(no_odometry));
@@ -277,12 +277,12 @@ int cmd_replay(int argc, char** argv) {
                  "\"ndt_accepted\": %llu, \"ndt_rejected\": %llu, \"reseeds\": %llu, \"early_poses\": %llu, "
                  "\"late_corrections\": %llu, \"skipped_no_odometry\": %lld}\n",
                  s.localizer.mode.c_str(), s.localizer.fusion.c_str(), static_cast<long long>(scans), wall_s, rate,
-                 mean_ms, 1e3 * process_max_s, static_cast<unsigned long long>(o.filter_updates),
-                 static_cast<unsigned long long>(o.ndt_accepted_total),
-                 static_cast<unsigned long long>(o.ndt_rejected_total),
-                 static_cast<unsigned long long>(o.reseeds_total),
-                 static_cast<unsigned long long>(o.early_poses_total),
-                 static_cast<unsigned long long>(o.late_corrections_total), static_cast<long long>(no_odometry));
+                 mean_ms, 1e3 * process_max_s, static_cast<unsigned long long>(o.totals.filter_updates),
+                 static_cast<unsigned long long>(o.totals.ndt_accepted_total),
+                 static_cast<unsigned long long>(o.totals.ndt_rejected_total),
+                 static_cast<unsigned long long>(o.totals.reseeds_total),
+                 static_cast<unsigned long long>(o.totals.early_poses_total),
+                 static_cast<unsigned long long>(o.totals.late_corrections_total), static_cast<long long>(no_odometry));
     if (std::fclose(f) != 0) throw std::runtime_error(*stats_json + ": write failed");
   }
   return scans > 0 ? 0 : 1;

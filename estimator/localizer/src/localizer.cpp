@@ -26,27 +26,27 @@ std::array<double, 3> std_of(const Cov3& c) noexcept {
 
 // The per-scan registration and feedback fields, cleared before each scan.
 void clear_scan_fields(LocalizerOutput& o) noexcept {
-  o.ndt_ran = o.ndt_accepted = o.ndt_converged = o.ndt_reseeded = o.feedback_applied = o.ndt_skipped = false;
-  o.ndt_score = o.ndt_fitness_m2 = o.ndt_inlier_fraction = 0.0;
-  o.ndt_iterations = o.ndt_points = o.shifted_particles = 0;
-  o.ndt_weak_mask = 0;
-  o.ndt_correction = Pose2{};
+  o.diag.ndt_ran = o.diag.ndt_accepted = o.diag.ndt_converged = o.diag.ndt_reseeded = o.diag.feedback_applied = o.diag.ndt_skipped = false;
+  o.diag.ndt_score = o.diag.ndt_fitness_m2 = o.diag.ndt_inlier_fraction = 0.0;
+  o.diag.ndt_iterations = o.diag.ndt_points = o.diag.shifted_particles = 0;
+  o.diag.ndt_weak_mask = 0;
+  o.diag.ndt_correction = Pose2{};
 }
 
 void copy_amcl_fields(LocalizerOutput& o, const amcl::AmclEstimate& a) noexcept {
-  o.amcl_map_T_base = a.map_T_base;
-  o.amcl_std_dev = a.std_dev;
-  o.amcl_cluster_weight = a.cluster_weight;
-  o.particle_count = a.particle_count;
+  o.diag.amcl_map_T_base = a.map_T_base;
+  o.diag.amcl_std_dev = a.std_dev;
+  o.diag.amcl_cluster_weight = a.cluster_weight;
+  o.diag.particle_count = a.particle_count;
 }
 
 void copy_search_fields(LocalizerOutput& o, const SearchStatus& st) noexcept {
-  o.search_active = true;
-  o.search_decided = st.decided;
-  o.candidate_count = st.count;
-  o.candidates = st.candidates;
-  o.search_lead_nats = st.lead_nats;
-  o.search_travelled_m = st.travelled_m;
+  o.diag.search_active = true;
+  o.diag.search_decided = st.decided;
+  o.diag.candidate_count = st.count;
+  o.diag.candidates = st.candidates;
+  o.diag.search_lead_nats = st.lead_nats;
+  o.diag.search_travelled_m = st.travelled_m;
 }
 
 }  // namespace
@@ -89,7 +89,7 @@ void Localizer::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
   const double syaw = std::sqrt(std::max(cov[8], 0.0));
   if (sxy > sp.wide_init_std_m || syaw > sp.wide_init_std_rad) {
     search_->start_gaussian(mean, cov);
-    ++out_.searches_started;
+    ++out_.totals.searches_started;
   }
 }
 
@@ -102,7 +102,7 @@ void Localizer::init_global() noexcept {
   ndt_misses_in_row_ = 0;
   if (params_.search.global) {
     search_->start_global();
-    ++out_.searches_started;
+    ++out_.totals.searches_started;
   }
 }
 
@@ -110,8 +110,8 @@ const LocalizerOutput& Localizer::process_search(const OdometrySample& odom, con
   LocalizerOutput& o = out_;
   amcl_.update_odometry(odom);  // keeps AMCL's odometry reference current for the decision
   const SearchStatus& st = search_->update(odom, scan);
-  ++o.scans;
-  o.filter_updated = false;
+  ++o.totals.scans;
+  o.diag.filter_updated = false;
   clear_scan_fields(o);
   copy_search_fields(o, st);
   if (st.decided) {
@@ -124,10 +124,10 @@ const LocalizerOutput& Localizer::process_search(const OdometrySample& odom, con
 }
 
 void Localizer::publish_search_pose(const PoseEstimate& pub) noexcept {
-  out_.estimate = pub;
-  out_.std_dev = std_of(pub.cov);
-  out_.along_std_m = out_.std_dev[0];
-  out_.cross_std_m = out_.std_dev[1];
+  out_.pose.estimate = pub;
+  out_.pose.std_dev = std_of(pub.cov);
+  out_.pose.along_std_m = out_.pose.std_dev[0];
+  out_.pose.cross_std_m = out_.pose.std_dev[1];
 }
 
 // A search decided: AMCL starts at the decision; the pose is published as
@@ -195,19 +195,19 @@ bool Localizer::accept_registration(const ndt::NdtResult& r, const Pose2& guess,
 
 void Localizer::copy_registration(const ndt::NdtResult& r, const Pose2& guess, bool accepted) noexcept {
   LocalizerOutput& o = out_;
-  o.ndt_ran = r.ran;
-  o.ndt_accepted = accepted;
-  o.ndt_converged = r.converged;
-  o.ndt_score = r.score;
-  o.ndt_fitness_m2 = r.fitness_m2;
-  o.ndt_inlier_fraction = r.inlier_fraction;
-  o.ndt_iterations = r.iterations;
-  o.ndt_points = r.points;
-  o.ndt_weak_mask = r.weak_mask;
-  o.eig_along = r.eig_along;
-  o.eig_cross = r.eig_cross;
-  o.weak_axis_yaw_rad = r.weak_axis_yaw_rad;
-  o.ndt_correction = guess.between(r.map_T_base);
+  o.diag.ndt_ran = r.ran;
+  o.diag.ndt_accepted = accepted;
+  o.diag.ndt_converged = r.converged;
+  o.diag.ndt_score = r.score;
+  o.diag.ndt_fitness_m2 = r.fitness_m2;
+  o.diag.ndt_inlier_fraction = r.inlier_fraction;
+  o.diag.ndt_iterations = r.iterations;
+  o.diag.ndt_points = r.points;
+  o.diag.ndt_weak_mask = r.weak_mask;
+  o.diag.eig_along = r.eig_along;
+  o.diag.eig_cross = r.eig_cross;
+  o.diag.weak_axis_yaw_rad = r.weak_axis_yaw_rad;
+  o.diag.ndt_correction = guess.between(r.map_T_base);
 }
 
 // Covariance floors, then the published estimate and its derived fields.
@@ -218,13 +218,13 @@ void Localizer::set_published(PoseEstimate pub) noexcept {
   pub.cov[0] = std::max(pub.cov[0], fm);
   pub.cov[4] = std::max(pub.cov[4], fm);
   pub.cov[8] = std::max(pub.cov[8], fr);
-  o.estimate = pub;
-  o.std_dev = std_of(pub.cov);
-  const double c = std::cos(o.weak_axis_yaw_rad);
-  const double sn = std::sin(o.weak_axis_yaw_rad);
+  o.pose.estimate = pub;
+  o.pose.std_dev = std_of(pub.cov);
+  const double c = std::cos(o.diag.weak_axis_yaw_rad);
+  const double sn = std::sin(o.diag.weak_axis_yaw_rad);
   const double sxx = pub.cov[0], sxy = pub.cov[1], syy = pub.cov[4];
-  o.along_std_m = std::sqrt(std::max(0.0, c * c * sxx + 2.0 * c * sn * sxy + sn * sn * syy));
-  o.cross_std_m = std::sqrt(std::max(0.0, sn * sn * sxx - 2.0 * c * sn * sxy + c * c * syy));
+  o.pose.along_std_m = std::sqrt(std::max(0.0, c * c * sxx + 2.0 * c * sn * sxy + sn * sn * syy));
+  o.pose.cross_std_m = std::sqrt(std::max(0.0, sn * sn * sxx - 2.0 * c * sn * sxy + c * c * syy));
 }
 
 bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) noexcept {
@@ -245,8 +245,8 @@ bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) 
     return false;
   }
   LocalizerOutput& o = out_;
-  o.search_active = o.search_decided = false;
-  o.candidate_count = 0;
+  o.diag.search_active = o.diag.search_decided = false;
+  o.diag.candidate_count = 0;
   clear_scan_fields(o);
   copy_registration(x.result, x.guess, true);
   set_published({scan.stamp_ns, x.result.map_T_base, x.result.cov, amcl_.estimate().state});
@@ -260,21 +260,21 @@ void Localizer::finish() noexcept {
   if (!pending_) return;
   pending_ = false;
   LocalizerOutput& o = out_;
-  const PoseEstimate published = o.estimate;
-  const std::array<double, 3> std_dev = o.std_dev;
-  const double along = o.along_std_m;
-  const double cross = o.cross_std_m;
+  const PoseEstimate published = o.pose.estimate;
+  const std::array<double, 3> std_dev = o.pose.std_dev;
+  const double along = o.pose.along_std_m;
+  const double cross = o.pose.cross_std_m;
   run_scan(pending_odom_, *pending_scan_, &early_);
-  ++o.early_poses_total;
+  ++o.totals.early_poses_total;
   // The paper order would have published something else (AMCL's update moved
   // its estimate out of the reseed gate, or reported kLost): publish that
   // from the next scan on, in the paper order.
-  early_blocked_ = !identical(o.estimate.map_T_base, published.map_T_base) || o.estimate.state != published.state;
-  if (early_blocked_) ++o.late_corrections_total;
-  o.estimate = published;
-  o.std_dev = std_dev;
-  o.along_std_m = along;
-  o.cross_std_m = cross;
+  early_blocked_ = !identical(o.pose.estimate.map_T_base, published.map_T_base) || o.pose.estimate.state != published.state;
+  if (early_blocked_) ++o.totals.late_corrections_total;
+  o.pose.estimate = published;
+  o.pose.std_dev = std_dev;
+  o.pose.along_std_m = along;
+  o.pose.cross_std_m = cross;
   pending_scan_ = nullptr;
 }
 
@@ -282,12 +282,12 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
                                            const EarlyRegistration* early) noexcept {
   if (search_->active() && !search_->lost_mode()) return process_search(odom, scan);
   LocalizerOutput& o = out_;
-  o.search_active = o.search_decided = false;
-  o.candidate_count = 0;
+  o.diag.search_active = o.diag.search_decided = false;
+  o.diag.candidate_count = 0;
   const bool updated = amcl_.update(odom, scan);
-  ++o.scans;
-  if (updated) ++o.filter_updates;
-  o.filter_updated = updated;
+  ++o.totals.scans;
+  if (updated) ++o.totals.filter_updates;
+  o.diag.filter_updated = updated;
   clear_scan_fields(o);
 
   PoseEstimate pub = amcl_.estimate().to_pose_estimate();
@@ -295,8 +295,8 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
   if (ndt_enabled_ && amcl_.initialized()) track(odom, scan, early, updated, pub);
   set_published(pub);
   copy_amcl_fields(o, amcl_.estimate());
-  if (o.ndt_ran) {
-    const bool miss = !o.ndt_accepted && o.ndt_inlier_fraction < params_.lost_max_inlier_fraction;
+  if (o.diag.ndt_ran) {
+    const bool miss = !o.diag.ndt_accepted && o.diag.ndt_inlier_fraction < params_.lost_max_inlier_fraction;
     ndt_misses_in_row_ = miss ? ndt_misses_in_row_ + 1 : 0;
   }
   advance_odometry(odom);
@@ -314,7 +314,7 @@ Localizer::Guess Localizer::choose_guess(const amcl::AmclEstimate& e, const Odom
   const bool far = std::hypot(tracked.x - e.map_T_base.x, tracked.y - e.map_T_base.y) > gate_m ||
                    std::abs(angle_diff(tracked.yaw, e.map_T_base.yaw)) > gate_rad;
   if (!far) return {tracked, false};
-  ++out_.reseeds_total;
+  ++out_.totals.reseeds_total;
   return {e.map_T_base, true};
 }
 
@@ -334,25 +334,25 @@ void Localizer::track(const OdometrySample& odom, const LaserScan& scan, const E
   LocalizerOutput& o = out_;
   const amcl::AmclEstimate& e = amcl_.estimate();
   const Guess g = choose_guess(e, odom);
-  o.ndt_reseeded = g.reseed;
+  o.diag.ndt_reseeded = g.reseed;
   pub.map_T_base = g.pose;
   const bool ndt_due = updated || params_.ndt_every_scan;
-  o.ndt_skipped = ndt_due && budget_.skip_ndt;
+  o.diag.ndt_skipped = ndt_due && budget_.skip_ndt;
   if (ndt_due && !budget_.skip_ndt) {
     const ndt::NdtResult r = register_guess(g, scan, early);
     const bool accepted = accept_registration(r, g.pose, g.reseed, odom);
     copy_registration(r, g.pose, accepted);
     if (accepted) {
-      ++o.ndt_accepted_total;
+      ++o.totals.ndt_accepted_total;
       pub.map_T_base = r.map_T_base;
       pub.cov = r.cov;
       tracker_.lock(r.map_T_base, odom.odom_T_base);
       if (updated && fusion_ != Fusion::kNone) feed_back(r.map_T_base, r);
       return;
     }
-    ++o.ndt_rejected_total;
+    ++o.totals.ndt_rejected_total;
     bridge_or_drop(g, e.map_T_base, odom, pub);
-  } else if (o.ndt_skipped) {
+  } else if (o.diag.ndt_skipped) {
     bridge_or_drop(g, e.map_T_base, odom, pub);  // a skipped registration bridges like a rejected one
   } else if (tracker_.tracking() && !g.reseed) {
     tracker_.coast(g.pose, odom.odom_T_base);
@@ -365,7 +365,7 @@ void Localizer::track(const OdometrySample& odom, const LaserScan& scan, const E
 void Localizer::bridge_or_drop(const Guess& g, const Pose2& amcl_map_T_base, const OdometrySample& odom,
                                PoseEstimate& pub) noexcept {
   if (tracker_.can_bridge(g.reseed, params_.max_tracking_rejections)) {
-    ++out_.bridged_total;
+    ++out_.totals.bridged_total;
     tracker_.bridge(g.pose, odom.odom_T_base);  // AMCL untouched
   } else {
     pub.map_T_base = amcl_map_T_base;  // AMCL untouched; tracking restarts from it
@@ -399,11 +399,11 @@ void Localizer::watch_belief(const OdometrySample& odom, const LaserScan& scan, 
     check_lost_belief(odom, scan, updated);
   } else if (lost) {
     ndt_misses_in_row_ = 0;
-    o.estimate.state = LocalizationState::kLost;
-    ++o.lost_total;
+    o.pose.estimate.state = LocalizationState::kLost;
+    ++o.totals.lost_total;
     if (params_.search.on_lost == "search") {
-      ++o.searches_started;
-      search_->start_lost(o.estimate.map_T_base);
+      ++o.totals.searches_started;
+      search_->start_lost(o.pose.estimate.map_T_base);
     }
   }
 }
@@ -415,18 +415,18 @@ void Localizer::watch_belief(const OdometrySample& odom, const LaserScan& scan, 
 // incumbent is the best hypothesis, the search ends (false alarm).
 void Localizer::check_lost_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept {
   LocalizerOutput& o = out_;
-  search_->set_incumbent(o.estimate.map_T_base);
+  search_->set_incumbent(o.pose.estimate.map_T_base);
   const SearchStatus& st = search_->update(odom, scan);
   copy_search_fields(o, st);
   const bool recovered = st.incumbent_best && st.updates >= params_.search.min_updates && updated &&
-                         amcl_.estimate().state == LocalizationState::kTracking && (!ndt_enabled_ || o.ndt_accepted);
+                         amcl_.estimate().state == LocalizationState::kTracking && (!ndt_enabled_ || o.diag.ndt_accepted);
   if (st.decided && !st.decided_incumbent) {
-    start_tracking_at(st.decision, o.estimate.stamp_ns);
+    start_tracking_at(st.decision, o.pose.estimate.stamp_ns);
   } else if (st.decided || recovered) {
     search_->cancel();
     false_alarm_at_m_ = travelled_m_;
   } else {
-    o.estimate.state = st.state == LocalizationState::kAmbiguous ? LocalizationState::kAmbiguous
+    o.pose.estimate.state = st.state == LocalizationState::kAmbiguous ? LocalizationState::kAmbiguous
                                                                  : LocalizationState::kLost;
   }
 }
@@ -443,7 +443,7 @@ void Localizer::feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcep
     cov[4] = std::max(cov[4], fm);
     cov[8] = std::max(cov[8], fr);
     amcl_.inject_gaussian(refined, cov, params_.inject_fraction);
-    out_.feedback_applied = true;
+    out_.diag.feedback_applied = true;
     return;
   }
   Pose2 target = refined;
@@ -474,8 +474,8 @@ void Localizer::feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcep
     ++moved;
   }
   if (moved > 0) amcl_.recompute_estimate();
-  out_.shifted_particles = moved;
-  out_.feedback_applied = moved > 0;
+  out_.diag.shifted_particles = moved;
+  out_.diag.feedback_applied = moved > 0;
 }
 
 }  // namespace agriloc::localizer

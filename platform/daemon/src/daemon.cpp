@@ -818,28 +818,28 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
 
   const ScanTimes& tm = times[in.scan->sequence % kArrivalRing];
   PoseMsg pm;
-  pm.estimate = out.estimate;
+  pm.estimate = out.pose.estimate;
   pm.odom_T_base = in.odom.odom_T_base;
-  pm.std_dev = out.std_dev;
-  pm.ndt_score = out.ndt_score;
-  pm.ndt_inlier_fraction = out.ndt_inlier_fraction;
-  pm.eig_along = out.eig_along;
-  pm.eig_cross = out.eig_cross;
-  pm.ndt_ran = out.ndt_ran;
-  pm.particles = out.particle_count;
+  pm.std_dev = out.pose.std_dev;
+  pm.ndt_score = out.diag.ndt_score;
+  pm.ndt_inlier_fraction = out.diag.ndt_inlier_fraction;
+  pm.eig_along = out.diag.eig_along;
+  pm.eig_cross = out.diag.eig_cross;
+  pm.ndt_ran = out.diag.ndt_ran;
+  pm.particles = out.diag.particle_count;
   {
-    const auto nc = std::min<std::size_t>(static_cast<std::size_t>(std::max(out.candidate_count, 0)), pm.candidates.size());
-    std::copy_n(out.candidates.begin(), nc, pm.candidates.begin());
+    const auto nc = std::min<std::size_t>(static_cast<std::size_t>(std::max(out.diag.candidate_count, 0)), pm.candidates.size());
+    std::copy_n(out.diag.candidates.begin(), nc, pm.candidates.begin());
     pm.candidate_count = static_cast<std::int32_t>(nc);
-    pm.search_active = out.search_active;
-    pm.search_lead_nats = out.search_lead_nats;
+    pm.search_active = out.diag.search_active;
+    pm.search_lead_nats = out.diag.search_lead_nats;
   }
   pm.received_ns = tm.received_ns > 0 ? tm.received_ns : t0;
   pm.queued_ns = t1;
   pose_q->push_drop_oldest(pm);
   record_q->try_push(pm);
   pose_bell.ring();
-  loc_state.store(static_cast<std::uint8_t>(out.estimate.state), std::memory_order_relaxed);
+  loc_state.store(static_cast<std::uint8_t>(out.pose.estimate.state), std::memory_order_relaxed);
   if (finish_pending) {
     // The pose is out: a wake-up that takes long now delays nothing that counts.
     if (helper.running() && loc->amcl().particles().size() >= amcl::Amcl::kParallelMinParticles)
@@ -847,20 +847,20 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
     loc->finish();
   }
   const std::int64_t t2 = runtime::monotonic_ns();
-  if (cloud_period_ns > 0) hand_over_cloud(out.estimate);
+  if (cloud_period_ns > 0) hand_over_cloud(out.pose.estimate);
   scans_processed.fetch_add(1, std::memory_order_relaxed);
-  if (out.ndt_skipped) ++ndt_skipped;
+  if (out.diag.ndt_skipped) ++ndt_skipped;
   if (finish_pending) ++early_poses;
-  late_corrections = out.late_corrections_total;
+  late_corrections = out.totals.late_corrections_total;
   ++level_scans[static_cast<std::size_t>(degrade_level)];
-  level_particles[static_cast<std::size_t>(degrade_level)] += static_cast<double>(out.particle_count);
+  level_particles[static_cast<std::size_t>(degrade_level)] += static_cast<double>(out.diag.particle_count);
 
   // Stage accounting (arrival -> popped -> released by the merger -> computed).
   const bool timed = tm.arrival_ns > 0;
   const std::int64_t lat = timed ? t1 - tm.arrival_ns : t1 - t0;
   latency.add(lat);
   compute.add(t1 - t0);
-  (out.filter_updated ? compute_update : compute_predict).add(t1 - t0);
+  (out.diag.filter_updated ? compute_update : compute_predict).add(t1 - t0);
   if (finish_pending) stage_finish.add(t2 - t1);
   if (timed) {
     stage_driver.add(tm.arrival_ns - tm.received_ns);
@@ -874,8 +874,8 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
       slow.merge_ms += static_cast<double>(t0 - tm.popped_ns) * 1e-6;
     }
     slow.compute_ms += static_cast<double>(t1 - t0) * 1e-6;
-    if (out.filter_updated) ++slow.filter_updates;
-    if (out.ndt_ran) ++slow.ndt_runs;
+    if (out.diag.filter_updated) ++slow.filter_updates;
+    if (out.diag.ndt_ran) ++slow.ndt_runs;
   }
   if (lat > budget) deadline_misses.fetch_add(1, std::memory_order_relaxed);
 
@@ -886,9 +886,9 @@ void Daemon::Impl::process(const runtime::MergedInput& in) noexcept {
   // update costs ~10x one without, and both limits hold per scan, so each kind
   // has its own EWMA and the more expensive one decides.
   const auto c = static_cast<double>(t1 - t0);
-  double& ewma = out.filter_updated ? update_ewma_ns : compute_ewma_ns;
+  double& ewma = out.diag.filter_updated ? update_ewma_ns : compute_ewma_ns;
   ewma = ewma == 0.0 ? c : 0.9 * ewma + 0.1 * c;
-  if (out.filter_updated) {
+  if (out.diag.filter_updated) {
     const auto cb = static_cast<double>(t2 - t0);
     update_busy_ewma_ns = update_busy_ewma_ns == 0.0 ? cb : 0.9 * update_busy_ewma_ns + 0.1 * cb;
   }

@@ -30,7 +30,7 @@ void BM_LocalizerCycle(benchmark::State& state) {
   std::uint64_t updates = 0;
   for (auto _ : state) {
     const localizer::LocalizerOutput& o = loc->process(steps[i].odom, steps[i].scan);
-    updates += o.filter_updated ? 1U : 0U;
+    updates += o.diag.filter_updated ? 1U : 0U;
     benchmark::DoNotOptimize(o);
     if (++i == steps.size()) {
       state.PauseTiming();
@@ -39,7 +39,7 @@ void BM_LocalizerCycle(benchmark::State& state) {
       state.ResumeTiming();
     }
   }
-  state.counters["particles"] = loc->output().particle_count;
+  state.counters["particles"] = loc->output().diag.particle_count;
   state.counters["update_fraction"] =
       benchmark::Counter(static_cast<double>(updates), benchmark::Counter::kAvgIterations);
 }

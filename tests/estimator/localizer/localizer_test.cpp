@@ -52,8 +52,8 @@ RunResult run(const std::string& mode, const std::string& fusion, Pose2 init, Co
   for (std::size_t i = 0; i < f.steps.size(); ++i) {
     const LocalizerOutput& o = loc.process(f.steps[i].odom, f.steps[i].scan);
     r.outputs.push_back(o);
-    const double e = std::hypot(o.estimate.map_T_base.x - f.steps[i].truth.x,
-                                o.estimate.map_T_base.y - f.steps[i].truth.y);
+    const double e = std::hypot(o.pose.estimate.map_T_base.x - f.steps[i].truth.x,
+                                o.pose.estimate.map_T_base.y - f.steps[i].truth.y);
     r.final_err_m = e;
     if (static_cast<int>(i) < skip_eval) continue;
     sse += e * e;
@@ -74,15 +74,15 @@ TEST(Localizer, AmclNdtIsMoreAccurateThanAmcl) {
   EXPECT_LT(fused.max_m, 0.15);
   EXPECT_LT(fused.rmse_m, amcl.rmse_m);
   int accepted = 0;
-  for (const LocalizerOutput& o : fused.outputs) accepted += o.ndt_accepted ? 1 : 0;
+  for (const LocalizerOutput& o : fused.outputs) accepted += o.diag.ndt_accepted ? 1 : 0;
   EXPECT_GT(accepted, 280);
   const LocalizerOutput& last = fused.outputs.back();
-  EXPECT_EQ(last.scans, 300u);
-  EXPECT_GT(last.filter_updates, 50u);
-  EXPECT_LT(last.filter_updates, 300u);
-  EXPECT_EQ(last.estimate.stamp_ns, fixture().steps.back().scan.stamp_ns);
-  EXPECT_GT(last.eig_cross, 0.0);
-  EXPECT_LE(last.eig_along, last.eig_cross);
+  EXPECT_EQ(last.totals.scans, 300u);
+  EXPECT_GT(last.totals.filter_updates, 50u);
+  EXPECT_LT(last.totals.filter_updates, 300u);
+  EXPECT_EQ(last.pose.estimate.stamp_ns, fixture().steps.back().scan.stamp_ns);
+  EXPECT_GT(last.diag.eig_cross, 0.0);
+  EXPECT_LE(last.diag.eig_along, last.diag.eig_cross);
 }
 
 TEST(Localizer, EveryFusionStrategyTracks) {
@@ -92,7 +92,7 @@ TEST(Localizer, EveryFusionStrategyTracks) {
     const RunResult r = run("amcl-ndt", fusion, init, diag(0.1, 0.1, 0.05));
     EXPECT_LT(r.rmse_m, 0.05);
     bool fed_back = false;
-    for (const LocalizerOutput& o : r.outputs) fed_back = fed_back || o.feedback_applied;
+    for (const LocalizerOutput& o : r.outputs) fed_back = fed_back || o.diag.feedback_applied;
     EXPECT_EQ(fed_back, std::string(fusion) != "none");
   }
 }
@@ -107,13 +107,13 @@ TEST(Localizer, RejectedNdtLeavesAmclUntouched) {
   const RunResult rejected = run("amcl-ndt", "observable", init, diag(0.1, 0.1, 0.05), np);
   ASSERT_EQ(amcl.outputs.size(), rejected.outputs.size());
   for (std::size_t i = 0; i < amcl.outputs.size(); ++i) {
-    EXPECT_TRUE(rejected.outputs[i].ndt_ran);
-    EXPECT_FALSE(rejected.outputs[i].ndt_accepted);
-    EXPECT_FALSE(rejected.outputs[i].feedback_applied);
-    EXPECT_EQ(std::memcmp(&amcl.outputs[i].estimate.map_T_base, &rejected.outputs[i].estimate.map_T_base,
+    EXPECT_TRUE(rejected.outputs[i].diag.ndt_ran);
+    EXPECT_FALSE(rejected.outputs[i].diag.ndt_accepted);
+    EXPECT_FALSE(rejected.outputs[i].diag.feedback_applied);
+    EXPECT_EQ(std::memcmp(&amcl.outputs[i].pose.estimate.map_T_base, &rejected.outputs[i].pose.estimate.map_T_base,
                           sizeof(Pose2)), 0);
   }
-  EXPECT_EQ(rejected.outputs.back().ndt_rejected_total, 300u);
+  EXPECT_EQ(rejected.outputs.back().totals.ndt_rejected_total, 300u);
 }
 
 TEST(Localizer, ConvergesFromThreeMetresElevenDegreesOff) {
@@ -144,7 +144,7 @@ TEST(Localizer, ZeroAllocationPerScanAndDeterministic) {
       const LocalizerOutput oa = a.process(f.steps[i].odom, f.steps[i].scan);
       allocations += c.thread_allocations();
       const LocalizerOutput ob = b.process(f.steps[i].odom, f.steps[i].scan);
-      EXPECT_EQ(std::memcmp(&oa, &ob, sizeof(LocalizerOutput)), 0);
+      EXPECT_TRUE(oa == ob) << "scan " << i;
     }
     EXPECT_EQ(allocations, 0u);
   }
@@ -165,12 +165,12 @@ TEST(Localizer, BudgetSkipsNdtAndCapsParticlesThenRestores) {
   double worst_m = 0.0;
   for (; i < 120; ++i) {
     const LocalizerOutput& o = loc.process(f.steps[i].odom, f.steps[i].scan);
-    skipped += o.ndt_skipped ? 1 : 0;
-    ran += o.ndt_ran ? 1 : 0;
-    worst_m = std::max(worst_m, std::hypot(o.estimate.map_T_base.x - f.steps[i].truth.x,
-                                           o.estimate.map_T_base.y - f.steps[i].truth.y));
-    if (o.filter_updated && i > 60) {
-      EXPECT_LE(o.particle_count, 150);
+    skipped += o.diag.ndt_skipped ? 1 : 0;
+    ran += o.diag.ndt_ran ? 1 : 0;
+    worst_m = std::max(worst_m, std::hypot(o.pose.estimate.map_T_base.x - f.steps[i].truth.x,
+                                           o.pose.estimate.map_T_base.y - f.steps[i].truth.y));
+    if (o.diag.filter_updated && i > 60) {
+      EXPECT_LE(o.diag.particle_count, 150);
     }
   }
   EXPECT_EQ(ran, 0);
@@ -178,7 +178,7 @@ TEST(Localizer, BudgetSkipsNdtAndCapsParticlesThenRestores) {
   EXPECT_LT(worst_m, 0.3);  // odometry tracking + AMCL with 150 particles still hold
   loc.set_budget(Budget{});
   int ran_after = 0;
-  for (; i < 160; ++i) ran_after += loc.process(f.steps[i].odom, f.steps[i].scan).ndt_ran ? 1 : 0;
+  for (; i < 160; ++i) ran_after += loc.process(f.steps[i].odom, f.steps[i].scan).diag.ndt_ran ? 1 : 0;
   EXPECT_EQ(ran_after, 40);
   EXPECT_EQ(loc.amcl().particle_limit(), 0u);
 }
@@ -193,20 +193,20 @@ TEST(Localizer, BudgetParticleCapGoesBelowMinParticles) {
   loc.init_gaussian(f.start, diag(0.1, 0.1, 0.05));
   std::size_t i = 0;
   for (; i < 20; ++i) loc.process(f.steps[i].odom, f.steps[i].scan);
-  EXPECT_EQ(loc.output().particle_count, 2000);
+  EXPECT_EQ(loc.output().diag.particle_count, 2000);
   loc.set_budget(Budget{false, 500});
   int capped_updates = 0;
   for (; i < 80; ++i) {
     const LocalizerOutput& o = loc.process(f.steps[i].odom, f.steps[i].scan);
-    if (o.filter_updated && i > 40) {
-      EXPECT_LE(o.particle_count, 500);
+    if (o.diag.filter_updated && i > 40) {
+      EXPECT_LE(o.diag.particle_count, 500);
       ++capped_updates;
     }
   }
   EXPECT_GT(capped_updates, 3);
   loc.set_budget(Budget{});
   for (; i < 140; ++i) loc.process(f.steps[i].odom, f.steps[i].scan);
-  EXPECT_EQ(loc.output().particle_count, 2000);
+  EXPECT_EQ(loc.output().diag.particle_count, 2000);
 }
 
 bool same_pose(const Pose2& a, const Pose2& b) { return std::memcmp(&a, &b, sizeof(Pose2)) == 0; }
@@ -239,14 +239,14 @@ struct EarlyAndPaper {
     int state_changes = 0;
     for (; i < end; ++i) {
       SCOPED_TRACE(i);
-      const std::uint64_t late = a.output().late_corrections_total;
+      const std::uint64_t late = a.output().totals.late_corrections_total;
       const LocalizerOutput& oa = a.process(f.steps[i].odom, f.steps[i].scan);
       const LocalizerOutput& ob = b.process(f.steps[i].odom, f.steps[i].scan);
-      EXPECT_TRUE(same_pose(oa.estimate.map_T_base, ob.estimate.map_T_base));
-      EXPECT_TRUE(same_pose(oa.amcl_map_T_base, ob.amcl_map_T_base));
-      if (oa.estimate.state != ob.estimate.state) {
+      EXPECT_TRUE(same_pose(oa.pose.estimate.map_T_base, ob.pose.estimate.map_T_base));
+      EXPECT_TRUE(same_pose(oa.diag.amcl_map_T_base, ob.diag.amcl_map_T_base));
+      if (oa.pose.estimate.state != ob.pose.estimate.state) {
         ++state_changes;
-        EXPECT_EQ(oa.late_corrections_total, late + 1) << "a state change not counted";
+        EXPECT_EQ(oa.totals.late_corrections_total, late + 1) << "a state change not counted";
       }
     }
     return state_changes;
@@ -268,27 +268,27 @@ TEST(Localizer, PublishBeforeUpdateGivesThePaperOrdersPoses) {
     SCOPED_TRACE(i);
     const test::AllocCounter c;
     const bool pending = a.process_pose(f.steps[i].odom, f.steps[i].scan);
-    const PoseEstimate published = a.output().estimate;
+    const PoseEstimate published = a.output().pose.estimate;
     a.finish();
     allocations += c.thread_allocations();
     const LocalizerOutput& oa = a.output();
     const LocalizerOutput& ob = b.process(f.steps[i].odom, f.steps[i].scan);
     if (pending) {
       ++early;
-      EXPECT_TRUE(oa.filter_updated);  // only a filter update is worth deferring
-      EXPECT_TRUE(oa.ndt_accepted);
+      EXPECT_TRUE(oa.diag.filter_updated);  // only a filter update is worth deferring
+      EXPECT_TRUE(oa.diag.ndt_accepted);
     }
-    EXPECT_TRUE(same_pose(published.map_T_base, oa.estimate.map_T_base));
-    EXPECT_TRUE(same_pose(oa.estimate.map_T_base, ob.estimate.map_T_base));
-    EXPECT_EQ(std::memcmp(&oa.estimate.cov, &ob.estimate.cov, sizeof(Cov3)), 0);
-    EXPECT_TRUE(same_pose(oa.amcl_map_T_base, ob.amcl_map_T_base));
-    EXPECT_EQ(oa.filter_updated, ob.filter_updated);
-    EXPECT_EQ(oa.particle_count, ob.particle_count);
+    EXPECT_TRUE(same_pose(published.map_T_base, oa.pose.estimate.map_T_base));
+    EXPECT_TRUE(same_pose(oa.pose.estimate.map_T_base, ob.pose.estimate.map_T_base));
+    EXPECT_EQ(std::memcmp(&oa.pose.estimate.cov, &ob.pose.estimate.cov, sizeof(Cov3)), 0);
+    EXPECT_TRUE(same_pose(oa.diag.amcl_map_T_base, ob.diag.amcl_map_T_base));
+    EXPECT_EQ(oa.diag.filter_updated, ob.diag.filter_updated);
+    EXPECT_EQ(oa.diag.particle_count, ob.diag.particle_count);
   }
   EXPECT_GT(early, 50);
-  EXPECT_EQ(a.output().early_poses_total, static_cast<std::uint64_t>(early));
-  EXPECT_EQ(a.output().late_corrections_total, 0u);
-  EXPECT_EQ(b.output().early_poses_total, 0u);
+  EXPECT_EQ(a.output().totals.early_poses_total, static_cast<std::uint64_t>(early));
+  EXPECT_EQ(a.output().totals.late_corrections_total, 0u);
+  EXPECT_EQ(b.output().totals.early_poses_total, 0u);
   EXPECT_EQ(allocations, 0u);
 }
 
@@ -300,33 +300,33 @@ TEST(Localizer, PublishBeforeUpdateGivesThePaperOrdersPoses) {
 TEST(Localizer, PublishBeforeUpdateCorrectsOneScanLater) {
   const Fixture& f = fixture();
   EarlyAndPaper r(f);
-  ASSERT_GT(r.a.output().early_poses_total, 5u);
+  ASSERT_GT(r.a.output().totals.early_poses_total, 5u);
   for (amcl::Particle& p : r.a.amcl().particles()) p.pose.x += 2.0;
   for (amcl::Particle& p : r.b.amcl().particles()) p.pose.x += 2.0;
   bool pending = false;
   PoseEstimate early_pose{};
   for (; r.i < 120; ++r.i) {  // up to the next filter update
     pending = r.a.process_pose(f.steps[r.i].odom, f.steps[r.i].scan);
-    early_pose = r.a.output().estimate;
+    early_pose = r.a.output().pose.estimate;
     r.a.finish();
     r.b.process(f.steps[r.i].odom, f.steps[r.i].scan);
-    if (r.a.output().filter_updated) break;
+    if (r.a.output().diag.filter_updated) break;
   }
   ASSERT_LT(r.i, 120u);
   const Pose2 t = f.steps[r.i].truth;
   const LocalizerOutput& ob = r.b.output();
   EXPECT_TRUE(pending);
   EXPECT_LT(std::hypot(early_pose.map_T_base.x - t.x, early_pose.map_T_base.y - t.y), 0.05);  // the tracked pose
-  EXPECT_FALSE(same_pose(early_pose.map_T_base, ob.estimate.map_T_base));
-  EXPECT_TRUE(same_pose(r.a.output().estimate.map_T_base, early_pose.map_T_base));
-  EXPECT_EQ(r.a.output().late_corrections_total, 1u);
-  EXPECT_EQ(r.a.output().reseeds_total, ob.reseeds_total);
-  EXPECT_TRUE(same_pose(r.a.output().amcl_map_T_base, ob.amcl_map_T_base));
-  const std::uint64_t early_before = r.a.output().early_poses_total;
+  EXPECT_FALSE(same_pose(early_pose.map_T_base, ob.pose.estimate.map_T_base));
+  EXPECT_TRUE(same_pose(r.a.output().pose.estimate.map_T_base, early_pose.map_T_base));
+  EXPECT_EQ(r.a.output().totals.late_corrections_total, 1u);
+  EXPECT_EQ(r.a.output().totals.reseeds_total, ob.totals.reseeds_total);
+  EXPECT_TRUE(same_pose(r.a.output().diag.amcl_map_T_base, ob.diag.amcl_map_T_base));
+  const std::uint64_t early_before = r.a.output().totals.early_poses_total;
   ++r.i;
   const int state_changes = r.expect_same_until(f, 180);
-  EXPECT_GT(r.a.output().early_poses_total, early_before + 5);
-  EXPECT_EQ(r.a.output().late_corrections_total, 1u + static_cast<std::uint64_t>(state_changes));
+  EXPECT_GT(r.a.output().totals.early_poses_total, early_before + 5);
+  EXPECT_EQ(r.a.output().totals.late_corrections_total, 1u + static_cast<std::uint64_t>(state_changes));
 }
 
 // Where AMCL's prior already disagrees with tracking (AMCL re-initialised 2 m
@@ -338,16 +338,16 @@ TEST(Localizer, PublishBeforeUpdateWaitsWhenAmclsPriorDisagrees) {
   const Pose2 off{t.x + 2.0, t.y, t.yaw};
   r.a.amcl().init_gaussian(off, diag(0.02, 0.02, 0.01));  // forces an update on the next scan
   r.b.amcl().init_gaussian(off, diag(0.02, 0.02, 0.01));
-  const std::uint64_t early_before = r.a.output().early_poses_total;
+  const std::uint64_t early_before = r.a.output().totals.early_poses_total;
   EXPECT_FALSE(r.a.process_pose(f.steps[r.i].odom, f.steps[r.i].scan));
   r.a.finish();
   const LocalizerOutput& ob = r.b.process(f.steps[r.i].odom, f.steps[r.i].scan);
-  EXPECT_TRUE(r.a.output().filter_updated);
-  EXPECT_TRUE(same_pose(r.a.output().estimate.map_T_base, ob.estimate.map_T_base));
-  EXPECT_EQ(r.a.output().early_poses_total, early_before);
+  EXPECT_TRUE(r.a.output().diag.filter_updated);
+  EXPECT_TRUE(same_pose(r.a.output().pose.estimate.map_T_base, ob.pose.estimate.map_T_base));
+  EXPECT_EQ(r.a.output().totals.early_poses_total, early_before);
   ++r.i;
   const int state_changes = r.expect_same_until(f, 120);
-  EXPECT_EQ(r.a.output().late_corrections_total, static_cast<std::uint64_t>(state_changes));
+  EXPECT_EQ(r.a.output().totals.late_corrections_total, static_cast<std::uint64_t>(state_changes));
 }
 
 TEST(Localizer, BadConfigurationThrows) {

@@ -18,11 +18,11 @@ namespace {
 Cov3 diag(double sx, double sy, double syaw) { return {sx * sx, 0, 0, 0, sy * sy, 0, 0, 0, syaw * syaw}; }
 
 double err(const LocalizerOutput& o, const Pose2& truth) {
-  return std::hypot(o.estimate.map_T_base.x - truth.x, o.estimate.map_T_base.y - truth.y);
+  return std::hypot(o.pose.estimate.map_T_base.x - truth.x, o.pose.estimate.map_T_base.y - truth.y);
 }
 
 bool confident(const LocalizerOutput& o) {
-  return o.estimate.state == LocalizationState::kTracking && std::max(o.std_dev[0], o.std_dev[1]) < 0.5;
+  return o.pose.estimate.state == LocalizationState::kTracking && std::max(o.pose.std_dev[0], o.pose.std_dev[1]) < 0.5;
 }
 
 struct Irregular {
@@ -44,12 +44,12 @@ TEST(Search, GlobalLocalisationConvergesWithoutPrior) {
   double worst_after = 0.0;
   for (std::size_t i = 0; i < f.steps.size(); ++i) {
     const LocalizerOutput& o = loc.process(f.steps[i].odom, f.steps[i].scan);
-    saw_search = saw_search || o.search_active;
+    saw_search = saw_search || o.diag.search_active;
     const double e = err(o, f.steps[i].truth);
-    if (o.search_active) {
-      EXPECT_NE(o.estimate.state, LocalizationState::kTracking);
+    if (o.diag.search_active) {
+      EXPECT_NE(o.pose.estimate.state, LocalizationState::kTracking);
     }
-    if (first_good < 0 && o.estimate.state == LocalizationState::kTracking && e < 0.1) first_good = static_cast<int>(i);
+    if (first_good < 0 && o.pose.estimate.state == LocalizationState::kTracking && e < 0.1) first_good = static_cast<int>(i);
     if (first_good >= 0) worst_after = std::max(worst_after, e);
     EXPECT_FALSE(confident(o) && e > 1.0) << "confidently wrong at scan " << i;
   }
@@ -57,7 +57,7 @@ TEST(Search, GlobalLocalisationConvergesWithoutPrior) {
   ASSERT_GE(first_good, 0);
   EXPECT_LT(first_good, 100);  // within 10 m of travel
   EXPECT_LT(worst_after, 0.15);
-  EXPECT_EQ(loc.output().searches_started, 1u);
+  EXPECT_EQ(loc.output().totals.searches_started, 1u);
 }
 
 TEST(Search, PerfectGridIsAmbiguousNeverConfidentlyWrong) {
@@ -72,12 +72,12 @@ TEST(Search, PerfectGridIsAmbiguousNeverConfidentlyWrong) {
   int max_candidates = 0;
   for (std::size_t i = 0; i < steps.size(); ++i) {
     const LocalizerOutput& o = loc.process(steps[i].odom, steps[i].scan);
-    ambiguous += o.estimate.state == LocalizationState::kAmbiguous ? 1 : 0;
-    max_candidates = std::max(max_candidates, o.candidate_count);
+    ambiguous += o.pose.estimate.state == LocalizationState::kAmbiguous ? 1 : 0;
+    max_candidates = std::max(max_candidates, o.diag.candidate_count);
     EXPECT_FALSE(confident(o) && err(o, steps[i].truth) > 1.0) << "confidently wrong at scan " << i;
-    if (o.search_active && o.candidate_count > 1) {
+    if (o.diag.search_active && o.diag.candidate_count > 1) {
       double wsum = 0.0;
-      for (int k = 0; k < o.candidate_count; ++k) wsum += o.candidates[static_cast<std::size_t>(k)].weight;
+      for (int k = 0; k < o.diag.candidate_count; ++k) wsum += o.diag.candidates[static_cast<std::size_t>(k)].weight;
       EXPECT_NEAR(wsum, 1.0, 1e-9);
     }
   }
@@ -118,7 +118,7 @@ TEST(Search, KidnapIsDetectedAndRecovered) {
   EXPECT_LT(detected_at - 150, 50);  // within 5 m
   ASSERT_GE(recovered_at, 0);
   EXPECT_LT(recovered_at - 150, 200);  // within 20 m of travel
-  EXPECT_GE(loc.output().lost_total, 1u);
+  EXPECT_GE(loc.output().totals.lost_total, 1u);
 }
 
 TEST(Search, WideInitialGaussianThreeMetresFifteenDegreesOff) {
@@ -157,7 +157,7 @@ TEST(Search, ZeroAllocationWhileSearchingAndDeterministic) {
     const LocalizerOutput oa = a.process(f.steps[i].odom, f.steps[i].scan);
     allocations += c.thread_allocations();
     const LocalizerOutput ob = b.process(f.steps[i].odom, f.steps[i].scan);
-    EXPECT_EQ(std::memcmp(&oa.estimate, &ob.estimate, sizeof(PoseEstimate)), 0);
+    EXPECT_EQ(std::memcmp(&oa.pose.estimate, &ob.pose.estimate, sizeof(PoseEstimate)), 0);
   }
   EXPECT_EQ(allocations, 0u);
 }

@@ -129,7 +129,7 @@ std::vector<io::TumPose> offline(const sim::SimRun& run, const config::Config& c
     while (k + 2 < run.odometry.size() && run.odometry[k + 1].stamp_ns <= t) ++k;
     const OdometrySample o = runtime::Merger::interpolate(run.odometry[k], run.odometry[k + 1], t);
     const auto& r = loc.process(o, *scan);
-    out.push_back(io::TumPose::from_pose2(r.estimate.stamp_ns, r.estimate.map_T_base));
+    out.push_back(io::TumPose::from_pose2(r.pose.estimate.stamp_ns, r.pose.estimate.map_T_base));
   }
   return out;
 }

@@ -64,15 +64,15 @@ Stats run(const sim::SimRun& run, bool global, double settle_s) {
     odom.vx_mps = rec.v_mps;
     odom.wz_radps = rec.w_radps;
     const localizer::LocalizerOutput& out = loc.process(odom, *scan);
-    const Pose2& e = out.estimate.map_T_base;
+    const Pose2& e = out.pose.estimate.map_T_base;
     const double err = std::hypot(e.x - rec.map_T_base.x, e.y - rec.map_T_base.y);
-    const bool confident = out.estimate.state == LocalizationState::kTracking &&
-                           std::max(out.std_dev[0], out.std_dev[1]) < kConfidentStdM;
+    const bool confident = out.pose.estimate.state == LocalizationState::kTracking &&
+                           std::max(out.pose.std_dev[0], out.pose.std_dev[1]) < kConfidentStdM;
     ++s.scans;
     s.max_trace_mismatch_m2 = std::max(
         s.max_trace_mismatch_m2,
-        std::abs(out.along_std_m * out.along_std_m + out.cross_std_m * out.cross_std_m -
-                 out.std_dev[0] * out.std_dev[0] - out.std_dev[1] * out.std_dev[1]));
+        std::abs(out.pose.along_std_m * out.pose.along_std_m + out.pose.cross_std_m * out.pose.cross_std_m -
+                 out.pose.std_dev[0] * out.pose.std_dev[0] - out.pose.std_dev[1] * out.pose.std_dev[1]));
     if (confident && err > kWrongM) ++s.false_confident;
     const bool after_kidnap = kidnap && t >= run.kidnap_time_s;
     if (after_kidnap && s.first_not_confident_after_kidnap_s < 0.0 && !confident) {
@@ -139,7 +139,7 @@ TEST(Robustness, GlobalInitIsNotConfidentAfterOneScan) {
     odom.odom_T_base = r.scans[i].odom_T_base;
     const localizer::LocalizerOutput& out = loc.process(odom, *scan);
     if (loc.amcl().estimate().filter_updates < static_cast<std::uint64_t>(cfg.amcl.global_min_updates) &&
-        out.estimate.state == LocalizationState::kTracking) {
+        out.pose.estimate.state == LocalizationState::kTracking) {
       ++confident_early;
     }
   }

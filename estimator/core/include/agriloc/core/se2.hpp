@@ -38,6 +38,8 @@ struct Pose2 {
   double yaw{0.0};
 
   [[nodiscard]] static Pose2 identity() noexcept { return {}; }
+  /// Exact (bit-for-bit for finite values) equality.
+  [[nodiscard]] bool operator==(const Pose2&) const noexcept = default;
 
   /// Composition: (this * other). If this is a_T_b and other is b_T_c, the result is a_T_c.
   [[nodiscard]] Pose2 operator*(const Pose2& o) const noexcept {

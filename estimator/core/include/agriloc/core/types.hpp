@@ -74,6 +74,7 @@ struct PoseEstimate {
   Pose2 map_T_base{};
   Cov3 cov{};
   LocalizationState state{LocalizationState::kUninitialized};
+  [[nodiscard]] bool operator==(const PoseEstimate&) const noexcept = default;
 };
 static_assert(std::is_trivially_copyable_v<PoseEstimate>);
 

@@ -65,6 +65,7 @@ inline constexpr int kMaxHypotheses = 16;
 struct PoseCandidate {
   Pose2 map_T_base{};
   double weight{0.0};
+  [[nodiscard]] bool operator==(const PoseCandidate&) const noexcept = default;
 };
 
 struct SearchStatus {

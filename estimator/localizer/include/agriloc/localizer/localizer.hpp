@@ -45,17 +45,29 @@ namespace agriloc::localizer {
 
 enum class Fusion : std::uint8_t { kPaper = 0, kObservable = 1, kInject = 2, kNone = 3 };
 
-/// One processed scan: the pose to publish plus diagnostics. Trivially
-/// copyable (the daemon queues it to the publisher thread).
-struct LocalizerOutput {
+/// The pose to publish for one scan.
+struct PoseResult {
   PoseEstimate estimate{};          ///< stamped with the scan's stamp
   std::array<double, 3> std_dev{};  ///< sqrt of estimate.cov's diagonal [m, m, rad]
+  /// Published position std rotated into the weak-axis frame: along the
+  /// weak axis (along the row in a plantation) and across it [m]. Computed on
+  /// every scan from estimate.cov and the latest ScanDiagnostics::weak_axis_yaw_rad
+  /// (0 = map x until NDT has run): sqrt(a^T S a) with a = (cos, sin) of the
+  /// heading and S the xy block of the covariance; cross uses the perpendicular.
+  double along_std_m{0.0};
+  double cross_std_m{0.0};
+  [[nodiscard]] bool operator==(const PoseResult&) const noexcept = default;
+};
+
+/// How the pose of one scan came about (AMCL, NDT, search). The NDT fields
+/// are zero / false in mode "amcl" and cleared before each scan, except
+/// eig_* and weak_axis_yaw_rad (the latest registration's).
+struct ScanDiagnostics {
   Pose2 amcl_map_T_base{};          ///< AMCL's own estimate for this scan (after feedback)
   std::array<double, 3> amcl_std_dev{};
   double amcl_cluster_weight{0.0};
   std::int32_t particle_count{0};
   bool filter_updated{false};  ///< AMCL ran its sensor update on this scan
-  // NDT (zero / false in mode "amcl")
   bool ndt_ran{false};
   bool ndt_accepted{false};
   bool ndt_converged{false};
@@ -71,13 +83,6 @@ struct LocalizerOutput {
   double eig_along{0.0};          ///< translation information, weak axis
   double eig_cross{0.0};          ///< translation information, strong axis
   double weak_axis_yaw_rad{0.0};  ///< map heading of the weak axis
-  /// Published position std rotated into the weak-axis frame: along the
-  /// weak axis (along the row in a plantation) and across it [m]. Computed on
-  /// every scan from estimate.cov and the latest weak_axis_yaw_rad (0 = map x
-  /// until NDT has run): sqrt(a^T S a) with a = (cos, sin) of the heading and
-  /// S the xy block of the covariance; cross uses the perpendicular.
-  double along_std_m{0.0};
-  double cross_std_m{0.0};
   Pose2 ndt_correction{};         ///< refined pose relative to the guess (guess^-1 * refined)
   // Multi-hypothesis search (global localisation, lost belief, wide start).
   bool search_active{false};      ///< this scan was handled by the search, not the tracker
@@ -87,7 +92,11 @@ struct LocalizerOutput {
   double search_lead_nats{0.0};   ///< evidence lead of the best hypothesis
   double search_travelled_m{0.0}; ///< odometry distance since the search started
   std::int32_t shifted_particles{0};
-  // counters since construction
+  [[nodiscard]] bool operator==(const ScanDiagnostics&) const noexcept = default;
+};
+
+/// Counters since construction.
+struct LifetimeCounters {
   std::uint64_t scans{0};
   std::uint64_t filter_updates{0};
   std::uint64_t ndt_accepted_total{0};
@@ -101,6 +110,16 @@ struct LocalizerOutput {
   /// (reseed or kLost after the update); the next scan publishes the correction.
   std::uint64_t late_corrections_total{0};
   std::uint64_t early_poses_total{0};  ///< scans published before their filter update (finish() ran it)
+  [[nodiscard]] bool operator==(const LifetimeCounters&) const noexcept = default;
+};
+
+/// One processed scan. Trivially copyable (the daemon queues it to the
+/// publisher thread).
+struct LocalizerOutput {
+  PoseResult pose{};
+  ScanDiagnostics diag{};
+  LifetimeCounters totals{};
+  [[nodiscard]] bool operator==(const LocalizerOutput&) const noexcept = default;
 };
 static_assert(std::is_trivially_copyable_v<LocalizerOutput>);
 
