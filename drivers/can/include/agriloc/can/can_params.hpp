@@ -6,15 +6,20 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "agriloc/core/params.hpp"
 
 namespace agriloc::can {
 
+/// can.source: live SocketCAN or a candump log.
+enum class SourceKind : std::uint8_t { kSocket = 0, kReplay = 1 };
+constexpr std::array<std::string_view, 2> enum_names(SourceKind) { return {"socket", "replay"}; }
+
 struct CanParams {
   /// Where frames come from: "socket" (SocketCAN, listen only) or "replay"
   /// (a `candump -l` log). Same decoder and odometry either way.
-  std::string source{"socket"};
+  SourceKind source{SourceKind::kSocket};
   std::string iface{"vcan0"};
   /// candump -l log for source "replay".
   std::string replay_file{""};
@@ -32,9 +37,10 @@ struct CanParams {
   double stale_periods{3.5};
   /// Longest interval integrated between two velocity frames of one wheel [s].
   double max_integration_dt_s{0.1};
-  /// Wheel speeds beyond this are physically impossible and rejected [rad/s]
-  /// (A300 limit 2 m/s = 12.3 rad/s).
-  double max_wheel_speed_radps{40.0};
+  /// Wheel speeds beyond this are physically impossible and rejected and
+  /// counted [rad/s] (A300 limit 2 m/s = 12.3 rad/s; 20 leaves 60 % margin
+  /// for wheel slip spikes).
+  double max_wheel_speed_radps{20.0};
   /// Odometry covariance growth (random walk): variance added per metre
   /// travelled along / across the base x axis, and per radian turned.
   double var_forward_per_m{0.0025};
@@ -43,7 +49,7 @@ struct CanParams {
   double var_yaw_per_m{0.0005};
 
   void visit(ParamVisitor& v) {
-    v.choice("source", source, {"socket", "replay"}, "frame source: live SocketCAN or a candump log");
+    v.choice("source", source, "frame source: live SocketCAN or a candump log");
     v.text("iface", iface, "SocketCAN interface of the motor bus");
     v.text("replay_file", replay_file, "candump -l log for source replay");
     v.boolean("replay_realtime", replay_realtime, "pace replay by the log's stamps");

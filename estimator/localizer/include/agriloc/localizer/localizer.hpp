@@ -43,8 +43,6 @@
 
 namespace agriloc::localizer {
 
-enum class Fusion : std::uint8_t { kPaper = 0, kObservable = 1, kInject = 2, kNone = 3 };
-
 /// The pose to publish for one scan.
 struct PoseResult {
   PoseEstimate estimate{};          ///< stamped with the scan's stamp
