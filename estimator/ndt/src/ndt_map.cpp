@@ -11,10 +11,59 @@ namespace {
 
 constexpr std::int8_t kOccupiedMin = 65;  // map_server occupied_thresh 0.65
 
-bool is_free(const OccupancyGrid& g, int c, int r) {
+// Free cells a beam can reach (1) in the 4-connected regions of non-occupied
+// cells (free or unknown): regions with at least kReachableShare of the
+// largest region's free cells. Two flood fills: sizes, then marks.
+std::vector<std::uint8_t> reachable_free(const OccupancyGrid& g) {
+  const auto w = static_cast<std::size_t>(g.width());
+  const auto h = static_cast<std::size_t>(g.height());
+  const std::int8_t* v = g.data().data();
+  constexpr std::uint8_t kSeen = 2;
+  std::vector<std::uint8_t> mark(w * h, 0);
+  std::vector<std::size_t> stack;
+  struct Region {
+    std::size_t seed;
+    std::size_t free_cells;
+  };
+  std::vector<Region> regions;
+  const auto fill = [&](std::size_t seed, std::uint8_t value) {
+    std::size_t free_cells = 0;
+    stack.clear();
+    stack.push_back(seed);
+    mark[seed] = value;
+    while (!stack.empty()) {
+      const std::size_t i = stack.back();
+      stack.pop_back();
+      free_cells += v[i] >= 0 ? 1U : 0U;
+      const std::size_t c = i % w;
+      const std::array<std::size_t, 4> next{c > 0 ? i - 1 : i, c + 1 < w ? i + 1 : i, i >= w ? i - w : i,
+                                            i + w < w * h ? i + w : i};
+      for (const std::size_t j : next) {
+        if (mark[j] == value || mark[j] == 1 || v[j] >= kOccupiedMin) continue;
+        mark[j] = value;
+        stack.push_back(j);
+      }
+    }
+    return free_cells;
+  };
+  std::size_t largest = 0;
+  for (std::size_t i = 0; i < w * h; ++i) {
+    if (mark[i] != 0 || v[i] >= kOccupiedMin) continue;
+    const std::size_t n = fill(i, kSeen);
+    regions.push_back({i, n});
+    largest = std::max(largest, n);
+  }
+  const auto need = static_cast<std::size_t>(std::ceil(kReachableShare * static_cast<double>(largest)));
+  for (const Region& r : regions) {
+    if (r.free_cells >= need && r.free_cells > 0) fill(r.seed, 1);
+  }
+  for (std::size_t i = 0; i < w * h; ++i) mark[i] = (mark[i] == 1 && v[i] >= 0) ? 1 : 0;
+  return mark;
+}
+
+bool is_free(const OccupancyGrid& g, const std::vector<std::uint8_t>& reachable, int c, int r) {
   if (!g.in_bounds(c, r)) return false;
-  const std::int8_t v = g.at(c, r);
-  return v >= 0 && v < kOccupiedMin;
+  return reachable[static_cast<std::size_t>(r) * static_cast<std::size_t>(g.width()) + static_cast<std::size_t>(c)] != 0;
 }
 
 LevelConstants level_constants(double resolution_m, double outlier_ratio) {
@@ -214,9 +263,9 @@ constexpr std::array<std::array<int, 2>, 4> kNeighbours{{{1, 0}, {-1, 0}, {0, 1}
 // "edges": midpoints of the edges to its free 4-neighbours (where a
 // rasterised surface is, on average).
 template <class Add>
-void edge_points(const OccupancyGrid& grid, int c, int r, const Add& add) {
+void edge_points(const OccupancyGrid& grid, const std::vector<std::uint8_t>& reachable, int c, int r, const Add& add) {
   for (const auto& n : kNeighbours) {
-    if (!is_free(grid, c + n[0], r + n[1])) continue;
+    if (!is_free(grid, reachable, c + n[0], r + n[1])) continue;
     const Point2 a = grid.cell_center(c, r);
     const Point2 b = grid.cell_center(c + n[0], r + n[1]);
     add({0.5 * (a.x + b.x), 0.5 * (a.y + b.y)});
@@ -225,15 +274,18 @@ void edge_points(const OccupancyGrid& grid, int c, int r, const Add& add) {
 
 // "surface": its centre if it has a free 4-neighbour.
 template <class Add>
-void surface_points(const OccupancyGrid& grid, int c, int r, const Add& add) {
+void surface_points(const OccupancyGrid& grid, const std::vector<std::uint8_t>& reachable, int c, int r,
+                    const Add& add) {
   bool surface = false;
-  for (const auto& n : kNeighbours) surface = surface || is_free(grid, c + n[0], r + n[1]);
+  for (const auto& n : kNeighbours) surface = surface || is_free(grid, reachable, c + n[0], r + n[1]);
   if (surface) add(grid.cell_center(c, r));
 }
 
 // The map points the cells are built from (NdtParams::map_points), and their bounding box.
 std::vector<Point2> extract_points(const OccupancyGrid& grid, const NdtParams& params, PointBounds& bounds) {
   const MapPoints mode = params.map_points;
+  const std::vector<std::uint8_t> reachable =
+      mode == MapPoints::kOccupied ? std::vector<std::uint8_t>{} : reachable_free(grid);
   std::vector<Point2> points;
   const auto add = [&](Point2 p) {
     points.push_back(p);
@@ -247,8 +299,8 @@ std::vector<Point2> extract_points(const OccupancyGrid& grid, const NdtParams& p
       if (grid.at(c, r) < kOccupiedMin) continue;
       switch (mode) {
         case MapPoints::kOccupied: add(grid.cell_center(c, r)); break;
-        case MapPoints::kSurface: surface_points(grid, c, r, add); break;
-        case MapPoints::kEdges: edge_points(grid, c, r, add); break;
+        case MapPoints::kSurface: surface_points(grid, reachable, c, r, add); break;
+        case MapPoints::kEdges: edge_points(grid, reachable, c, r, add); break;
       }
     }
   }

@@ -137,6 +137,42 @@ TEST(NdtMap, MapPointModes) {
   EXPECT_EQ(NdtMap(g, p).point_count(), 20u * 4u - 1u);
 }
 
+TEST(NdtMap, RingWithAFreeInteriorHasOnlyItsOuterSurface) {
+  // The same 10x10 trunk drawn filled, as a 2-cell ring around a free
+  // interior (36 cells, under kReachableShare of the 39900 around it) and as a
+  // ring around an unknown interior: a beam from the free space around it
+  // reaches only the outer surface, so every drawing gives the filled one's points.
+  NdtParams p = single_level();
+  const auto draw = [](std::int8_t interior) {
+    OccupancyGrid g = empty_grid(200, 200, 0.1);
+    for (int r = 60; r < 70; ++r) {
+      for (int c = 60; c < 70; ++c) {
+        const bool inside = r >= 62 && r < 68 && c >= 62 && c < 68;
+        g.set(c, r, inside ? interior : OccupancyGrid::kOccupied);
+      }
+    }
+    return g;
+  };
+  for (const MapPoints mode : {MapPoints::kEdges, MapPoints::kSurface}) {
+    p.map_points = mode;
+    const std::size_t filled = NdtMap(draw(OccupancyGrid::kOccupied), p).point_count();
+    EXPECT_EQ(filled, mode == MapPoints::kEdges ? 40u : 36u);
+    EXPECT_EQ(NdtMap(draw(OccupancyGrid::kFree), p).point_count(), filled);
+    EXPECT_EQ(NdtMap(draw(OccupancyGrid::kUnknown), p).point_count(), filled);
+  }
+  // A free region as large as the one around it is reachable: a 40x40 room
+  // inside a 1-cell wall in a 100x100 map has its inner surface.
+  OccupancyGrid room = empty_grid(100, 100, 0.1);
+  for (int i = 30; i < 71; ++i) {
+    room.set(i, 30, OccupancyGrid::kOccupied);
+    room.set(i, 70, OccupancyGrid::kOccupied);
+    room.set(30, i, OccupancyGrid::kOccupied);
+    room.set(70, i, OccupancyGrid::kOccupied);
+  }
+  p.map_points = MapPoints::kEdges;
+  EXPECT_EQ(NdtMap(room, p).point_count(), 4u * 41u + 4u * 39u);  // outer and inner faces
+}
+
 TEST(NdtMap, DistanceFieldIsEuclidean) {
   OccupancyGrid g = empty_grid(200, 100, 0.05);
   g.set(100, 50, OccupancyGrid::kOccupied);

@@ -38,6 +38,9 @@ namespace agriloc::ndt {
 
 inline constexpr int kMaxLevels = 4;
 inline constexpr int kMaxOverlapGrids = 4;
+/// A region of non-occupied cells whose free cells are fewer than this share
+/// of the largest region's is not reachable by a beam (NdtParams::map_points).
+inline constexpr double kReachableShare = 0.01;
 
 /// One normal distribution: mean, inverse covariance (symmetric 2x2) and the
 /// "geometric" information used for observability: for an elongated cell

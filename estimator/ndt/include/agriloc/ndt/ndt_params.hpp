@@ -42,6 +42,10 @@ struct NdtParams {
   ///              surface is on average in a SLAM-built map (cells holding beam
   ///              end points, e.g. gmapping, slam_toolbox);
   ///   "occupied" centres of all occupied cells (PCL-style map cloud).
+  /// "edges" and "surface" only use free cells a beam can reach: those of the
+  /// regions of non-occupied cells holding at least kReachableShare of the
+  /// largest region's free cells (an obstacle drawn as a ring around a free
+  /// interior has no inner surface).
   MapPoints map_points{MapPoints::kEdges};
   /// Magnusson's outlier ratio for the Gaussian + uniform mixture (d1, d2).
   double outlier_ratio{0.55};
