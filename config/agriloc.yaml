@@ -129,8 +129,8 @@ ndt:
   eigen_ratio_min: 0.01
   # covariance standard-deviation floor [m]; range [1e-04, 10]
   min_std_m: 0.02
-  # map points of the NDT cells: occupied/free edges, surface cells or all occupied cells; one of edges, surface, occupied
-  map_points: "edges"
+  # map points of the NDT cells: occupied/free edges, surface cells, all occupied cells, or auto (measured from the scans); one of edges, surface, occupied, auto
+  map_points: "auto"
   # uniform outlier fraction of the score mixture; range [0, 0.99]
   outlier_ratio: 0.55
   # maximum step per Newton iteration [m, rad]; range [1e-04, 10]

@@ -54,6 +54,12 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
   if (ndt_enabled_) {
     ndt_map_ = std::make_unique<ndt::NdtMap>(map, ndt_params);
     matcher_ = std::make_unique<ndt::NdtMatcher>(*ndt_map_, ndt_params);
+    if (ndt_params.map_points == ndt::MapPoints::kAuto) {
+      ndt::NdtParams surface = ndt_params;
+      surface.map_points = ndt::MapPoints::kSurface;
+      surface_map_ = std::make_unique<ndt::NdtMap>(map, surface);
+      probe_ = std::make_unique<SurfaceProbe>(map);
+    }
   }
   search_ = std::make_unique<HypothesisSearch>(std::move(early_matcher_), map, params.search, amcl_.likelihood_field(),
                                                matcher_.get(), laser, amcl_params.update_min_d, amcl_params.update_min_a);
@@ -331,6 +337,7 @@ void Localizer::track(const OdometrySample& odom, const LaserScan& scan, const E
       pub.map_T_base = r.map_T_base;
       pub.cov = r.cov;
       tracker_.lock(r.map_T_base, odom.odom_T_base);
+      if (updated && probe_ != nullptr) probe_map_surface(r.map_T_base, scan);
       if (updated && fusion_ != Fusion::kNone) feed_back(r.map_T_base, r);
       return;
     }
@@ -344,6 +351,19 @@ void Localizer::track(const OdometrySample& odom, const LaserScan& scan, const E
     pub.map_T_base = e.map_T_base;  // degraded to AMCL; tracking restarts from it
     tracker_.drop();
   }
+}
+
+void Localizer::probe_map_surface(const Pose2& map_T_base, const LaserScan& scan) noexcept {
+  probe_->add_scan(scan, map_T_base * laser_.base_T_laser_pose());
+  if (++probe_scans_ < kProbeScans) return;
+  // Half way between the edge reading (0) and the centre reading (half a cell).
+  if (probe_->mean_offset_m() > 0.25 * probe_->resolution_m()) {
+    matcher_->set_map(*surface_map_);
+    surface_convention_ = true;
+  } else {
+    surface_map_.reset();
+  }
+  probe_.reset();  // decided once; no more casting
 }
 
 void Localizer::bridge_or_drop(const Guess& g, const Pose2& amcl_map_T_base, const OdometrySample& odom,

@@ -300,7 +300,8 @@ std::vector<Point2> extract_points(const OccupancyGrid& grid, const NdtParams& p
       switch (mode) {
         case MapPoints::kOccupied: add(grid.cell_center(c, r)); break;
         case MapPoints::kSurface: surface_points(grid, reachable, c, r, add); break;
-        case MapPoints::kEdges: edge_points(grid, reachable, c, r, add); break;
+        case MapPoints::kEdges:
+        case MapPoints::kAuto: edge_points(grid, reachable, c, r, add); break;
       }
     }
   }

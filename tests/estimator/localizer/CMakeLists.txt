@@ -17,3 +17,4 @@ agriloc_add_test(NAME localizer_search_test SOURCES search_test.cpp
 target_include_directories(localizer_search_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/estimator/ndt)
 
 agriloc_add_test(NAME localizer_tracker_test SOURCES tracker_test.cpp LIBS agriloc_localizer)
+agriloc_add_test(NAME localizer_surface_probe_test SOURCES surface_probe_test.cpp LIBS agriloc_localizer)

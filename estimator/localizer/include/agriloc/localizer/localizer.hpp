@@ -37,6 +37,7 @@
 #include "agriloc/core/types.hpp"
 #include "agriloc/localizer/hypothesis_search.hpp"
 #include "agriloc/localizer/localizer_params.hpp"
+#include "agriloc/localizer/surface_probe.hpp"
 #include "agriloc/localizer/tracker.hpp"
 #include "agriloc/ndt/ndt_matcher.hpp"
 #include "agriloc/ndt/ndt_params.hpp"
@@ -182,6 +183,11 @@ class Localizer {
     return params_.publish_before_update && ndt_enabled_ && guess_tracking_;
   }
   [[nodiscard]] const HypothesisSearch& search() const noexcept { return *search_; }
+  /// map_points "auto" found the scans ending inside the occupied cells and
+  /// registers against the "surface" reading (false: "edges", or not decided yet).
+  [[nodiscard]] bool surface_convention() const noexcept { return surface_convention_; }
+  /// map_points "auto": mean residual of the probe so far [m] (0 once decided or unused).
+  [[nodiscard]] double surface_offset_m() const noexcept { return probe_ ? probe_->mean_offset_m() : 0.0; }
 
  private:
   void feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcept;
@@ -198,6 +204,13 @@ class Localizer {
   amcl::Amcl amcl_;
   std::unique_ptr<ndt::NdtMap> ndt_map_;
   std::unique_ptr<ndt::NdtMatcher> matcher_;
+  /// map_points "auto": the "surface" reading of the map and the probe that
+  /// decides between it and ndt_map_ ("edges") after kProbeScans.
+  std::unique_ptr<ndt::NdtMap> surface_map_;
+  std::unique_ptr<SurfaceProbe> probe_;
+  std::int64_t probe_scans_{0};
+  bool surface_convention_{false};
+  static constexpr std::int64_t kProbeScans = 30;  ///< accepted filter-update registrations probed
   std::unique_ptr<HypothesisSearch> search_;
   const LocalizerOutput& process_search(const OdometrySample& odom, const LaserScan& scan) noexcept;
   void check_lost_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept;
@@ -229,6 +242,9 @@ class Localizer {
   /// A rejected or skipped registration: bridge with odometry, or fall back to AMCL.
   void bridge_or_drop(const Guess& g, const Pose2& amcl_map_T_base, const OdometrySample& odom,
                       PoseEstimate& pub) noexcept;
+  /// map_points "auto": the scan at an accepted registration into the probe;
+  /// after kProbeScans, NDT keeps "edges" or switches to "surface".
+  void probe_map_surface(const Pose2& map_T_base, const LaserScan& scan) noexcept;
   /// Odometry distance travelled and the last odometry pose.
   void advance_odometry(const OdometrySample& odom) noexcept;
   /// Lost-belief detection (NDT misses, AMCL's kLost) and the search beside the tracker.

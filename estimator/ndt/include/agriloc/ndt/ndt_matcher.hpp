@@ -111,6 +111,10 @@ class NdtMatcher {
   /// `map` must outlive the matcher. Allocates the scratch block (throws std::bad_alloc).
   NdtMatcher(const NdtMap& map, const NdtParams& params);
 
+  /// Registers against `map` from now on (built with the same NdtParams
+  /// apart from map_points). `map` must outlive the matcher.
+  void set_map(const NdtMap& map) noexcept { map_ = &map; }
+
   /// Turns a scan into base-frame points: keeps finite ranges within
   /// [max(scan.range_min, min_range_m), min(scan.range_max, max_range_m)),
   /// drops points closer than min_point_spacing_m to the previous kept one and

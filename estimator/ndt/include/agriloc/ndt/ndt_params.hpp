@@ -14,8 +14,8 @@
 namespace agriloc::ndt {
 
 /// ndt.map_points: which map points the NDT cells are built from (NdtParams::map_points).
-enum class MapPoints : std::uint8_t { kEdges = 0, kSurface = 1, kOccupied = 2 };
-constexpr std::array<std::string_view, 3> enum_names(MapPoints) { return {"edges", "surface", "occupied"}; }
+enum class MapPoints : std::uint8_t { kEdges = 0, kSurface = 1, kOccupied = 2, kAuto = 3 };
+constexpr std::array<std::string_view, 4> enum_names(MapPoints) { return {"edges", "surface", "occupied", "auto"}; }
 
 struct NdtParams {
   // --- NDT map (built once at start-up) -----------------------------------
@@ -41,12 +41,18 @@ struct NdtParams {
   ///   "surface"  centres of occupied cells with a free 4-neighbour: where the
   ///              surface is on average in a SLAM-built map (cells holding beam
   ///              end points, e.g. gmapping, slam_toolbox);
-  ///   "occupied" centres of all occupied cells (PCL-style map cloud).
+  ///   "occupied" centres of all occupied cells (PCL-style map cloud);
+  ///   "auto"     (default) read as "edges" until the Localizer has measured
+  ///              where the scans end relative to the occupied cells
+  ///              (SurfaceProbe, over the first accepted filter updates), then
+  ///              "surface" if they end inside the cells (a SLAM-built map),
+  ///              else "edges" (a map rasterised from geometry). The grid alone
+  ///              cannot tell how it was drawn; the scans can.
   /// "edges" and "surface" only use free cells a beam can reach: those of the
   /// regions of non-occupied cells holding at least kReachableShare of the
   /// largest region's free cells (an obstacle drawn as a ring around a free
   /// interior has no inner surface).
-  MapPoints map_points{MapPoints::kEdges};
+  MapPoints map_points{MapPoints::kAuto};
   /// Magnusson's outlier ratio for the Gaussian + uniform mixture (d1, d2).
   double outlier_ratio{0.55};
 
@@ -80,7 +86,7 @@ struct NdtParams {
            "covariance eigenvalue floor relative to the largest");
     v.real("min_std_m", min_std_m, 1e-4, 10.0, "covariance standard-deviation floor [m]");
     v.choice("map_points", map_points,
-             "map points of the NDT cells: occupied/free edges, surface cells or all occupied cells");
+             "map points of the NDT cells: occupied/free edges, surface cells, all occupied cells, or auto (measured from the scans)");
     v.real("outlier_ratio", outlier_ratio, 0.0, 0.99, "uniform outlier fraction of the score mixture");
     v.real("step_size", step_size, 1e-4, 10.0, "maximum step per Newton iteration [m, rad]");
     v.real("transformation_epsilon", transformation_epsilon, 1e-9, 1.0,
