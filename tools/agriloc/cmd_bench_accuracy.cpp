@@ -142,7 +142,7 @@ Metrics localise(const sim::SimRun& run, const OccupancyGrid& map, config::Confi
     odom.vx_mps = rec.v_mps;
     odom.wz_radps = rec.w_radps;
     const localizer::LocalizerOutput& out = loc.process(odom, *scan);
-    const Pose2& e = out.estimate.map_T_base;
+    const Pose2& e = out.pose.estimate.map_T_base;
     const double ex = std::hypot(e.x - rec.map_T_base.x, e.y - rec.map_T_base.y);
     const double step = std::hypot(rec.map_T_base.x - prev.x, rec.map_T_base.y - prev.y);
     if (step < 1.0) d += step;  // a kidnap jump is not driving
@@ -153,11 +153,11 @@ Metrics localise(const sim::SimRun& run, const OccupancyGrid& map, config::Confi
     if (trace != nullptr) {
       std::fprintf(trace, "%s,%.3f,%.4f,%.4f,%.4f,%d,%.4f,%d,%d\n", mode.c_str(),
                    ns_to_seconds(rec.stamp_ns - t0), rec.map_T_base.x, rec.map_T_base.y, ex,
-                   static_cast<int>(out.estimate.state), std::max(out.std_dev[0], out.std_dev[1]),
-                   out.ndt_accepted ? 1 : 0, out.search_active ? 1 : 0);
+                   static_cast<int>(out.pose.estimate.state), std::max(out.pose.std_dev[0], out.pose.std_dev[1]),
+                   out.diag.ndt_accepted ? 1 : 0, out.diag.search_active ? 1 : 0);
     }
-    alarm.push_back(out.estimate.state != LocalizationState::kTracking || out.search_active ||
-                    std::max(out.std_dev[0], out.std_dev[1]) > kConfidentStdM);
+    alarm.push_back(out.pose.estimate.state != LocalizationState::kTracking || out.diag.search_active ||
+                    std::max(out.pose.std_dev[0], out.pose.std_dev[1]) > kConfidentStdM);
     if (kind == Kind::kTrack && rec.stamp_ns >= t_warm) {
       sse += ex * ex;
       max_e = std::max(max_e, ex);
@@ -178,8 +178,8 @@ Metrics localise(const sim::SimRun& run, const OccupancyGrid& map, config::Confi
     if (judged_scans > 0) m.alarmed = static_cast<double>(flagged) / static_cast<double>(judged_scans);
   }
   const localizer::LocalizerOutput& last = loc.output();
-  const auto judged = static_cast<double>(last.ndt_accepted_total + last.ndt_rejected_total);
-  if (mode == "amcl-ndt" && judged > 0) m.ndt_reject = static_cast<double>(last.ndt_rejected_total) / judged;
+  const auto judged = static_cast<double>(last.totals.ndt_accepted_total + last.totals.ndt_rejected_total);
+  if (mode == "amcl-ndt" && judged > 0) m.ndt_reject = static_cast<double>(last.totals.ndt_rejected_total) / judged;
   if (kind == Kind::kTrack && n > 0) {
     m.ape_rmse = std::sqrt(sse / static_cast<double>(n));
     m.ape_max = max_e;

@@ -300,7 +300,7 @@ int cmd_replay(int argc, char** argv) {
     const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
     process_s += dt;
     process_max_s = std::max(process_max_s, dt);
-    out.write(scan->stamp_ns, o.estimate.map_T_base);
+    out.write(scan->stamp_ns, o.pose.estimate.map_T_base);
     ++scans;
     if (tty && std::chrono::steady_clock::now() - last_progress > std::chrono::milliseconds(250)) {
       last_progress = std::chrono::steady_clock::now();
@@ -329,12 +329,12 @@ int cmd_replay(int argc, char** argv) {
                  "poses before their filter update %llu, late corrections %llu\n",
                  out_path.c_str(), name_of(s.localizer.mode).data(), name_of(s.localizer.fusion).data(),
                  static_cast<long long>(scans), wall_s, rate, mean_ms, 1e3 * process_max_s,
-                 static_cast<unsigned long long>(o.filter_updates),
-                 static_cast<unsigned long long>(o.ndt_accepted_total),
-                 static_cast<unsigned long long>(o.ndt_rejected_total),
-                 static_cast<unsigned long long>(o.reseeds_total),
-                 static_cast<unsigned long long>(o.early_poses_total),
-                 static_cast<unsigned long long>(o.late_corrections_total));
+                 static_cast<unsigned long long>(o.totals.filter_updates),
+                 static_cast<unsigned long long>(o.totals.ndt_accepted_total),
+                 static_cast<unsigned long long>(o.totals.ndt_rejected_total),
+                 static_cast<unsigned long long>(o.totals.reseeds_total),
+                 static_cast<unsigned long long>(o.totals.early_poses_total),
+                 static_cast<unsigned long long>(o.totals.late_corrections_total));
     if (bag_src && (bag_src->stats().bad_scans > 0 || bag_src->stats().bad_odometry > 0)) {
       std::fprintf(stderr, "replay: %lld scan and %lld odometry messages could not be decoded (first: %s)\n",
                    static_cast<long long>(bag_src->stats().bad_scans),
@@ -354,12 +354,12 @@ int cmd_replay(int argc, char** argv) {
                  "\"ndt_accepted\": %llu, \"ndt_rejected\": %llu, \"reseeds\": %llu, \"early_poses\": %llu, "
                  "\"late_corrections\": %llu, \"skipped_no_odometry\": %lld}\n",
                  name_of(s.localizer.mode).data(), name_of(s.localizer.fusion).data(), static_cast<long long>(scans), wall_s, rate,
-                 mean_ms, 1e3 * process_max_s, static_cast<unsigned long long>(o.filter_updates),
-                 static_cast<unsigned long long>(o.ndt_accepted_total),
-                 static_cast<unsigned long long>(o.ndt_rejected_total),
-                 static_cast<unsigned long long>(o.reseeds_total),
-                 static_cast<unsigned long long>(o.early_poses_total),
-                 static_cast<unsigned long long>(o.late_corrections_total), static_cast<long long>(no_odometry));
+                 mean_ms, 1e3 * process_max_s, static_cast<unsigned long long>(o.totals.filter_updates),
+                 static_cast<unsigned long long>(o.totals.ndt_accepted_total),
+                 static_cast<unsigned long long>(o.totals.ndt_rejected_total),
+                 static_cast<unsigned long long>(o.totals.reseeds_total),
+                 static_cast<unsigned long long>(o.totals.early_poses_total),
+                 static_cast<unsigned long long>(o.totals.late_corrections_total), static_cast<long long>(no_odometry));
     if (std::fclose(f) != 0) throw std::runtime_error(*stats_json + ": write failed");
   }
   if (scans == 0) {

@@ -18,27 +18,27 @@ std::array<double, 3> std_of(const Cov3& c) noexcept {
 
 // The per-scan registration and feedback fields, cleared before each scan.
 void clear_scan_fields(LocalizerOutput& o) noexcept {
-  o.ndt_ran = o.ndt_accepted = o.ndt_converged = o.ndt_reseeded = o.feedback_applied = o.ndt_skipped = false;
-  o.ndt_score = o.ndt_fitness_m2 = o.ndt_inlier_fraction = 0.0;
-  o.ndt_iterations = o.ndt_points = o.shifted_particles = 0;
-  o.ndt_weak_mask = 0;
-  o.ndt_correction = Pose2{};
+  o.diag.ndt_ran = o.diag.ndt_accepted = o.diag.ndt_converged = o.diag.ndt_reseeded = o.diag.feedback_applied = o.diag.ndt_skipped = false;
+  o.diag.ndt_score = o.diag.ndt_fitness_m2 = o.diag.ndt_inlier_fraction = 0.0;
+  o.diag.ndt_iterations = o.diag.ndt_points = o.diag.shifted_particles = 0;
+  o.diag.ndt_weak_mask = 0;
+  o.diag.ndt_correction = Pose2{};
 }
 
 void copy_amcl_fields(LocalizerOutput& o, const amcl::AmclEstimate& a) noexcept {
-  o.amcl_map_T_base = a.map_T_base;
-  o.amcl_std_dev = a.std_dev;
-  o.amcl_cluster_weight = a.cluster_weight;
-  o.particle_count = a.particle_count;
+  o.diag.amcl_map_T_base = a.map_T_base;
+  o.diag.amcl_std_dev = a.std_dev;
+  o.diag.amcl_cluster_weight = a.cluster_weight;
+  o.diag.particle_count = a.particle_count;
 }
 
 void copy_search_fields(LocalizerOutput& o, const SearchStatus& st) noexcept {
-  o.search_active = true;
-  o.search_decided = st.decided;
-  o.candidate_count = st.count;
-  o.candidates = st.candidates;
-  o.search_lead_nats = st.lead_nats;
-  o.search_travelled_m = st.travelled_m;
+  o.diag.search_active = true;
+  o.diag.search_decided = st.decided;
+  o.diag.candidate_count = st.count;
+  o.diag.candidates = st.candidates;
+  o.diag.search_lead_nats = st.lead_nats;
+  o.diag.search_travelled_m = st.travelled_m;
 }
 
 }  // namespace
@@ -55,6 +55,12 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
   if (ndt_enabled_) {
     ndt_map_ = std::make_unique<ndt::NdtMap>(map, ndt_params);
     matcher_ = std::make_unique<ndt::NdtMatcher>(*ndt_map_, ndt_params);
+    if (ndt_params.map_points == ndt::MapPoints::kAuto) {
+      ndt::NdtParams surface = ndt_params;
+      surface.map_points = ndt::MapPoints::kSurface;
+      surface_map_ = std::make_unique<ndt::NdtMap>(map, surface);
+      probe_ = std::make_unique<SurfaceProbe>(map);
+    }
   }
   search_ = std::make_unique<HypothesisSearch>(std::move(early_matcher_), map, params.search, amcl_.likelihood_field(),
                                                matcher_.get(), laser, amcl_params.update_min_d, amcl_params.update_min_a);
@@ -66,16 +72,15 @@ void Localizer::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
   pending_ = false;  // a scan process_pose() left open is dropped
   early_blocked_ = false;
   amcl_.init_gaussian(mean, cov);
-  tracking_ = false;
-  rejections_in_row_ = 0;
+  tracker_.drop();
   search_->cancel();
-  ndt_misses_in_row_ = ndt_rejects_in_row_ = 0;
+  ndt_misses_in_row_ = 0;
   const SearchParams& sp = params_.search;
   const double sxy = std::sqrt(std::max({cov[0], cov[4], 0.0}));
   const double syaw = std::sqrt(std::max(cov[8], 0.0));
   if (sxy > sp.wide_init_std_m || syaw > sp.wide_init_std_rad) {
     search_->start_gaussian(mean, cov);
-    ++out_.searches_started;
+    ++out_.totals.searches_started;
   }
 }
 
@@ -83,13 +88,12 @@ void Localizer::init_global() noexcept {
   pending_ = false;  // a scan process_pose() left open is dropped
   early_blocked_ = false;
   amcl_.init_global();
-  tracking_ = false;
-  rejections_in_row_ = 0;
+  tracker_.drop();
   search_->cancel();
-  ndt_misses_in_row_ = ndt_rejects_in_row_ = 0;
+  ndt_misses_in_row_ = 0;
   if (params_.search.global) {
     search_->start_global();
-    ++out_.searches_started;
+    ++out_.totals.searches_started;
   }
 }
 
@@ -97,8 +101,8 @@ const LocalizerOutput& Localizer::process_search(const OdometrySample& odom, con
   LocalizerOutput& o = out_;
   amcl_.update_odometry(odom);  // keeps AMCL's odometry reference current for the decision
   const SearchStatus& st = search_->update(odom, scan);
-  ++o.scans;
-  o.filter_updated = false;
+  ++o.totals.scans;
+  o.diag.filter_updated = false;
   clear_scan_fields(o);
   copy_search_fields(o, st);
   if (st.decided) {
@@ -111,18 +115,17 @@ const LocalizerOutput& Localizer::process_search(const OdometrySample& odom, con
 }
 
 void Localizer::publish_search_pose(const PoseEstimate& pub) noexcept {
-  out_.estimate = pub;
-  out_.std_dev = std_of(pub.cov);
-  out_.along_std_m = out_.std_dev[0];
-  out_.cross_std_m = out_.std_dev[1];
+  out_.pose.estimate = pub;
+  out_.pose.std_dev = std_of(pub.cov);
+  out_.pose.along_std_m = out_.pose.std_dev[0];
+  out_.pose.cross_std_m = out_.pose.std_dev[1];
 }
 
 // A search decided: AMCL starts at the decision; the pose is published as
 // kGlobal until AMCL has updated (then tracking is reported).
 void Localizer::start_tracking_at(const PoseEstimate& decision, StampNs stamp_ns) noexcept {
   amcl_.init_gaussian(decision.map_T_base, decision.cov);
-  tracking_ = false;
-  rejections_in_row_ = 0;
+  tracker_.drop();
   publish_search_pose({stamp_ns, decision.map_T_base, decision.cov, LocalizationState::kGlobal});
 }
 
@@ -138,7 +141,7 @@ const LocalizerOutput& Localizer::process(const OdometrySample& odom, const Lase
 }
 
 bool Localizer::can_publish_early(const OdometrySample& odom) const noexcept {
-  if (!(publishes_before_update() && tracking_ && !early_blocked_ &&
+  if (!(publishes_before_update() && tracker_.tracking() && !early_blocked_ &&
         !budget_.skip_ndt && !search_->active() && amcl_.initialized() && have_last_odom_ && amcl_.update_due(odom)))
     return false;
   // The re-seed test against AMCL's prior (its last estimate moved by the
@@ -156,9 +159,7 @@ bool Localizer::can_publish_early(const OdometrySample& odom) const noexcept {
          std::abs(angle_diff(tracked.yaw, prior.yaw)) <= gate_rad;
 }
 
-Pose2 Localizer::tracked_at(const OdometrySample& odom) const noexcept {
-  return tracked_map_T_base_ * tracked_odom_T_base_.between(odom.odom_T_base);
-}
+Pose2 Localizer::tracked_at(const OdometrySample& odom) const noexcept { return tracker_.at(odom.odom_T_base); }
 
 void Localizer::reseed_gate(const std::array<double, 3>& amcl_std, double& gate_m, double& gate_rad) const noexcept {
   gate_m = std::max(params_.reseed_min_m, params_.reseed_sigmas * std::max(amcl_std[0], amcl_std[1]));
@@ -171,7 +172,7 @@ bool Localizer::accept_registration(const ndt::NdtResult& r, const Pose2& guess,
   double gate_m = params_.max_correction_m;
   double gate_rad = params_.max_correction_rad;
   if (!reseed) {
-    const Pose2 motion = tracked_odom_T_base_.between(odom.odom_T_base);
+    const Pose2 motion = tracker_.odom_reference().between(odom.odom_T_base);
     const double d = std::hypot(motion.x, motion.y);
     const double k = params_.tracking_gate_motion_fraction;
     gate_m = params_.max_tracking_correction_m + k * d;
@@ -185,19 +186,19 @@ bool Localizer::accept_registration(const ndt::NdtResult& r, const Pose2& guess,
 
 void Localizer::copy_registration(const ndt::NdtResult& r, const Pose2& guess, bool accepted) noexcept {
   LocalizerOutput& o = out_;
-  o.ndt_ran = r.ran;
-  o.ndt_accepted = accepted;
-  o.ndt_converged = r.converged;
-  o.ndt_score = r.score;
-  o.ndt_fitness_m2 = r.fitness_m2;
-  o.ndt_inlier_fraction = r.inlier_fraction;
-  o.ndt_iterations = r.iterations;
-  o.ndt_points = r.points;
-  o.ndt_weak_mask = r.weak_mask;
-  o.eig_along = r.eig_along;
-  o.eig_cross = r.eig_cross;
-  o.weak_axis_yaw_rad = r.weak_axis_yaw_rad;
-  o.ndt_correction = guess.between(r.map_T_base);
+  o.diag.ndt_ran = r.ran;
+  o.diag.ndt_accepted = accepted;
+  o.diag.ndt_converged = r.converged;
+  o.diag.ndt_score = r.score;
+  o.diag.ndt_fitness_m2 = r.fitness_m2;
+  o.diag.ndt_inlier_fraction = r.inlier_fraction;
+  o.diag.ndt_iterations = r.iterations;
+  o.diag.ndt_points = r.points;
+  o.diag.ndt_weak_mask = r.weak_mask;
+  o.diag.eig_along = r.eig_along;
+  o.diag.eig_cross = r.eig_cross;
+  o.diag.weak_axis_yaw_rad = r.weak_axis_yaw_rad;
+  o.diag.ndt_correction = guess.between(r.map_T_base);
 }
 
 // Covariance floors, then the published estimate and its derived fields.
@@ -208,13 +209,13 @@ void Localizer::set_published(PoseEstimate pub) noexcept {
   pub.cov[0] = std::max(pub.cov[0], fm);
   pub.cov[4] = std::max(pub.cov[4], fm);
   pub.cov[8] = std::max(pub.cov[8], fr);
-  o.estimate = pub;
-  o.std_dev = std_of(pub.cov);
-  const double c = std::cos(o.weak_axis_yaw_rad);
-  const double sn = std::sin(o.weak_axis_yaw_rad);
+  o.pose.estimate = pub;
+  o.pose.std_dev = std_of(pub.cov);
+  const double c = std::cos(o.diag.weak_axis_yaw_rad);
+  const double sn = std::sin(o.diag.weak_axis_yaw_rad);
   const double sxx = pub.cov[0], sxy = pub.cov[1], syy = pub.cov[4];
-  o.along_std_m = std::sqrt(std::max(0.0, c * c * sxx + 2.0 * c * sn * sxy + sn * sn * syy));
-  o.cross_std_m = std::sqrt(std::max(0.0, sn * sn * sxx - 2.0 * c * sn * sxy + c * c * syy));
+  o.pose.along_std_m = std::sqrt(std::max(0.0, c * c * sxx + 2.0 * c * sn * sxy + sn * sn * syy));
+  o.pose.cross_std_m = std::sqrt(std::max(0.0, sn * sn * sxx - 2.0 * c * sn * sxy + c * c * syy));
 }
 
 bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) noexcept {
@@ -235,8 +236,8 @@ bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) 
     return false;
   }
   LocalizerOutput& o = out_;
-  o.search_active = o.search_decided = false;
-  o.candidate_count = 0;
+  o.diag.search_active = o.diag.search_decided = false;
+  o.diag.candidate_count = 0;
   clear_scan_fields(o);
   copy_registration(x.result, x.guess, true);
   set_published({scan.stamp_ns, x.result.map_T_base, x.result.cov, amcl_.estimate().state});
@@ -250,21 +251,21 @@ void Localizer::finish() noexcept {
   if (!pending_) return;
   pending_ = false;
   LocalizerOutput& o = out_;
-  const PoseEstimate published = o.estimate;
-  const std::array<double, 3> std_dev = o.std_dev;
-  const double along = o.along_std_m;
-  const double cross = o.cross_std_m;
+  const PoseEstimate published = o.pose.estimate;
+  const std::array<double, 3> std_dev = o.pose.std_dev;
+  const double along = o.pose.along_std_m;
+  const double cross = o.pose.cross_std_m;
   run_scan(pending_odom_, *pending_scan_, &early_);
-  ++o.early_poses_total;
+  ++o.totals.early_poses_total;
   // The paper order would have published something else (AMCL's update moved
   // its estimate out of the reseed gate, or reported kLost): publish that
   // from the next scan on, in the paper order.
-  early_blocked_ = !identical(o.estimate.map_T_base, published.map_T_base) || o.estimate.state != published.state;
-  if (early_blocked_) ++o.late_corrections_total;
-  o.estimate = published;
-  o.std_dev = std_dev;
-  o.along_std_m = along;
-  o.cross_std_m = cross;
+  early_blocked_ = !identical(o.pose.estimate.map_T_base, published.map_T_base) || o.pose.estimate.state != published.state;
+  if (early_blocked_) ++o.totals.late_corrections_total;
+  o.pose.estimate = published;
+  o.pose.std_dev = std_dev;
+  o.pose.along_std_m = along;
+  o.pose.cross_std_m = cross;
   pending_scan_ = nullptr;
 }
 
@@ -272,110 +273,127 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
                                            const EarlyRegistration* early) noexcept {
   if (search_->active() && !search_->lost_mode()) return process_search(odom, scan);
   LocalizerOutput& o = out_;
-  o.search_active = o.search_decided = false;
-  o.candidate_count = 0;
+  o.diag.search_active = o.diag.search_decided = false;
+  o.diag.candidate_count = 0;
   const bool updated = amcl_.update(odom, scan);
-  ++o.scans;
-  if (updated) ++o.filter_updates;
-  o.filter_updated = updated;
+  ++o.totals.scans;
+  if (updated) ++o.totals.filter_updates;
+  o.diag.filter_updated = updated;
   clear_scan_fields(o);
 
-  const amcl::AmclEstimate& e = amcl_.estimate();
-  PoseEstimate pub = e.to_pose_estimate();
+  PoseEstimate pub = amcl_.estimate().to_pose_estimate();
   pub.stamp_ns = scan.stamp_ns;
-
-  if (ndt_enabled_ && amcl_.initialized()) {
-    // Guess: tracking (previous output + odometry delta) unless it left AMCL's belief.
-    Pose2 guess = e.map_T_base;
-    if (!guess_tracking_) tracking_ = false;
-    bool reseed = !tracking_;
-    if (tracking_) {
-      const Pose2 tracked = tracked_at(odom);
-      double gate_m = 0.0;
-      double gate_rad = 0.0;
-      reseed_gate(e.std_dev, gate_m, gate_rad);
-      const bool far = std::hypot(tracked.x - e.map_T_base.x, tracked.y - e.map_T_base.y) > gate_m ||
-                       std::abs(angle_diff(tracked.yaw, e.map_T_base.yaw)) > gate_rad;
-      if (far) {
-        reseed = true;
-        ++o.reseeds_total;
-      } else {
-        guess = tracked;
-      }
-    }
-    o.ndt_reseeded = reseed;
-    pub.map_T_base = guess;
-
-    const bool ndt_due = updated || params_.ndt_every_scan;
-    o.ndt_skipped = ndt_due && budget_.skip_ndt;
-    if (ndt_due && !budget_.skip_ndt) {
-      ndt::NdtResult r;
-      const bool same_guess = early != nullptr && !reseed && identical(guess, early->guess);
-      if (same_guess) {
-        r = early->result;  // registered before the filter update: same scan, same guess
-      } else {
-        matcher_->set_scan(scan, laser_.base_T_laser_pose());
-        // Always coarse to fine: at 5 Hz with poor odometry (MIT CSAIL) even a
-        // tracked guess can be beyond the finest level's capture range.
-        r = matcher_->align(guess);
-      }
-      const bool accepted = accept_registration(r, guess, reseed, odom);
-      copy_registration(r, guess, accepted);
-      if (accepted) {
-        ++o.ndt_accepted_total;
-        rejections_in_row_ = 0;
-        pub.map_T_base = r.map_T_base;
-        pub.cov = r.cov;
-        tracking_ = true;
-        tracked_map_T_base_ = r.map_T_base;
-        tracked_odom_T_base_ = odom.odom_T_base;
-        if (updated && fusion_ != Fusion::kNone) feed_back(r.map_T_base, r);
-      } else {
-        ++o.ndt_rejected_total;
-        if (tracking_ && !reseed && rejections_in_row_ < params_.max_tracking_rejections) {
-          ++rejections_in_row_;
-          ++o.bridged_total;
-          tracked_map_T_base_ = guess;  // bridge with odometry; AMCL untouched
-          tracked_odom_T_base_ = odom.odom_T_base;
-        } else {
-          pub.map_T_base = e.map_T_base;  // AMCL untouched; tracking restarts from it
-          tracking_ = false;
-        }
-      }
-    } else if (o.ndt_skipped && tracking_ && !reseed && rejections_in_row_ < params_.max_tracking_rejections) {
-      ++rejections_in_row_;  // a skipped registration bridges like a rejected one
-      ++o.bridged_total;
-      tracked_map_T_base_ = guess;
-      tracked_odom_T_base_ = odom.odom_T_base;
-    } else if (!o.ndt_skipped && tracking_ && !reseed) {
-      tracked_map_T_base_ = guess;
-      tracked_odom_T_base_ = odom.odom_T_base;
-    } else {
-      pub.map_T_base = e.map_T_base;  // degraded to AMCL; tracking restarts from it
-      tracking_ = false;
-    }
-  }
-
+  if (ndt_enabled_ && amcl_.initialized()) track(odom, scan, early, updated, pub);
   set_published(pub);
-  const amcl::AmclEstimate& after = amcl_.estimate();
-  copy_amcl_fields(o, after);
-  // Lost belief: NDT registrations rejected with few inliers for
-  // lost_ndt_scans in a row, or AMCL's likelihood-drop detector (kLost).
-  if (o.ndt_ran) {
-    const bool miss = !o.ndt_accepted && o.ndt_inlier_fraction < params_.lost_max_inlier_fraction;
+  copy_amcl_fields(o, amcl_.estimate());
+  if (o.diag.ndt_ran) {
+    const bool miss = !o.diag.ndt_accepted && o.diag.ndt_inlier_fraction < params_.lost_max_inlier_fraction;
     ndt_misses_in_row_ = miss ? ndt_misses_in_row_ + 1 : 0;
-    ndt_rejects_in_row_ = o.ndt_accepted ? 0 : ndt_rejects_in_row_ + 1;
   }
+  advance_odometry(odom);
+  watch_belief(odom, scan, updated);
+  return o;
+}
+
+Localizer::Guess Localizer::choose_guess(const amcl::AmclEstimate& e, const OdometrySample& odom) noexcept {
+  if (!guess_tracking_) tracker_.drop();
+  if (!tracker_.tracking()) return {e.map_T_base, true};
+  const Pose2 tracked = tracked_at(odom);
+  double gate_m = 0.0;
+  double gate_rad = 0.0;
+  reseed_gate(e.std_dev, gate_m, gate_rad);
+  const bool far = std::hypot(tracked.x - e.map_T_base.x, tracked.y - e.map_T_base.y) > gate_m ||
+                   std::abs(angle_diff(tracked.yaw, e.map_T_base.yaw)) > gate_rad;
+  if (!far) return {tracked, false};
+  ++out_.totals.reseeds_total;
+  return {e.map_T_base, true};
+}
+
+ndt::NdtResult Localizer::register_guess(const Guess& g, const LaserScan& scan,
+                                         const EarlyRegistration* early) noexcept {
+  if (early != nullptr && !g.reseed && identical(g.pose, early->guess)) {
+    return early->result;  // registered before the filter update: same scan, same guess
+  }
+  matcher_->set_scan(scan, laser_.base_T_laser_pose());
+  // Always coarse to fine: at 5 Hz with poor odometry (MIT CSAIL) even a
+  // tracked guess can be beyond the finest level's capture range.
+  return matcher_->align(g.pose);
+}
+
+void Localizer::track(const OdometrySample& odom, const LaserScan& scan, const EarlyRegistration* early,
+                      bool updated, PoseEstimate& pub) noexcept {
+  LocalizerOutput& o = out_;
+  const amcl::AmclEstimate& e = amcl_.estimate();
+  const Guess g = choose_guess(e, odom);
+  o.diag.ndt_reseeded = g.reseed;
+  pub.map_T_base = g.pose;
+  const bool ndt_due = updated || params_.ndt_every_scan;
+  o.diag.ndt_skipped = ndt_due && budget_.skip_ndt;
+  if (ndt_due && !budget_.skip_ndt) {
+    const ndt::NdtResult r = register_guess(g, scan, early);
+    const bool accepted = accept_registration(r, g.pose, g.reseed, odom);
+    copy_registration(r, g.pose, accepted);
+    if (accepted) {
+      ++o.totals.ndt_accepted_total;
+      pub.map_T_base = r.map_T_base;
+      pub.cov = r.cov;
+      tracker_.lock(r.map_T_base, odom.odom_T_base);
+      if (updated && probe_ != nullptr) probe_map_surface(r.map_T_base, scan);
+      if (updated && fusion_ != Fusion::kNone) feed_back(r.map_T_base, r);
+      return;
+    }
+    ++o.totals.ndt_rejected_total;
+    bridge_or_drop(g, e.map_T_base, odom, pub);
+  } else if (o.diag.ndt_skipped) {
+    bridge_or_drop(g, e.map_T_base, odom, pub);  // a skipped registration bridges like a rejected one
+  } else if (tracker_.tracking() && !g.reseed) {
+    tracker_.coast(g.pose, odom.odom_T_base);
+  } else {
+    pub.map_T_base = e.map_T_base;  // degraded to AMCL; tracking restarts from it
+    tracker_.drop();
+  }
+}
+
+void Localizer::probe_map_surface(const Pose2& map_T_base, const LaserScan& scan) noexcept {
+  probe_->add_scan(scan, map_T_base * laser_.base_T_laser_pose());
+  if (++probe_scans_ < kProbeScans) return;
+  // Half way between the edge reading (0) and the centre reading (half a cell).
+  if (probe_->mean_offset_m() > 0.25 * probe_->resolution_m()) {
+    matcher_->set_map(*surface_map_);
+    surface_convention_ = true;
+  } else {
+    surface_map_.reset();
+  }
+  probe_.reset();  // decided once; no more casting
+}
+
+void Localizer::bridge_or_drop(const Guess& g, const Pose2& amcl_map_T_base, const OdometrySample& odom,
+                               PoseEstimate& pub) noexcept {
+  if (tracker_.can_bridge(g.reseed, params_.max_tracking_rejections)) {
+    ++out_.totals.bridged_total;
+    tracker_.bridge(g.pose, odom.odom_T_base);  // AMCL untouched
+  } else {
+    pub.map_T_base = amcl_map_T_base;  // AMCL untouched; tracking restarts from it
+    tracker_.drop();
+  }
+}
+
+void Localizer::advance_odometry(const OdometrySample& odom) noexcept {
   if (have_last_odom_) {
     const Pose2 d = last_odom_.between(odom.odom_T_base);
     travelled_m_ += std::hypot(d.x, d.y);
   }
   last_odom_ = odom.odom_T_base;
   have_last_odom_ = true;
-  // AMCL's kLost alone is trusted again lost_cooldown_m after a search found
-  // the belief right (the search runs beside the tracker, so a false alarm
-  // costs only CPU).
-  const bool amcl_lost = updated && after.state == LocalizationState::kLost &&
+}
+
+// Lost belief: NDT registrations rejected with few inliers for lost_ndt_scans
+// in a row, or AMCL's likelihood-drop detector (kLost). AMCL's kLost alone is
+// trusted again lost_cooldown_m after a search found the belief right (the
+// search runs beside the tracker, so a false alarm costs only CPU).
+void Localizer::watch_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept {
+  LocalizerOutput& o = out_;
+  const bool amcl_lost = updated && amcl_.estimate().state == LocalizationState::kLost &&
                          travelled_m_ - false_alarm_at_m_ >= params_.lost_cooldown_m;
   bool lost = amcl_lost;
   if (ndt_enabled_) {
@@ -385,15 +403,14 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
   if (search_->active()) {
     check_lost_belief(odom, scan, updated);
   } else if (lost) {
-    ndt_misses_in_row_ = ndt_rejects_in_row_ = 0;
-    o.estimate.state = LocalizationState::kLost;
-    ++o.lost_total;
+    ndt_misses_in_row_ = 0;
+    o.pose.estimate.state = LocalizationState::kLost;
+    ++o.totals.lost_total;
     if (params_.search.on_lost == OnLost::kSearch) {
-      ++o.searches_started;
-      search_->start_lost(o.estimate.map_T_base);
+      ++o.totals.searches_started;
+      search_->start_lost(o.pose.estimate.map_T_base);
     }
   }
-  return o;
 }
 
 // A lost-belief search runs beside the tracker: AMCL+NDT keep tracking and
@@ -403,18 +420,18 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
 // incumbent is the best hypothesis, the search ends (false alarm).
 void Localizer::check_lost_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept {
   LocalizerOutput& o = out_;
-  search_->set_incumbent(o.estimate.map_T_base);
+  search_->set_incumbent(o.pose.estimate.map_T_base);
   const SearchStatus& st = search_->update(odom, scan);
   copy_search_fields(o, st);
   const bool recovered = st.incumbent_best && st.updates >= params_.search.min_updates && updated &&
-                         amcl_.estimate().state == LocalizationState::kTracking && (!ndt_enabled_ || o.ndt_accepted);
+                         amcl_.estimate().state == LocalizationState::kTracking && (!ndt_enabled_ || o.diag.ndt_accepted);
   if (st.decided && !st.decided_incumbent) {
-    start_tracking_at(st.decision, o.estimate.stamp_ns);
+    start_tracking_at(st.decision, o.pose.estimate.stamp_ns);
   } else if (st.decided || recovered) {
     search_->cancel();
     false_alarm_at_m_ = travelled_m_;
   } else {
-    o.estimate.state = st.state == LocalizationState::kAmbiguous ? LocalizationState::kAmbiguous
+    o.pose.estimate.state = st.state == LocalizationState::kAmbiguous ? LocalizationState::kAmbiguous
                                                                  : LocalizationState::kLost;
   }
 }
@@ -431,7 +448,7 @@ void Localizer::feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcep
     cov[4] = std::max(cov[4], fm);
     cov[8] = std::max(cov[8], fr);
     amcl_.inject_gaussian(refined, cov, params_.inject_fraction);
-    out_.feedback_applied = true;
+    out_.diag.feedback_applied = true;
     return;
   }
   Pose2 target = refined;
@@ -462,8 +479,8 @@ void Localizer::feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcep
     ++moved;
   }
   if (moved > 0) amcl_.recompute_estimate();
-  out_.shifted_particles = moved;
-  out_.feedback_applied = moved > 0;
+  out_.diag.shifted_particles = moved;
+  out_.diag.feedback_applied = moved > 0;
 }
 
 }  // namespace agriloc::localizer

@@ -225,26 +225,26 @@ void EstimatorStage::process(const runtime::MergedInput& in) noexcept {
 
   const ScanTimes& tm = merge_.times(in.scan->sequence);
   PoseMsg pm;
-  pm.estimate = out.estimate;
+  pm.estimate = out.pose.estimate;
   pm.odom_T_base = in.odom.odom_T_base;
-  pm.std_dev = out.std_dev;
-  pm.ndt_score = out.ndt_score;
-  pm.ndt_inlier_fraction = out.ndt_inlier_fraction;
-  pm.eig_along = out.eig_along;
-  pm.eig_cross = out.eig_cross;
-  pm.ndt_ran = out.ndt_ran;
-  pm.particles = out.particle_count;
-  const auto nc = std::min<std::size_t>(static_cast<std::size_t>(std::max(out.candidate_count, 0)), pm.candidates.size());
-  std::copy_n(out.candidates.begin(), nc, pm.candidates.begin());
+  pm.std_dev = out.pose.std_dev;
+  pm.ndt_score = out.diag.ndt_score;
+  pm.ndt_inlier_fraction = out.diag.ndt_inlier_fraction;
+  pm.eig_along = out.diag.eig_along;
+  pm.eig_cross = out.diag.eig_cross;
+  pm.ndt_ran = out.diag.ndt_ran;
+  pm.particles = out.diag.particle_count;
+  const auto nc = std::min<std::size_t>(static_cast<std::size_t>(std::max(out.diag.candidate_count, 0)), pm.candidates.size());
+  std::copy_n(out.diag.candidates.begin(), nc, pm.candidates.begin());
   pm.candidate_count = static_cast<std::int32_t>(nc);
-  pm.search_active = out.search_active;
-  pm.search_lead_nats = out.search_lead_nats;
+  pm.search_active = out.diag.search_active;
+  pm.search_lead_nats = out.diag.search_lead_nats;
   pm.received_ns = tm.received_ns > 0 ? tm.received_ns : t0;
   pm.queued_ns = t1;
   publish_.poses.push_drop_oldest(pm);
   records_.try_push(pm);
   publish_.bell.ring();
-  status_.state.store(static_cast<std::uint8_t>(out.estimate.state), std::memory_order_relaxed);
+  status_.state.store(static_cast<std::uint8_t>(out.pose.estimate.state), std::memory_order_relaxed);
   if (finish_pending) {
     // The pose is out: a wake-up that takes long now delays nothing that counts.
     if (helper_.running() && loc_->amcl().particles().size() >= amcl::Amcl::kParallelMinParticles)
@@ -252,17 +252,17 @@ void EstimatorStage::process(const runtime::MergedInput& in) noexcept {
     loc_->finish();
   }
   const std::int64_t t2 = runtime::monotonic_ns();
-  if (cloud_period_ns_ > 0) hand_over_cloud(out.estimate);
+  if (cloud_period_ns_ > 0) hand_over_cloud(out.pose.estimate);
   // `out` now includes finish(): the counters are read after it.
   status_.scans_processed.fetch_add(1, std::memory_order_relaxed);
-  if (out.ndt_skipped) ++ndt_skipped_;
+  if (out.diag.ndt_skipped) ++ndt_skipped_;
   if (finish_pending) ++early_poses_;
-  late_corrections_ = out.late_corrections_total;
+  late_corrections_ = out.totals.late_corrections_total;
   ++level_scans_[static_cast<std::size_t>(level)];
-  level_particles_[static_cast<std::size_t>(level)] += static_cast<double>(out.particle_count);
+  level_particles_[static_cast<std::size_t>(level)] += static_cast<double>(out.diag.particle_count);
 
   const std::int64_t lat =
-      latency_.add(tm, ScanTiming{t0, t1, t2, finish_pending, out.filter_updated, out.ndt_ran});
+      latency_.add(tm, ScanTiming{t0, t1, t2, finish_pending, out.diag.filter_updated, out.diag.ndt_ran});
   if (lat > budget) status_.deadline_misses.fetch_add(1, std::memory_order_relaxed);
 
   // Adaptive degradation on the compute time (the part the estimator
@@ -270,7 +270,7 @@ void EstimatorStage::process(const runtime::MergedInput& in) noexcept {
   // (pose and finish() together) against the scan period.
   const double period = merge_.arrivals().period_ns() > 0.0 ? merge_.arrivals().period_ns()
                                                              : static_cast<double>(kNominalScanPeriodNs);
-  const ScanCost cost{static_cast<double>(t1 - t0), static_cast<double>(t2 - t0), out.filter_updated};
+  const ScanCost cost{static_cast<double>(t1 - t0), static_cast<double>(t2 - t0), out.diag.filter_updated};
   if (ladder_.on_scan(cost, static_cast<double>(budget), period, cfg_.daemon.adaptive_degradation)) apply_level();
 }
 

@@ -32,8 +32,8 @@ TEST(Robustness, ClutterEighteenPercentTracksWithoutFalseConfidence) {
             [&](const sim::ScanRecord&, const localizer::LocalizerOutput& out) {
               max_trace_mismatch_m2 = std::max(
                   max_trace_mismatch_m2,
-                  std::abs(out.along_std_m * out.along_std_m + out.cross_std_m * out.cross_std_m -
-                           out.std_dev[0] * out.std_dev[0] - out.std_dev[1] * out.std_dev[1]));
+                  std::abs(out.pose.along_std_m * out.pose.along_std_m + out.pose.cross_std_m * out.pose.cross_std_m -
+                           out.pose.std_dev[0] * out.pose.std_dev[0] - out.pose.std_dev[1] * out.pose.std_dev[1]));
             });
   EXPECT_TRUE(r.converged);
   EXPECT_FALSE(r.diverged);
@@ -88,7 +88,7 @@ TEST(Robustness, GlobalInitIsNotConfidentAfterOneScan) {
     odom.odom_T_base = r.scans[i].odom_T_base;
     const localizer::LocalizerOutput& out = loc.process(odom, *scan);
     if (loc.amcl().estimate().filter_updates < static_cast<std::uint64_t>(cfg.amcl.global_min_updates) &&
-        out.estimate.state == LocalizationState::kTracking) {
+        out.pose.estimate.state == LocalizationState::kTracking) {
       ++confident_early;
     }
   }

@@ -37,22 +37,36 @@
 #include "agriloc/core/types.hpp"
 #include "agriloc/localizer/hypothesis_search.hpp"
 #include "agriloc/localizer/localizer_params.hpp"
+#include "agriloc/localizer/surface_probe.hpp"
+#include "agriloc/localizer/tracker.hpp"
 #include "agriloc/ndt/ndt_matcher.hpp"
 #include "agriloc/ndt/ndt_params.hpp"
 
 namespace agriloc::localizer {
 
-/// One processed scan: the pose to publish plus diagnostics. Trivially
-/// copyable (the daemon queues it to the publisher thread).
-struct LocalizerOutput {
+/// The pose to publish for one scan.
+struct PoseResult {
   PoseEstimate estimate{};          ///< stamped with the scan's stamp
   std::array<double, 3> std_dev{};  ///< sqrt of estimate.cov's diagonal [m, m, rad]
+  /// Published position std rotated into the weak-axis frame: along the
+  /// weak axis (along the row in a plantation) and across it [m]. Computed on
+  /// every scan from estimate.cov and the latest ScanDiagnostics::weak_axis_yaw_rad
+  /// (0 = map x until NDT has run): sqrt(a^T S a) with a = (cos, sin) of the
+  /// heading and S the xy block of the covariance; cross uses the perpendicular.
+  double along_std_m{0.0};
+  double cross_std_m{0.0};
+  [[nodiscard]] bool operator==(const PoseResult&) const noexcept = default;
+};
+
+/// How the pose of one scan came about (AMCL, NDT, search). The NDT fields
+/// are zero / false in mode "amcl" and cleared before each scan, except
+/// eig_* and weak_axis_yaw_rad (the latest registration's).
+struct ScanDiagnostics {
   Pose2 amcl_map_T_base{};          ///< AMCL's own estimate for this scan (after feedback)
   std::array<double, 3> amcl_std_dev{};
   double amcl_cluster_weight{0.0};
   std::int32_t particle_count{0};
   bool filter_updated{false};  ///< AMCL ran its sensor update on this scan
-  // NDT (zero / false in mode "amcl")
   bool ndt_ran{false};
   bool ndt_accepted{false};
   bool ndt_converged{false};
@@ -68,13 +82,6 @@ struct LocalizerOutput {
   double eig_along{0.0};          ///< translation information, weak axis
   double eig_cross{0.0};          ///< translation information, strong axis
   double weak_axis_yaw_rad{0.0};  ///< map heading of the weak axis
-  /// Published position std rotated into the weak-axis frame: along the
-  /// weak axis (along the row in a plantation) and across it [m]. Computed on
-  /// every scan from estimate.cov and the latest weak_axis_yaw_rad (0 = map x
-  /// until NDT has run): sqrt(a^T S a) with a = (cos, sin) of the heading and
-  /// S the xy block of the covariance; cross uses the perpendicular.
-  double along_std_m{0.0};
-  double cross_std_m{0.0};
   Pose2 ndt_correction{};         ///< refined pose relative to the guess (guess^-1 * refined)
   // Multi-hypothesis search (global localisation, lost belief, wide start).
   bool search_active{false};      ///< this scan was handled by the search, not the tracker
@@ -84,7 +91,11 @@ struct LocalizerOutput {
   double search_lead_nats{0.0};   ///< evidence lead of the best hypothesis
   double search_travelled_m{0.0}; ///< odometry distance since the search started
   std::int32_t shifted_particles{0};
-  // counters since construction
+  [[nodiscard]] bool operator==(const ScanDiagnostics&) const noexcept = default;
+};
+
+/// Counters since construction.
+struct LifetimeCounters {
   std::uint64_t scans{0};
   std::uint64_t filter_updates{0};
   std::uint64_t ndt_accepted_total{0};
@@ -98,6 +109,16 @@ struct LocalizerOutput {
   /// (reseed or kLost after the update); the next scan publishes the correction.
   std::uint64_t late_corrections_total{0};
   std::uint64_t early_poses_total{0};  ///< scans published before their filter update (finish() ran it)
+  [[nodiscard]] bool operator==(const LifetimeCounters&) const noexcept = default;
+};
+
+/// One processed scan. Trivially copyable (the daemon queues it to the
+/// publisher thread).
+struct LocalizerOutput {
+  PoseResult pose{};
+  ScanDiagnostics diag{};
+  LifetimeCounters totals{};
+  [[nodiscard]] bool operator==(const LocalizerOutput&) const noexcept = default;
 };
 static_assert(std::is_trivially_copyable_v<LocalizerOutput>);
 
@@ -162,6 +183,11 @@ class Localizer {
     return params_.publish_before_update && ndt_enabled_ && guess_tracking_;
   }
   [[nodiscard]] const HypothesisSearch& search() const noexcept { return *search_; }
+  /// map_points "auto" found the scans ending inside the occupied cells and
+  /// registers against the "surface" reading (false: "edges", or not decided yet).
+  [[nodiscard]] bool surface_convention() const noexcept { return surface_convention_; }
+  /// map_points "auto": mean residual of the probe so far [m] (0 once decided or unused).
+  [[nodiscard]] double surface_offset_m() const noexcept { return probe_ ? probe_->mean_offset_m() : 0.0; }
 
  private:
   void feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcept;
@@ -178,6 +204,13 @@ class Localizer {
   amcl::Amcl amcl_;
   std::unique_ptr<ndt::NdtMap> ndt_map_;
   std::unique_ptr<ndt::NdtMatcher> matcher_;
+  /// map_points "auto": the "surface" reading of the map and the probe that
+  /// decides between it and ndt_map_ ("edges") after kProbeScans.
+  std::unique_ptr<ndt::NdtMap> surface_map_;
+  std::unique_ptr<SurfaceProbe> probe_;
+  std::int64_t probe_scans_{0};
+  bool surface_convention_{false};
+  static constexpr std::int64_t kProbeScans = 30;  ///< accepted filter-update registrations probed
   std::unique_ptr<HypothesisSearch> search_;
   const LocalizerOutput& process_search(const OdometrySample& odom, const LaserScan& scan) noexcept;
   void check_lost_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept;
@@ -192,6 +225,30 @@ class Localizer {
   /// `early` when the guess turns out to be the same.
   const LocalizerOutput& run_scan(const OdometrySample& odom, const LaserScan& scan,
                                   const EarlyRegistration* early) noexcept;
+  /// The NDT guess of a scan and whether it is AMCL's (a re-seed) rather than the tracked pose.
+  struct Guess {
+    Pose2 pose{};
+    bool reseed{true};
+  };
+  /// Tracked pose unless tracking is off or has left AMCL's belief (counted as a re-seed).
+  [[nodiscard]] Guess choose_guess(const amcl::AmclEstimate& e, const OdometrySample& odom) noexcept;
+  /// NDT from the guess (reusing the early registration of the same guess).
+  [[nodiscard]] ndt::NdtResult register_guess(const Guess& g, const LaserScan& scan,
+                                              const EarlyRegistration* early) noexcept;
+  /// NDT stage of one scan: guess, registration, acceptance, the tracker's
+  /// transition, feedback; sets the published pose in `pub`.
+  void track(const OdometrySample& odom, const LaserScan& scan, const EarlyRegistration* early, bool updated,
+             PoseEstimate& pub) noexcept;
+  /// A rejected or skipped registration: bridge with odometry, or fall back to AMCL.
+  void bridge_or_drop(const Guess& g, const Pose2& amcl_map_T_base, const OdometrySample& odom,
+                      PoseEstimate& pub) noexcept;
+  /// map_points "auto": the scan at an accepted registration into the probe;
+  /// after kProbeScans, NDT keeps "edges" or switches to "surface".
+  void probe_map_surface(const Pose2& map_T_base, const LaserScan& scan) noexcept;
+  /// Odometry distance travelled and the last odometry pose.
+  void advance_odometry(const OdometrySample& odom) noexcept;
+  /// Lost-belief detection (NDT misses, AMCL's kLost) and the search beside the tracker.
+  void watch_belief(const OdometrySample& odom, const LaserScan& scan, bool updated) noexcept;
   [[nodiscard]] bool can_publish_early(const OdometrySample& odom) const noexcept;
   /// The previous published pose moved by the odometry since it (the tracked guess).
   [[nodiscard]] Pose2 tracked_at(const OdometrySample& odom) const noexcept;
@@ -208,16 +265,12 @@ class Localizer {
   bool early_blocked_{false};  ///< the last early pose was corrected: the next scan in the paper order
   LocalizerOutput out_{};
   Budget budget_{};
-  bool tracking_{false};
-  std::int64_t rejections_in_row_{0};
-  std::int64_t ndt_misses_in_row_{0};   ///< rejected low-inlier registrations in a row (lost detector)
-  std::int64_t ndt_rejects_in_row_{0};  ///< rejected registrations in a row
+  Tracker tracker_{};
+  std::int64_t ndt_misses_in_row_{0};  ///< rejected low-inlier registrations in a row (lost detector)
   Pose2 last_odom_{};
   bool have_last_odom_{false};
   double travelled_m_{0.0};          ///< odometry distance since construction
   double false_alarm_at_m_{-1e300};  ///< travelled_m_ when a lost search last found the belief right
-  Pose2 tracked_map_T_base_{};
-  Pose2 tracked_odom_T_base_{};
 };
 
 }  // namespace agriloc::localizer
