@@ -46,6 +46,8 @@ options:
   --odom-frame F          bag, odometry from tf: parent frame (default odom)
   --base-frame F          bag: robot frame (default: the Odometry child frame,
                           base_link for tf)
+  --imu-topic T           bag: sensor_msgs/Imu topic; each odometry step takes
+                          its heading change from the gyro (angular_velocity.z)
   --out FILE              TUM trajectory to write
   --initial-pose X,Y,YAW  start pose [m, m, rad]
   --initial-std SX,SY,SYAW  its standard deviation (default 0.5,0.5,0.25)
@@ -120,6 +122,7 @@ int cmd_replay(int argc, char** argv) {
   bag_options.odom_topic = cli.string("--odom-topic", "");
   bag_options.odom_frame = cli.string("--odom-frame", bag_options.odom_frame);
   bag_options.base_frame = cli.string("--base-frame", "");
+  bag_options.imu_topic = cli.string("--imu-topic", "");
   const std::string out_path = cli.required("--out", "EST.tum");
   const auto initial_pose = cli.real_list("--initial-pose", 3);
   const auto initial_std = cli.real_list("--initial-std", 3);

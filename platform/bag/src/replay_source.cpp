@@ -11,6 +11,7 @@ namespace {
 constexpr const char* kLaserScan = "sensor_msgs/msg/LaserScan";
 constexpr const char* kOdometry = "nav_msgs/msg/Odometry";
 constexpr const char* kTfMessage = "tf2_msgs/msg/TFMessage";
+constexpr const char* kImu = "sensor_msgs/msg/Imu";
 
 /// tf2 frame ids carry no leading slash; ROS 1 conversions often do.
 std::string_view frame(std::string_view f) {
@@ -136,6 +137,15 @@ BagReplaySource::BagReplaySource(const std::string& path, BagReplayOptions optio
     }
   }
   odom_from_tf_ = find(odom_topic_)->first.type == kTfMessage;
+  if (!options_.imu_topic.empty()) {
+    const auto* t = find(options_.imu_topic);
+    if (t == nullptr) {
+      throw BagError(BagErrc::kFormat, path + ": no topic " + options_.imu_topic + " (Imu topics: " + list_of(kImu) + ")");
+    }
+    if (t->first.type != kImu) {
+      throw BagError(BagErrc::kFormat, path + ": topic " + options_.imu_topic + " is " + t->first.type + ", not " + kImu);
+    }
+  }
   if (odom_from_tf_ && options_.base_frame.empty()) options_.base_frame = "base_link";
 
   // Odometry samples and static transforms.
@@ -144,8 +154,18 @@ BagReplaySource::BagReplaySource(const std::string& path, BagReplayOptions optio
     BagMessage m;
     auto odom_msg = std::make_unique<cdr::OdometryMsg>();
     auto tf_msg = std::make_unique<cdr::TfMessage>();
+    auto imu_msg = std::make_unique<cdr::ImuMsg>();
     while (bag.next(m)) {
       const TopicInfo& t = bag.topics()[m.topic];
+      if (!options_.imu_topic.empty() && t.name == options_.imu_topic) {
+        const cdr::DecodeError e = cdr::decode(m.data, *imu_msg);
+        if (e != cdr::DecodeError::kOk) {
+          fault(stats_.bad_imu, t.name, m.log_time_ns, cdr::to_string(e));
+          continue;
+        }
+        imu_.push_back({imu_msg->header.stamp_ns(), imu_msg->angular_velocity.z});
+        continue;
+      }
       if (t.name == scan_topic_ && laser_frame_.empty()) {
         if (cdr::decode(m.data, msg_) == cdr::DecodeError::kOk) {
           laser_frame_ = std::string(frame(msg_.header.frame_id.view()));
@@ -199,12 +219,61 @@ BagReplaySource::BagReplaySource(const std::string& path, BagReplayOptions optio
   if (!laser_frame_.empty()) resolve_mount(laser_frame_);
   std::stable_sort(odom_.begin(), odom_.end(),
                    [](const OdomPoint& a, const OdomPoint& b) { return a.stamp_ns < b.stamp_ns; });
+  if (!options_.imu_topic.empty()) {
+    std::stable_sort(imu_.begin(), imu_.end(), [](const ImuPoint& a, const ImuPoint& b) { return a.stamp_ns < b.stamp_ns; });
+    if (imu_.size() < 2) {
+      throw BagError(BagErrc::kFormat, path + ": fewer than two decodable Imu messages on " + options_.imu_topic);
+    }
+    apply_imu_heading();
+  }
   if (odom_.empty()) {
     throw BagError(BagErrc::kFormat,
                    path + ": no odometry on " + odom_topic_ +
                        (odom_from_tf_ ? " (no " + options_.odom_frame + " -> " + options_.base_frame + " transform)"
                                       : std::string(" (no decodable nav_msgs/msg/Odometry)")) +
                        (stats_.first_fault.empty() ? "" : "; first fault: " + stats_.first_fault));
+  }
+}
+
+double BagReplaySource::imu_yaw_change(StampNs a, StampNs b) const noexcept {
+  // Trapezoid integral of wz over [a, b], wz linear between IMU samples and held
+  // constant beyond the first and last.
+  auto wz_at = [&](StampNs t) {
+    if (t <= imu_.front().stamp_ns) return imu_.front().wz;
+    if (t >= imu_.back().stamp_ns) return imu_.back().wz;
+    const auto it = std::lower_bound(imu_.begin(), imu_.end(), t,
+                                     [](const ImuPoint& p, StampNs s) { return p.stamp_ns < s; });
+    const ImuPoint& hi = *it;
+    const ImuPoint& lo = *(it - 1);
+    if (hi.stamp_ns == lo.stamp_ns) return hi.wz;
+    const double u = static_cast<double>(t - lo.stamp_ns) / static_cast<double>(hi.stamp_ns - lo.stamp_ns);
+    return lo.wz + u * (hi.wz - lo.wz);
+  };
+  double sum = 0.0;
+  StampNs t = a;
+  double w = wz_at(a);
+  auto it = std::upper_bound(imu_.begin(), imu_.end(), a, [](StampNs s, const ImuPoint& p) { return s < p.stamp_ns; });
+  for (; it != imu_.end() && it->stamp_ns < b; ++it) {
+    sum += 0.5 * (w + it->wz) * ns_to_seconds(it->stamp_ns - t);
+    t = it->stamp_ns;
+    w = it->wz;
+  }
+  const double wb = wz_at(b);
+  sum += 0.5 * (w + wb) * ns_to_seconds(b - t);
+  return sum;
+}
+
+void BagReplaySource::apply_imu_heading() noexcept {
+  // Wheel odometry keeps its body-frame steps; the heading of each step comes
+  // from the gyro: q_k = q_{k-1} * (dx, dy, integral of wz over the step).
+  if (odom_.size() < 2) return;
+  Pose2 prev_wheel = odom_.front().pose;
+  for (std::size_t k = 1; k < odom_.size(); ++k) {
+    const Pose2 wheel = odom_[k].pose;
+    const Pose2 step = prev_wheel.between(wheel);
+    const double dyaw = imu_yaw_change(odom_[k - 1].stamp_ns, odom_[k].stamp_ns);
+    odom_[k].pose = odom_[k - 1].pose * Pose2{step.x, step.y, dyaw};
+    prev_wheel = wheel;
   }
 }
 

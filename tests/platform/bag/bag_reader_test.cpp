@@ -217,6 +217,85 @@ TEST(HandBuiltBag, NoOdometryIsOneError) {
   }
 }
 
+/// sensor_msgs/Imu with only angular_velocity.z set.
+Buf imu_cdr(std::int32_t sec, std::uint32_t nsec, double wz) {
+  test::CdrWriter w(true);
+  w.header(sec, nsec, "imu_link");
+  w.quat({});
+  for (int i = 0; i < 9; ++i) w.put(i == 0 ? -1.0 : 0.0);  // no orientation estimate
+  w.vec3(0.0, 0.0, wz);
+  for (int i = 0; i < 9; ++i) w.put(0.0);
+  w.vec3(0.0, 0.0, 9.81);
+  for (int i = 0; i < 9; ++i) w.put(0.0);
+  return w.bytes();
+}
+
+/// Wheels report straight driving at 1 m/s with no turn (a slipping skid-steer); the gyro
+/// says 0.5 rad/s. With --imu-topic the heading follows the gyro and the wheel steps are
+/// laid along it.
+TEST(HandBuiltBag, ImuHeadingReplacesWheelYaw) {
+  Buf recs;
+  auto add = [&](const Buf& b) { recs.insert(recs.end(), b.begin(), b.end()); };
+  add(test::schema_rec(1, "nav_msgs/msg/Odometry"));
+  add(test::schema_rec(2, "sensor_msgs/msg/Imu"));
+  add(test::schema_rec(3, "sensor_msgs/msg/LaserScan"));
+  add(test::channel_rec(1, 1, "/odom"));
+  add(test::channel_rec(2, 2, "/imu/data"));
+  add(test::channel_rec(3, 3, "/scan"));
+  std::uint32_t seq = 0;
+  for (int k = 0; k <= 20; ++k) {  // 2 s at 10 Hz
+    const auto ns = static_cast<std::uint32_t>(k % 10) * 100'000'000u;
+    const std::int32_t sec = 100 + k / 10;
+    const std::uint64_t t = static_cast<std::uint64_t>(sec) * 1'000'000'000ull + ns;
+    add(test::message_rec(1, seq++, t, test::odometry_cdr(true, sec, ns, "odom", "base_link", 0.1 * k, 0.0, 0.0)));
+    add(test::message_rec(2, seq++, t, imu_cdr(sec, ns, 0.5)));
+    add(test::message_rec(3, seq++, t, test::laser_scan_cdr(true, sec, ns, "base_link", -1.0F, 1.0F, 10.0F, {1.0F})));
+  }
+  const fs::path d = tmp_dir("imu");
+  write(d / "run.mcap", test::mcap_file({test::chunk_rec("zstd", recs)}));
+  BagReplayOptions o;
+  o.imu_topic = "/imu/data";
+  BagReplaySource src((d / "run.mcap").string(), o);
+  BagReplaySource wheels((d / "run.mcap").string(), {});
+  auto scan = std::make_unique<LaserScan>();
+  OdometrySample odom;
+  OdometrySample wheel;
+  int n = 0;
+  while (src.next(odom, *scan)) {
+    ASSERT_TRUE(wheels.next(wheel, *scan));
+    const double t = 0.1 * n;
+    EXPECT_NEAR(odom.odom_T_base.yaw, normalize_angle(0.5 * t), 1e-9) << t;
+    EXPECT_EQ(wheel.odom_T_base.yaw, 0.0);
+    // Distance travelled is the wheels' (0.1 m a step), along the turning heading.
+    // Each 0.1 m wheel step is laid along the heading at its start (pose composition).
+    double x = 0.0;
+    double y = 0.0;
+    for (int k = 0; k < n; ++k) {
+      x += 0.1 * std::cos(0.05 * k);
+      y += 0.1 * std::sin(0.05 * k);
+    }
+    EXPECT_NEAR(odom.odom_T_base.x, x, 1e-9) << t;
+    EXPECT_NEAR(odom.odom_T_base.y, y, 1e-9) << t;
+    if (n == 20) {
+      // Close to the 2 m-radius arc of 1 m/s at 0.5 rad/s (first-order steps).
+      EXPECT_NEAR(odom.odom_T_base.x, 2.0 * std::sin(1.0), 0.03);
+      EXPECT_NEAR(odom.odom_T_base.y, 2.0 * (1.0 - std::cos(1.0)), 0.05);
+      EXPECT_NEAR(wheel.odom_T_base.x, 2.0, 1e-9);
+    }
+    ++n;
+  }
+  EXPECT_EQ(n, 21);
+  BagReplayOptions bad;
+  bad.imu_topic = "/odom";
+  try {
+    BagReplaySource s2((d / "run.mcap").string(), bad);
+    FAIL() << "accepted";
+  } catch (const BagError& e) {
+    EXPECT_NE(std::string(e.what()).find("/odom is nav_msgs/msg/Odometry, not sensor_msgs/msg/Imu"), std::string::npos)
+        << e.what();
+  }
+}
+
 void exec(sqlite3* db, const char* sql) { ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql; }
 
 /// A Humble-style .db3 (no type_description_hash column), rows inserted out of

@@ -12,6 +12,10 @@
 // log give identical inputs). Stamps are header stamps, never bag receive
 // times. Scans outside the odometry's time span are skipped and counted.
 //
+// With an IMU topic, each odometry step keeps its base-frame translation from the
+// wheels and takes its heading change from the gyro's angular_velocity.z, integrated
+// (trapezoid) over the step.
+//
 // The laser mount base_frame -> scan frame is chained through /tf_static (any
 // 3D rotation). An upside-down mount (laser z axis pointing down) mirrors the
 // scan: beams are reversed so that the scan is again counter-clockwise about
@@ -38,6 +42,10 @@ struct BagReplayOptions {
   std::string odom_topic;  ///< "" = /odom if it is an Odometry topic, else /tf
   std::string odom_frame{"odom"};
   std::string base_frame;  ///< "" = the Odometry child_frame_id, or base_link for /tf
+  /// "" = none. A sensor_msgs/Imu topic: the heading of every odometry step comes from
+  /// its angular_velocity.z (integrated over the step), the step's translation in the
+  /// base frame from the wheels (skid-steer wheel yaw drifts; a gyro much less).
+  std::string imu_topic;
 };
 
 /// A rigid transform in 3D (translation [m], unit quaternion).
@@ -51,6 +59,7 @@ struct BagReplayStats {
   std::int64_t skipped_no_odometry{0};  ///< scans outside the odometry span
   std::int64_t bad_scans{0};            ///< scan messages that did not decode
   std::int64_t bad_odometry{0};         ///< odometry/tf messages that did not decode
+  std::int64_t bad_imu{0};              ///< Imu messages that did not decode
   std::string first_fault;              ///< "TOPIC at T s: reason" of the first bad message
 };
 
@@ -85,7 +94,13 @@ class BagReplaySource {
     double wz{0.0};
     Cov3 cov{};
   };
+  struct ImuPoint {
+    StampNs stamp_ns{0};
+    double wz{0.0};  ///< angular_velocity.z [rad/s]
+  };
   [[nodiscard]] bool odometry_at(StampNs t, OdometrySample& out) const;
+  [[nodiscard]] double imu_yaw_change(StampNs a, StampNs b) const noexcept;
+  void apply_imu_heading() noexcept;
   void fault(std::int64_t& counter, const std::string& topic, StampNs t, const char* why);
   void resolve_mount(const std::string& laser_frame);
 
@@ -96,6 +111,7 @@ class BagReplaySource {
   bool odom_from_tf_{false};
   std::int64_t scan_count_{0};
   std::vector<OdomPoint> odom_;
+  std::vector<ImuPoint> imu_;
   /// child frame -> (parent frame, parent_T_child) from /tf_static
   std::vector<std::pair<std::string, std::pair<std::string, Transform3>>> statics_;
   std::optional<Pose2> base_T_laser_;
