@@ -93,6 +93,7 @@ BagReader::BagReader(const std::string& path) : path_(path) {
           throw BagError(BagErrc::kMetadata, metadata_error(mpath, "relative_file_paths is missing or empty"));
         }
         for (const auto& f : files) files_.push_back((fs::path(path) / f.as<std::string>()).string());
+        if (info["message_count"]) metadata_count_ = info["message_count"].as<std::uint64_t>();
       } catch (const YAML::Exception& e) {
         throw BagError(BagErrc::kMetadata, metadata_error(mpath, std::string("bad field: ") + e.what()));
       }
@@ -199,6 +200,9 @@ BagSummary summarize(const std::string& path) {
   for (std::size_t i = 0; i < bag.topics().size(); ++i) {
     s.topics.push_back({bag.topics()[i], i < counts.size() ? counts[i] : 0});
   }
+  if (bag.metadata_message_count() && *bag.metadata_message_count() != s.messages) {
+    s.metadata_disagrees = bag.metadata_message_count();
+  }
   return s;
 }
 
@@ -263,6 +267,10 @@ std::string format_summary(const BagSummary& s) {
               " | Serialization Format: " + t.info.serialization_format;
   }
   line("Topic information:", topics);
+  if (s.metadata_disagrees) {
+    out += "Note: metadata.yaml lists " + std::to_string(*s.metadata_disagrees) + " messages; the files hold " +
+           std::to_string(s.messages) + " (counts above are from the files)\n";
+  }
   return out;
 }
 

@@ -53,6 +53,7 @@ TEST(MitBag, SummaryMatchesTheReadme) {
   if (!have_mit()) GTEST_SKIP() << "no " << kMit;
   for (const std::string& path : {kMcapBag, kSqliteBag, kMcapBag + "/mit-csail.mcap", kSqliteBag + "/mit-csail.db3"}) {
     const BagSummary s = summarize(path);
+    EXPECT_FALSE(s.metadata_disagrees) << path;  // metadata.yaml says 5965 too
     EXPECT_EQ(s.messages, 5965u) << path;
     EXPECT_EQ(s.start_ns, 1134864629895182000LL);
     EXPECT_EQ(s.end_ns - s.start_ns, 423997024000LL);
@@ -361,6 +362,18 @@ TEST(HandBuiltBag, MetadataFolderWithTwoFiles) {
   EXPECT_EQ(s.messages, 2u * 10u);
   ASSERT_EQ(s.topics.size(), 3u);  // merged across the files
   for (const auto& t : s.topics) EXPECT_EQ(t.count, t.info.name == "/tf_static" ? 2u : t.info.name == "/tf" ? 6u : 12u);
+  EXPECT_FALSE(s.metadata_disagrees);  // no message_count given
+  EXPECT_EQ(format_summary(s).find("Note:"), std::string::npos);
+
+  // A metadata.yaml whose count is not what the files hold (e.g. a recording cut
+  // before the metadata was rewritten): counted from the files, and said once.
+  std::ofstream(d / "metadata.yaml") << "rosbag2_bagfile_information:\n  storage_identifier: mcap\n"
+                                        "  relative_file_paths: [part_0.mcap, part_1.mcap]\n  message_count: 25\n";
+  const BagSummary wrong = summarize(d.string());
+  ASSERT_TRUE(wrong.metadata_disagrees);
+  EXPECT_EQ(*wrong.metadata_disagrees, 25u);
+  EXPECT_NE(format_summary(wrong).find("Note: metadata.yaml lists 25 messages; the files hold 20"), std::string::npos)
+      << format_summary(wrong);
 }
 
 TEST(BagFaults, OneClearErrorEach) {

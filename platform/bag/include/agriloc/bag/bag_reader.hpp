@@ -68,6 +68,8 @@ class BagReader {
   [[nodiscard]] std::uint64_t bytes() const noexcept { return bytes_; }
   /// The file being read ("" before the first next()).
   [[nodiscard]] const std::string& current_file() const noexcept;
+  /// message_count of metadata.yaml, if the bag has one that states it.
+  [[nodiscard]] std::optional<std::uint64_t> metadata_message_count() const noexcept { return metadata_count_; }
 
  private:
   std::size_t topic_index(std::string_view name, std::string_view type, std::string_view format);
@@ -77,6 +79,7 @@ class BagReader {
   std::string storage_id_;
   std::vector<std::string> files_;
   std::uint64_t bytes_{0};
+  std::optional<std::uint64_t> metadata_count_;
   std::size_t file_{0};
   std::unique_ptr<StorageReader> storage_;
   std::vector<TopicInfo> topics_;
@@ -97,6 +100,9 @@ struct BagSummary {
   StampNs start_ns{0};  ///< earliest log time (0 if empty)
   StampNs end_ns{0};    ///< latest log time
   std::vector<Topic> topics;
+  /// metadata.yaml's message_count when it differs from what the files hold (a bag
+  /// whose recording was cut, or a hand-edited folder).
+  std::optional<std::uint64_t> metadata_disagrees;
 };
 
 /// Reads the whole bag (every record, CRC and chunk is checked). Throws BagError.
