@@ -422,9 +422,13 @@ TEST(ScipDriver, SensorGoneForGoodBacksOffWithoutCrashing) {
   rig.reset();  // server closed: EOF, then connection refused on every retry
   static DriverScan out;
   const auto t0 = std::chrono::steady_clock::now();
-  int buffered = 0;  // frames already in the socket when the server went away
-  for (int i = 0; i < 10; ++i) buffered += d.poll(out, 100) ? 1 : 0;
-  EXPECT_LT(buffered, 5);
+  // Frames already in the socket when the server went away still come out
+  // (how many depends on how far the driver lagged); then none, ever.
+  int buffered = 0;
+  while (buffered < 1000 && d.poll(out, 100)) ++buffered;
+  int after_gone = 0;
+  for (int i = 0; i < 10; ++i) after_gone += d.poll(out, 100) ? 1 : 0;
+  EXPECT_EQ(after_gone, 0) << buffered << " buffered frames first";
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_LT(s, 60.0);  // each poll honours its timeout: 10 x 100 ms (the bound only catches a hang)
   const ScipHealth h = d.health();
