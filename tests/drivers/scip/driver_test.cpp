@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cerrno>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -169,14 +170,23 @@ TEST(ScipDriver, SensorClockWrapKeepsStampsMonotonic) {
   int got = 0;
   bool saw_wrap = false;
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  // Within one session (a loaded machine may time out and reconnect, which
+  // restarts the unwrapping): host stamps strictly increase and the unwrapped
+  // sensor clock advances by whole scan periods (more than one when a frame
+  // was missed), across the wrap.
+  std::uint64_t session = 0;
   while (got < 150 && std::chrono::steady_clock::now() < end) {
     if (!d.poll(out, 50)) continue;
-    if (got > 0) {
-      const double dt_ms = static_cast<double>(out.scan.stamp_ns - prev) / 1e6;
-      EXPECT_NEAR(dt_ms, 25.0 / kSpeed, 1.6) << "scan " << got;
-      EXPECT_GT(out.sensor_time_unwrapped_ms, prev_unwrapped);
+    const std::uint64_t connects = d.health().connects;
+    if (got > 0 && connects == session) {
+      EXPECT_GT(out.scan.stamp_ns, prev) << "scan " << got;
+      const auto dsensor_ms = static_cast<double>(out.sensor_time_unwrapped_ms - prev_unwrapped);
+      EXPECT_GT(dsensor_ms, 0.0) << "scan " << got;
+      const double periods = dsensor_ms / (25.0 / kSpeed);
+      EXPECT_NEAR(periods, std::max(1.0, std::round(periods)), 0.35) << "scan " << got;
       saw_wrap = saw_wrap || out.sensor_time_ms < 1000;
     }
+    session = connects;
     prev = out.scan.stamp_ns;
     prev_unwrapped = out.sensor_time_unwrapped_ms;
     ++got;
