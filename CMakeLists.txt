@@ -44,14 +44,17 @@ if(AGRILOC_BUILD_BENCHMARKS)
 endif()
 
 include(GNUInstallDirs)
+include(cmake/AgrilocInstall.cmake)
 
 # ---------------------------------------------------------------------------
-# Modules (each folder owns its CMakeLists.txt and lists its sources)
+# Modules (each folder owns its CMakeLists.txt and lists its sources; every
+# one is required: a missing dependency is a configure error)
 # ---------------------------------------------------------------------------
 add_subdirectory(estimator)
 add_subdirectory(drivers)
 add_subdirectory(platform)
 add_subdirectory(tools)
+agriloc_install_package()
 if(AGRILOC_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -1,2 +1,5 @@
 # tools/: the simulator, the evaluator and the `agriloc` command-line tool.
-agriloc_add_subdirs(sim eval bench agriloc)
+add_subdirectory(sim)
+add_subdirectory(eval)
+add_subdirectory(bench)
+add_subdirectory(agriloc)

@@ -12,7 +12,10 @@ add_library(agriloc_scip STATIC
   src/fake.cpp
   src/fake_server.cpp)
 target_include_directories(agriloc_scip PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(agriloc_scip
   PUBLIC agriloc_core tl::expected Threads::Threads
   PRIVATE agriloc_warnings PkgConfig::LIBUSB)
+add_library(agriloc::scip ALIAS agriloc_scip)
+agriloc_install_library(agriloc_scip HEADERS include/agriloc/scip)

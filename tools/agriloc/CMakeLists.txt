@@ -17,18 +17,9 @@ add_executable(agriloc
   cmd_bench_accuracy.cpp
   cmd_config.cpp
   cmd_bag.cpp)
-target_link_libraries(agriloc PRIVATE agriloc_cli agriloc_warnings Threads::Threads)
-# Every module library that exists is linked; modules register themselves by
-# defining their target in their own CMakeLists.txt.
-foreach(lib agriloc_core agriloc_amcl agriloc_ndt agriloc_localizer agriloc_config agriloc_io agriloc_bag
-            agriloc_sim agriloc_eval agriloc_bench agriloc_scip agriloc_can agriloc_runtime agriloc_dds)
-  if(TARGET ${lib})
-    target_link_libraries(agriloc PRIVATE ${lib})
-  endif()
-endforeach()
-# issue 7 (additive): replay-daemon runs the daemon wiring in-process.
-if(TARGET agriloc_daemon)
-  target_link_libraries(agriloc PRIVATE agriloc_daemon)
-  target_compile_definitions(agriloc PRIVATE AGRILOC_HAVE_DAEMON)
-endif()
+# The same libraries as the daemon (replay-daemon runs the daemon wiring in-process).
+# Every one is required: a missing module is a configure error, not a smaller tool.
+target_link_libraries(agriloc PRIVATE agriloc_cli agriloc_warnings Threads::Threads
+  agriloc::estimator agriloc::drivers agriloc::config agriloc::io agriloc::bag agriloc::runtime agriloc::dds
+  agriloc::daemon agriloc_sim agriloc_eval agriloc_bench)
 install(TARGETS agriloc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

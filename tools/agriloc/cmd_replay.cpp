@@ -19,10 +19,7 @@
 #include "agriloc/localizer/localizer.hpp"
 #include "cli.hpp"
 #include "commands.hpp"
-#if __has_include("agriloc/config/config.hpp")
 #include "agriloc/config/config.hpp"
-#define AGRILOC_REPLAY_HAS_CONFIG 1
-#endif
 
 namespace agriloc::tools {
 namespace {
@@ -151,7 +148,6 @@ int cmd_replay(int argc, char** argv) {
 
   Settings s;
   if (config_path) {
-#ifdef AGRILOC_REPLAY_HAS_CONFIG
     const config::Config c = config::load_config(*config_path);
     s.laser = c.laser;
     s.amcl = c.amcl;
@@ -159,9 +155,6 @@ int cmd_replay(int argc, char** argv) {
     s.localizer = c.localizer;
     s.log = c.log;
     s.max_cells = c.map.max_cells;
-#else
-    throw std::runtime_error("--config: this build has no configuration loader (agriloc_config)");
-#endif
   }
   if (mode_value) s.localizer.mode = *mode_value;
   if (fusion_value) s.localizer.fusion = *fusion_value;

@@ -5,15 +5,12 @@
 #include "cli.hpp"
 #include "commands.hpp"
 
-#ifdef AGRILOC_HAVE_DAEMON
 #include "agriloc/config/config.hpp"
 #include "agriloc/daemon/replay.hpp"
-#endif
 
 namespace agriloc::tools {
 
 int cmd_replay_daemon(int argc, char** argv) {
-#ifdef AGRILOC_HAVE_DAEMON
   cli::Cli c("agriloc replay-daemon", argc, argv);
   if (c.help()) {
     std::printf(
@@ -52,11 +49,6 @@ int cmd_replay_daemon(int argc, char** argv) {
                static_cast<unsigned long long>(r.scans_processed), static_cast<unsigned long long>(r.poses_written),
                o.out_tum.c_str());
   return r.exit_code;
-#else
-  (void)argc;
-  std::fprintf(stderr, "agriloc %s: built without agriloc_daemon\n", argv[0]);
-  return 1;
-#endif
 }
 
 }  // namespace agriloc::tools

@@ -10,13 +10,10 @@ agriloc_add_fuzzer(NAME can_fuzz_candump_log SOURCES fuzz_candump_log.cpp LIBS a
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/candump)
 agriloc_add_fuzzer(NAME can_fuzz_lynx_decoder SOURCES fuzz_lynx_decoder.cpp LIBS agriloc_can
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/frames)
-if(TARGET agriloc_sim AND TARGET agriloc_io)
-  agriloc_add_test(NAME can_sim_test SOURCES can_sim_test.cpp LIBS agriloc_can agriloc_sim agriloc_io)
-endif()
+agriloc_add_test(NAME can_sim_test SOURCES can_sim_test.cpp LIBS agriloc_can agriloc_sim agriloc_io)
 # The CLI on the hand-assembled log (figures derived in hand_assembled_log_test.cpp)
 # and on every log line form.
-if(TARGET agriloc)
-  add_test(NAME can_cli_log COMMAND agriloc can --log ${CMAKE_CURRENT_SOURCE_DIR}/data/lynx_hand_assembled.log --quiet)
+add_test(NAME can_cli_log COMMAND agriloc can --log ${CMAKE_CURRENT_SOURCE_DIR}/data/lynx_hand_assembled.log --quiet)
   set_tests_properties(can_cli_log PROPERTIES
     PASS_REGULAR_EXPRESSION "summary: 417 frames, 100 odometry samples \\(0 degraded\\), 0.650 m travelled")
   add_test(NAME can_cli_malformed COMMAND agriloc can --log ${CMAKE_CURRENT_SOURCE_DIR}/corpus/candump/line_forms.log)
@@ -24,7 +21,6 @@ if(TARGET agriloc)
     PASS_REGULAR_EXPRESSION "line_forms.log:12: malformed timestamp")
   add_test(NAME can_cli_usage COMMAND agriloc can --log x.log --iface vcan0)
   set_tests_properties(can_cli_usage PROPERTIES PASS_REGULAR_EXPRESSION "give exactly one of --iface or --log")
-endif()
 if(AGRILOC_BUILD_BENCHMARKS)
   add_executable(bench_can bench_can.cpp)
   target_link_libraries(bench_can PRIVATE agriloc_can benchmark::benchmark agriloc_warnings)

@@ -12,7 +12,5 @@ agriloc_add_test(NAME scip_fake_test SOURCES fake_test.cpp LIBS agriloc_scip TIM
 agriloc_add_test(NAME scip_clock_filter_test SOURCES clock_filter_test.cpp LIBS agriloc_scip TIMEOUT 60)
 agriloc_add_test(NAME scip_usb_test SOURCES usb_descriptor_test.cpp LIBS agriloc_scip PkgConfig::LIBUSB TIMEOUT 60)
 agriloc_add_test(NAME scip_driver_test SOURCES driver_test.cpp LIBS agriloc_scip agriloc_test_alloc TIMEOUT 240)
-if(TARGET agriloc_io)
-  agriloc_add_test(NAME scip_log_replay_test SOURCES log_replay_test.cpp LIBS agriloc_scip agriloc_io TIMEOUT 120)
-endif()
+agriloc_add_test(NAME scip_log_replay_test SOURCES log_replay_test.cpp LIBS agriloc_scip agriloc_io TIMEOUT 120)
 agriloc_add_test(NAME scip_deadline_test SOURCES deadline_test.cpp LIBS agriloc_scip TIMEOUT 120)

@@ -1,7 +1,4 @@
-# Tests and benchmark of agriloc_localizer (issue 4).
-if(NOT TARGET agriloc_localizer)
-  return()
-endif()
+# Tests and benchmark of agriloc_localizer.
 agriloc_add_test(NAME localizer_test SOURCES localizer_test.cpp
   LIBS agriloc_localizer agriloc_test_alloc)
 target_include_directories(localizer_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/estimator/ndt)

@@ -19,9 +19,8 @@ target_compile_definitions(dds_process_test PRIVATE DDS_TEST_PEER="$<TARGET_FILE
 add_dependencies(dds_process_test dds_test_peer)
 agriloc_add_test(NAME dds_echo_test SOURCES dds_echo_test.cpp LIBS agriloc_dds TIMEOUT 60 LABELS dds)
 
-# The `agriloc echo` command line (only when the tool is part of the build).
-if(TARGET agriloc)
-  add_test(NAME dds_echo_cli_demo_test
+# The `agriloc echo` command line.
+add_test(NAME dds_echo_cli_demo_test
     COMMAND agriloc echo amcl_pose --demo --count 3 --timeout 8 --domain 20 --namespace agriloc_cli_echo)
   set_tests_properties(dds_echo_cli_demo_test PROPERTIES TIMEOUT 30 LABELS dds
     ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-lo.xml"
@@ -29,7 +28,6 @@ if(TARGET agriloc)
   add_test(NAME dds_echo_cli_usage_test COMMAND agriloc echo no_such_topic)
   set_tests_properties(dds_echo_cli_usage_test PROPERTIES TIMEOUT 30 LABELS dds
     PASS_REGULAR_EXPRESSION "unknown topic 'no_such_topic'")
-endif()
 agriloc_add_test(NAME dds_config_test SOURCES dds_config_test.cpp LIBS agriloc_dds TIMEOUT 30 LABELS dds)
 
 if(AGRILOC_BUILD_BENCHMARKS)

@@ -1,7 +1,4 @@
-# End-to-end tests of `agriloc replay` (issue 4): sim -> replay -> eval.
-if(NOT TARGET agriloc)
-  return()
-endif()
+# End-to-end tests of `agriloc replay`: sim -> replay -> eval.
 agriloc_add_test(NAME replay_e2e_test SOURCES replay_e2e_test.cpp LIBS agriloc_io TIMEOUT 240)
 target_compile_definitions(replay_e2e_test PRIVATE
   AGRILOC_BIN="$<TARGET_FILE:agriloc>"
