@@ -177,8 +177,6 @@ localizer:
   ndt_guess: "tracking"
   # publish an accepted tracked registration before AMCL's filter update runs; true or false
   publish_before_update: true
-  # publish_before_update only while tracking is within this share of the reseed gate of AMCL's prior; range [0, 1]
-  early_pose_gate_fraction: 0.25
   # largest accepted NDT correction [m]; range [0, 10]
   max_correction_m: 0.5
   # largest accepted NDT correction [rad]; range [0, 3.1416]
@@ -187,10 +185,6 @@ localizer:
   max_tracking_correction_m: 0.1
   # largest accepted NDT correction of a tracked guess [rad]; range [0, 3.1416]
   max_tracking_correction_rad: 0.05
-  # inlier fraction that accepts a converged tracked registration above the fitness threshold, > 1 = off; range [0, 2]
-  robust_accept_inliers: 0.3
-  # tracked-guess correction gate growth per unit of odometry motion; range [0, 10]
-  tracking_gate_motion_fraction: 0.5
   # tracking vs AMCL distance that re-seeds NDT [m]; range [0, 100]
   reseed_min_m: 0.5
   # tracking vs AMCL yaw that re-seeds NDT [rad]; range [0, 3.1416]
@@ -199,14 +193,8 @@ localizer:
   reseed_sigmas: 4.0
   # consecutive rejected scans bridged by odometry before falling back to AMCL; range [0, 100000]
   max_tracking_rejections: 20
-  # cluster radius for the feedback shift [std]; range [0.1, 100]
-  cluster_sigmas: 3.0
-  # minimum cluster radius [m]; range [0, 100]
-  cluster_min_radius_m: 0.5
   # fusion inject: fraction of particles replaced; range [0, 1]
   inject_fraction: 0.2
-  # fusion inject: NDT covariance inflation; range [1, 1e+06]
-  inject_cov_scale: 4.0
   # published standard-deviation floor [m]; range [0, 10]
   min_std_m: 0.005
   # published standard-deviation floor [rad]; range [0, 3.1416]
@@ -217,6 +205,22 @@ localizer:
   lost_max_inlier_fraction: 0.3
   # travel after a false alarm before AMCL's kLost starts another search [m]; range [0, 1e+06]
   lost_cooldown_m: 10.0
+
+  # Internal constants: defaults measured on the simulated plantation and MIT CSAIL; a site
+# should not need to change them.
+  advanced:
+    # publish_before_update only while tracking is within this share of the reseed gate of AMCL's prior; range [0, 1]
+    early_pose_gate_fraction: 0.25
+    # inlier fraction that accepts a converged tracked registration above the fitness threshold, > 1 = off; range [0, 2]
+    robust_accept_inliers: 0.3
+    # tracked-guess correction gate growth per unit of odometry motion; range [0, 10]
+    tracking_gate_motion_fraction: 0.5
+    # cluster radius for the feedback shift [std]; range [0.1, 100]
+    cluster_sigmas: 3.0
+    # minimum cluster radius [m]; range [0, 100]
+    cluster_min_radius_m: 0.5
+    # fusion inject: NDT covariance inflation; range [1, 1e+06]
+    inject_cov_scale: 4.0
 
   search:
     # global localisation by multi-hypothesis search (else uniform particles); true or false
@@ -231,34 +235,38 @@ localizer:
     window_sigmas: 3.0
     # hypotheses tracked at once; range [1, 16]
     max_hypotheses: 8
-    # tempering: independent beams per scan; range [0.1, 1081]
-    effective_beams: 10.0
-    # evidence decay per hypothesis update; range [0, 1]
-    evidence_decay: 0.95
     # evidence lead over every other hypothesis to decide [nats]; range [0, 1e+06]
     decide_nats: 15.0
     # hypothesis updates before a decision; range [0, 100000]
     min_updates: 5
-    # matcher score the decided pose must reach; range [0, 1]
-    min_decide_score: 0.3
-    # hypotheses this far behind the best are dropped [nats]; range [0, 1e+06]
-    drop_nats: 40.0
     # travel between repeated searches [m], 0 = never; range [0, 1e+06]
     research_every_m: 5.0
     # travel between confirming searches once one leads [m]; range [0, 1e+06]
     confirm_every_m: 1.0
-    # an untracked candidate scoring this fraction of the best blocks a decision; range [0, 1]
-    conclusive_ratio: 0.9
-    # a new hypothesis starts this far behind the best [nats]; range [0, 1e+06]
-    evidence_penalty_nats: 15.0
-    # prior bonus of the current pose in a lost search [nats]; range [0, 1e+06]
-    lost_prior_nats: 40.0
-    # runner-up weight that makes the state kAmbiguous; range [0, 1]
-    ambiguous_weight: 0.05
-    # tracking start std after a decision [m]; range [0.001, 100]
-    decision_std_m: 0.2
-    # tracking start yaw std after a decision [rad]; range [1e-04, 10]
-    decision_std_rad: 0.05
+
+    # Internal constants: defaults measured on the simulated plantation and MIT CSAIL; a site
+# should not need to change them.
+    advanced:
+      # tempering: independent beams per scan; range [0.1, 1081]
+      effective_beams: 10.0
+      # evidence decay per hypothesis update; range [0, 1]
+      evidence_decay: 0.95
+      # matcher score the decided pose must reach; range [0, 1]
+      min_decide_score: 0.3
+      # hypotheses this far behind the best are dropped [nats]; range [0, 1e+06]
+      drop_nats: 40.0
+      # an untracked candidate scoring this fraction of the best blocks a decision; range [0, 1]
+      conclusive_ratio: 0.9
+      # a new hypothesis starts this far behind the best [nats]; range [0, 1e+06]
+      evidence_penalty_nats: 15.0
+      # prior bonus of the current pose in a lost search [nats]; range [0, 1e+06]
+      lost_prior_nats: 40.0
+      # runner-up weight that makes the state kAmbiguous; range [0, 1]
+      ambiguous_weight: 0.05
+      # tracking start std after a decision [m]; range [0.001, 100]
+      decision_std_m: 0.2
+      # tracking start yaw std after a decision [rad]; range [1e-04, 10]
+      decision_std_rad: 0.05
     # matcher nodes a running search evaluates per scan, 0 = all at once; range [0, 2000000000]
     step_nodes: 20000
     # search grid cell size (>= map resolution) [m]; range [0.01, 2]

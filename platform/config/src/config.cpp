@@ -201,6 +201,14 @@ struct Frame {
   std::vector<std::string> known;  ///< names the visitor asked for
 };
 
+bool is_config_key(const std::string& path) {
+  static const std::set<std::string> kKeys = [] {
+    const auto keys = config_keys();
+    return std::set<std::string>(keys.begin(), keys.end());
+  }();
+  return kKeys.count(path) != 0;
+}
+
 /// A problem found while loading: its line (0 = none) and the message.
 struct Fault {
   int line{0};
@@ -478,6 +486,15 @@ class LoadVisitor final : public Checker {
   void check_unknown(const Frame& f) {
     for (const auto& e : f.entries) {
       if (e.used) continue;
+      // An internal constant given where it used to be: name its new place.
+      if (!path_.empty() && path_.back() != "advanced") {
+        const std::string moved = key_path(path_, "advanced." + e.key);
+        if (is_config_key(moved)) {
+          add(e.line, location(source_, e.line) + ": key '" + key_path(path_, shown(e.key)) + "' is now '" + moved +
+                          "' (an internal constant: move it there, or leave it out to keep the measured default)");
+          continue;
+        }
+      }
       const std::string suggestion = nearest_name(e.key, f.known);
       const std::string hint = suggestion.empty() ? "" : " (did you mean '" + suggestion + "'?)";
       if (path_.empty()) {
@@ -665,6 +682,10 @@ void check_shape(std::string_view text, const std::string& source) {
 // ---------------------------------------------------------------------------
 
 std::string section_comment(std::string_view name) {
+  if (name == "advanced") {
+    return "Internal constants: defaults measured on the simulated plantation and MIT CSAIL; a site\n"
+           "# should not need to change them.";
+  }
   static const std::map<std::string_view, std::string_view> kNotes = {
       {"laser", "Laser scanner geometry. Defaults: Hokuyo UTM-30LX (1081 steps over 270 deg, 0.1..30 m, 40 Hz),\n"
                 "# mounted at the base origin facing forward."},

@@ -247,6 +247,26 @@ TEST(ConfigErrors, EveryProblemOfAFileInOnePass) {
   }
 }
 
+// Internal constants live in an advanced: subsection; the old place is an
+// error that names the new one.
+TEST(ConfigErrors, InternalConstantsMovedToAdvanced) {
+  EXPECT_EQ(error_of("localizer:\n  search:\n    drop_nats: 30\n"),
+            "t.yaml:3: key 'localizer.search.drop_nats' is now 'localizer.search.advanced.drop_nats' (an internal "
+            "constant: move it there, or leave it out to keep the measured default)");
+  EXPECT_EQ(error_of("localizer:\n  cluster_sigmas: 2\n"),
+            "t.yaml:2: key 'localizer.cluster_sigmas' is now 'localizer.advanced.cluster_sigmas' (an internal "
+            "constant: move it there, or leave it out to keep the measured default)");
+  const Config c = load_config_text("localizer:\n  search:\n    advanced:\n      drop_nats: 30\n", "t.yaml");
+  EXPECT_DOUBLE_EQ(c.localizer.search.drop_nats, 30.0);
+  const auto keys = config_keys();
+  const auto advanced = std::count_if(keys.begin(), keys.end(),
+                                      [](const std::string& k) { return k.find(".advanced.") != std::string::npos; });
+  EXPECT_EQ(advanced, 16);
+  // The keys a site tunes stay where they were.
+  EXPECT_NE(std::find(keys.begin(), keys.end(), "localizer.search.decide_nats"), keys.end());
+  EXPECT_NE(std::find(keys.begin(), keys.end(), "localizer.max_correction_m"), keys.end());
+}
+
 TEST(ConfigErrors, SuggestionsOnlyWithinASmallEditDistance) {
   EXPECT_EQ(max_suggestion_distance("alpha"), 2u);
   EXPECT_EQ(max_suggestion_distance("update_min_distance"), 6u);

@@ -77,23 +77,27 @@ struct SearchParams {
            "initial yaw std above which the prior window is searched [rad]");
     v.real("window_sigmas", window_sigmas, 0.5, 10.0, "prior window half-size [std]");
     v.integer("max_hypotheses", max_hypotheses, 1, 16, "hypotheses tracked at once");
-    v.real("effective_beams", effective_beams, 0.1, 1081.0, "tempering: independent beams per scan");
-    v.real("evidence_decay", evidence_decay, 0.0, 1.0, "evidence decay per hypothesis update");
     v.real("decide_nats", decide_nats, 0.0, 1e6, "evidence lead over every other hypothesis to decide [nats]");
     v.integer("min_updates", min_updates, 0, 100000, "hypothesis updates before a decision");
-    v.real("min_decide_score", min_decide_score, 0.0, 1.0, "matcher score the decided pose must reach");
-    v.real("drop_nats", drop_nats, 0.0, 1e6, "hypotheses this far behind the best are dropped [nats]");
     v.real("research_every_m", research_every_m, 0.0, 1e6, "travel between repeated searches [m], 0 = never");
     v.real("confirm_every_m", confirm_every_m, 0.0, 1e6, "travel between confirming searches once one leads [m]");
-    v.real("conclusive_ratio", conclusive_ratio, 0.0, 1.0,
-           "an untracked candidate scoring this fraction of the best blocks a decision");
-    v.real("evidence_penalty_nats", evidence_penalty_nats, 0.0, 1e6,
-           "a new hypothesis starts this far behind the best [nats]");
-    v.real("lost_prior_nats", lost_prior_nats, 0.0, 1e6, "prior bonus of the current pose in a lost search [nats]");
-    v.real("ambiguous_weight", ambiguous_weight, 0.0, 1.0,
-           "runner-up weight that makes the state kAmbiguous");
-    v.real("decision_std_m", decision_std_m, 0.001, 100.0, "tracking start std after a decision [m]");
-    v.real("decision_std_rad", decision_std_rad, 0.0001, 10.0, "tracking start yaw std after a decision [rad]");
+    {
+      // Internal constants of the search: measured defaults, not site tuning.
+      ParamSection a(v, "advanced");
+      v.real("effective_beams", effective_beams, 0.1, 1081.0, "tempering: independent beams per scan");
+      v.real("evidence_decay", evidence_decay, 0.0, 1.0, "evidence decay per hypothesis update");
+      v.real("min_decide_score", min_decide_score, 0.0, 1.0, "matcher score the decided pose must reach");
+      v.real("drop_nats", drop_nats, 0.0, 1e6, "hypotheses this far behind the best are dropped [nats]");
+      v.real("conclusive_ratio", conclusive_ratio, 0.0, 1.0,
+             "an untracked candidate scoring this fraction of the best blocks a decision");
+      v.real("evidence_penalty_nats", evidence_penalty_nats, 0.0, 1e6,
+             "a new hypothesis starts this far behind the best [nats]");
+      v.real("lost_prior_nats", lost_prior_nats, 0.0, 1e6, "prior bonus of the current pose in a lost search [nats]");
+      v.real("ambiguous_weight", ambiguous_weight, 0.0, 1.0,
+             "runner-up weight that makes the state kAmbiguous");
+      v.real("decision_std_m", decision_std_m, 0.001, 100.0, "tracking start std after a decision [m]");
+      v.real("decision_std_rad", decision_std_rad, 0.0001, 10.0, "tracking start yaw std after a decision [rad]");
+    }
     v.integer("step_nodes", step_nodes, 0, 2000000000, "matcher nodes a running search evaluates per scan, 0 = all at once");
     matcher.visit(v);
   }
@@ -193,27 +197,18 @@ struct LocalizerParams {
     v.choice("ndt_guess", ndt_guess, "NDT initial guess");
     v.boolean("publish_before_update", publish_before_update,
               "publish an accepted tracked registration before AMCL's filter update runs");
-    v.real("early_pose_gate_fraction", early_pose_gate_fraction, 0.0, 1.0,
-           "publish_before_update only while tracking is within this share of the reseed gate of AMCL's prior");
     v.real("max_correction_m", max_correction_m, 0.0, 10.0, "largest accepted NDT correction [m]");
     v.real("max_correction_rad", max_correction_rad, 0.0, 3.1416, "largest accepted NDT correction [rad]");
     v.real("max_tracking_correction_m", max_tracking_correction_m, 0.0, 10.0,
            "largest accepted NDT correction of a tracked guess [m]");
     v.real("max_tracking_correction_rad", max_tracking_correction_rad, 0.0, 3.1416,
            "largest accepted NDT correction of a tracked guess [rad]");
-    v.real("robust_accept_inliers", robust_accept_inliers, 0.0, 2.0,
-           "inlier fraction that accepts a converged tracked registration above the fitness threshold, > 1 = off");
-    v.real("tracking_gate_motion_fraction", tracking_gate_motion_fraction, 0.0, 10.0,
-           "tracked-guess correction gate growth per unit of odometry motion");
     v.real("reseed_min_m", reseed_min_m, 0.0, 100.0, "tracking vs AMCL distance that re-seeds NDT [m]");
     v.real("reseed_min_rad", reseed_min_rad, 0.0, 3.1416, "tracking vs AMCL yaw that re-seeds NDT [rad]");
     v.real("reseed_sigmas", reseed_sigmas, 0.0, 100.0, "tracking vs AMCL gate in AMCL standard deviations");
     v.integer("max_tracking_rejections", max_tracking_rejections, 0, 100000,
               "consecutive rejected scans bridged by odometry before falling back to AMCL");
-    v.real("cluster_sigmas", cluster_sigmas, 0.1, 100.0, "cluster radius for the feedback shift [std]");
-    v.real("cluster_min_radius_m", cluster_min_radius_m, 0.0, 100.0, "minimum cluster radius [m]");
     v.real("inject_fraction", inject_fraction, 0.0, 1.0, "fusion inject: fraction of particles replaced");
-    v.real("inject_cov_scale", inject_cov_scale, 1.0, 1e6, "fusion inject: NDT covariance inflation");
     v.real("min_std_m", min_std_m, 0.0, 10.0, "published standard-deviation floor [m]");
     v.real("min_std_rad", min_std_rad, 0.0, 3.1416, "published standard-deviation floor [rad]");
     v.integer("lost_ndt_scans", lost_ndt_scans, 0, 1000000,
@@ -222,6 +217,19 @@ struct LocalizerParams {
            "inlier fraction below which a rejected registration counts towards lost");
     v.real("lost_cooldown_m", lost_cooldown_m, 0.0, 1e6,
            "travel after a false alarm before AMCL's kLost starts another search [m]");
+    {
+      // Internal constants of the loop: measured defaults, not site tuning.
+      ParamSection a(v, "advanced");
+      v.real("early_pose_gate_fraction", early_pose_gate_fraction, 0.0, 1.0,
+             "publish_before_update only while tracking is within this share of the reseed gate of AMCL's prior");
+      v.real("robust_accept_inliers", robust_accept_inliers, 0.0, 2.0,
+             "inlier fraction that accepts a converged tracked registration above the fitness threshold, > 1 = off");
+      v.real("tracking_gate_motion_fraction", tracking_gate_motion_fraction, 0.0, 10.0,
+             "tracked-guess correction gate growth per unit of odometry motion");
+      v.real("cluster_sigmas", cluster_sigmas, 0.1, 100.0, "cluster radius for the feedback shift [std]");
+      v.real("cluster_min_radius_m", cluster_min_radius_m, 0.0, 100.0, "minimum cluster radius [m]");
+      v.real("inject_cov_scale", inject_cov_scale, 1.0, 1e6, "fusion inject: NDT covariance inflation");
+    }
     ParamSection s(v, "search");
     search.visit(v);
   }
