@@ -97,7 +97,7 @@ void EstimatorStage::set_deadline_ms(double ms) noexcept {
 }
 
 void EstimatorStage::run(runtime::Heartbeat& h) noexcept {
-  dds::InitialPoseRequest req;
+  dds::Command cmd;
   runtime::MergedInput in;
   runtime::RateLimit reinit_log(kLogBurstNs);
   getrusage(RUSAGE_THREAD, &ru0_);
@@ -105,11 +105,24 @@ void EstimatorStage::run(runtime::Heartbeat& h) noexcept {
   while (!run_.stop.load(std::memory_order_relaxed)) {
     const std::uint32_t seen = in_.bell.value();
     bool work = false;
-    while (in_.reinit.try_pop(req)) {
-      loc_->init_gaussian(req.map_T_base, req.cov);
-      if (reinit_log.allow(runtime::monotonic_ns()))
-        runtime::log(LogLevel::kNotice, "re-initialised at (%.3f, %.3f, %.3f) from /initialpose", req.map_T_base.x,
-                     req.map_T_base.y, req.map_T_base.yaw);
+    while (in_.reinit.try_pop(cmd)) {
+      switch (cmd.kind) {
+        case dds::CommandKind::kSetPose: {
+          const dds::InitialPoseRequest& req = cmd.pose;
+          loc_->init_gaussian(req.map_T_base, req.cov);
+          if (reinit_log.allow(runtime::monotonic_ns()))
+            runtime::log(LogLevel::kNotice, "re-initialised at (%.3f, %.3f, %.3f) from /initialpose or set_initial_pose",
+                         req.map_T_base.x, req.map_T_base.y, req.map_T_base.yaw);
+          break;
+        }
+        case dds::CommandKind::kGlobalLocalization:
+          loc_->init_global();
+          runtime::log(LogLevel::kNotice, "global localisation requested (reinitialize_global_localization)");
+          break;
+        case dds::CommandKind::kNoMotionUpdate:
+          loc_->amcl().request_update();  // the next scan runs the filter update without motion
+          break;
+      }
       work = true;
     }
     if (merge_.take()) work = true;

@@ -10,8 +10,12 @@ target_compile_definitions(dds_diagnostics_test PRIVATE
   AGRILOC_DIAG_IDL="${PROJECT_SOURCE_DIR}/platform/dds/idl/agriloc_msgs.idl"
   AGRILOC_DIAG_MSG="${PROJECT_SOURCE_DIR}/platform/dds/msg/LocalizationDiagnostics.msg")
 agriloc_add_test(NAME dds_initial_pose_test SOURCES dds_initial_pose_test.cpp LIBS agriloc_dds LABELS dds)
-agriloc_add_test(NAME dds_alloc_test SOURCES dds_alloc_test.cpp
-  LIBS agriloc_dds agriloc_test_alloc TIMEOUT 60 LABELS dds)
+# It interposes malloc itself, which the sanitizers' own allocator forbids:
+# plain builds only.
+if(AGRILOC_SANITIZE STREQUAL "" AND NOT AGRILOC_FUZZ)
+  agriloc_add_test(NAME dds_alloc_test SOURCES dds_alloc_test.cpp
+    LIBS agriloc_dds agriloc_test_alloc TIMEOUT 60 LABELS dds)
+endif()
 add_executable(dds_test_peer dds_test_peer.cpp)
 target_link_libraries(dds_test_peer PRIVATE agriloc_dds agriloc_warnings)
 agriloc_add_test(NAME dds_process_test SOURCES dds_process_test.cpp LIBS agriloc_dds TIMEOUT 60 LABELS dds)
@@ -35,4 +39,17 @@ if(AGRILOC_BUILD_BENCHMARKS)
   target_link_libraries(bench_dds PRIVATE agriloc_dds agriloc_dds_loopback benchmark::benchmark agriloc_warnings)
 endif()
 agriloc_add_fuzzer(NAME dds_input_fuzz SOURCES dds_input_fuzz.cpp LIBS agriloc_dds)
+agriloc_add_test(NAME dds_inputs_test SOURCES dds_inputs_test.cpp LIBS agriloc_dds TIMEOUT 120 LABELS dds)
+agriloc_add_test(NAME dds_node_test SOURCES dds_node_test.cpp LIBS agriloc_dds TIMEOUT 120 LABELS dds)
+
+# Interop against a second DDS implementation: eProsima Fast DDS 2.9 (Debian libfastrtps-dev,
+# installed by tools/install-deps.sh). Skipped, with a note, when it is not installed.
+find_package(fastrtps QUIET)
+find_package(fastcdr QUIET)
+if(fastrtps_FOUND AND fastcdr_FOUND)
+  agriloc_add_test(NAME dds_fastdds_interop_test SOURCES dds_fastdds_interop_test.cpp
+    LIBS agriloc_dds fastrtps fastcdr TIMEOUT 180 LABELS dds)
+else()
+  message(STATUS "Fast DDS (libfastrtps-dev) not found: dds_fastdds_interop_test not built")
+endif()
 agriloc_add_test(NAME dds_log_limiter_test SOURCES dds_log_limiter_test.cpp LIBS agriloc_dds LABELS dds)
