@@ -75,7 +75,8 @@ std::size_t format_state(const SavedPose& p, char* out, std::size_t out_size) no
                               "%sversion: 2\nstamp_ns: %lld\ngood_wall_ns: %lld\nwritten_wall_ns: %lld\n"
                               "map_hash: %016llx\nx: %.17g\ny: %.17g\nyaw: %.17g\n"
                               "cov: [%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g]\n",
-                              kHeader, static_cast<long long>(p.stamp_ns), static_cast<long long>(p.good_wall_ns),
+                              kHeader, static_cast<long long>(p.stamp_ns),
+                              static_cast<long long>(p.good_wall_ns != 0 ? p.good_wall_ns : p.written_wall_ns),
                               static_cast<long long>(p.written_wall_ns), static_cast<unsigned long long>(p.map_hash),
                               p.map_T_base.x, p.map_T_base.y, p.map_T_base.yaw, c[0], c[1], c[2], c[3], c[4], c[5],
                               c[6], c[7], c[8]);

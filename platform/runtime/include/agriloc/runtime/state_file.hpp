@@ -57,7 +57,7 @@ namespace agriloc::runtime {
 
 struct SavedPose {
   StampNs stamp_ns{0};
-  StampNs good_wall_ns{0};     ///< when the pose was last good (CLOCK_REALTIME)
+  StampNs good_wall_ns{0};     ///< when the pose was last good (CLOCK_REALTIME); 0: written_wall_ns
   StampNs written_wall_ns{0};  ///< when the file was written
   std::uint64_t map_hash{0};   ///< map_hash() of its map; 0 = unknown (version 1 file)
   Pose2 map_T_base{};
