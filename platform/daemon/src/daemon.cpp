@@ -33,6 +33,11 @@ using runtime::ThreadId;
 
 std::atomic<bool> g_signal_stop{false};
 void on_signal(int) { g_signal_stop.store(true); }
+/// SIGHUP and SIGUSR1 write the state file and change nothing else: a
+/// stray `kill -HUP` (logrotate, a terminal closing) never kills the daemon
+/// without its state, and reload is not implemented.
+std::atomic<bool> g_signal_save{false};
+void on_save_signal(int) { g_signal_save.store(true); }
 
 std::int64_t read_vm_hwm_kib() {
   std::ifstream in("/proc/self/status");
@@ -151,6 +156,8 @@ void Daemon::Impl::build() {
   publish = std::make_unique<PublishStage>(cfg, estimator->map_bounds(), pub_in, est_in, inputs, status, ctl);
   supervision = std::make_unique<Supervision>(d, *sink, records, inputs, status, est_in, sources,
                                               hooks.handle_signals ? &g_signal_stop : nullptr);
+  supervision->set_map_hash(estimator->map_hash());
+  if (hooks.handle_signals) supervision->set_save_request(&g_signal_save);
 }
 
 // One scan source and one odometry source. A new source (DDS topics) is
@@ -281,6 +288,13 @@ DaemonReport Daemon::run() {
     sigemptyset(&sa.sa_mask);
     sigaction(SIGTERM, &sa, nullptr);
     sigaction(SIGINT, &sa, nullptr);
+    g_signal_save.store(false);
+    struct sigaction sv {};
+    sv.sa_handler = on_save_signal;
+    sigemptyset(&sv.sa_mask);
+    sv.sa_flags = SA_RESTART;
+    sigaction(SIGHUP, &sv, nullptr);
+    sigaction(SIGUSR1, &sv, nullptr);
   }
   return impl_->supervise();
 }

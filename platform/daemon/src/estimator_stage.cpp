@@ -60,8 +60,11 @@ EstimatorStage::EstimatorStage(const config::Config& cfg, const DaemonHooks& hoo
   runtime::log(LogLevel::kInfo, "map %s: %d x %d cells (%.1f MiB); estimator %.1f MiB; RSS %.1f MiB",
                cfg.map.yaml.c_str(), map.width(), map.height(), static_cast<double>(rss_map - rss0) / 1024.0,
                static_cast<double>(rss_loc - rss_map) / 1024.0, static_cast<double>(rss_loc) / 1024.0);
+  // The start pose is checked against the map (a configured initial_pose off
+  // it or inside an obstacle fails start-up, and so `agrilocd --check`).
+  start_ = runtime::resolve_start_pose(cfg.daemon, runtime::wall_ns(), map);
+  map_hash_ = runtime::map_hash(map);
   map = OccupancyGrid{};  // the estimator keeps what it needs (likelihood field, NDT map)
-  start_ = runtime::resolve_start_pose(cfg.daemon, runtime::wall_ns());
   if (start_.source == runtime::StartPoseSource::kGlobal) loc_->init_global();
   else loc_->init_gaussian(start_.map_T_base, start_.cov);
   if (publish_.cloud.capacity > 0)
@@ -226,6 +229,31 @@ void EstimatorStage::process(const runtime::MergedInput& in) noexcept {
   pm.candidate_count = static_cast<std::int32_t>(nc);
   pm.search_active = out.search_active;
   pm.search_lead_nats = out.search_lead_nats;
+  // Integrity: odometry older than the limit at this scan's stamp degrades
+  // the pose and grows its covariance with the time without wheels.
+  {
+    runtime::IntegrityInputs ii;
+    ii.now_ns = scan.stamp_ns;
+    ii.estimator = out.estimate.state;
+    ii.last_odom_ns = merge_.last_odom_stamp_ns();
+    ii.last_scan_ns = scan.stamp_ns;
+    const runtime::Integrity before = integrity_.status().state;
+    const runtime::IntegrityStatus& is = integrity_.update(ii);
+    if (is.state == runtime::Integrity::kDegraded) {
+      integrity_.inflate(pm.estimate.cov);
+      for (std::size_t i = 0; i < 3; ++i) pm.std_dev[i] = std::sqrt(pm.estimate.cov[i * 4]);
+      ++integrity_degraded_scans_;
+    }
+    if (is.state != before && is.transitions > 0) {
+      runtime::log(is.state == runtime::Integrity::kTracking ? LogLevel::kNotice : LogLevel::kWarning,
+                   "integrity: %s -> %s%s (odometry %.3f s old at the scan)", runtime::to_string(before),
+                   runtime::to_string(is.state), (is.degraded & runtime::kDegradedOdometry) != 0 ? " (odometry)" : "",
+                   static_cast<double>(is.odom_age_ns) * 1e-9);
+    }
+    pm.integrity = static_cast<std::uint8_t>(is.state);
+    pm.degraded_inputs = is.degraded;
+    pm.integrity_since_ns = is.since_ns;
+  }
   pm.received_ns = tm.received_ns > 0 ? tm.received_ns : t0;
   pm.queued_ns = t1;
   publish_.poses.push_drop_oldest(pm);

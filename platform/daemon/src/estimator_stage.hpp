@@ -42,6 +42,7 @@
 #include "agriloc/localizer/localizer.hpp"
 #include "agriloc/runtime/chunk_helper.hpp"
 #include "agriloc/runtime/heartbeat.hpp"
+#include "agriloc/runtime/integrity.hpp"
 #include "agriloc/runtime/merger.hpp"
 #include "agriloc/runtime/state_file.hpp"
 #include "degradation_ladder.hpp"
@@ -62,6 +63,8 @@ class EstimatorStage {
   /// The map's extent (for /initialpose checks) and the resolved start pose.
   [[nodiscard]] const dds::MapBounds& map_bounds() const noexcept { return map_bounds_; }
   [[nodiscard]] const runtime::StartPose& start() const noexcept { return start_; }
+  /// runtime::map_hash() of the map (what the state file records).
+  [[nodiscard]] std::uint64_t map_hash() const noexcept { return map_hash_; }
   /// Start est-helper (daemon.estimator_helper; needs two CPUs, and not with
   /// cpu_affinity == io_cpu_affinity): main thread, before run().
   void start_helper();
@@ -97,6 +100,10 @@ class EstimatorStage {
   /// early pose; otherwise it is told the window around each scan (expect()).
   bool helper_woken_per_update_{false};
   runtime::StartPose start_;
+  std::uint64_t map_hash_{0};
+  /// On the sensor time base: a scan's stamp against the newest odometry stamp.
+  runtime::IntegrityMonitor integrity_{};
+  std::uint64_t integrity_degraded_scans_{0};
 
   std::atomic<std::int64_t> budget_ns_{0};
   DegradationLadder ladder_;

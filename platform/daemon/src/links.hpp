@@ -78,6 +78,11 @@ struct PoseMsg {
   std::int32_t candidate_count{0};
   bool search_active{false};
   double search_lead_nats{0.0};
+  /// runtime::Integrity of this pose, its DegradedInput bits and since when
+  /// (sensor time base); the covariance is already inflated when degraded.
+  std::uint8_t integrity{0};
+  std::uint8_t degraded_inputs{0};
+  std::int64_t integrity_since_ns{0};
   std::int64_t received_ns{0};  ///< monotonic: the scan's first byte
   std::int64_t queued_ns{0};    ///< monotonic: pose queued for publishing
 };

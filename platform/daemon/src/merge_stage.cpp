@@ -56,6 +56,7 @@ bool MergeStage::take() noexcept {
   OdometrySample s;
   while (in_.odometry.try_pop(s)) {
     merger_.add_odometry(s);
+    if (s.stamp_ns > last_odom_stamp_ns_) last_odom_stamp_ns_ = s.stamp_ns;
     work = true;
   }
   ScanMsg& m = *scan_in_;

@@ -79,6 +79,9 @@ class MergeStage {
   /// The next scan with its odometry, in stamp order (valid until the next call).
   bool next(runtime::MergedInput& out) noexcept { return merger_.next(out); }
   [[nodiscard]] std::size_t waiting_scans() const noexcept { return merger_.waiting_scans(); }
+  /// Stamp of the newest odometry sample taken (0: none yet): the integrity
+  /// monitor's odometry age is a scan's stamp minus this.
+  [[nodiscard]] StampNs last_odom_stamp_ns() const noexcept { return last_odom_stamp_ns_; }
   /// Stage times of the scan with this sequence number (the last kArrivalRing).
   [[nodiscard]] const ScanTimes& times(std::uint32_t sequence) const noexcept {
     return times_[sequence % kArrivalRing];
@@ -96,6 +99,7 @@ class MergeStage {
   std::unique_ptr<ScanMsg> scan_in_ = std::make_unique<ScanMsg>();
   std::array<ScanTimes, kArrivalRing> times_{};
   ScanArrivals arrivals_;
+  StampNs last_odom_stamp_ns_{0};
 };
 
 }  // namespace agriloc::daemon

@@ -4,6 +4,7 @@
 #include <exception>
 
 #include "agriloc/runtime/clock.hpp"
+#include "agriloc/runtime/integrity.hpp"
 #include "agriloc/runtime/log.hpp"
 
 namespace agriloc::daemon {
@@ -33,9 +34,13 @@ void PoseRecorder::take(const PoseMsg& pm) noexcept {
     }
   }
   last_pose_ = pm;
-  if (pm.estimate.state == LocalizationState::kTracking) {
+  // Good: the estimator tracks and every input is fresh (not dead-reckoning
+  // on stale odometry). The wall time is when it was good, not when saved.
+  if (pm.estimate.state == LocalizationState::kTracking &&
+      pm.integrity == static_cast<std::uint8_t>(runtime::Integrity::kTracking)) {
     have_good_pose_ = true;
     last_good_pose_ = pm;
+    good_wall_ns_ = runtime::wall_ns();
   }
 }
 
@@ -59,7 +64,9 @@ void PoseRecorder::finish(PoseRecordQueue& q) {
 bool PoseRecorder::save() noexcept {
   runtime::SavedPose sp;
   sp.stamp_ns = last_good_pose_.estimate.stamp_ns;
+  sp.good_wall_ns = good_wall_ns_;
   sp.written_wall_ns = runtime::wall_ns();
+  sp.map_hash = map_hash_;
   sp.map_T_base = last_good_pose_.estimate.map_T_base;
   sp.cov = last_good_pose_.estimate.cov;
   if (const int e = state_writer_->write(sp); e != 0) {

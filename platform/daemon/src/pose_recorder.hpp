@@ -41,6 +41,12 @@ class PoseRecorder {
   [[nodiscard]] const PoseMsg& last_pose() const noexcept { return last_pose_; }
   /// poses_written, state_file_writes.
   void fill(DaemonReport& r) const noexcept;
+  /// The map the poses belong to (written into the state file).
+  void set_map_hash(std::uint64_t h) noexcept { map_hash_ = h; }
+  /// Write the state file now (SIGHUP / SIGUSR1), if a good pose exists.
+  void save_now() noexcept {
+    if (state_writer_ && have_good_pose_ && save()) ++state_writes_;
+  }
 
  private:
   void take(const PoseMsg& pm) noexcept;
@@ -51,8 +57,10 @@ class PoseRecorder {
   std::int64_t save_period_ns_{0};
   std::int64_t next_save_ns_{INT64_MAX};
   PoseMsg last_pose_{};
-  PoseMsg last_good_pose_{};  ///< the last pose with state kTracking (what the state file keeps)
+  PoseMsg last_good_pose_{};  ///< the last pose tracking with integrity tracking (what the state file keeps)
   bool have_good_pose_{false};
+  std::int64_t good_wall_ns_{0};  ///< CLOCK_REALTIME when last_good_pose_ was taken
+  std::uint64_t map_hash_{0};
   std::uint64_t poses_{0};
   std::uint64_t state_writes_{0};
 };

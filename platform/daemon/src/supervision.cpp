@@ -40,6 +40,10 @@ void Supervision::ready(std::int64_t now_ns) noexcept {
 void Supervision::step(std::int64_t now_ns) noexcept {
   recorder_.drain(records_);
   recorder_.save_if_due(now_ns);
+  if (save_request_ != nullptr && save_request_->exchange(false)) {
+    recorder_.save_now();
+    runtime::log(LogLevel::kNotice, "SIGHUP/SIGUSR1: state file written (nothing reloaded; the daemon keeps running)");
+  }
   update_health(now_ns);
   update_rates(now_ns);
   update_status(now_ns);

@@ -63,6 +63,9 @@ class Supervision {
   void stopping() noexcept { sup_.stopping(); }
   /// After the workers were joined: the last poses, the final state file.
   void finish() { recorder_.finish(records_); }
+  void set_map_hash(std::uint64_t h) noexcept { recorder_.set_map_hash(h); }
+  /// SIGHUP / SIGUSR1 (set by the signal handler): write the state file at the next step.
+  void set_save_request(std::atomic<bool>* flag) noexcept { save_request_ = flag; }
   /// Health events, watchdog pings, pose record.
   void fill(DaemonReport& r) const noexcept;
 
@@ -80,6 +83,7 @@ class Supervision {
   const std::vector<std::unique_ptr<Source>>& sources_;
   const std::atomic<bool>* signal_stop_;
   PoseRecorder recorder_;
+  std::atomic<bool>* save_request_{nullptr};
   std::int64_t ping_period_ns_{0};
   std::int64_t next_ping_ns_{0};
   // Input rates over the last second (STATUS=).
