@@ -1,5 +1,6 @@
 #include "can_source.hpp"
 
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -53,6 +54,21 @@ void CanSource::run(runtime::Heartbeat& h) noexcept {
     h.beat();
   }
   h.mark_finished();
+}
+
+void CanSource::fill(DaemonReport& r) const {
+  if (!can_) return;
+  const can::CanHealth h = can_->health();
+  char line[320];
+  std::snprintf(line, sizeof line,
+                "can skipped: %llu wheel speeds over the limit (largest %.1f rad/s), %llu other rejected values, "
+                "%llu malformed frames, %llu malformed log lines; %llu silences (longest gap %.3f s)\n",
+                static_cast<unsigned long long>(h.decoder.rejected_speeds), h.decoder.max_rejected_speed_radps,
+                static_cast<unsigned long long>(h.decoder.count(can::FrameClass::kRejectedValue) - h.decoder.rejected_speeds),
+                static_cast<unsigned long long>(h.decoder.count(can::FrameClass::kMalformed)),
+                static_cast<unsigned long long>(h.transport.malformed_lines),
+                static_cast<unsigned long long>(h.silences), static_cast<double>(h.longest_silence_ns) * 1e-9);
+  r.input_skipped += line;
 }
 
 }  // namespace agriloc::daemon

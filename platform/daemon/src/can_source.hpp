@@ -27,6 +27,7 @@ class CanSource final : public Source {
   ~CanSource() override;
   [[nodiscard]] runtime::ThreadId thread() const noexcept override { return runtime::ThreadId::kCan; }
   void run(runtime::Heartbeat& h) noexcept override;
+  void fill(DaemonReport& r) const override;
   [[nodiscard]] bool ended(std::int64_t) const noexcept override { return finished_.load(); }
 
  private:

@@ -258,6 +258,7 @@ DaemonReport Daemon::Impl::report() const {
   r.odom_received = inputs.odom_received.load();
   r.odom_queue_rejected = est_in.odometry.rejected();
   merge->fill(r);
+  for (const auto& s : sources) s->fill(r);
   estimator->fill(r);
   publish->fill(r);
   supervision->fill(r);

@@ -245,11 +245,14 @@ void EstimatorStage::process(const runtime::MergedInput& in) noexcept {
       ++integrity_degraded_scans_;
     }
     if (is.state != before && is.transitions > 0) {
+      char why[64] = "";
+      if ((is.degraded & runtime::kDegradedOdometry) != 0)
+        std::snprintf(why, sizeof why, " (odometry %.3f s old at the scan)", static_cast<double>(is.odom_age_ns) * 1e-9);
       runtime::log(is.state == runtime::Integrity::kTracking ? LogLevel::kNotice : LogLevel::kWarning,
-                   "integrity: %s -> %s%s (odometry %.3f s old at the scan)", runtime::to_string(before),
-                   runtime::to_string(is.state), (is.degraded & runtime::kDegradedOdometry) != 0 ? " (odometry)" : "",
-                   static_cast<double>(is.odom_age_ns) * 1e-9);
+                   "integrity: %s -> %s%s", runtime::to_string(before), runtime::to_string(is.state), why);
     }
+    ++integrity_scans_[static_cast<std::size_t>(is.state)];
+    if (is.state == runtime::Integrity::kTracking) last_tracking_stamp_ns_ = scan.stamp_ns;
     pm.integrity = static_cast<std::uint8_t>(is.state);
     pm.degraded_inputs = is.degraded;
     pm.integrity_since_ns = is.since_ns;
@@ -345,6 +348,9 @@ void EstimatorStage::fill(DaemonReport& r) const {
         level_scans_[i] > 0 ? level_particles_[i] / static_cast<double>(level_scans_[i]) : 0.0;
   }
   r.start_source = start_.source;
+  r.integrity_degraded_scans = integrity_degraded_scans_;
+  r.integrity_scans = integrity_scans_;
+  r.last_tracking_stamp_ns = last_tracking_stamp_ns_;
   r.start_reason = start_.reason;
   r.helper_running = helper_.running();
   r.helper_jobs = helper_.jobs();

@@ -104,6 +104,8 @@ class EstimatorStage {
   /// On the sensor time base: a scan's stamp against the newest odometry stamp.
   runtime::IntegrityMonitor integrity_{};
   std::uint64_t integrity_degraded_scans_{0};
+  std::array<std::uint64_t, 4> integrity_scans_{};
+  StampNs last_tracking_stamp_ns_{0};
 
   std::atomic<std::int64_t> budget_ns_{0};
   DegradationLadder ladder_;

@@ -26,6 +26,11 @@ std::string format_report(const DaemonReport& r) {
        static_cast<ull>(r.odom_received), static_cast<ull>(r.odom_queue_rejected),
        static_cast<ull>(r.merger_out_of_order_odom), static_cast<ull>(r.odom_interpolated),
        static_cast<ull>(r.odom_extrapolated), static_cast<ull>(r.odom_stale));
+  out += r.input_skipped;
+  line("integrity: poses tracking %llu, degraded %llu (stale odometry, covariance inflated), lost %llu, "
+       "global search %llu\n",
+       static_cast<ull>(r.integrity_scans[0]), static_cast<ull>(r.integrity_scans[1]),
+       static_cast<ull>(r.integrity_scans[2]), static_cast<ull>(r.integrity_scans[3]));
   lat("scan-to-pose latency [ms]:", r.latency);
   lat("  stage driver [ms]:", r.stage_driver);
   lat("  stage handoff [ms]:", r.stage_handoff);

@@ -1,5 +1,6 @@
 #include "scan_log_source.hpp"
 
+#include <cstdio>
 #include <algorithm>
 #include <fstream>
 #include <string>
@@ -95,6 +96,11 @@ void ScanLogSource::run(runtime::Heartbeat& h) noexcept {
     runtime::sleep_ns(kPollNs);
   }
   h.mark_finished();
+}
+
+void ScanLogSource::fill(DaemonReport& r) const {
+  if (!log_) return;
+  r.input_skipped += "carmen skipped: " + log_->stats().summary() + "\n";
 }
 
 }  // namespace agriloc::daemon

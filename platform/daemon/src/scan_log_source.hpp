@@ -33,6 +33,7 @@ class ScanLogSource final : public Source {
   ScanLogSource(const config::Config& cfg, ScanOutlet& out, Lockstep* lockstep, const RunControl& run);
   [[nodiscard]] runtime::ThreadId thread() const noexcept override { return runtime::ThreadId::kScip; }
   void run(runtime::Heartbeat& h) noexcept override;
+  void fill(DaemonReport& r) const override;
   [[nodiscard]] bool ended(std::int64_t) const noexcept override { return finished_.load(); }
 
  private:

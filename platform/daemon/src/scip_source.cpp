@@ -1,5 +1,6 @@
 #include "scip_source.hpp"
 
+#include <cstdio>
 #include <algorithm>
 #include <cmath>
 
@@ -106,6 +107,21 @@ void ScipSource::restamp(ScanMsg& m) noexcept {
   }
   const double dt = static_cast<double>(m.scan.stamp_ns - replay_host0_) * d_.replay_speed;
   m.scan.stamp_ns = replay_log0_ + static_cast<StampNs>(std::llround(dt));
+}
+
+void ScipSource::fill(DaemonReport& r) const {
+  if (!scip_) return;
+  const scip::ScipHealth h = scip_->health();
+  char line[320];
+  std::snprintf(line, sizeof line,
+                "scip skipped: %llu checksum errors, %llu garbage lines, %llu overlong, %llu truncated, %llu malformed, "
+                "%llu error statuses (last %.2s); %llu timeouts, %llu silences\n",
+                static_cast<unsigned long long>(h.checksum_errors), static_cast<unsigned long long>(h.garbage_lines),
+                static_cast<unsigned long long>(h.overlong_lines), static_cast<unsigned long long>(h.truncated),
+                static_cast<unsigned long long>(h.malformed), static_cast<unsigned long long>(h.status_errors),
+                h.last_status.data(), static_cast<unsigned long long>(h.timeouts),
+                static_cast<unsigned long long>(h.silences));
+  r.input_skipped += line;
 }
 
 }  // namespace agriloc::daemon

@@ -39,6 +39,7 @@ class ScipSource final : public Source {
   ~ScipSource() override;
   [[nodiscard]] runtime::ThreadId thread() const noexcept override { return runtime::ThreadId::kScip; }
   void run(runtime::Heartbeat& h) noexcept override;
+  void fill(DaemonReport& r) const override;
   [[nodiscard]] bool ended(std::int64_t now_ns) const noexcept override;
 
  private:

@@ -30,6 +30,7 @@
 #include "agriloc/runtime/clock.hpp"
 #include "agriloc/runtime/heartbeat.hpp"
 #include "agriloc/runtime/threads.hpp"
+#include "agriloc/daemon/report.hpp"
 #include "links.hpp"
 
 namespace agriloc::daemon {
@@ -37,6 +38,9 @@ namespace agriloc::daemon {
 class Source {
  public:
   virtual ~Source() = default;
+  /// After the thread was joined: what the source's reader skipped and why,
+  /// one line appended to r.input_skipped (default: nothing to say).
+  virtual void fill(DaemonReport& /*r*/) const {}
   /// The thread-table entry this source runs as (name, priority, CPU).
   [[nodiscard]] virtual runtime::ThreadId thread() const noexcept = 0;
   /// The source thread's body (see the file comment).

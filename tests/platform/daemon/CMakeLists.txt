@@ -4,6 +4,8 @@ if(TARGET agriloc_daemon AND TARGET agriloc_sim)
     LIBS agriloc_daemon agriloc_sim agriloc_test_alloc TIMEOUT 300)
   target_compile_definitions(daemon_replay_test PRIVATE AGRILOCD_PATH="$<TARGET_FILE:agrilocd>")
   add_dependencies(daemon_replay_test agrilocd)
+  agriloc_add_test(NAME daemon_integrity_test SOURCES daemon_integrity_test.cpp
+    LIBS agriloc_daemon agriloc_sim TIMEOUT 300)
 endif()
 
 if(TARGET agriloc_daemon)

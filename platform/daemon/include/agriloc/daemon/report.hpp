@@ -67,6 +67,10 @@ struct DaemonReport {
   std::array<std::uint64_t, 5> scans_at_level{};     ///< scans processed at degradation level 0..4
   std::array<double, 5> mean_particles_at_level{};   ///< mean AMCL particle count at each level
   std::uint64_t poses_written{0};         ///< TUM lines
+  std::string input_skipped;              ///< per source: what its reader skipped and why (one line each)
+  std::uint64_t integrity_degraded_scans{0};  ///< poses published degraded (stale odometry), covariance inflated
+  std::array<std::uint64_t, 4> integrity_scans{};  ///< poses per runtime::Integrity (tracking, degraded, lost, global)
+  std::int64_t last_tracking_stamp_ns{0};     ///< stamp of the last pose published with integrity tracking
   std::uint64_t scan_lost_events{0};      ///< transitions to "scan LOST"
   std::uint64_t scan_recovered_events{0};
   std::uint64_t odom_stale_events{0};
