@@ -20,6 +20,7 @@ CanSource::CanSource(const config::Config& cfg, OdomOutlet& out, Lockstep* locks
     cp.source = can::SourceKind::kReplay;
     if (!d.candump_log.empty()) cp.replay_file = d.candump_log;
   }
+  live_ = cp.source != can::SourceKind::kReplay;
   if (cp.source == can::SourceKind::kReplay) {
     can::ReplayOptions ro;
     ro.path = cp.replay_file;
@@ -42,6 +43,16 @@ void CanSource::run(runtime::Heartbeat& h) noexcept {
   h.mark_started();
   while (!run_.stop.load(std::memory_order_relaxed)) {
     if (can_->poll(s, kCanPollMs)) {
+      if (live_) {
+        StampNs stamp = 0;
+        const runtime::StampVerdict v = stamps_.check(s.stamp_ns, runtime::monotonic_ns(), stamp);
+        if (v != runtime::StampVerdict::kOk) log_stamp_verdict("can", v, stamps_);
+        if (v == runtime::StampVerdict::kOutlier) {
+          h.beat();
+          continue;
+        }
+        s.stamp_ns = stamp;
+      }
       // Unpaced replay: at most kLockstepLeadNs ahead of the scan source, and
       // wait for room instead of rejecting (nothing is lost).
       if (lockstep_ != nullptr) lockstep_->wait_odom(s.stamp_ns, out_.queue(), h, run_.stop);
@@ -59,15 +70,19 @@ void CanSource::run(runtime::Heartbeat& h) noexcept {
 void CanSource::fill(DaemonReport& r) const {
   if (!can_) return;
   const can::CanHealth h = can_->health();
-  char line[320];
+  char line[512];
   std::snprintf(line, sizeof line,
                 "can skipped: %llu wheel speeds over the limit (largest %.1f rad/s), %llu other rejected values, "
-                "%llu malformed frames, %llu malformed log lines; %llu silences (longest gap %.3f s)\n",
+                "%llu malformed frames, %llu malformed log lines; %llu silences (longest gap %.3f s); "
+                "stamps: %llu dropped, %llu+%llu jumps\n",
                 static_cast<unsigned long long>(h.decoder.rejected_speeds), h.decoder.max_rejected_speed_radps,
                 static_cast<unsigned long long>(h.decoder.count(can::FrameClass::kRejectedValue) - h.decoder.rejected_speeds),
                 static_cast<unsigned long long>(h.decoder.count(can::FrameClass::kMalformed)),
                 static_cast<unsigned long long>(h.transport.malformed_lines),
-                static_cast<unsigned long long>(h.silences), static_cast<double>(h.longest_silence_ns) * 1e-9);
+                static_cast<unsigned long long>(h.silences), static_cast<double>(h.longest_silence_ns) * 1e-9,
+                static_cast<unsigned long long>(stamps_.counters().outliers),
+                static_cast<unsigned long long>(stamps_.counters().forward_jumps),
+                static_cast<unsigned long long>(stamps_.counters().backward_jumps));
   r.input_skipped += line;
 }
 

@@ -36,6 +36,8 @@ class CanSource final : public Source {
   const RunControl& run_;
   std::unique_ptr<can::CanOdometry> can_;
   std::atomic<bool> finished_{false};
+  bool live_{false};              ///< SocketCAN: stamps checked against the monotonic clock
+  runtime::StampGuard stamps_{};
 };
 
 }  // namespace agriloc::daemon

@@ -70,7 +70,18 @@ void ScipSource::run(runtime::Heartbeat& h) noexcept {
       m.arrival_ns = runtime::monotonic_ns();
       // First byte on the monotonic clock (the driver stamps it on the wall clock).
       m.received_ns = m.arrival_ns - std::max<std::int64_t>(0, runtime::wall_ns() - driver_scan_->receive_ns);
-      if (replay_stamps_) restamp(m);
+      if (replay_stamps_) {
+        restamp(m);
+      } else {
+        StampNs stamp = 0;
+        const runtime::StampVerdict v = stamps_.check(m.scan.stamp_ns, m.arrival_ns, stamp);
+        if (v != runtime::StampVerdict::kOk) log_stamp_verdict("scip", v, stamps_);
+        if (v == runtime::StampVerdict::kOutlier) {
+          h.beat();
+          continue;
+        }
+        m.scan.stamp_ns = stamp;
+      }
       out_.push(m);
     }
     h.beat();
@@ -112,15 +123,18 @@ void ScipSource::restamp(ScanMsg& m) noexcept {
 void ScipSource::fill(DaemonReport& r) const {
   if (!scip_) return;
   const scip::ScipHealth h = scip_->health();
-  char line[320];
+  char line[512];
   std::snprintf(line, sizeof line,
                 "scip skipped: %llu checksum errors, %llu garbage lines, %llu overlong, %llu truncated, %llu malformed, "
-                "%llu error statuses (last %.2s); %llu timeouts, %llu silences\n",
+                "%llu error statuses (last %.2s); %llu timeouts, %llu silences; stamps: %llu dropped, %llu+%llu jumps\n",
                 static_cast<unsigned long long>(h.checksum_errors), static_cast<unsigned long long>(h.garbage_lines),
                 static_cast<unsigned long long>(h.overlong_lines), static_cast<unsigned long long>(h.truncated),
                 static_cast<unsigned long long>(h.malformed), static_cast<unsigned long long>(h.status_errors),
                 h.last_status.data(), static_cast<unsigned long long>(h.timeouts),
-                static_cast<unsigned long long>(h.silences));
+                static_cast<unsigned long long>(h.silences),
+                static_cast<unsigned long long>(stamps_.counters().outliers),
+                static_cast<unsigned long long>(stamps_.counters().forward_jumps),
+                static_cast<unsigned long long>(stamps_.counters().backward_jumps));
   r.input_skipped += line;
 }
 

@@ -61,6 +61,7 @@ class ScipSource final : public Source {
   bool replay_anchored_{false};
   ServedScanMatcher served_;  ///< frames the in-process fake sent
   std::uint64_t restamp_misses_{0};
+  runtime::StampGuard stamps_{};  ///< live only (a replay's stamps are the log's)
 };
 
 }  // namespace agriloc::daemon

@@ -29,6 +29,8 @@
 
 #include "agriloc/runtime/clock.hpp"
 #include "agriloc/runtime/heartbeat.hpp"
+#include "agriloc/runtime/log.hpp"
+#include "agriloc/runtime/stamp_guard.hpp"
 #include "agriloc/runtime/threads.hpp"
 #include "agriloc/daemon/report.hpp"
 #include "links.hpp"
@@ -107,5 +109,24 @@ class OdomOutlet {
   PublishInbox* publish_;
   InputCounters& counters_;
 };
+
+
+/// Log a StampGuard verdict once, with its figures (outliers: the first of a
+/// burst and then every 100th, so a broken clock cannot flood the journal).
+inline void log_stamp_verdict(const char* sensor, runtime::StampVerdict v, const runtime::StampGuard& g) noexcept {
+  const runtime::StampGuardCounters& c = g.counters();
+  if (v == runtime::StampVerdict::kJump) {
+    runtime::log(runtime::LogLevel::kWarning,
+                 "%s: clock jump of %+.3f s (confirmed on the next sample against the monotonic clock): stamps "
+                 "rebased, total correction %+.3f s, one sample dropped",
+                 sensor, static_cast<double>(c.last_jump_ns) * 1e-9, static_cast<double>(g.correction_ns()) * 1e-9);
+  } else if (v == runtime::StampVerdict::kOutlier && (c.outliers == 1 || c.outliers % 100 == 0)) {
+    runtime::log(runtime::LogLevel::kWarning,
+                 "%s: stamp off by more than %.2f s against the monotonic clock: sample dropped (%llu dropped, "
+                 "worst %+.3f s)",
+                 sensor, static_cast<double>(runtime::StampGuard::kDefaultToleranceNs) * 1e-9,
+                 static_cast<unsigned long long>(c.outliers), static_cast<double>(c.largest_outlier_ns) * 1e-9);
+  }
+}
 
 }  // namespace agriloc::daemon
