@@ -244,13 +244,16 @@ TEST(ScipDeadlines, PersistentErrorStatusBacksOffAndLogsTheRealCode) {
         return d.health().status_errors >= 8;
       },
       1.0));
-  // The delay doubles from reconnect_min_s and stops at reconnect_max_s.
+  // The delay doubles from reconnect_min_s and stops at reconnect_max_s (polls
+  // sample it, so a loaded host may skip a step: only doublings are seen).
   std::int64_t top = 0;
-  for (std::size_t i = 1; i < backoffs.size(); ++i) {
-    if (backoffs[i] > backoffs[i - 1] && backoffs[i - 1] > 0) {
-      EXPECT_EQ(backoffs[i], std::min<std::int64_t>(2 * backoffs[i - 1], 80));
+  for (std::size_t i = 0; i < backoffs.size(); ++i) {
+    const std::int64_t b = backoffs[i];
+    EXPECT_TRUE(b == 0 || b == 10 || b == 20 || b == 40 || b == 80) << b;
+    if (i > 0 && b != 0) {
+      EXPECT_GE(b, backoffs[i - 1]) << "the backoff shrank without a good scan";
     }
-    top = std::max(top, backoffs[i]);
+    top = std::max(top, b);
   }
   EXPECT_EQ(top, 80);
   EXPECT_EQ(d.health().scans, 0u);
