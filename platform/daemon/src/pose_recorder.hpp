@@ -2,7 +2,8 @@
 // PoseRecorder: what the daemon keeps of its poses on disk, on the main
 // thread (the supervision): every pose from the PoseRecordQueue as a TUM line
 // (daemon.trajectory_tum, map_T_base), and the last pose with state tracking
-// in the state file (daemon.state_file at daemon.save_pose_rate_hz, once more
+// in the state file (daemon.state_file at daemon.save_pose_rate_hz, with the
+// wall time it was taken as good_wall_ns and map_hash 0 = unknown; once more
 // on a clean stop so a restart resumes exactly where the robot stopped; a
 // crash resumes from the last periodic write).
 //

@@ -1,6 +1,7 @@
 #include "publish_stage.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <span>
@@ -59,6 +60,7 @@ void PublishStage::run(runtime::Heartbeat& h) noexcept {
   std::unique_ptr<LaserScan> sc = std::make_unique<LaserScan>();
   OdometrySample od;
   dds::InitialPoseRequest req;
+  std::array<dds::Command, dds::kMaxCommandsPerPoll> commands{};
   PoseMsg last{};
   bool have_pose = false;
   diag_t0_ = runtime::monotonic_ns();
@@ -97,8 +99,15 @@ void PublishStage::run(runtime::Heartbeat& h) noexcept {
     }
     if (pub_) {
       while (pub_->poll_initial_pose(req)) {
-        if (!estimator_.reinit.try_push(req))
-          runtime::log(LogLevel::kWarning, "initial pose dropped: re-init queue full");
+        if (!estimator_.reinit.try_push(dds::Command{dds::CommandKind::kSetPose, req}))
+          runtime::log(LogLevel::kWarning, "initial pose dropped: command queue full");
+        estimator_.bell.ring();
+      }
+      pub_->tick(runtime::monotonic_ns());  // bond heartbeat (managed lifecycle)
+      const std::size_t nc = pub_->poll_services(commands);
+      for (std::size_t i = 0; i < nc; ++i) {
+        if (!estimator_.reinit.try_push(commands[i]))
+          runtime::log(LogLevel::kWarning, "service command dropped: command queue full");
         estimator_.bell.ring();
       }
     }
@@ -133,8 +142,14 @@ void PublishStage::publish_diagnostics(std::int64_t now, const PoseMsg* last) no
   diag.ndt_score = last != nullptr && last->ndt_ran ? static_cast<float>(last->ndt_inlier_fraction)
                                                     : std::numeric_limits<float>::quiet_NaN();
   set_observability(diag, last != nullptr ? *last : PoseMsg{});
-  if (cfg_.dds.publish_diagnostics) {
-    pub_->publish_diagnostics(diag);
+  dds::InputHealth health;
+  health.scan_age_s = static_cast<double>(now - inputs_.last_scan_ns.load(std::memory_order_relaxed)) * 1e-9;
+  health.odom_age_s = static_cast<double>(now - inputs_.last_odom_ns.load(std::memory_order_relaxed)) * 1e-9;
+  health.scan_stale = health.scan_age_s > cfg_.daemon.scan_timeout_s;
+  health.odom_stale = health.odom_age_s > cfg_.daemon.odom_timeout_s ||
+                      inputs_.last_odom_degraded.load(std::memory_order_relaxed);
+  if (cfg_.dds.publish_diagnostics || cfg_.dds.publish_ros_diagnostics) {
+    pub_->publish_diagnostics(diag, health);
     ++diagnostics_published_;
   }
   pub_->check_matches();

@@ -264,6 +264,7 @@ TEST(ScipDriver, EveryInjectedFaultIsCountedAndRecovered) {
     EXPECT_EQ(collect(d, 30, 10.0), 30);  // and every one intact (checked in collect)
     const ScipHealth h = d.health();
     EXPECT_GT(h.*(c.counter), 0u);
+    rig.server->stop();  // the fake's counters are read after stop() (its thread rules)
     EXPECT_GT(rig.fake->stats().faults_injected, 0u);
     EXPECT_FALSE(sink.lines.empty());
   }
@@ -352,6 +353,7 @@ TEST(ScipDriver, SequentialClientSessions) {
     ScipDriver d(tcp_params(rig), nullptr);
     EXPECT_EQ(collect(d, 3, 5.0), 3) << "session " << i;
   }
+  rig.server->stop();  // the fake's counters are read after stop()
   EXPECT_GE(rig.fake->stats().sessions, 3u);
 }
 
@@ -394,19 +396,15 @@ TEST(ScipTransport, ErrorsAreMappedAndReadsTimeOut) {
   EXPECT_EQ(eof.error(), Error::kDisconnected);
 }
 
-TEST(ScipDriver, BadParametersFailAtStartUpNamingTheKey) {
+TEST(ScipDriverDeathTest, UnvalidatedParametersAbortNamingTheKey) {
   ScipParams p;
   p.start_step = 900;
   p.end_step = 100;
-  try {
-    ScipDriver d(p, nullptr);
-    ADD_FAILURE() << "no exception";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("start_step (900)"), std::string::npos) << e.what();
-  }
+  // The loader rejects these (config_test); built in code they are a broken invariant.
+  EXPECT_DEATH(ScipDriver(p, nullptr), "scip.start_step: start_step must not exceed end_step");
   p = ScipParams{};
   p.cluster = 0;
-  EXPECT_THROW(ScipDriver(p, nullptr), std::invalid_argument);
+  EXPECT_DEATH(ScipDriver(p, nullptr), "scip.cluster");
 }
 
 TEST(ScipDriver, SensorGoneForGoodBacksOffWithoutCrashing) {
