@@ -14,9 +14,12 @@ fi
 
 launcher=()
 if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+# Only what the package holds is built (the binaries and their man pages), and
+# cpack's install step does not rebuild everything (CMAKE_SKIP_INSTALL_ALL_DEPENDENCY).
 cmake -S "$src" -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr \
-  -DAGRILOC_BUILD_TESTS=OFF -DAGRILOC_BUILD_BENCHMARKS=OFF "${launcher[@]}" >/dev/null
-cmake --build "$build" -j"${AGRILOC_JOBS:-2}" >/dev/null
+  -DAGRILOC_BUILD_TESTS=OFF -DAGRILOC_BUILD_BENCHMARKS=OFF -DCMAKE_SKIP_INSTALL_ALL_DEPENDENCY=ON \
+  "${launcher[@]}" >/dev/null
+cmake --build "$build" -j"${AGRILOC_JOBS:-2}" --target agrilocd agriloc agriloc_man >/dev/null
 rm -f "$build"/agriloc_*.deb
 (cd "$build" && cpack -G DEB >/dev/null)
 deb=$(ls "$build"/agriloc_*.deb)

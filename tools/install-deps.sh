@@ -18,6 +18,7 @@ PACKAGES=(
   clang libclang-rt-14-dev
   can-utils
   dpkg-dev file
+  lintian
 )
 
 missing=()

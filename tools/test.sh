@@ -37,7 +37,7 @@ if command -v ccache > /dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=c
 export CYCLONEDDS_URI="file://$PWD/config/cyclonedds-lo.xml"
 
 run_suite() {
-  local suite=$1 dir args=()
+  local suite=$1 dir args=() ctest_args=()
   case "$suite" in
     plain)
       dir=${BUILD_DIR:-build}
@@ -45,10 +45,12 @@ run_suite() {
     address)
       dir=build-asan
       # Warnings are the plain build's job: sanitizer instrumentation changes GCC's flow analysis.
-      args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGRILOC_SANITIZE=address -DAGRILOC_BUILD_BENCHMARKS=OFF) ;;
+      args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGRILOC_SANITIZE=address -DAGRILOC_BUILD_BENCHMARKS=OFF)
+      ctest_args=(-LE package) ;;  # the package is checked once, in the plain suite
     thread)
       dir=build-tsan
-      args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGRILOC_SANITIZE=thread -DAGRILOC_BUILD_BENCHMARKS=OFF) ;;
+      args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGRILOC_SANITIZE=thread -DAGRILOC_BUILD_BENCHMARKS=OFF)
+      ctest_args=(-LE package) ;;
   esac
   local t0=$SECONDS
   echo "=== test.sh: $suite suite in $dir/"
@@ -59,7 +61,7 @@ run_suite() {
     export ASAN_OPTIONS="abort_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
     export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
     export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:history_size=4:suppressions=$PWD/tests/tsan.supp"
-    ctest --test-dir "$dir" --output-on-failure -j"$JOBS" --timeout 1800
+    ctest --test-dir "$dir" --output-on-failure -j"$JOBS" --timeout 1800 "${ctest_args[@]}"
   )
   echo "=== test.sh: $suite suite passed in $((SECONDS - t0)) s"
 }
