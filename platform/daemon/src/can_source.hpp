@@ -27,6 +27,7 @@ class CanSource final : public Source {
   ~CanSource() override;
   [[nodiscard]] runtime::ThreadId thread() const noexcept override { return runtime::ThreadId::kCan; }
   void run(runtime::Heartbeat& h) noexcept override;
+  void fill(DaemonReport& r) const override;
   [[nodiscard]] bool ended(std::int64_t) const noexcept override { return finished_.load(); }
 
  private:
@@ -35,6 +36,8 @@ class CanSource final : public Source {
   const RunControl& run_;
   std::unique_ptr<can::CanOdometry> can_;
   std::atomic<bool> finished_{false};
+  bool live_{false};              ///< SocketCAN: stamps checked against the monotonic clock
+  runtime::StampGuard stamps_{};
 };
 
 }  // namespace agriloc::daemon

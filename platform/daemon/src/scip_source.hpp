@@ -39,6 +39,7 @@ class ScipSource final : public Source {
   ~ScipSource() override;
   [[nodiscard]] runtime::ThreadId thread() const noexcept override { return runtime::ThreadId::kScip; }
   void run(runtime::Heartbeat& h) noexcept override;
+  void fill(DaemonReport& r) const override;
   [[nodiscard]] bool ended(std::int64_t now_ns) const noexcept override;
 
  private:
@@ -60,6 +61,7 @@ class ScipSource final : public Source {
   bool replay_anchored_{false};
   ServedScanMatcher served_;  ///< frames the in-process fake sent
   std::uint64_t restamp_misses_{0};
+  runtime::StampGuard stamps_{};  ///< live only (a replay's stamps are the log's)
 };
 
 }  // namespace agriloc::daemon

@@ -3,6 +3,8 @@ agriloc_add_test(NAME daemon_replay_test SOURCES daemon_replay_test.cpp
     LIBS agriloc_daemon agriloc_sim agriloc_test_alloc TIMEOUT 300)
   target_compile_definitions(daemon_replay_test PRIVATE AGRILOCD_PATH="$<TARGET_FILE:agrilocd>")
 add_dependencies(daemon_replay_test agrilocd)
+agriloc_add_test(NAME daemon_integrity_test SOURCES daemon_integrity_test.cpp
+  LIBS agriloc_daemon agriloc_sim TIMEOUT 300)
 
 agriloc_add_test(NAME daemon_served_scan_test SOURCES served_scan_test.cpp LIBS agriloc_daemon TIMEOUT 60)
   agriloc_add_test(NAME daemon_ladder_test SOURCES degradation_ladder_test.cpp LIBS agriloc_daemon TIMEOUT 60)
