@@ -1,4 +1,4 @@
-// agriloc eval: APE/RPE of TUM trajectories against ground truth, as evo 1.x (issue 2).
+// agriloc eval: APE/RPE of TUM trajectories against ground truth, as evo 1.x.
 #include <cstdio>
 #include <filesystem>
 #include <sstream>

@@ -1,5 +1,5 @@
 // agriloc replay: run the estimator over a CARMEN log as fast as possible and
-// write one TUM pose per processed scan (issues 2, 3, 4).
+// write one TUM pose per processed scan.
 #include <unistd.h>
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// agriloc sim: simulate a palm-oil plantation run (issue 2; scenarios issue 9).
+// agriloc sim: simulate a palm-oil plantation run.
 #include <chrono>
 #include <cstdio>
 #include <stdexcept>

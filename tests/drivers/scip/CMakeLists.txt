@@ -1,4 +1,4 @@
-# Tests for drivers/scip (issue 5).
+# Tests for drivers/scip.
 agriloc_add_test(NAME scip_parser_test SOURCES parser_test.cpp LIBS agriloc_scip TIMEOUT 120)
 
 agriloc_add_fuzzer(NAME scip_parser_fuzz SOURCES fuzz_scip_parser.cpp LIBS agriloc_scip

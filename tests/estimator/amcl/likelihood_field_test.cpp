@@ -167,7 +167,7 @@ TEST(AmclLikelihoodField, QuantisedKeysWhenTheSquaredDistanceDoesNotFit) {
 }
 
 TEST(AmclLikelihoodField, MemoryBoundPerCell) {
-  // Issue 7's budget: the paper-size map (2535 x 2014) must fit agrilocd's
+  // The daemon's memory budget: the paper-size map (2535 x 2014) must fit agrilocd's
   // 64 MiB with 5000 particles. Guard the bytes per (padded) cell here on a
   // smaller map of the same resolution and saturation distance.
   Rng rng(9);

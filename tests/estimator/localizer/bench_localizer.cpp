@@ -1,5 +1,5 @@
 // bench_localizer: one whole AMCL+NDT cycle (filter update with 2000
-// particles x 100 beams, NDT refinement, feedback). Target (issue 4): <= 0.7 ms.
+// particles x 100 beams, NDT refinement, feedback). Target: <= 0.7 ms.
 #include <benchmark/benchmark.h>
 
 #include <memory>

@@ -1,4 +1,4 @@
-# Tests and benchmark of agriloc_ndt (issue 4).
+# Tests and benchmark of agriloc_ndt.
 agriloc_add_test(NAME ndt_map_test SOURCES ndt_map_test.cpp LIBS agriloc_ndt)
 agriloc_add_test(NAME ndt_matcher_test SOURCES ndt_matcher_test.cpp
   LIBS agriloc_ndt agriloc_test_alloc)

@@ -1,6 +1,6 @@
 // bench_ndt: NDT map build for the paper-size map (2535 x 2014 cells at
 // 0.05 m) and one registration of a 1081-beam UTM-30LX scan.
-// Targets (issue 4): build < 200 ms; one refinement with all valid points of a
+// Targets: build < 200 ms; one refinement with all valid points of a
 // 1081-beam scan <= 0.15 ms.
 #include <benchmark/benchmark.h>
 

@@ -1,5 +1,5 @@
 #pragma once
-// Husky A300 Lynx CAN odometry parameters. Owner: drivers/can (issue 6). Keep visit() in sync.
+// Husky A300 Lynx CAN odometry parameters. Owner: drivers/can. Keep visit() in sync.
 // Defaults are the A300 values of clearpath_control/config/a300/control.yaml
 // (spec /work/shared/specs/husky-can.md sections 2 and 5).
 

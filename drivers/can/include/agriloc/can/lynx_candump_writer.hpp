@@ -1,7 +1,7 @@
 #pragma once
 // Writing wheel speeds as a `candump -l` log of Lynx FEEDBACK frames, as the
 // Husky A300's motor drivers would put them on the bus. Used by `agriloc sim`
-// to write DIR/can.log. Owner: drivers/can (issue 6).
+// to write DIR/can.log. Owner: drivers/can.
 //
 // What is written, per WheelSpeedSample (one feedback cycle):
 //   - four FEEDBACK index-2 (velocity) frames, one per wheel, id

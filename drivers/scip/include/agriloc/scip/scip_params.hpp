@@ -1,5 +1,5 @@
 #pragma once
-// Hokuyo SCIP 2.0 driver parameters. Owner: drivers/scip (issue 5). Keep visit() in sync.
+// Hokuyo SCIP 2.0 driver parameters. Owner: drivers/scip. Keep visit() in sync.
 // transport tty: `device` (or, with `serial` set, every /dev/ttyACM* is probed with VV);
 // transport tcp: `host`:`port`; transport usb: libusb, first Hokuyo or the one with `serial`.
 

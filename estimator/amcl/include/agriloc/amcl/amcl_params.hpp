@@ -3,7 +3,7 @@
 // defaults are the paper's (§III.E) where it gives them (alpha1..4, update_min_d/a),
 // nav2_amcl's otherwise, except sigma_hit, z_hit, z_rand and max_beams, which were
 // tuned on the simulated plantation (README, section AMCL).
-// Owner: estimator/amcl (issue 3). Keep visit() in sync with the fields.
+// Owner: estimator/amcl. Keep visit() in sync with the fields.
 
 #include <array>
 #include <cstdint>

@@ -1,6 +1,6 @@
 #pragma once
 // Parameters of the global search (GlobalMatcher, see global_matcher.hpp).
-// Owner: estimator/global (issue 9). Keep visit() in sync with the fields.
+// Owner: estimator/global. Keep visit() in sync with the fields.
 
 #include <cstdint>
 

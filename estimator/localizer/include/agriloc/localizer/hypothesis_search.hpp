@@ -1,6 +1,6 @@
 #pragma once
 // Multi-hypothesis search: global localisation, kidnap recovery and wide
-// initial poses, with an explicit "ambiguous" answer (issue 9).
+// initial poses, with an explicit "ambiguous" answer.
 //
 // A particle filter started uniformly over a 126 x 100 m plantation needs
 // millions of particles to have one near the truth, and when the layout is

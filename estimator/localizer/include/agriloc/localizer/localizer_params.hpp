@@ -1,5 +1,5 @@
 #pragma once
-// The AMCL+NDT loop. Owner: estimator/localizer (issue 4). Keep visit() in sync.
+// The AMCL+NDT loop. Owner: estimator/localizer. Keep visit() in sync.
 // Defaults were chosen by measurement (README, section "ndt").
 
 #include <array>

@@ -3,7 +3,7 @@
 // where it gives them (resolution 2.0 m, step size 0.1, transformation epsilon
 // 0.01, fitness threshold 2.0); the rest were chosen by measurement on the
 // simulated plantation and the MIT CSAIL log (README, section "ndt").
-// Owner: estimator/ndt (issue 4). Keep visit() in sync with the fields.
+// Owner: estimator/ndt. Keep visit() in sync with the fields.
 
 #include <array>
 #include <cstdint>

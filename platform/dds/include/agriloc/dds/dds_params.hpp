@@ -1,5 +1,5 @@
 #pragma once
-// ROS 2 over Cyclone DDS publishing parameters (section `dds`). Owner: platform/dds (issue 8).
+// ROS 2 over Cyclone DDS publishing parameters (section `dds`). Owner: platform/dds.
 // Keep visit() in sync. Names follow nav2_amcl where it has one (global_frame_id,
 // odom_frame_id, base_frame_id, transform_tolerance, tf_broadcast); units are in the names.
 //

@@ -1,5 +1,5 @@
 #pragma once
-// Map and log-reading parameters. Owner: platform/io (issue 2). Keep visit() in sync.
+// Map and log-reading parameters. Owner: platform/io. Keep visit() in sync.
 
 #include <array>
 #include <cstdint>

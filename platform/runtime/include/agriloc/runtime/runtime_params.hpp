@@ -1,5 +1,5 @@
 #pragma once
-// agrilocd runtime parameters (section `daemon`). Owner: platform/runtime (issue 7).
+// agrilocd runtime parameters (section `daemon`). Owner: platform/runtime.
 // Keep visit() in sync with the fields.
 
 #include <array>

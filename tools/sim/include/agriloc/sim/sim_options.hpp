@@ -1,5 +1,5 @@
 #pragma once
-// Options of the plantation simulator (`agriloc sim`, issue 2; scenarios, issue 9).
+// Options of the plantation simulator (`agriloc sim`, with field scenarios).
 //
 // Plain structs with defaults; `validate()` throws std::invalid_argument with a
 // message naming the field and its allowed range. Every random choice is drawn
@@ -97,7 +97,7 @@ struct OdometryTimingOptions {
   double fault_reverse_mps{0.5};
 };
 
-/// Field conditions (issue 9). Each is reproducible with the seed and draws
+/// Field conditions. Each is reproducible with the seed and draws
 /// from its own random stream, so it changes nothing else.
 struct ScenarioOptions {
   /// Near-perfect planting grid (strong aliasing): no jitter, no missing palms,
