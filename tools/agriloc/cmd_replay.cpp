@@ -19,10 +19,7 @@
 #include "agriloc/localizer/localizer.hpp"
 #include "cli.hpp"
 #include "commands.hpp"
-#if __has_include("agriloc/config/config.hpp")
 #include "agriloc/config/config.hpp"
-#define AGRILOC_REPLAY_HAS_CONFIG 1
-#endif
 
 namespace agriloc::tools {
 namespace {
@@ -46,6 +43,8 @@ options:
   --odom-frame F          bag, odometry from tf: parent frame (default odom)
   --base-frame F          bag: robot frame (default: the Odometry child frame,
                           base_link for tf)
+  --imu-topic T           bag: sensor_msgs/Imu topic; each odometry step takes
+                          its heading change from the gyro (angular_velocity.z)
   --out FILE              TUM trajectory to write
   --initial-pose X,Y,YAW  start pose [m, m, rad]
   --initial-std SX,SY,SYAW  its standard deviation (default 0.5,0.5,0.25)
@@ -120,6 +119,7 @@ int cmd_replay(int argc, char** argv) {
   bag_options.odom_topic = cli.string("--odom-topic", "");
   bag_options.odom_frame = cli.string("--odom-frame", bag_options.odom_frame);
   bag_options.base_frame = cli.string("--base-frame", "");
+  bag_options.imu_topic = cli.string("--imu-topic", "");
   const std::string out_path = cli.required("--out", "EST.tum");
   const auto initial_pose = cli.real_list("--initial-pose", 3);
   const auto initial_std = cli.real_list("--initial-std", 3);
@@ -151,7 +151,6 @@ int cmd_replay(int argc, char** argv) {
 
   Settings s;
   if (config_path) {
-#ifdef AGRILOC_REPLAY_HAS_CONFIG
     const config::Config c = config::load_config(*config_path);
     s.laser = c.laser;
     s.amcl = c.amcl;
@@ -159,9 +158,6 @@ int cmd_replay(int argc, char** argv) {
     s.localizer = c.localizer;
     s.log = c.log;
     s.max_cells = c.map.max_cells;
-#else
-    throw std::runtime_error("--config: this build has no configuration loader (agriloc_config)");
-#endif
   }
   if (mode_value) s.localizer.mode = *mode_value;
   if (fusion_value) s.localizer.fusion = *fusion_value;
@@ -362,7 +358,15 @@ int cmd_replay(int argc, char** argv) {
                  static_cast<unsigned long long>(o.totals.late_corrections_total), static_cast<long long>(no_odometry));
     if (std::fclose(f) != 0) throw std::runtime_error(*stats_json + ": write failed");
   }
-  return scans > 0 ? 0 : 1;
+  if (scans == 0) {
+    // A start-up failure like any other: say why, naming the input (the
+    // trajectory file is written, empty).
+    const std::string input = bag_path ? *bag_path : log_path;
+    throw std::runtime_error(input + ": no scan processed (" + std::to_string(no_odometry) +
+                             " skipped without odometry at their stamp; check --skip-until, --start-at-gt and "
+                             "--max-scans)");
+  }
+  return 0;
 }
 
 }  // namespace agriloc::tools

@@ -5,7 +5,7 @@
 //
 //   scan source --ScanMsg--> EstimatorInbox::scans --+
 //   odom source --OdometrySample--> ::odometry -------+--> estimator thread
-//   publish thread --InitialPoseRequest--> ::reinit --+        |
+//   publish thread --dds::Command-------> ::reinit --+        |
 //                                                              | PoseMsg
 //   scan source --LaserScan (dds.publish_scan)--+              v
 //   odom source --OdometrySample (publish_odom)-+--> PublishInbox (poses, scans, odometry, cloud)
@@ -29,6 +29,7 @@
 
 #include "agriloc/core/types.hpp"
 #include "agriloc/dds/initial_pose.hpp"
+#include "agriloc/dds/ros_node.hpp"
 #include "agriloc/dds/publisher.hpp"
 #include "agriloc/localizer/localizer.hpp"
 #include "agriloc/runtime/doorbell.hpp"
@@ -112,7 +113,8 @@ struct EstimatorInbox {
         reinit(kReinitQueueCapacity) {}
   runtime::SpscQueue<ScanMsg> scans;            ///< scan source -> estimator; drop oldest (counted)
   runtime::SpscQueue<OdometrySample> odometry;  ///< odometry source -> estimator; reject newest (counted)
-  runtime::SpscQueue<dds::InitialPoseRequest> reinit;  ///< publish thread -> estimator; reject newest (logged)
+  /// publish thread -> estimator: /initialpose and the nav2 services; reject newest (logged)
+  runtime::SpscQueue<dds::Command> reinit;
   runtime::Doorbell bell;                       ///< rung by every producer above
   /// Written by the estimator: a scan waits in the merger, so odometry rings
   /// the doorbell (else it only pokes it and is merged with the next scan).
