@@ -18,6 +18,7 @@ add_library(agriloc_dds STATIC
   src/wire.cpp
   src/initial_pose.cpp
   src/publisher.cpp
+  src/publisher_services.cpp
   src/ros_node.cpp
   src/inputs.cpp
   src/echo.cpp

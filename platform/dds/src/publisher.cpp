@@ -3,17 +3,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdarg>
-#include <cstdio>
-#include <array>
-#include <cstring>
-#include <vector>
+#include <string>
 
-#include "agriloc/dds/log_limiter.hpp"
 #include "agriloc/dds/wire.hpp"
+#include "publisher_impl.hpp"
 
 namespace agriloc::dds {
 namespace {
+
+using detail::c_str;
 
 bool finite_pose(const Pose2& p) noexcept {
   return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.yaw);
@@ -24,8 +22,6 @@ bool finite_cov(const Cov3& c) noexcept {
   }
   return true;
 }
-char* c_str(const std::string& s) noexcept { return const_cast<char*>(s.c_str()); }
-bool is_power_of_two(std::uint64_t n) noexcept { return n != 0 && (n & (n - 1)) == 0; }
 
 // The wire arrays and the plain struct's arrays have the same length.
 using DiagMsg = agriloc_msgs_msg_dds__LocalizationDiagnostics_;
@@ -33,54 +29,6 @@ static_assert(sizeof(DiagMsg::candidate_x_m) / sizeof(float) == kMaxDiagnosticsC
 static_assert(sizeof(DiagMsg::candidate_weight) / sizeof(float) == kMaxDiagnosticsCandidates);
 
 constexpr int kMaxInitialPoseTakesPerPoll = 10;  // = the initialpose reader's history depth
-
-// rt/diagnostics as diagnostic_updater publishes it (rclcpp QoS(1): reliable, volatile).
-constexpr QosProfile kRosDiagnosticsQos{true, false, 1};
-// ros_discovery_info as rmw_cyclonedds publishes it (reliable, transient local, keep last 1).
-constexpr QosProfile kDiscoveryQos{true, true, 1};
-// rmw_qos_profile_services_default: reliable, volatile, keep last 10.
-constexpr QosProfile kServiceQos{true, false, 10};
-
-constexpr dds_duration_t kReplyWaitNs = DDS_MSECS(2000);  // longest a request waits for its client's reply reader
-constexpr char kDiscoveryTypeName[] = "rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_";
-
-// Descriptors without type information (matched by type name, like rmw's sertypes).
-// bondcpp's publisher: rclcpp QoS(KeepLast(5)) = reliable, volatile.
-constexpr QosProfile kBondQos{true, false, 5};
-constexpr std::int64_t kBondPeriodNs = 100'000'000;  // nav2: setHeartbeatPeriod(0.10)
-constexpr float kBondTimeoutS = 4.0F;                // nav2: setHeartbeatTimeout(4.0)
-const dds_topic_descriptor_t kBondDesc = without_type_information(bond_msg_dds__Status__desc);
-const dds_topic_descriptor_t kDiagArrayDesc = without_type_information(diagnostic_msgs_msg_dds__DiagnosticArray__desc);
-const dds_topic_descriptor_t kDiscovery16Desc =
-    without_type_information(agriloc_graph_ParticipantEntitiesInfo16_desc, kDiscoveryTypeName);
-const dds_topic_descriptor_t kDiscovery24Desc =
-    without_type_information(agriloc_graph_ParticipantEntitiesInfo24_desc, kDiscoveryTypeName);
-const dds_topic_descriptor_t kChangeStateRqDesc =
-    without_type_information(lifecycle_msgs_srv_dds__ChangeState_Request__desc);
-const dds_topic_descriptor_t kChangeStateRrDesc =
-    without_type_information(lifecycle_msgs_srv_dds__ChangeState_Response__desc);
-const dds_topic_descriptor_t kGetStateRqDesc = without_type_information(lifecycle_msgs_srv_dds__GetState_Request__desc);
-const dds_topic_descriptor_t kGetStateRrDesc = without_type_information(lifecycle_msgs_srv_dds__GetState_Response__desc);
-const dds_topic_descriptor_t kEmptyRqDesc = without_type_information(std_srvs_srv_dds__Empty_Request__desc);
-const dds_topic_descriptor_t kEmptyRrDesc = without_type_information(std_srvs_srv_dds__Empty_Response__desc);
-const dds_topic_descriptor_t kSetPoseRqDesc = without_type_information(nav2_msgs_srv_dds__SetInitialPose_Request__desc);
-const dds_topic_descriptor_t kSetPoseRrDesc = without_type_information(nav2_msgs_srv_dds__SetInitialPose_Response__desc);
-
-/// One service: its request reader and reply writer.
-struct ServiceEndpoints {
-  dds_entity_t rq{0};
-  dds_entity_t rr{0};
-};
-enum ServiceId : std::size_t { kSrvChangeState, kSrvGetState, kSrvGlobal, kSrvNoMotion, kSrvSetPose, kServiceCount };
-
-/// "rq/<ns>/<name>Request" / "rr/<ns>/<name>Reply" (rmw_cyclonedds make_fqtopic).
-std::string service_topic(bool request, const std::string& ns, const std::string& name) {
-  std::string t = request ? "rq/" : "rr/";
-  if (!ns.empty()) t += ns + "/";
-  t += name;
-  t += request ? "Request" : "Reply";
-  return t;
-}
 
 const char* policy_name(std::uint32_t id) noexcept {
   switch (id) {
@@ -94,179 +42,6 @@ const char* policy_name(std::uint32_t id) noexcept {
 }
 
 }  // namespace
-
-struct Publisher::Impl {
-  Impl(const DdsParams& p, std::string normalized_ns, const MapBounds& bounds, std::size_t max_particles,
-       LogSink* sink)
-      : params(p),
-        ns(std::move(normalized_ns)),
-        log(sink),
-        filter(p, bounds),
-        particles(max_particles),
-        lifecycle(p.lifecycle == LifecycleMode::kManaged ? LifecycleState::kUnconfigured : LifecycleState::kActive),
-        ros_diag(ns.empty() ? p.node_name : ns + "/" + p.node_name) {}
-
-  DdsParams params;
-  std::string ns;
-  LogSink* log;
-  InitialPoseFilter filter;
-  /// Rejections come from any peer: rate-limited per verdict (each reason is
-  /// still seen at once), the rest counted.
-  std::array<LogLimiter, kInitialPoseVerdictCount> reject_log;
-  Entity participant;
-  dds_entity_t w_pose{0}, w_tf{0}, w_cloud{0}, w_scan{0}, w_odom{0}, w_diag{0}, r_initial{0};
-
-  geometry_msgs_msg_dds__PoseWithCovarianceStamped_ pose_msg{};
-  geometry_msgs_msg_dds__TransformStamped_ map_odom{};
-  geometry_msgs_msg_dds__TransformStamped_ odom_base{};
-  tf2_msgs_msg_dds__TFMessage_ tf_msg{};
-  std::vector<nav2_msgs_msg_dds__Particle_> particles;
-  nav2_msgs_msg_dds__ParticleCloud_ cloud_msg{};
-  sensor_msgs_msg_dds__LaserScan_ scan_msg{};
-  nav_msgs_msg_dds__Odometry_ odom_msg{};
-  agriloc_msgs_msg_dds__LocalizationDiagnostics_ diag_msg{};
-
-  Lifecycle lifecycle;
-  RosDiagnostics ros_diag;
-  dds_entity_t w_ros_diag{0}, w_discovery{0}, w_bond{0};
-  bond_msg_dds__Status_ bond_msg{};
-  std::string bond_instance_id;
-  bool bond_due_valid{false};
-  std::int64_t bond_next_ns{0};
-  std::array<ServiceEndpoints, kServiceCount> services{};
-
-  PublisherStats stats{};
-  StampNs cloud_period_ns{0};
-  bool has_last_cloud{false};
-  StampNs last_cloud_ns{0};
-  bool cloud_open{false};
-  bool cloud_truncated{false};
-
-  void logf(LogLevel level, const char* fmt, ...) noexcept __attribute__((format(printf, 3, 4))) {
-    if (log == nullptr) return;
-    char line[512];
-    va_list ap;
-    va_start(ap, fmt);
-    std::vsnprintf(line, sizeof line, fmt, ap);
-    va_end(ap);
-    log->log(level, line);
-  }
-
-  /// Validate a received PoseWithCovarianceStamped (rt/initialpose or set_initial_pose) with
-  /// the filter; log the verdict. True with `out` filled when accepted.
-  bool check_pose(const geometry_msgs_msg_dds__PoseWithCovarianceStamped_& s, const char* source,
-                  InitialPoseRequest& out) noexcept {
-    if (!lifecycle.active()) {
-      ++stats.skipped_inactive;
-      logf(LogLevel::kWarn, "%s refused: lifecycle state is %s, not active", source,
-           lifecycle_label(lifecycle.state()));
-      return false;
-    }
-    InitialPoseMsg msg;
-    msg.stamp_ns = from_ros_time(s.header.stamp);
-    msg.frame_id = s.header.frame_id != nullptr ? std::string_view(s.header.frame_id) : std::string_view();
-    msg.position = {s.pose.pose.position.x, s.pose.pose.position.y, s.pose.pose.position.z};
-    const auto& q = s.pose.pose.orientation;
-    msg.orientation = {q.x, q.y, q.z, q.w};
-    for (std::size_t i = 0; i < 36; ++i) msg.covariance[i] = s.pose.covariance[i];
-    const StampNs now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                               std::chrono::steady_clock::now().time_since_epoch())
-                               .count();
-    const InitialPoseVerdict v = filter.check(msg, now_ns, out);
-    const double yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w);
-    const auto& c = msg.covariance;
-    if (v == InitialPoseVerdict::kAccepted) {
-      logf(LogLevel::kInfo, "%s accepted: x=%.3f y=%.3f yaw=%.4f std=(%.3f, %.3f, %.4f)", source, out.map_T_base.x,
-           out.map_T_base.y, out.map_T_base.yaw, std::sqrt(out.cov[0]), std::sqrt(out.cov[4]), std::sqrt(out.cov[8]));
-      return true;
-    }
-    if (LogLimiter& lim = reject_log[static_cast<std::size_t>(v)]; lim.allow(now_ns)) {
-      const MapBounds& b = filter.bounds();
-      logf(LogLevel::kWarn,
-           "%s rejected (%s): frame='%.64s' (expected '%s') x=%g y=%g yaw=%g |q|=%g "
-           "var=(%g, %g, %g) map=[%g, %g]x[%g, %g] (%llu rejected so far, %llu of this kind not logged since "
-           "its last line)",
-           source, to_string(v), s.header.frame_id != nullptr ? s.header.frame_id : "",
-           params.global_frame_id.c_str(), msg.position[0], msg.position[1], yaw,
-           std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w), c[0], c[7], c[35], b.min_x_m, b.max_x_m,
-           b.min_y_m, b.max_y_m, static_cast<unsigned long long>(filter.stats().rejected()),
-           static_cast<unsigned long long>(lim.suppressed()));
-    }
-    return false;
-  }
-
-  /// Take one request of service `id` into `req` (a generated C struct; strings in it
-  /// point into Cyclone's loan until `give_back`). Returns the sample count taken (0 or 1).
-  /// A request is answered only once the reply writer has matched a reader of the calling
-  /// client's participant (found through the request writer's discovery data), or after
-  /// kReplyWaitNs: discovery is asymmetric, and a volatile reply sent before the client's
-  /// reply reader is known would be lost. rmw_cyclonedds waits for the same reason.
-  /// Looking the endpoints up mallocs inside Cyclone (service calls only, not per scan).
-  bool client_reachable(ServiceId id, const dds_sample_info_t& info) noexcept {
-    if (dds_time() - info.source_timestamp > kReplyWaitNs) return true;  // give up waiting: reply anyway
-    dds_builtintopic_endpoint_t* client = dds_get_matched_publication_data(services[id].rq, info.publication_handle);
-    if (client == nullptr) return false;
-    const dds_guid_t client_pp = client->participant_key;
-    dds_builtintopic_free_endpoint(client);
-    std::array<dds_instance_handle_t, 16> readers{};
-    const dds_return_t n = dds_get_matched_subscriptions(services[id].rr, readers.data(), readers.size());
-    bool found = false;
-    for (dds_return_t i = 0; i < n && i < static_cast<dds_return_t>(readers.size()) && !found; ++i) {
-      dds_builtintopic_endpoint_t* r = dds_get_matched_subscription_data(services[id].rr, readers[static_cast<std::size_t>(i)]);
-      if (r == nullptr) continue;
-      found = std::memcmp(&r->participant_key, &client_pp, sizeof client_pp) == 0;
-      dds_builtintopic_free_endpoint(r);
-    }
-    return found;
-  }
-
-  /// Take the oldest request of service `id` whose client can receive the reply (above);
-  /// returns the sample count taken (0 or 1). Strings in it point into Cyclone's loan.
-  dds_return_t take_request(ServiceId id, void** sample, dds_sample_info_t& info) noexcept {
-    if (services[id].rq <= 0) return 0;
-    sample[0] = nullptr;
-    dds_return_t n = dds_read(services[id].rq, sample, &info, 1, 1);
-    if (n <= 0) return 0;
-    const bool ready = !info.valid_data || client_reachable(id, info);
-    dds_return_loan(services[id].rq, sample, n);
-    if (!ready) return 0;  // stays in the reader for the next poll
-    sample[0] = nullptr;
-    n = dds_take(services[id].rq, sample, &info, 1, 1);
-    return n < 0 ? 0 : n;
-  }
-  void reply(ServiceId id, const void* sample, const char* what) noexcept {
-    std::uint64_t dummy = 0;
-    if (write(services[id].rr, sample, dummy, what)) ++stats.service_requests;
-  }
-
-  bool write(dds_entity_t w, const void* sample, std::uint64_t& written, const char* what) noexcept {
-    const dds_return_t rc = dds_write(w, sample);
-    if (rc == DDS_RETCODE_OK) {
-      ++written;
-      return true;
-    }
-    std::uint64_t& failures = rc == DDS_RETCODE_TIMEOUT ? stats.write_timeouts : stats.write_errors;
-    ++failures;
-    if (is_power_of_two(failures)) {  // 1st, 2nd, 4th, ... failure: bounded log volume
-      logf(LogLevel::kWarn, "dds: write to %s failed: %s (%llu such failures)", what, dds_strretcode(rc),
-           static_cast<unsigned long long>(failures));
-    }
-    return false;
-  }
-
-  void set_tf(geometry_msgs_msg_dds__TransformStamped_& t, StampNs stamp, const Pose2& parent_T_child) noexcept {
-    t.header.stamp = to_ros_time(stamp);
-    t.transform.translation = {parent_T_child.x, parent_T_child.y, 0.0};
-    t.transform.rotation = yaw_to_quaternion(parent_T_child.yaw);
-  }
-
-  bool write_tf(geometry_msgs_msg_dds__TransformStamped_& t) noexcept {
-    tf_msg.transforms._buffer = &t;
-    tf_msg.transforms._length = 1;
-    tf_msg.transforms._maximum = 1;
-    return write(w_tf, &tf_msg, stats.tf_written, "tf");
-  }
-};
 
 Publisher::Publisher(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Publisher::~Publisher() = default;
@@ -324,123 +99,12 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
                                  dds_strretcode(impl->r_initial));
     }
   }
-
-  // The node's own endpoints: rt/diagnostics, the services, then ros_discovery_info.
-  if (params.node_name.empty() || !normalize_ros_namespace(params.node_name) ||
-      params.node_name.find('/') != std::string::npos) {
-    return tl::make_unexpected("dds.node_name '" + params.node_name +
-                               "': must be one ROS name token ([A-Za-z_][A-Za-z0-9_]*)");
-  }
-  auto make_endpoint = [&](const dds_topic_descriptor_t& desc, const std::string& name, const QosProfile& p,
-                           bool writer, dds_entity_t& out) -> tl::expected<void, std::string> {
-    const dds_entity_t topic = dds_create_topic(participant, &desc, name.c_str(), nullptr, nullptr);
-    if (topic < 0) return tl::make_unexpected("dds_create_topic(" + name + ") failed: " + dds_strretcode(topic));
-    Qos qos;
-    fill_ros_qos(qos.get(), p, writer ? max_blocking : 0);
-    out = writer ? dds_create_writer(participant, topic, qos.get(), nullptr)
-                 : dds_create_reader(participant, topic, qos.get(), nullptr);
-    if (out < 0) {
-      return tl::make_unexpected(std::string(writer ? "dds_create_writer(" : "dds_create_reader(") + name +
-                                 ") failed: " + dds_strretcode(out));
-    }
-    return {};
-  };
-  const std::string node_path = impl->ns.empty() ? params.node_name : impl->ns + "/" + params.node_name;
-  if (ok && params.publish_ros_diagnostics) {
-    ok = make_endpoint(kDiagArrayDesc, "rt/diagnostics", kRosDiagnosticsQos, true, impl->w_ros_diag);
-  }
-  if (ok && params.lifecycle == LifecycleMode::kManaged) {
-    ok = make_endpoint(kBondDesc, dds_topic_name(impl->ns, "bond"), kBondQos, true, impl->w_bond);
-  }
-  struct SrvDef {
-    ServiceId id;
-    std::string name;
-    const dds_topic_descriptor_t* rq;
-    const dds_topic_descriptor_t* rr;
-  };
-  const SrvDef srv_defs[] = {
-      {kSrvChangeState, node_path + "/change_state", &kChangeStateRqDesc, &kChangeStateRrDesc},
-      {kSrvGetState, node_path + "/get_state", &kGetStateRqDesc, &kGetStateRrDesc},
-      {kSrvGlobal, "reinitialize_global_localization", &kEmptyRqDesc, &kEmptyRrDesc},
-      {kSrvNoMotion, "request_nomotion_update", &kEmptyRqDesc, &kEmptyRrDesc},
-      {kSrvSetPose, "set_initial_pose", &kSetPoseRqDesc, &kSetPoseRrDesc},
-  };
-  for (const SrvDef& d : srv_defs) {
-    const std::string ns_for = d.id == kSrvChangeState || d.id == kSrvGetState ? std::string() : impl->ns;
-    if (ok) ok = make_endpoint(*d.rq, service_topic(true, ns_for, d.name), kServiceQos, false, impl->services[d.id].rq);
-    if (ok) ok = make_endpoint(*d.rr, service_topic(false, ns_for, d.name), kServiceQos, true, impl->services[d.id].rr);
-  }
-  if (!ok) return tl::make_unexpected(ok.error());
-  {
-    const bool humble = params.ros_distro == RosDistro::kHumble;
-    ok = make_endpoint(humble ? kDiscovery24Desc : kDiscovery16Desc, "ros_discovery_info", kDiscoveryQos, true,
-                       impl->w_discovery);
-    if (!ok) return tl::make_unexpected(ok.error());
-    Impl& m = *impl;
-    std::vector<dds_entity_t> readers{m.r_initial};
-    std::vector<dds_entity_t> writers{m.w_pose, m.w_tf, m.w_cloud, m.w_scan, m.w_odom, m.w_diag, m.w_ros_diag, m.w_bond};
-    for (const auto& sv : m.services) {
-      readers.push_back(sv.rq);
-      writers.push_back(sv.rr);
-    }
-    auto guid_of = [](dds_entity_t e, std::uint8_t* out, std::size_t size) {
-      dds_guid_t g{};
-      std::memset(out, 0, size);
-      if (dds_get_guid(e, &g) == DDS_RETCODE_OK) std::memcpy(out, g.v, sizeof g.v);
-    };
-    auto fill_info = [&](auto& info, auto& node, auto& rd, auto& wr) {
-      guid_of(participant, info.gid.data, sizeof info.gid.data);
-      const std::string node_ns = "/" + m.ns;
-      std::snprintf(node.node_namespace, sizeof node.node_namespace, "%s", node_ns.c_str());
-      std::snprintf(node.node_name, sizeof node.node_name, "%s", m.params.node_name.c_str());
-      for (dds_entity_t e : readers) {
-        if (e <= 0) continue;
-        rd.emplace_back();
-        guid_of(e, rd.back().data, sizeof rd.back().data);
-      }
-      for (dds_entity_t e : writers) {
-        if (e <= 0) continue;
-        wr.emplace_back();
-        guid_of(e, wr.back().data, sizeof wr.back().data);
-      }
-      node.reader_gid_seq = {static_cast<std::uint32_t>(rd.size()), static_cast<std::uint32_t>(rd.size()), rd.data(), false};
-      node.writer_gid_seq = {static_cast<std::uint32_t>(wr.size()), static_cast<std::uint32_t>(wr.size()), wr.data(), false};
-      info.node_entities_info_seq = {1, 1, &node, false};
-      std::uint64_t n = 0;
-      return m.write(m.w_discovery, &info, n, "ros_discovery_info");
-    };
-    bool written = false;
-    if (humble) {
-      agriloc_graph_ParticipantEntitiesInfo24 info{};
-      agriloc_graph_NodeEntitiesInfo24 node{};
-      std::vector<agriloc_graph_Gid24> rd, wr;
-      written = fill_info(info, node, rd, wr);
-    } else {
-      agriloc_graph_ParticipantEntitiesInfo16 info{};
-      agriloc_graph_NodeEntitiesInfo16 node{};
-      std::vector<agriloc_graph_Gid16> rd, wr;
-      written = fill_info(info, node, rd, wr);
-    }
-    if (!written) return tl::make_unexpected(std::string("dds: writing ros_discovery_info failed"));
+  if (auto node = Impl::create_node_endpoints(impl.get(), params, participant, max_blocking); !node) {
+    return tl::make_unexpected(node.error());
   }
 
   // Constant parts of every sample; frame ids point into impl->params (stable for its life).
   Impl& m = *impl;
-  {
-    // The bond instance id: unique per process, from the participant's GUID.
-    dds_guid_t g{};
-    (void)dds_get_guid(participant, &g);
-    char hex[33];
-    for (std::size_t i = 0; i < 16; ++i) std::snprintf(hex + 2 * i, 3, "%02x", g.v[i]);
-    m.bond_instance_id = hex;
-    static char kNoFrame[] = "";
-    m.bond_msg.header.frame_id = kNoFrame;
-    m.bond_msg.id = c_str(m.params.node_name);
-    m.bond_msg.instance_id = c_str(m.bond_instance_id);
-    m.bond_msg.active = true;
-    m.bond_msg.heartbeat_timeout = kBondTimeoutS;
-    m.bond_msg.heartbeat_period = static_cast<float>(static_cast<double>(kBondPeriodNs) * 1e-9);
-  }
   m.pose_msg.header.frame_id = c_str(m.params.global_frame_id);
   m.map_odom.header.frame_id = c_str(m.params.global_frame_id);
   m.map_odom.child_frame_id = c_str(m.params.odom_frame_id);
@@ -460,6 +124,7 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
   if (params.particle_cloud_rate_hz > 0.0) {
     m.cloud_period_ns = static_cast<StampNs>(std::llround(1e9 / params.particle_cloud_rate_hz));
   }
+  const std::string node_path = impl->ns.empty() ? params.node_name : impl->ns + "/" + params.node_name;
   m.logf(LogLevel::kInfo, "dds: node /%s (lifecycle %s, %s), services %s/change_state, %s/get_state, "
          "reinitialize_global_localization, request_nomotion_update, set_initial_pose",
          node_path.c_str(), lifecycle_label(m.lifecycle.state()),
@@ -655,95 +320,6 @@ bool Publisher::poll_initial_pose(InitialPoseRequest& out) noexcept {
     if (accepted) return true;
   }
   return false;
-}
-
-std::size_t Publisher::poll_services(std::array<Command, kMaxCommandsPerPoll>& out) noexcept {
-  Impl& m = *impl_;
-  std::size_t commands = 0;
-  void* sample[1] = {nullptr};
-  dds_sample_info_t info{};
-
-  if (dds_return_t n = m.take_request(kSrvChangeState, sample, info); n > 0) {
-    if (info.valid_data) {
-      const auto& rq = *static_cast<const lifecycle_msgs_srv_dds__ChangeState_Request_*>(sample[0]);
-      const LifecycleState before = m.lifecycle.state();
-      const char* label = rq.transition.label != nullptr ? rq.transition.label : "";
-      const bool ok = m.lifecycle.apply(rq.transition.id, label);
-      if (!ok) ++m.stats.service_rejected;
-      m.logf(ok ? LogLevel::kInfo : LogLevel::kWarn, "lifecycle: transition %u '%.32s' %s: %s -> %s",
-             static_cast<unsigned>(rq.transition.id), label, ok ? "done" : "refused", lifecycle_label(before),
-             lifecycle_label(m.lifecycle.state()));
-      lifecycle_msgs_srv_dds__ChangeState_Response_ rr{rq.request_guid, rq.request_seq, ok};
-      m.reply(kSrvChangeState, &rr, "change_state reply");
-    }
-    dds_return_loan(m.services[kSrvChangeState].rq, sample, n);
-  }
-  if (dds_return_t n = m.take_request(kSrvGetState, sample, info); n > 0) {
-    if (info.valid_data) {
-      const auto& rq = *static_cast<const lifecycle_msgs_srv_dds__GetState_Request_*>(sample[0]);
-      lifecycle_msgs_srv_dds__GetState_Response_ rr{};
-      rr.request_guid = rq.request_guid;
-      rr.request_seq = rq.request_seq;
-      rr.current_state.id = static_cast<std::uint8_t>(m.lifecycle.state());
-      rr.current_state.label = const_cast<char*>(lifecycle_label(m.lifecycle.state()));
-      m.reply(kSrvGetState, &rr, "get_state reply");
-    }
-    dds_return_loan(m.services[kSrvGetState].rq, sample, n);
-  }
-  for (const ServiceId id : {kSrvGlobal, kSrvNoMotion}) {
-    if (dds_return_t n = m.take_request(id, sample, info); n > 0) {
-      if (info.valid_data) {
-        const auto& rq = *static_cast<const std_srvs_srv_dds__Empty_Request_*>(sample[0]);
-        const char* what = id == kSrvGlobal ? "reinitialize_global_localization" : "request_nomotion_update";
-        if (m.lifecycle.active()) {
-          out[commands++].kind = id == kSrvGlobal ? CommandKind::kGlobalLocalization : CommandKind::kNoMotionUpdate;
-          m.logf(LogLevel::kInfo, "%s requested", what);
-        } else {
-          ++m.stats.service_rejected;
-          m.logf(LogLevel::kWarn, "%s refused: lifecycle state is %s, not active", what,
-                 lifecycle_label(m.lifecycle.state()));
-        }
-        std_srvs_srv_dds__Empty_Response_ rr{rq.request_guid, rq.request_seq, 0};
-        m.reply(id, &rr, what);
-      }
-      dds_return_loan(m.services[id].rq, sample, n);
-    }
-  }
-  if (dds_return_t n = m.take_request(kSrvSetPose, sample, info); n > 0) {
-    if (info.valid_data) {
-      const auto& rq = *static_cast<const nav2_msgs_srv_dds__SetInitialPose_Request_*>(sample[0]);
-      InitialPoseRequest pose;
-      if (m.check_pose(rq.pose, "set_initial_pose", pose)) {
-        out[commands].kind = CommandKind::kSetPose;
-        out[commands].pose = pose;
-        ++commands;
-      } else {
-        ++m.stats.service_rejected;
-      }
-      nav2_msgs_srv_dds__SetInitialPose_Response_ rr{rq.request_guid, rq.request_seq, 0};
-      m.reply(kSrvSetPose, &rr, "set_initial_pose reply");
-    }
-    dds_return_loan(m.services[kSrvSetPose].rq, sample, n);
-  }
-  return commands;
-}
-
-LifecycleState Publisher::lifecycle_state() const noexcept { return impl_->lifecycle.state(); }
-
-void Publisher::tick(std::int64_t now_ns) noexcept {
-  Impl& m = *impl_;
-  if (m.w_bond <= 0) return;
-  if (!m.lifecycle.active()) {
-    m.bond_due_valid = false;  // the next activation beats at once
-    return;
-  }
-  if (m.bond_due_valid && now_ns < m.bond_next_ns) return;
-  m.bond_due_valid = true;
-  m.bond_next_ns = now_ns + kBondPeriodNs;
-  m.bond_msg.header.stamp = to_ros_time(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                            std::chrono::system_clock::now().time_since_epoch())
-                                            .count());
-  m.write(m.w_bond, &m.bond_msg, m.stats.bond_written, "bond");
 }
 
 void Publisher::check_matches() noexcept {
