@@ -48,7 +48,7 @@ int main() {
   Pose2 est{};
   for (int k = 0; k < 5; ++k) {
     odom.stamp_ns = scan.stamp_ns = (k + 1) * 100'000'000LL;
-    est = loc.process(odom, scan).estimate.map_T_base;
+    est = loc.process(odom, scan).pose.estimate.map_T_base;
   }
   const double before = std::hypot(start.x - truth.x, start.y - truth.y);
   const double after = std::hypot(est.x - truth.x, est.y - truth.y);
