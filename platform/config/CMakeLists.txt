@@ -2,7 +2,11 @@
 # The components' parameter headers are used header-only (their libraries may
 # not exist in every build), so their include folders are added directly.
 add_library(agriloc_config STATIC
-  src/config.cpp)
+  src/config.cpp
+  src/config_dump.cpp
+  src/config_load.cpp
+  src/config_suggest.cpp
+  src/config_validate.cpp)
 target_include_directories(agriloc_config PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/estimator/amcl/include>
