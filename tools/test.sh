@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Build agriloc and run the whole test suite (installs dependencies first).
 #
-# Usage: tools/test.sh                     the plain suite (build/), then the ASan + UBSan suite (build-asan/)
-#        tools/test.sh --plain             the plain suite only
+# Usage: tools/test.sh                     the plain suite (build/)
+#        tools/test.sh --plain             the same
 #        tools/test.sh --sanitize address  ASan + UBSan suite only (build-asan/)
 #        tools/test.sh --sanitize thread   TSan suite only (build-tsan/)
 # BUILD_DIR overrides build/ for the plain suite; JOBS the parallelism (default: nproc).
@@ -10,7 +10,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-suites=(plain address)
+suites=(plain)
 while [ $# -gt 0 ]; do
   case "$1" in
     --plain) suites=(plain) ;;

@@ -305,7 +305,7 @@ McapReader::McapReader(const std::string& name, Bytes bytes)
 void McapReader::open() {
   const Bytes all(data_, static_cast<std::size_t>(size_));
   if (size_ < kMagic.size() || std::memcmp(data_, kMagic.data(), kMagic.size()) != 0) {
-    if (size_ >= 5 && std::memcmp(data_ + 1, "MCAP", 4) == 0) {
+    if (size_ >= 6 && std::memcmp(data_ + 1, "MCAP", 4) == 0) {
       fail(BagErrc::kUnsupported, 0, "MCAP major version '" + std::string(1, static_cast<char>(data_[5])) +
                                          "' is not supported (only 0)");
     }

@@ -19,9 +19,31 @@ struct TopicRow {
 class SqliteStorage final : public StorageReader {
  public:
   explicit SqliteStorage(const std::string& path) : path_(path) {
+    // A throwing constructor runs no destructor: release the handles here.
+    try {
+      open_db();
+    } catch (...) {
+      release();
+      throw;
+    }
+  }
+  ~SqliteStorage() override { release(); }
+  SqliteStorage(const SqliteStorage&) = delete;
+  SqliteStorage& operator=(const SqliteStorage&) = delete;
+
+ private:
+  void release() noexcept {
+    if (stmt_ != nullptr) sqlite3_finalize(stmt_);
+    stmt_ = nullptr;
+    // sqlite3_open_v2 allocates the handle even when it fails: always close it.
+    if (db_ != nullptr) sqlite3_close(db_);
+    db_ = nullptr;
+  }
+
+  void open_db() {
     // Read-only and without locking: a bag is not written while replayed, and
     // bags often sit in read-only folders where no journal could be created.
-    if (sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX, "unix-none") != SQLITE_OK) {
+    if (sqlite3_open_v2(path_.c_str(), &db_, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX, "unix-none") != SQLITE_OK) {
       fail(BagErrc::kOpen, "cannot open");
     }
     sqlite3_stmt* t = prepare("SELECT id, name, type, serialization_format FROM topics", BagErrc::kFormat);
@@ -37,13 +59,8 @@ class SqliteStorage final : public StorageReader {
     sqlite3_finalize(t);
     stmt_ = prepare("SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id", BagErrc::kFormat);
   }
-  ~SqliteStorage() override {
-    if (stmt_ != nullptr) sqlite3_finalize(stmt_);
-    if (db_ != nullptr) sqlite3_close(db_);
-  }
-  SqliteStorage(const SqliteStorage&) = delete;
-  SqliteStorage& operator=(const SqliteStorage&) = delete;
 
+ public:
   bool next(StorageMessage& out) override {
     if (done_) return false;
     const int rc = sqlite3_step(stmt_);
