@@ -16,7 +16,6 @@ add_library(agriloc_daemon STATIC
   src/daemon.cpp
   src/agrilocd_main.cpp
   src/carmen_provider.cpp
-  src/degradation_ladder.cpp
   src/replay.cpp)
 target_include_directories(agriloc_daemon PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -5,6 +5,8 @@
 #include <limits>
 #include <numbers>
 
+#include "agriloc/sim/world.hpp"
+
 namespace agriloc::sim {
 namespace {
 
@@ -45,37 +47,6 @@ bool circle_chord(Point2 o, double ux, double uy, Point2 c, double r, double& u_
   u_out = -b + sq;
   if (u_out < 0.0) return false;
   u_in = std::max(0.0, u_in);
-  return true;
-}
-
-/// Slab test of a 2D ray with an oriented box: entry and exit parameters.
-bool box_chord(Point2 o, double ux, double uy, Point2 c, double yaw, double hl, double hw, double& u_in,
-               double& u_out) {
-  const double cs = std::cos(yaw);
-  const double sn = std::sin(yaw);
-  const double ox = cs * (o.x - c.x) + sn * (o.y - c.y);
-  const double oy = -sn * (o.x - c.x) + cs * (o.y - c.y);
-  const double dx = cs * ux + sn * uy;
-  const double dy = -sn * ux + cs * uy;
-  double t0 = -kInf;
-  double t1 = kInf;
-  const double org[2] = {ox, oy};
-  const double dir[2] = {dx, dy};
-  const double half[2] = {hl, hw};
-  for (int k = 0; k < 2; ++k) {
-    if (std::abs(dir[k]) < 1e-15) {
-      if (std::abs(org[k]) > half[k]) return false;
-      continue;
-    }
-    double ta = (-half[k] - org[k]) / dir[k];
-    double tb = (half[k] - org[k]) / dir[k];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-  }
-  if (t0 > t1 || t1 < 0.0) return false;
-  u_in = std::max(0.0, t0);
-  u_out = t1;
   return true;
 }
 
@@ -492,7 +463,7 @@ double FieldIndex::cast_low(const LowObstacle& l, const Vec3& o, const Vec3& d, 
   const Point2 o2{o.x, o.y};
   const bool chord = l.kind == LowObstacle::Kind::kBush
                          ? circle_chord(o2, ux, uy, l.centre, l.radius_m, u_in, u_out)
-                         : box_chord(o2, ux, uy, l.centre, l.heading_rad, l.half_length_m, l.half_width_m, u_in, u_out);
+                         : ray_box_chord(o2, ux, uy, {l.centre.x, l.centre.y, l.heading_rad}, l.half_length_m, l.half_width_m, u_in, u_out);
   if (!chord) return kInf;
   const double slope = d.z / hd;
   const double z_in = o.z + u_in * slope - l.ground_z_m;

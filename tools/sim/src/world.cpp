@@ -224,7 +224,8 @@ double ray_circle(Point2 o, double dx, double dy, Point2 c, double radius) noexc
   return std::max(0.0, -b - std::sqrt(disc));
 }
 
-double ray_box(Point2 o, double dx, double dy, const Pose2& pose, double hl, double hw) noexcept {
+bool ray_box_chord(Point2 o, double dx, double dy, const Pose2& pose, double hl, double hw, double& t_in,
+                   double& t_out) noexcept {
   const double c = std::cos(pose.yaw);
   const double s = std::sin(pose.yaw);
   // Origin and direction in the box frame.
@@ -239,7 +240,7 @@ double ray_box(Point2 o, double dx, double dy, const Pose2& pose, double hl, dou
   const double half[2] = {hl, hw};
   for (int k = 0; k < 2; ++k) {
     if (std::abs(dir[k]) < 1e-15) {
-      if (std::abs(org[k]) > half[k]) return kInf;
+      if (std::abs(org[k]) > half[k]) return false;
       continue;
     }
     double ta = (-half[k] - org[k]) / dir[k];
@@ -248,8 +249,16 @@ double ray_box(Point2 o, double dx, double dy, const Pose2& pose, double hl, dou
     t0 = std::max(t0, ta);
     t1 = std::min(t1, tb);
   }
-  if (t0 > t1 || t1 < 0.0) return kInf;
-  return std::max(0.0, t0);
+  if (t0 > t1 || t1 < 0.0) return false;
+  t_in = std::max(0.0, t0);
+  t_out = t1;
+  return true;
+}
+
+double ray_box(Point2 o, double dx, double dy, const Pose2& pose, double hl, double hw) noexcept {
+  double t_in = 0.0;
+  double t_out = 0.0;
+  return ray_box_chord(o, dx, dy, pose, hl, hw, t_in, t_out) ? t_in : kInf;
 }
 
 TrunkIndex::TrunkIndex(const std::vector<Trunk>& trunks, double bucket_m)

@@ -106,6 +106,10 @@ class TrunkIndex {
 /// First intersection t >= 0 of the ray origin + t*(dx, dy) with a circle, or +inf.
 [[nodiscard]] double ray_circle(Point2 origin, double dx, double dy, Point2 centre,
                                 double radius) noexcept;
+/// Chord of the ray origin + t*(dx, dy) through an oriented box (`pose` = centre and
+/// heading): entry t_in = max(0, first crossing) and exit t_out; false if the ray misses.
+[[nodiscard]] bool ray_box_chord(Point2 origin, double dx, double dy, const Pose2& pose, double half_length,
+                                 double half_width, double& t_in, double& t_out) noexcept;
 /// First intersection t >= 0 of the ray with an oriented box (`pose` = centre and heading).
 [[nodiscard]] double ray_box(Point2 origin, double dx, double dy, const Pose2& pose,
                              double half_length, double half_width) noexcept;
