@@ -5,6 +5,7 @@ add_library(agriloc_daemon STATIC
   src/scip_source.cpp
   src/scan_log_source.cpp
   src/can_source.cpp
+  src/dds_source.cpp
   src/merge_stage.cpp
   src/estimator_stage.cpp
   src/degradation_ladder.cpp

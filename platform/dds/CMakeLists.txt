@@ -21,6 +21,7 @@ add_library(agriloc_dds STATIC
   src/publisher_services.cpp
   src/ros_node.cpp
   src/inputs.cpp
+  src/input_readers.cpp
   src/echo.cpp
   ${_gen}/ros2_types.c
   ${_gen}/agriloc_msgs.c
@@ -30,5 +31,5 @@ target_include_directories(agriloc_dds PUBLIC
 # Generated headers: SYSTEM, so the project's C++ warning set does not apply to idlc output.
 target_include_directories(agriloc_dds SYSTEM PUBLIC $<BUILD_INTERFACE:${_gen}>)
 target_link_libraries(agriloc_dds
-  PUBLIC agriloc_core CycloneDDS::ddsc tl::expected
+  PUBLIC agriloc_core agriloc_bag CycloneDDS::ddsc tl::expected
   PRIVATE agriloc_warnings)

@@ -31,7 +31,11 @@ CanSource::CanSource(const config::Config& cfg, OdomOutlet& out, Lockstep* locks
     can_ = std::make_unique<can::CanOdometry>(std::move(*src), cp);
   } else {
     auto o = can::CanOdometry::open(cp);
-    if (!o) throw std::runtime_error("can: " + o.error());
+    if (!o)
+      throw std::runtime_error("can: " + o.error() +
+                               " (no CAN bus here? On a ROS 2 robot whose base driver publishes odometry set "
+                               "daemon.odom_source: dds_odom (nav_msgs/Odometry on rt/odom) or dds_tf (odom -> "
+                               "base_link on rt/tf))");
     can_ = std::move(*o);
   }
 }

@@ -15,6 +15,7 @@
 #include "agriloc/runtime/log.hpp"
 #include "agriloc/runtime/threads.hpp"
 #include "can_source.hpp"
+#include "dds_source.hpp"
 #include "estimator_stage.hpp"
 #include "links.hpp"
 #include "lockstep.hpp"
@@ -100,6 +101,7 @@ struct Daemon::Impl {
   ScanOutlet scan_out{est_in, cfg.dds.enabled && cfg.dds.publish_scan ? &pub_in : nullptr, inputs};
   OdomOutlet odom_out{est_in, cfg.dds.enabled && cfg.dds.publish_odom ? &pub_in : nullptr, inputs};
   std::unique_ptr<Lockstep> lockstep;  // unpaced log replay only
+  std::unique_ptr<DdsInputSet> dds_inputs;  // DDS sources / map (outlives the sources)
 
   // Stages, in data-path order.
   std::vector<std::unique_ptr<Source>> sources;
@@ -152,7 +154,11 @@ void Daemon::Impl::build() {
     runtime::log(LogLevel::kWarning, "%s", a.message);
 
   merge = std::make_unique<MergeStage>(d, est_in);
-  estimator = std::make_unique<EstimatorStage>(cfg, hooks, est_in, *merge, pub_in, records, status, ctl);
+  // DDS inputs before the estimator: the laser mount (tf_static) and the map may come from them.
+  dds_inputs = open_dds_inputs(cfg);
+  OccupancyGrid* topic_map = dds_inputs && dds_inputs->map ? &*dds_inputs->map : nullptr;
+  estimator = std::make_unique<EstimatorStage>(cfg, hooks, est_in, *merge, pub_in, records, status, ctl, topic_map);
+  if (dds_inputs) dds_inputs->map.reset();  // the estimator keeps what it needs
   make_sources(lockstep_on);
   if (d.realtime) {
     // mlockall faults in every page of every thread stack mapped after it:
@@ -167,15 +173,20 @@ void Daemon::Impl::build() {
   if (hooks.handle_signals) supervision->set_save_request(&g_signal_save);
 }
 
-// One scan source and one odometry source. A new source (DDS topics) is
-// chosen here from the configuration and pushes through scan_out / odom_out.
+// One scan source and one odometry source, chosen from the configuration,
+// pushing through scan_out / odom_out.
 void Daemon::Impl::make_sources(bool lockstep_on) {
   if (lockstep_on) lockstep = std::make_unique<Lockstep>();
   if (cfg.daemon.scan_source == runtime::ScanSource::kLog)
     sources.push_back(std::make_unique<ScanLogSource>(cfg, scan_out, lockstep.get(), ctl));
+  else if (cfg.daemon.scan_source == runtime::ScanSource::kDds)
+    sources.push_back(std::make_unique<DdsScanSource>(cfg, scan_out, *dds_inputs->scan, ctl));
   else
     sources.push_back(std::make_unique<ScipSource>(cfg, scan_out, hooks.served_scans, ctl));
-  sources.push_back(std::make_unique<CanSource>(cfg, odom_out, lockstep.get(), ctl));
+  if (dds_inputs && dds_inputs->odom)
+    sources.push_back(std::make_unique<DdsOdomSource>(cfg, odom_out, *dds_inputs->odom, ctl));
+  else
+    sources.push_back(std::make_unique<CanSource>(cfg, odom_out, lockstep.get(), ctl));
 }
 
 // ---- threads -------------------------------------------------------------------
@@ -244,7 +255,8 @@ DaemonReport Daemon::Impl::supervise() {
   runtime::log(LogLevel::kNotice, "%s", estimator->start().reason.c_str());
   supervision->ready(runtime::monotonic_ns());
   is_ready.store(true);
-  runtime::log(LogLevel::kNotice, "agrilocd ready: threads scip, can, estimator, publish running");
+  runtime::log(LogLevel::kNotice, "agrilocd ready: threads scip, can, estimator, publish running%s",
+               dds_inputs ? " (scip and can read DDS topics where configured)" : "");
   for (;;) {
     const std::int64_t now = runtime::monotonic_ns();
     supervision->step(now);

@@ -46,19 +46,19 @@ std::int64_t read_status_kib(const char* key) {
 
 EstimatorStage::EstimatorStage(const config::Config& cfg, const DaemonHooks& hooks, EstimatorInbox& in,
                                MergeStage& merge, PublishInbox& publish, PoseRecordQueue& records,
-                               EstimatorStatus& status, const RunControl& run)
+                               EstimatorStatus& status, const RunControl& run, OccupancyGrid* topic_map)
     : cfg_(cfg), hooks_(hooks), in_(in), merge_(merge), publish_(publish), records_(records), status_(status),
       run_(run) {
   budget_ns_.store(static_cast<std::int64_t>(cfg.daemon.deadline_ms * 1e6));
   // Map and estimator (every particle buffer is allocated here).
   const std::int64_t rss0 = read_status_kib("VmRSS:");
-  OccupancyGrid map = io::load_map(cfg.map);
+  OccupancyGrid map = topic_map != nullptr ? std::move(*topic_map) : io::load_map(cfg.map);
   const std::int64_t rss_map = read_status_kib("VmRSS:");
   loc_ = std::make_unique<localizer::Localizer>(map, cfg.amcl, cfg.ndt, cfg.localizer, cfg.laser);
   const std::int64_t rss_loc = read_status_kib("VmRSS:");
   map_bounds_ = dds::MapBounds::from_grid(map);
   runtime::log(LogLevel::kInfo, "map %s: %d x %d cells (%.1f MiB); estimator %.1f MiB; RSS %.1f MiB",
-               cfg.map.yaml.c_str(), map.width(), map.height(), static_cast<double>(rss_map - rss0) / 1024.0,
+               topic_map != nullptr ? cfg.dds.map_topic.c_str() : cfg.map.yaml.c_str(), map.width(), map.height(), static_cast<double>(rss_map - rss0) / 1024.0,
                static_cast<double>(rss_loc - rss_map) / 1024.0, static_cast<double>(rss_loc) / 1024.0);
   // The start pose is checked against the map (a configured initial_pose off
   // it or inside an obstacle fails start-up, and so `agrilocd --check`).

@@ -46,6 +46,7 @@
 #include "agriloc/runtime/merger.hpp"
 #include "agriloc/runtime/state_file.hpp"
 #include "degradation_ladder.hpp"
+#include "agriloc/core/occupancy_grid.hpp"
 #include "links.hpp"
 #include "merge_stage.hpp"
 #include "scan_latency.hpp"
@@ -55,7 +56,8 @@ namespace agriloc::daemon {
 class EstimatorStage {
  public:
   EstimatorStage(const config::Config& cfg, const DaemonHooks& hooks, EstimatorInbox& in, MergeStage& merge,
-                 PublishInbox& publish, PoseRecordQueue& records, EstimatorStatus& status, const RunControl& run);
+                 PublishInbox& publish, PoseRecordQueue& records, EstimatorStatus& status, const RunControl& run,
+                 OccupancyGrid* map = nullptr);  ///< map: taken instead of loading map.yaml (rt/map)
   ~EstimatorStage();
   EstimatorStage(const EstimatorStage&) = delete;
   EstimatorStage& operator=(const EstimatorStage&) = delete;

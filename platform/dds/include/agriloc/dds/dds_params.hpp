@@ -9,6 +9,9 @@
 //   rt/<ns>/initialpose (subscribed) and the services rq/<ns>/<node>/change_stateRequest,
 //   .../get_state, rq/<ns>/{reinitialize_global_localization, request_nomotion_update,
 //   set_initial_pose}Request (replies on rr/...Reply).
+// Read when chosen (daemon.scan_source dds, daemon.odom_source dds_odom / dds_tf,
+// map_from_topic): rt/<ns>/<scan_topic>, rt/<ns>/<odom_topic> or rt/<ns>/tf,
+// rt/<ns>/tf_static, rt/<ns>/<map_topic> (docs/dds.md).
 
 #include <array>
 #include <cstdint>
@@ -59,6 +62,14 @@ struct DdsParams {
   double initial_pose_max_std_xy_m{50.0};   ///< larger x/y std is "absurd" and rejected
   double initial_pose_max_std_yaw_rad{std::numbers::pi};
   double initial_pose_map_margin_m{0.0};    ///< tolerance around the map's bounding box
+  // DDS inputs (daemon.scan_source dds, daemon.odom_source dds_odom / dds_tf, map_from_topic);
+  // topic names are ROS names relative to ros_namespace, as nav2_amcl's scan_topic / map_topic.
+  std::string scan_topic{"scan"};        ///< sensor_msgs/LaserScan, sensor-data QoS
+  std::string odom_topic{"odom"};        ///< nav_msgs/Odometry (odom_source dds_odom)
+  std::string map_topic{"map"};          ///< nav_msgs/OccupancyGrid (map_from_topic)
+  bool map_from_topic{false};            ///< take the map from map_topic instead of map.yaml
+  double input_wait_s{10.0};             ///< start-up: longest wait for the laser mount and the map
+  double max_laser_tilt_rad{0.1};        ///< laser plane tilt accepted from tf_static (upside down = level)
 
   void visit(ParamVisitor& v) {
     v.boolean("enabled", enabled, "publish over DDS");
@@ -89,6 +100,14 @@ struct DdsParams {
            "largest accepted initial pose yaw std [rad]");
     v.real("initial_pose_map_margin_m", initial_pose_map_margin_m, 0.0, 1e3,
            "accepted distance of an initial pose outside the map bounds [m]");
+    v.text("scan_topic", scan_topic, "LaserScan topic read by daemon.scan_source dds");
+    v.text("odom_topic", odom_topic, "Odometry topic read by daemon.odom_source dds_odom");
+    v.text("map_topic", map_topic, "OccupancyGrid topic read with map_from_topic");
+    v.boolean("map_from_topic", map_from_topic, "wait for the map on map_topic (map_server) instead of map.yaml");
+    v.real("input_wait_s", input_wait_s, 0.1, 600.0,
+           "start-up: longest wait for the base->laser mount on tf_static and for the map topic [s]");
+    v.real("max_laser_tilt_rad", max_laser_tilt_rad, 0.0, 0.5,
+           "largest laser plane tilt accepted from tf_static (an upside-down mount is level) [rad]");
   }
 };
 

@@ -11,13 +11,17 @@
 
 namespace agriloc::runtime {
 
-/// daemon.scan_source: kScip (hardware or fake over tty/tcp) or kLog (replay_log read directly).
-enum class ScanSource : std::uint8_t { kScip = 0, kLog = 1 };
-constexpr std::array<std::string_view, 2> enum_names(ScanSource) { return {"scip", "log"}; }
+/// daemon.scan_source: kScip (hardware or fake over tty/tcp), kLog (replay_log read directly)
+/// or kDds (sensor_msgs/LaserScan on dds.scan_topic, e.g. from urg_node).
+enum class ScanSource : std::uint8_t { kScip = 0, kLog = 1, kDds = 2 };
+constexpr std::array<std::string_view, 3> enum_names(ScanSource) { return {"scip", "log", "dds"}; }
 
-/// daemon.odom_source: kCan (SocketCAN) or kCandump (log replay).
-enum class OdomSource : std::uint8_t { kCan = 0, kCandump = 1 };
-constexpr std::array<std::string_view, 2> enum_names(OdomSource) { return {"can", "candump"}; }
+/// daemon.odom_source: kCan (SocketCAN), kCandump (log replay), kDdsOdom (nav_msgs/Odometry on
+/// dds.odom_topic) or kDdsTf (the odom_frame_id -> base_frame_id transform on rt/tf).
+enum class OdomSource : std::uint8_t { kCan = 0, kCandump = 1, kDdsOdom = 2, kDdsTf = 3 };
+constexpr std::array<std::string_view, 4> enum_names(OdomSource) {
+  return {"can", "candump", "dds_odom", "dds_tf"};
+}
 
 struct RuntimeParams {
   ScanSource scan_source{ScanSource::kScip};
