@@ -6,6 +6,16 @@ add_dependencies(daemon_replay_test agrilocd)
 agriloc_add_test(NAME daemon_integrity_test SOURCES daemon_integrity_test.cpp
   LIBS agriloc_daemon agriloc_sim TIMEOUT 300)
 
+# DDS sources end to end (a Cyclone peer; with Fast DDS installed also a Fast DDS peer).
+agriloc_add_test(NAME daemon_dds_input_test SOURCES daemon_dds_input_test.cpp
+  LIBS agriloc_daemon agriloc_bag agriloc_test_alloc TIMEOUT 600 LABELS dds)
+target_include_directories(daemon_dds_input_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/platform/dds)
+find_package(fastrtps QUIET)
+find_package(fastcdr QUIET)
+if(fastrtps_FOUND AND fastcdr_FOUND)
+  target_link_libraries(daemon_dds_input_test PRIVATE fastrtps fastcdr)
+  target_compile_definitions(daemon_dds_input_test PRIVATE AGRILOC_HAVE_FASTDDS=1)
+endif()
 agriloc_add_test(NAME daemon_served_scan_test SOURCES served_scan_test.cpp LIBS agriloc_daemon TIMEOUT 60)
   agriloc_add_test(NAME daemon_ladder_test SOURCES degradation_ladder_test.cpp LIBS agriloc_daemon TIMEOUT 60)
 target_include_directories(daemon_ladder_test PRIVATE ${PROJECT_SOURCE_DIR}/platform/daemon/src)

@@ -44,7 +44,8 @@ class RawType : public fdds::TopicDataType {
  public:
   explicit RawType(const std::string& type_name) {
     setName(type_name.c_str());
-    m_typeSize = 256 * 1024;  // payload buffer; agriloc's largest test sample is a few KiB
+    // Payload buffer: agriloc's samples are a few KiB; a map (OccupancyGrid) takes megabytes.
+    m_typeSize = type_name.find("OccupancyGrid") != std::string::npos ? 8 * 1024 * 1024 : 256 * 1024;
     m_isGetKeyDefined = false;
   }
   bool serialize(void* data, eprosima::fastrtps::rtps::SerializedPayload_t* payload) override {
@@ -109,7 +110,8 @@ class Decoder {
 /// A CDR encoder producing one sample's bytes (with the CDR_LE header).
 class Encoder {
  public:
-  Encoder() : bytes_(64 * 1024), buf_(reinterpret_cast<char*>(bytes_.data()), bytes_.size()),
+  explicit Encoder(std::size_t capacity = 64 * 1024)
+      : bytes_(capacity), buf_(reinterpret_cast<char*>(bytes_.data()), bytes_.size()),
               cdr_(buf_, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN, eprosima::fastcdr::Cdr::DDS_CDR) {
     cdr_.serialize_encapsulation();
   }
