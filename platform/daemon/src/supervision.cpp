@@ -11,7 +11,7 @@ namespace {
 using runtime::LogLevel;
 
 constexpr std::int64_t kDefaultPingPeriodNs = 250 * kMs;  ///< without WATCHDOG_USEC
-constexpr std::int64_t kDrainTimeoutNs = 10 * kNsPerSecond;  ///< end of input: longest wait for the drain
+constexpr std::int64_t kDrainTimeoutNs = 10 * kNsPerSecond;  ///< end of input: longest drain without progress
 
 }  // namespace
 
@@ -130,7 +130,11 @@ bool Supervision::done(std::int64_t now_ns, RunControl& run, EstimatorInbox& est
     }
   }
   if (run.input_ended.load()) {
-    if (ended_since_ns_ == 0) ended_since_ns_ = now_ns;
+    const std::uint64_t processed = status_.scans_processed.load();
+    if (ended_since_ns_ == 0 || processed != drain_processed_) {  // the hang guard restarts on progress
+      ended_since_ns_ = now_ns;
+      drain_processed_ = processed;
+    }
     if ((status_.drained.load() && records_.empty()) || now_ns - ended_since_ns_ > kDrainTimeoutNs) return true;
   }
   return false;

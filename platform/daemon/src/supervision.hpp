@@ -20,7 +20,8 @@
 // SIGINT, or with daemon.exit_at_end_of_input the end of every source's
 // replayed input (it sets RunControl::input_ended and rings the estimator),
 // after which it waits until the estimator has drained and every pose is
-// recorded (at most kDrainTimeoutNs).
+// recorded (a hang guard: at most kDrainTimeoutNs without a scan processed, so
+// a slow estimator, e.g. under a sanitizer, still drains a full queue).
 //
 // Thread rules: main thread only; it reads the links' counters (atomics) and
 // the sources' ended(). Allocation: none after start-up apart from the TUM
@@ -99,7 +100,8 @@ class Supervision {
   std::uint64_t scan_lost_events_{0};
   std::uint64_t scan_recovered_events_{0};
   std::uint64_t odom_stale_events_{0};
-  std::int64_t ended_since_ns_{0};
+  std::int64_t ended_since_ns_{0};       ///< end of input, or the estimator's last progress since
+  std::uint64_t drain_processed_{0};     ///< scans_processed when ended_since_ns_ was set
 };
 
 }  // namespace agriloc::daemon

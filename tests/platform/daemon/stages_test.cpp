@@ -1,6 +1,7 @@
 // The daemon's stages on their own, without threads: the merge stage's
 // intake and arrival prediction, Lockstep's non-blocking cases, the pose
-// recorder's TUM and state-file output, the outlets' counters and doorbells.
+// recorder's TUM and state-file output, the outlets' counters and doorbells,
+// the supervision's end-of-input drain (on a clock the test passes in).
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -17,6 +18,7 @@
 #include "merge_stage.hpp"
 #include "pose_recorder.hpp"
 #include "source.hpp"
+#include "supervision.hpp"
 
 namespace agriloc::daemon {
 namespace {
@@ -223,6 +225,54 @@ TEST(PoseRecorder, WritesEveryPoseAndKeepsTheLastTrackingPoseInTheStateFile) {
   EXPECT_GT(saved->good_wall_ns, 0);
   EXPECT_LE(saved->good_wall_ns, saved->written_wall_ns);
   fs::remove_all(dir);
+}
+
+
+// A replayed source that is over from the start.
+class EndedSource final : public Source {
+ public:
+  [[nodiscard]] runtime::ThreadId thread() const noexcept override { return runtime::ThreadId::kScip; }
+  void run(runtime::Heartbeat&) noexcept override {}
+  [[nodiscard]] bool ended(std::int64_t) const noexcept override { return true; }
+};
+
+class NullSink final : public runtime::NotifySink {
+ public:
+  void notify(const char*) noexcept override {}
+};
+
+// End of input: the run waits for the estimator to drain however slowly it
+// works (a sanitizer build runs it 10-20x slower); the timeout only catches an
+// estimator that stopped making progress.
+TEST(Supervision, EndOfInputWaitsForASlowDrainAndGivesUpOnlyWithoutProgress) {
+  runtime::RuntimeParams d;
+  d.exit_at_end_of_input = true;
+  NullSink sink;
+  PoseRecordQueue records(4);
+  InputCounters inputs;
+  EstimatorStatus status;
+  EstimatorInbox inbox(d);
+  std::vector<std::unique_ptr<Source>> sources;
+  sources.push_back(std::make_unique<EndedSource>());
+  Supervision sup(d, sink, records, inputs, status, inbox, sources, nullptr);
+  RunControl run;
+  constexpr std::int64_t kS = 1'000'000'000;
+  std::int64_t t = 1 * kS;
+  EXPECT_FALSE(sup.done(t, run, inbox));
+  EXPECT_TRUE(run.input_ended.load()) << "every source ended";
+  // One scan every 5 s for a minute: never 10 s without progress, never done.
+  for (int i = 0; i < 12; ++i) {
+    t += 5 * kS;
+    status.scans_processed.fetch_add(1);
+    EXPECT_FALSE(sup.done(t, run, inbox)) << "after " << (t / kS) << " s";
+  }
+  // Drained: done at once.
+  status.drained.store(true);
+  EXPECT_TRUE(sup.done(t, run, inbox));
+  // Not drained and no progress: the hang guard ends the run after 10 s.
+  status.drained.store(false);
+  EXPECT_FALSE(sup.done(t + 9 * kS, run, inbox));
+  EXPECT_TRUE(sup.done(t + 11 * kS, run, inbox));
 }
 
 }  // namespace
