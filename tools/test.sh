@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Build agriloc and run the whole test suite (installs dependencies first).
 #
-# Usage: tools/test.sh                     the plain suite (build/)
-#        tools/test.sh --plain             the same
+# Usage: tools/test.sh                     plain suite (build/), then ASan + UBSan suite (build-asan/)
+#        tools/test.sh --plain             the plain suite only
 #        tools/test.sh --sanitize address  ASan + UBSan suite only (build-asan/)
 #        tools/test.sh --sanitize thread   TSan suite only (build-tsan/)
 # BUILD_DIR overrides build/ for the plain suite; JOBS the parallelism (default: nproc).
@@ -10,7 +10,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-suites=(plain)
+suites=(plain address)
 while [ $# -gt 0 ]; do
   case "$1" in
     --plain) suites=(plain) ;;
@@ -45,12 +45,10 @@ run_suite() {
     address)
       dir=build-asan
       # Warnings are the plain build's job: sanitizer instrumentation changes GCC's flow analysis.
-      args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGRILOC_SANITIZE=address -DAGRILOC_BUILD_BENCHMARKS=OFF)
-      ctest_args=(-LE package) ;;  # the package is checked once, in the plain suite
+      args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGRILOC_SANITIZE=address -DAGRILOC_BUILD_BENCHMARKS=OFF) ;;
     thread)
       dir=build-tsan
-      args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGRILOC_SANITIZE=thread -DAGRILOC_BUILD_BENCHMARKS=OFF)
-      ctest_args=(-LE package) ;;
+      args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGRILOC_SANITIZE=thread -DAGRILOC_BUILD_BENCHMARKS=OFF) ;;
   esac
   local t0=$SECONDS
   echo "=== test.sh: $suite suite in $dir/"

@@ -49,6 +49,11 @@ find_package(fastcdr QUIET)
 if(fastrtps_FOUND AND fastcdr_FOUND)
   agriloc_add_test(NAME dds_fastdds_interop_test SOURCES dds_fastdds_interop_test.cpp
     LIBS agriloc_dds fastrtps fastcdr TIMEOUT 180 LABELS dds)
+  if(AGRILOC_SANITIZE STREQUAL "address")
+    # libfastrtps 2.9 (Debian, uninstrumented) frees objects with a sized delete of the wrong size.
+    set_tests_properties(dds_fastdds_interop_test PROPERTIES
+      ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=string_append::new_delete_type_mismatch=0")
+  endif()
 else()
   message(STATUS "Fast DDS (libfastrtps-dev) not found: dds_fastdds_interop_test not built")
 endif()
