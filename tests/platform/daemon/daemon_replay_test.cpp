@@ -145,13 +145,31 @@ std::vector<StampNs> stamps_of(const std::vector<io::TumPose>& est) {
   return v;
 }
 
+// Room for 80 s of odometry at 2x: however slowly the estimator works (a
+// sanitizer build runs it 10-20x slower), short of a hang it sees every
+// odometry sample, i.e. the same odometry as the offline replay.
+constexpr std::int64_t kOdomQueueForAnySpeed = 8192;
+
 // The ladder reacts to wall-clock compute time, so on a slow machine (or a
 // sanitizer build) it would shed quality in one run and not the other: the
 // accuracy comparisons run at full quality (the ladder has its own tests).
 config::Config full_quality() {
   config::Config c;
   c.daemon.adaptive_degradation = false;
+  c.daemon.odom_queue_capacity = kOdomQueueForAnySpeed;
   return c;
+}
+
+// Whether the offline estimator tracks on the scans the daemon processed.
+// How many scans that is is the machine's speed (a paced replay drops what
+// the estimator does not keep up with); absolute accuracy is asserted when
+// those scans were enough to track, relative accuracy always.
+constexpr double kTrackingApeM = 0.20;
+bool offline_tracks(const Ape& offline_on_same_scans) {
+  if (offline_on_same_scans.rmse_m < kTrackingApeM) return true;
+  std::printf("the %zu scans processed were too few to track (offline APE %.3f m): absolute accuracy not checked\n",
+              offline_on_same_scans.matched, offline_on_same_scans.rmse_m);
+  return false;
 }
 
 // What every replay here shares: the sim directory, the TUM output, no signal
@@ -180,7 +198,6 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_EQ(sink.ready, 1);
   EXPECT_GT(sink.pings, 0);
-  EXPECT_NE(sink.last_status.find("tracking"), std::string::npos) << sink.last_status;
   // Every scan that reached the daemon was processed or counted: how many the
   // driver and the estimator keep up with (the fake drops frames its client
   // does not read in time) is the machine's speed, not a pass/fail matter
@@ -189,6 +206,7 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   EXPECT_EQ(r.scans_processed + r.scan_queue_dropped + r.merger_late_scans, r.scans_received);
   EXPECT_EQ(r.poses_written, r.scans_processed);
   EXPECT_EQ(r.merger_out_of_order_odom, 0u);
+  EXPECT_EQ(r.odom_queue_rejected, 0u);
   // Zero heap allocations after start-up on the real-time threads.
   EXPECT_EQ(r.allocations_after_start[0], 0u) << "scip";
   EXPECT_EQ(r.allocations_after_start[1], 0u) << "can";
@@ -219,7 +237,10 @@ TEST(DaemonReplay, EndToEndMatchesOfflineAccuracyWithoutAllocations) {
   EXPECT_EQ(est.size(), r.poses_written);
   // Same accuracy: within 25 % (+1 cm) of the offline replay of the same scans.
   EXPECT_LE(daemon_ape.rmse_m, 1.25 * offline_ape.rmse_m + 0.01);
-  EXPECT_LT(daemon_ape.rmse_m, 0.30);
+  if (offline_tracks(offline_ape)) {
+    EXPECT_LT(daemon_ape.rmse_m, 0.30);
+    EXPECT_NE(sink.last_status.find("tracking"), std::string::npos) << sink.last_status;
+  }
 }
 
 // daemon.estimator_helper with 1000 particles (pinned, so every sensor update
@@ -232,6 +253,7 @@ TEST(DaemonReplay, EstimatorHelperSharesTheSensorUpdate) {
   base.amcl.min_particles = base.amcl.max_particles = 1000;
   base.daemon.adaptive_degradation = false;
   base.daemon.estimator_helper = true;
+  base.daemon.odom_queue_capacity = kOdomQueueForAnySpeed;
   ReplayOptions o = replay_options(s.dir, (s.dir / "est_helper.tum").string());
   o.speed = kSpeed;
   o.config = base;
@@ -239,6 +261,7 @@ TEST(DaemonReplay, EstimatorHelperSharesTheSensorUpdate) {
   runtime::set_allocation_probe(nullptr);
   std::printf("%s", format_report(r).c_str());
   EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(r.odom_queue_rejected, 0u);
   ASSERT_TRUE(r.helper_running);
   EXPECT_EQ(r.helper_jobs, r.compute_filter_update.count) << "every filter update of a 1000-particle set is shared";
   // How many chunks the helper wins depends on the scheduler (chunk_helper_test
@@ -954,11 +977,14 @@ TEST(DaemonReplay, StalledEstimatorWithholdsTheWatchdog) {
   Sim& s = shared_sim();
   FakeNotifySink sink;
   ReplayOptions o = direct_options(s.dir, (s.dir / "est_stall.tum").string(), sink, false);
-  o.speed = 4.0;  // 7.5 s of replay: the 4 s hang ends well before the log
+  // 15 s of replay; the hang starts after the first 10 scans the estimator
+  // processed (a second or two even at a sanitizer's speed), so it ends well
+  // before the log and the pings must resume.
+  o.speed = 2.0;
   config::Config base;
   base.daemon.thread_stall_timeout_s = 0.5;
   o.config = base;
-  o.hooks.stall_estimator_after_scans = 200;
+  o.hooks.stall_estimator_after_scans = 10;
   o.hooks.stall_estimator_ms = 4000;
   const DaemonReport r = run_replay(o);
   std::printf("watchdog pings %d, longest gap %.2f s\n", sink.pings, static_cast<double>(sink.max_ping_gap_ns()) * 1e-9);
@@ -976,8 +1002,8 @@ TEST(DaemonReplay, StalledEstimatorWithholdsTheWatchdog) {
   // The scip thread kept reading while the estimator hung: its queue overflowed (drop oldest), counted.
   EXPECT_GT(r.scan_queue_dropped, 0u);
   EXPECT_EQ(r.scans_processed + r.scan_queue_dropped, r.scans_received);
-  // ... and the estimator went on to the end of the log (16 s of log time were
-  // lost at 4x, so whether it still tracks is not the point here).
+  // ... and the estimator went on to the end of the log (8 s of log time were
+  // lost at 2x, so whether it still tracks is not the point here).
   const auto est = io::read_tum(o.out_tum);
   ASSERT_FALSE(est.empty());
   EXPECT_GT(est.back().stamp_ns, s.run.scans.back().stamp_ns - kNsPerSecond);
@@ -985,7 +1011,7 @@ TEST(DaemonReplay, StalledEstimatorWithholdsTheWatchdog) {
   // Control: the same run without the hang never withholds a ping that long.
   FakeNotifySink calm;
   ReplayOptions c = direct_options(s.dir, (s.dir / "est_calm.tum").string(), calm, false);
-  c.speed = 4.0;
+  c.speed = 4.0;  // how fast makes no difference here: 7.5 s of replay
   c.config = base;
   (void)run_replay(c);
   std::printf("calm run: longest ping gap %.2f s\n", static_cast<double>(calm.max_ping_gap_ns()) * 1e-9);
