@@ -4,6 +4,7 @@ add_library(agriloc_amcl STATIC
   src/kld.cpp
   src/likelihood_field.cpp
   src/motion_model.cpp
+  src/nav2_models.cpp
   src/rng.cpp)
 target_include_directories(agriloc_amcl PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -10,6 +10,7 @@
 
 #include "agriloc/amcl/fast_math.hpp"
 #include "agriloc/amcl/kld.hpp"
+#include "agriloc/amcl/nav2_models.hpp"
 #include "agriloc/amcl/rng.hpp"
 
 namespace agriloc::amcl {
@@ -146,6 +147,8 @@ class AmclImpl {
   // Pipeline steps.
   void propagate(const OdometryDelta& d) noexcept;
   int prepare_beams(const LaserScan& scan) noexcept;
+  int prepare_beams_nav2(const LaserScan& scan) noexcept;  ///< semantics nav2 (nav2_models.hpp)
+  void store_beam(int j, int i, double r, const LaserScan& scan) noexcept;
   void reweight_likelihood_field(int m) noexcept;
   void score_particles(std::size_t first, std::size_t last, std::size_t beams) noexcept;
   void to_grid_frame(std::size_t first, std::size_t last) noexcept;
@@ -161,6 +164,12 @@ class AmclImpl {
   void ensure_trig() noexcept;  ///< fill cos_yaw_/sin_yaw_ for the current set if stale
 
   SensorModel sensor_{SensorModel::kLikelihoodField};
+  // semantics nav2: nav2_amcl's maths (nav2_models.hpp); the per-key tables
+  // score_tab_ points to (pz^3 for likelihood_field, log pz for _prob).
+  bool nav2_{false};
+  nav2::MixtureParams nav2_mix_{};
+  std::vector<float> nav2_pz3_, nav2_log_pz_;
+  const float* score_tab_{nullptr};
   MotionModel motion_{MotionModel::kDifferential};
   Rng rng_;
   double kld_z_{0.0};
@@ -244,7 +253,18 @@ AmclImpl::AmclImpl(const OccupancyGrid& map, const AmclParams& p, const LaserPar
   sensor_ = p.laser_model_type == LaserModel::kBeam ? SensorModel::kBeam : SensorModel::kLikelihoodField;
   motion_ = p.robot_model_type == RobotModel::kOmnidirectional ? MotionModel::kOmni : MotionModel::kDifferential;
   field_ = LikelihoodField(map, field_params(p, laser));
-  kld_z_ = normal_quantile(p.pf_z);
+  nav2_ = p.semantics == Semantics::kNav2;
+  kld_z_ = nav2_ ? p.pf_z : normal_quantile(p.pf_z);
+  score_tab_ = field_.log_likelihood_of_key().data();
+  if (nav2_) {
+    nav2_mix_ = {p.z_hit, p.z_short, p.z_max, p.z_rand, p.sigma_hit, p.lambda_short,
+                 p.laser_max_range > 0.0 ? std::min(p.laser_max_range, laser.range_max_m) : laser.range_max_m};
+    const auto keys = field_.distance_of_key().size();
+    nav2_pz3_.assign(keys, 0.0F);
+    nav2_log_pz_.assign(keys, 0.0F);
+    nav2::fill_key_tables(field_.distance_of_key(), nav2_mix_, nav2_pz3_, nav2_log_pz_);
+    score_tab_ = p.laser_model_type == LaserModel::kLikelihoodField ? nav2_pz3_.data() : nav2_log_pz_.data();
+  }
   max_n_ = static_cast<std::size_t>(p.max_particles);
   cap_n_ = std::max(max_n_, static_cast<std::size_t>(std::max<std::int64_t>(p.global_particles, 0)));
   min_n_ = static_cast<std::size_t>(p.min_particles);
@@ -351,8 +371,9 @@ bool AmclImpl::update(const OdometrySample& odom, const LaserScan& scan, bool fo
     force_ = true;
   }
   const OdometryDelta d = odometry_delta(odom_ref_, odom.odom_T_base);
-  const bool moved = std::hypot(d.dx_m, d.dy_m) >= p_.update_min_d ||
-                     std::abs(d.dyaw_rad) >= p_.update_min_a;
+  const bool moved = nav2_ ? nav2::update_due(odom_ref_, odom.odom_T_base, p_.update_min_d, p_.update_min_a)
+                           : std::hypot(d.dx_m, d.dy_m) >= p_.update_min_d ||
+                                 std::abs(d.dyaw_rad) >= p_.update_min_a;
   if (!(moved || force || force_)) {
     propagate_estimate();
     return false;
@@ -397,6 +418,7 @@ bool AmclImpl::update(const OdometrySample& odom, const LaserScan& scan, bool fo
 bool AmclImpl::update_due(const OdometrySample& odom) const noexcept {
   if (!initialized_) return false;
   if (!have_odom_ref_ || force_) return true;
+  if (nav2_) return nav2::update_due(odom_ref_, odom.odom_T_base, p_.update_min_d, p_.update_min_a);
   const OdometryDelta d = odometry_delta(odom_ref_, odom.odom_T_base);
   return std::hypot(d.dx_m, d.dy_m) >= p_.update_min_d || std::abs(d.dyaw_rad) >= p_.update_min_a;
 }
@@ -475,6 +497,7 @@ void AmclImpl::ensure_trig() noexcept {
 // ------------------------------------------------------------------- reweight
 
 int AmclImpl::prepare_beams(const LaserScan& scan) noexcept {
+  if (nav2_) return prepare_beams_nav2(scan);
   const double rmin = p_.laser_min_range >= 0.0
                           ? p_.laser_min_range
                           : (scan.range_min_m > 0.0 ? scan.range_min_m : laser_.range_min_m);
@@ -515,6 +538,43 @@ int AmclImpl::prepare_beams(const LaserScan& scan) noexcept {
   return m;
 }
 
+// Beam j of the prepared set: scan beam i at range r (laser frame -> base frame, cells).
+void AmclImpl::store_beam(int j, int i, double r, const LaserScan& scan) noexcept {
+  const auto ju = static_cast<std::size_t>(j);
+  const double inv_res = 1.0 / map_.resolution();
+  const double a = scan.angle(i);
+  const Point2 pb = base_T_laser_ * Point2{r * std::cos(a), r * std::sin(a)};
+  beam_bx_[ju] = static_cast<float>(pb.x * inv_res);
+  beam_by_[ju] = static_cast<float>(pb.y * inv_res);
+  beam_range_m_[ju] = r;
+  beam_angle_rad_[ju] = a;
+}
+
+// nav2's beam selection: every step-th beam of the whole scan; readings at or
+// below range_min count as range_max; NaN skipped; the likelihood-field models
+// skip range_max readings, the beam model keeps them (its z_max part).
+int AmclImpl::prepare_beams_nav2(const LaserScan& scan) noexcept {
+  const double scan_max = scan.range_max_m > 0.0 ? scan.range_max_m : laser_.range_max_m;
+  const double scan_min = scan.range_min_m > 0.0 ? scan.range_min_m : laser_.range_min_m;
+  const double rmax = p_.laser_max_range > 0.0 ? std::min(scan_max, p_.laser_max_range) : scan_max;
+  const double rmin = p_.laser_min_range > 0.0 ? std::max(scan_min, p_.laser_min_range) : scan_min;
+  const int count = std::clamp(scan.count, 0, kMaxBeams);
+  const int step = nav2::beam_step(count, p_.max_beams);
+  const bool beam_model = sensor_ == SensorModel::kBeam;
+  if (beam_model) nav2_mix_.range_max_m = rmax;  // the beam model's z_max / z_rand use this scan's
+  int m = 0;
+  for (int i = 0; i < count; i += step) {
+    const double raw = scan.ranges_m[static_cast<std::size_t>(i)];
+    if (std::isnan(raw)) continue;
+    const double r = nav2::effective_range(raw, rmin, rmax);
+    if (beam_model ? !(r <= rmax) : !(r < rmax)) continue;
+    store_beam(m++, i, r, scan);
+  }
+  est_.beams_used = m;
+  est_.beams_skipped = 0;
+  return m;
+}
+
 // The likelihood-field log weight of particles [first, last) over the mu
 // prepared beams, into acc_ (log p per cell = ll_of_key[key[cell]]: a 2-byte
 // gather from the map-size key table, then a hit in the few-KB per-key table,
@@ -526,7 +586,7 @@ int AmclImpl::prepare_beams(const LaserScan& scan) noexcept {
 // depend on the split.
 void AmclImpl::score_particles(std::size_t first, std::size_t last, std::size_t mu) noexcept {
   const std::uint16_t* __restrict keys = field_.key_table().data();
-  const float* __restrict tab = field_.log_likelihood_of_key().data();
+  const float* __restrict tab = score_tab_;  // semantics nav2: pz^3 or log pz per key
   const auto pwf = static_cast<float>(field_.padded_width());
   const auto xmax = static_cast<float>(field_.padded_width() - 1);
   const auto ymax = static_cast<float>(field_.padded_height() - 1);
@@ -595,8 +655,10 @@ void AmclImpl::to_grid_frame(std::size_t first, std::size_t last) noexcept {
 void AmclImpl::reweight_likelihood_field(int m) noexcept {
   ensure_trig();
   const auto n = n_;
-  // Beam skipping (nav2's likelihood_field_prob idea) only once converged.
-  const bool skip = p_.do_beamskip && est_.state == LocalizationState::kTracking;
+  // Beam skipping (nav2's likelihood_field_prob idea) only once converged;
+  // semantics nav2: always, and only with likelihood_field_prob, as nav2.
+  const bool skip = nav2_ ? p_.do_beamskip && p_.laser_model_type == LaserModel::kLikelihoodFieldProb
+                          : p_.do_beamskip && est_.state == LocalizationState::kTracking;
   if (!skip) {
     const auto mu = static_cast<std::size_t>(m);
     if (parallel_ != nullptr && n >= Amcl::kParallelMinParticles) {
@@ -617,13 +679,18 @@ void AmclImpl::reweight_likelihood_field(int m) noexcept {
       to_grid_frame(0, n);
       score_particles(0, n, mu);
     }
+    if (nav2_ && p_.laser_model_type == LaserModel::kLikelihoodField) {
+      for (std::size_t i = 0; i < n; ++i) acc_[i] = std::log1p(acc_[i]);  // p = 1 + sum pz^3
+    }
     return;
   }
   to_grid_frame(0, n);
 
   // Beam-outer: count per beam how many particles explain it.
   const std::uint16_t* __restrict keys = field_.key_table().data();
-  const float* __restrict tab = field_.log_likelihood_of_key().data();
+  const float* __restrict tab = score_tab_;
+  const float* __restrict dist = field_.distance_of_key().data();
+  const auto skip_dist = static_cast<float>(p_.beam_skip_distance);
   const int pw = field_.padded_width();
   const auto xmax = static_cast<float>(field_.padded_width() - 1);
   const auto ymax = static_cast<float>(field_.padded_height() - 1);
@@ -645,15 +712,18 @@ void AmclImpl::reweight_likelihood_field(int m) noexcept {
     for (std::size_t i = 0; i < n; ++i) {
       const float x = std::min(std::max(px[i] + pc[i] * bx - ps[i] * by, 0.0F), xmax);
       const float y = std::min(std::max(py[i] + ps[i] * bx + pc[i] * by, 0.0F), ymax);
-      const float ll = tab[keys[static_cast<int>(y) * pw + static_cast<int>(x)]];
+      const std::uint16_t key = keys[static_cast<int>(y) * pw + static_cast<int>(x)];
+      const float ll = tab[key];
       tmp[i] = ll;
-      hits += ll >= hit_ll ? 1U : 0U;
+      hits += (nav2_ ? dist[key] < skip_dist : ll >= hit_ll) ? 1U : 0U;
     }
-    float* dst = hits >= min_hits ? acc : sk;
-    if (hits < min_hits) ++skipped;
+    const bool use = nav2_ ? nav2::beam_explained(hits, n, p_.beam_skip_threshold) : hits >= min_hits;
+    float* dst = use ? acc : sk;
+    if (!use) ++skipped;
     for (std::size_t i = 0; i < n; ++i) dst[i] += tmp[i];
   }
-  if (static_cast<double>(skipped) > p_.beam_skip_error_threshold * static_cast<double>(m)) {
+  if (nav2_ ? nav2::beam_skip_fallback(skipped, m, p_.beam_skip_error_threshold)
+            : static_cast<double>(skipped) > p_.beam_skip_error_threshold * static_cast<double>(m)) {
     for (std::size_t i = 0; i < n; ++i) acc[i] += sk[i];  // too many unexplained: use every beam
     skipped = 0;
   }
@@ -692,6 +762,18 @@ void AmclImpl::reweight_beam_model(int m) noexcept {
       continue;
     }
     const Pose2 map_T_laser = q * base_T_laser_;
+    if (nav2_) {  // nav2: p = 1 + sum pz^3 over its unnormalised mixture
+      double cubes = 0.0;
+      for (int j = 0; j < m; ++j) {
+        const auto ju = static_cast<std::size_t>(j);
+        const double zs = ray_cast({map_T_laser.x, map_T_laser.y, map_T_laser.yaw + beam_angle_rad_[ju]},
+                                   nav2_mix_.range_max_m);
+        const double pz = nav2::beam_pz(beam_range_m_[ju], zs, nav2_mix_);
+        cubes += pz * pz * pz;
+      }
+      acc_[i] = static_cast<float>(std::log1p(cubes));
+      continue;
+    }
     double sum = 0.0;
     for (int j = 0; j < m; ++j) {
       const auto ju = static_cast<std::size_t>(j);
@@ -726,8 +808,7 @@ void AmclImpl::normalize(int beams) noexcept {
                          est_.state != LocalizationState::kGlobal;
   const double eff = !converged && p_.unconverged_effective_beams > 0.0 ? p_.unconverged_effective_beams
                                                                         : p_.likelihood_effective_beams;
-  const double scale =
-      eff > 0.0 && beams > 0 ? std::min(1.0, eff / static_cast<double>(beams)) : 1.0;
+  const double scale = !nav2_ && eff > 0.0 && beams > 0 ? std::min(1.0, eff / static_cast<double>(beams)) : 1.0;
   // log w_i = log w_prev_i + scale * L_i, shifted by the maximum before exp.
   double lmax = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < n_; ++i) {
@@ -771,7 +852,9 @@ void AmclImpl::normalize(int beams) noexcept {
 
   // Augmented MCL: averages of the per-beam (geometric mean) likelihood.
   if (p_.recovery_alpha_slow > 0.0 && p_.recovery_alpha_fast > 0.0) {
-    const double w_avg = std::exp(log_wavg / (scale * b));
+    // nav2: w_avg = sum(w_prev p) / N; agriloc: the per-beam geometric mean.
+    const double w_avg = nav2_ ? std::exp(log_wavg - std::log(static_cast<double>(n_)))
+                               : std::exp(log_wavg / (scale * b));
     w_slow_ = w_slow_ == 0.0 ? w_avg : w_slow_ + p_.recovery_alpha_slow * (w_avg - w_slow_);
     w_fast_ = w_fast_ == 0.0 ? w_avg : w_fast_ + p_.recovery_alpha_fast * (w_avg - w_fast_);
   }
@@ -942,7 +1025,7 @@ std::size_t AmclImpl::kld_target() const noexcept {
   // from the current weights, k(N) = sum_b min(1, N w_b); iterate N <- kld(k(N))
   // from max_particles down to the largest fixed point.
   // Global localisation: keep every particle (diversity) until the first kTracking.
-  if (global_mode_) return cap_n_;
+  if (global_mode_ && !nav2_) return cap_n_;
   // A run-time cap may go below min_particles (the budget wins over quality).
   const std::size_t top = limit_n_ > 0 ? std::clamp<std::size_t>(limit_n_, 1, max_n_) : max_n_;
   const std::size_t lo = std::min(min_n_, top);
@@ -954,7 +1037,10 @@ std::size_t AmclImpl::kld_target() const noexcept {
       k += std::min(1.0, nd * bins_[static_cast<std::size_t>(s)].w);
     }
     const auto ki = static_cast<std::int64_t>(std::ceil(k - 1e-9));
-    const auto want = static_cast<std::size_t>(std::max<std::int64_t>(kld_sample_count(ki, p_.pf_err, kld_z_), 0));
+    const std::int64_t bound = nav2_ ? nav2::kld_limit(ki, p_.pf_err, kld_z_, static_cast<std::int64_t>(lo),
+                                                        static_cast<std::int64_t>(top))
+                                     : kld_sample_count(ki, p_.pf_err, kld_z_);
+    const auto want = static_cast<std::size_t>(std::max<std::int64_t>(bound, 0));
     const std::size_t next = std::clamp(want, lo, top);
     if (next >= n) break;
     n = next;
@@ -987,6 +1073,7 @@ void AmclImpl::resample() noexcept {
     }
   }
   for (std::size_t j = n_sys; j < target; ++j) dst[j] = {random_free_pose(), w_new};
+  if (nav2_ && p_inject > 0.0) w_slow_ = w_fast_ = 0.0;  // nav2 resets the averages after injecting
   cur_ = 1 - cur_;
   n_ = target;
   weights_uniform_ = true;

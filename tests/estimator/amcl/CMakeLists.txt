@@ -1,6 +1,7 @@
 # Tests of agriloc_amcl.
 agriloc_add_test(NAME amcl_unit_test
   SOURCES rng_test.cpp kld_test.cpp likelihood_field_test.cpp motion_model_test.cpp se2_property_test.cpp
+    nav2_models_test.cpp
   LIBS agriloc_amcl)
 agriloc_add_test(NAME amcl_filter_test
   SOURCES filter_test.cpp

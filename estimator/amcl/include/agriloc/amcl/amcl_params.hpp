@@ -23,6 +23,20 @@ constexpr std::array<std::string_view, 3> enum_names(LaserModel) {
   return {"likelihood_field", "beam", "likelihood_field_prob"};
 }
 
+/// amcl.semantics: what the nav2-named parameters mean.
+/// - kAgriloc (default): agriloc's models under these names: laser models are
+///   normalised log-likelihood sums (with tempering), pf_z is a probability
+///   (its normal quantile is the KLD z), max_beams counts valid beams, the
+///   update runs once |d(x, y)| >= update_min_d or |dyaw| >= update_min_a.
+/// - kNav2: nav2_amcl's maths (nav2_models.hpp): likelihood_field weights by
+///   1 + sum pz^3, beam by the same cube sum over its four-part mixture,
+///   likelihood_field_prob by prod pz with nav2's beam skipping; pf_z is the
+///   KLD z itself; max_beams steps over all beams; the update runs once
+///   |dx| or |dy| (odom frame) > update_min_d or |dyaw| > update_min_a; no
+///   tempering. A nav2 params file (amcl: ros__parameters:) selects it.
+enum class Semantics : std::uint8_t { kAgriloc = 0, kNav2 = 1 };
+constexpr std::array<std::string_view, 2> enum_names(Semantics) { return {"agriloc", "nav2"}; }
+
 struct AmclParams {
   double alpha1{0.2};  ///< rotation noise from rotation
   double alpha2{0.2};  ///< rotation noise from translation
@@ -55,6 +69,7 @@ struct AmclParams {
   double beam_skip_threshold{0.3};
   double beam_skip_error_threshold{0.9};
   std::int64_t seed{42};
+  Semantics semantics{Semantics::kAgriloc};  ///< see Semantics
   // ---- agriloc extensions (no nav2 equivalent) ----
   /// Resample only when the effective sample size drops below
   /// resample_ess_fraction * N (on top of resample_interval). nav2 has no
@@ -108,6 +123,8 @@ struct AmclParams {
   double ambiguous_cluster_weight{0.2};
 
   void visit(ParamVisitor& v) {
+    v.choice("semantics", semantics,
+             "meaning of the nav2-named keys: agriloc's models, or nav2_amcl's maths (a nav2 params file selects nav2)");
     v.real("alpha1", alpha1, 0.0, 10.0, "rotation noise from rotation");
     v.real("alpha2", alpha2, 0.0, 10.0, "rotation noise from translation");
     v.real("alpha3", alpha3, 0.0, 10.0, "translation noise from translation");
@@ -118,7 +135,8 @@ struct AmclParams {
     v.integer("min_particles", min_particles, 1, 1000000, "minimum particle count");
     v.integer("max_particles", max_particles, 1, 1000000, "maximum particle count");
     v.real("pf_err", pf_err, 1e-6, 1.0, "KLD bound: maximum error between true and estimated distribution");
-    v.real("pf_z", pf_z, 0.5, 0.999999, "KLD bound: upper standard-normal quantile");
+    v.real("pf_z", pf_z, 0.0, 10.0,
+           "KLD bound: semantics agriloc: the probability of the upper standard-normal quantile; nav2: the quantile z itself");
     v.real("update_min_d", update_min_d, 0.0, 100.0, "translation before a filter update [m]");
     v.real("update_min_a", update_min_a, 0.0, 6.2832, "rotation before a filter update [rad]");
     v.integer("resample_interval", resample_interval, 1, 1000, "filter updates between resamplings");
@@ -166,6 +184,8 @@ struct AmclParams {
            "heaviest-cluster position std below which the filter counts as converged [m]");
     v.real("ambiguous_cluster_weight", ambiguous_cluster_weight, 0.0, 1.0,
            "second-cluster weight that counts as ambiguous");
+    v.rule(semantics != Semantics::kAgriloc || (pf_z >= 0.5 && pf_z <= 0.999999), {"pf_z", "semantics"},
+           "with semantics agriloc pf_z is a probability in [0.5, 0.999999] (semantics nav2 reads it as z)");
     v.rule(min_particles <= max_particles, {"min_particles", "max_particles"},
            "min_particles must not exceed max_particles");
     v.rule(laser_model_type != LaserModel::kBeam || z_hit + z_short + z_max + z_rand > 0.0,
