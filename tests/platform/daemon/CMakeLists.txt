@@ -10,6 +10,9 @@ agriloc_add_test(NAME daemon_integrity_test SOURCES daemon_integrity_test.cpp
 agriloc_add_test(NAME daemon_dds_input_test SOURCES daemon_dds_input_test.cpp
   LIBS agriloc_daemon agriloc_bag agriloc_test_alloc TIMEOUT 600 LABELS dds)
 target_include_directories(daemon_dds_input_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/platform/dds)
+agriloc_add_test(NAME daemon_dds_faults_test SOURCES daemon_dds_faults_test.cpp
+  LIBS agriloc_daemon TIMEOUT 300 LABELS dds)
+target_include_directories(daemon_dds_faults_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/platform/dds)
 find_package(fastrtps QUIET)
 find_package(fastcdr QUIET)
 if(fastrtps_FOUND AND fastcdr_FOUND)

@@ -15,6 +15,8 @@ agriloc_add_test(NAME dds_initial_pose_test SOURCES dds_initial_pose_test.cpp LI
 if(AGRILOC_SANITIZE STREQUAL "" AND NOT AGRILOC_FUZZ)
   agriloc_add_test(NAME dds_alloc_test SOURCES dds_alloc_test.cpp
     LIBS agriloc_dds agriloc_test_alloc TIMEOUT 60 LABELS dds)
+  agriloc_add_test(NAME dds_input_alloc_test SOURCES dds_input_alloc_test.cpp
+    LIBS agriloc_dds agriloc_test_alloc TIMEOUT 120 LABELS dds)
 endif()
 add_executable(dds_test_peer dds_test_peer.cpp)
 target_link_libraries(dds_test_peer PRIVATE agriloc_dds agriloc_warnings)
