@@ -176,6 +176,7 @@ TEST(DaemonDdsFaults, StartUpErrorsNameTheTopicAndTheFix) {
   e = startup_error([&] {
     config::Config k = c;
     k.dds.laser_frame_id = "no_such_laser";
+    k.dds.input_wait_s = 5.0;  // waited out in full: the mount never comes
     return k;
   }());
   EXPECT_NE(e.find("no base_link -> no_such_laser transform on " + rt + "tf_static"), std::string::npos) << e;

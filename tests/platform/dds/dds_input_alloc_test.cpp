@@ -162,7 +162,9 @@ TEST(DdsInputAlloc, ScanAndOdometryTakesAllocateNothingAfterStartUp) {
     EXPECT_NEAR(out.odom_T_base.x, 0.01 * i, 1e-12);
     ASSERT_TRUE(tw([&] { return (*tf_r)->wait(kWaitNs) && (*tf_r)->take(out); })) << "tf " << i;
     EXPECT_EQ(out.stamp_ns, stamp);
-    if (i > 0) EXPECT_NEAR(out.vx_mps, 0.01 / 0.025, 1e-9);
+    if (i > 0) {
+      EXPECT_NEAR(out.vx_mps, 0.01 / 0.025, 1e-9);
+    }
   }
   EXPECT_EQ(scan_w.news, 0u);
   EXPECT_EQ(odom_w.news, 0u);
