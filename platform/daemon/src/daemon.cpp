@@ -166,7 +166,11 @@ void Daemon::Impl::build() {
     const runtime::ApplyResult st = runtime::set_default_thread_stack(runtime::kThreadStackBytes);
     if (!st.ok) runtime::log(LogLevel::kWarning, "%s", st.message);
   }
-  publish = std::make_unique<PublishStage>(cfg, estimator->map_bounds(), pub_in, est_in, inputs, status, ctl);
+  std::vector<dds_entity_t> input_readers;  // listed under the node in ros_discovery_info
+  if (dds_inputs && dds_inputs->scan) dds_inputs->scan->append_readers(input_readers);
+  if (dds_inputs && dds_inputs->odom) dds_inputs->odom->append_readers(input_readers);
+  publish = std::make_unique<PublishStage>(cfg, estimator->map_bounds(), pub_in, est_in, inputs, status, ctl,
+                                           input_readers);
   supervision = std::make_unique<Supervision>(d, *sink, records, inputs, status, est_in, sources,
                                               hooks.handle_signals ? &g_signal_stop : nullptr);
   supervision->set_map_hash(estimator->map_hash());

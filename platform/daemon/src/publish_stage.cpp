@@ -44,11 +44,12 @@ class PublishStage::Log final : public dds::LogSink {
 
 PublishStage::PublishStage(const config::Config& cfg, const dds::MapBounds& bounds, PublishInbox& in,
                            EstimatorInbox& estimator, const InputCounters& inputs, const EstimatorStatus& status,
-                           const RunControl& run)
+                           const RunControl& run, std::span<const dds_entity_t> input_readers)
     : cfg_(cfg), in_(in), estimator_(estimator), inputs_(inputs), status_(status), run_(run),
       log_(std::make_unique<Log>()) {
   if (!cfg.dds.enabled) return;
-  auto p = dds::Publisher::create(cfg.dds, bounds, static_cast<std::size_t>(cfg.amcl.max_particles), log_.get());
+  auto p = dds::Publisher::create(cfg.dds, bounds, static_cast<std::size_t>(cfg.amcl.max_particles), log_.get(),
+                                  input_readers);
   if (!p) throw std::runtime_error("dds: " + p.error());
   pub_ = std::move(*p);
 }

@@ -28,6 +28,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <span>
 
 #include "agriloc/config/config.hpp"
 #include "agriloc/daemon/report.hpp"
@@ -41,7 +42,8 @@ namespace agriloc::daemon {
 class PublishStage {
  public:
   PublishStage(const config::Config& cfg, const dds::MapBounds& bounds, PublishInbox& in, EstimatorInbox& estimator,
-               const InputCounters& inputs, const EstimatorStatus& status, const RunControl& run);
+               const InputCounters& inputs, const EstimatorStatus& status, const RunControl& run,
+               std::span<const dds_entity_t> input_readers = {});  ///< DDS inputs, for ros_discovery_info
   ~PublishStage();
   PublishStage(const PublishStage&) = delete;
   PublishStage& operator=(const PublishStage&) = delete;

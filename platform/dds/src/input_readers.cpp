@@ -56,11 +56,13 @@ struct Endpoint {
 };
 
 tl::expected<Endpoint, std::string> make_reader(dds_entity_t participant, const dds_topic_descriptor_t& desc,
-                                                const std::string& name, const QosProfile& p, bool with_waitset) {
+                                                const std::string& name, const QosProfile& p, bool with_waitset,
+                                                bool ignore_own_process = false) {
   const dds_entity_t topic = dds_create_topic(participant, &desc, name.c_str(), nullptr, nullptr);
   if (topic < 0) return tl::make_unexpected("dds: dds_create_topic(" + name + ") failed: " + dds_strretcode(topic));
   Qos qos;
   fill_ros_qos(qos.get(), p, 0);
+  if (ignore_own_process) dds_qset_ignorelocal(qos.get(), DDS_IGNORELOCAL_PROCESS);
   Endpoint e;
   e.reader = dds_create_reader(participant, topic, qos.get(), nullptr);
   if (e.reader < 0) return tl::make_unexpected("dds: dds_create_reader(" + name + ") failed: " + dds_strretcode(e.reader));
@@ -270,6 +272,10 @@ bool ScanReader::take(LaserScan& out) noexcept {
 }
 
 std::uint32_t ScanReader::matched_writers() const noexcept { return matched(impl_->scan.reader); }
+void ScanReader::append_readers(std::vector<dds_entity_t>& out) const {
+  out.push_back(impl_->scan.reader);
+  out.push_back(impl_->tf_static.reader);
+}
 
 // ---- OdomReader ---------------------------------------------------------------
 struct OdomReader::Impl {
@@ -301,7 +307,8 @@ OdomReader::OdomReader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 OdomReader::~OdomReader() = default;
 
 tl::expected<std::unique_ptr<OdomReader>, std::string> OdomReader::create(dds_entity_t participant,
-                                                                        const DdsParams& params, bool from_tf) {
+                                                                        const DdsParams& params, bool from_tf,
+                                                                        bool tf_from_own_process) {
   if (!from_tf) {
     if (auto ok = check_topic_name("odom_topic", params.odom_topic); !ok) return tl::make_unexpected(ok.error());
   }
@@ -309,7 +316,8 @@ tl::expected<std::unique_ptr<OdomReader>, std::string> OdomReader::create(dds_en
   impl->params = params;
   impl->from_tf = from_tf;
   const std::string name = topic_of(params, from_tf ? std::string("tf") : params.odom_topic);
-  auto e = from_tf ? make_reader(participant, ros_descriptor(Topic::kTf), name, kTfQos, true)
+  // rt/tf: not agrilocd's own map -> odom (Cyclone writers of this process are ignored).
+  auto e = from_tf ? make_reader(participant, ros_descriptor(Topic::kTf), name, kTfQos, true, !tf_from_own_process)
                    : make_reader(participant, ros_descriptor(Topic::kOdom), name, kOdomQos, true);
   if (!e) return tl::make_unexpected(e.error());
   impl->ep = *e;
@@ -384,6 +392,7 @@ bool OdomReader::take(OdometrySample& out) noexcept {
 }
 
 std::uint32_t OdomReader::matched_writers() const noexcept { return matched(impl_->ep.reader); }
+void OdomReader::append_readers(std::vector<dds_entity_t>& out) const { out.push_back(impl_->ep.reader); }
 
 // ---- map ------------------------------------------------------------------------
 tl::expected<OccupancyGrid, std::string> grid_from_message(const nav_msgs_msg_dds__OccupancyGrid_& m,

@@ -49,7 +49,8 @@ Publisher::~Publisher() = default;
 tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const DdsParams& params,
                                                                         const MapBounds& map_bounds,
                                                                         std::size_t max_particles,
-                                                                        LogSink* log) {
+                                                                        LogSink* log,
+                                                                        std::span<const dds_entity_t> input_readers) {
   auto ns = normalize_ros_namespace(params.ros_namespace);
   if (!ns) return tl::make_unexpected("dds." + ns.error());
   if (params.global_frame_id.empty() || params.odom_frame_id.empty() || params.base_frame_id.empty() ||
@@ -99,6 +100,7 @@ tl::expected<std::unique_ptr<Publisher>, std::string> Publisher::create(const Dd
                                  dds_strretcode(impl->r_initial));
     }
   }
+  impl->input_readers.assign(input_readers.begin(), input_readers.end());
   if (auto node = Impl::create_node_endpoints(impl.get(), params, participant, max_blocking); !node) {
     return tl::make_unexpected(node.error());
   }

@@ -68,6 +68,7 @@ struct Publisher::Impl {
   Lifecycle lifecycle;
   RosDiagnostics ros_diag;
   dds_entity_t w_ros_diag{0}, w_discovery{0}, w_bond{0};
+  std::vector<dds_entity_t> input_readers;  ///< the daemon's DDS inputs (other participant), for ros_discovery_info
   bond_msg_dds__Status_ bond_msg{};
   std::string bond_instance_id;
   bool bond_due_valid{false};

@@ -121,6 +121,7 @@ tl::expected<void, std::string> Publisher::Impl::create_node_endpoints(Impl* imp
     if (!ok) return tl::make_unexpected(ok.error());
     Impl& m = *impl;
     std::vector<dds_entity_t> readers{m.r_initial};
+    readers.insert(readers.end(), m.input_readers.begin(), m.input_readers.end());
     std::vector<dds_entity_t> writers{m.w_pose, m.w_tf, m.w_cloud, m.w_scan, m.w_odom, m.w_diag, m.w_ros_diag, m.w_bond};
     for (const auto& sv : m.services) {
       readers.push_back(sv.rq);

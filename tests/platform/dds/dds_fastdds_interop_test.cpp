@@ -2,17 +2,20 @@
 // ROS 2's default RMW) in the role of a ROS 2 node. The peer (fastdds_peer.hpp) subscribes to
 // every topic agriloc publishes, reads ros_discovery_info, calls every service the way
 // rmw_cyclonedds clients do (request header {guid, seq}) and publishes /initialpose; the
-// values are decoded with Fast CDR and checked against what agriloc was given.
+// values are decoded with Fast CDR and checked against what agriloc was given. It also
+// writes the daemon's input topics (tf_static, scan, odom) for agriloc's input readers.
 // Loopback only (UDPv4 whitelisted to 127.0.0.1, no multicast), private domain 43.
 
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <string>
 #include <vector>
 
+#include "agriloc/dds/input_readers.hpp"
 #include "agriloc/dds/publisher.hpp"
 #include "agriloc/dds/wire.hpp"
 #include "dds_test_util.hpp"
@@ -434,6 +437,125 @@ TEST(FastDdsInterop, DiscoveryInfoServicesAndInitialPoseFromFastDds) {
   EXPECT_NEAR(req.map_T_base.yaw, 1.0, 1e-12);
   EXPECT_NEAR(req.cov[4], 0.25, 1e-12);
   EXPECT_EQ(req.stamp_ns, 60 * kNsPerSecond + 5);
+}
+
+}  // namespace
+}  // namespace agriloc::dds
+
+namespace agriloc::dds {
+namespace {
+
+// The daemon's DDS inputs against Fast DDS: the laser mount (upside down, pitched by pi),
+// scans and odometry written by a Fast DDS peer with Fast CDR are read by agriloc's
+// ScanReader / OdomReader, and the input readers are listed under the node in
+// ros_discovery_info (ros2 node info shows them as subscriptions).
+TEST(FastDdsInterop, InputTopicsFromFastDdsAndInputReadersInTheDiscoveryInfo) {
+  const std::string ns = test::unique_ns("fastdds_inputs");
+  DdsParams p;
+  p.domain_id = kDomain;
+  p.ros_namespace = ns;
+  auto part = create_input_participant(p);
+  ASSERT_TRUE(part) << part.error();
+  auto scan_r = ScanReader::create(part->get(), p);
+  ASSERT_TRUE(scan_r) << scan_r.error();
+  auto odom_r = OdomReader::create(part->get(), p, false);
+  ASSERT_TRUE(odom_r) << odom_r.error();
+  std::vector<dds_entity_t> readers;
+  (*scan_r)->append_readers(readers);
+  (*odom_r)->append_readers(readers);
+  ASSERT_EQ(readers.size(), 3u);
+  auto pub = Publisher::create(p, kBounds, 100, nullptr, readers);
+  ASSERT_TRUE(pub) << pub.error();
+
+  fp::Peer peer{static_cast<std::uint32_t>(kDomain)};
+  ASSERT_TRUE(peer.ok());
+  auto* graph_r = peer.reader("ros_discovery_info", "rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_",
+                              {true, true, 1});
+  ASSERT_NE(graph_r, nullptr);
+  std::vector<std::array<std::uint8_t, 16>> reader_gids;
+  ASSERT_TRUE(wait_until(
+      [&] {
+        fp::RawSample s;
+        if (!fp::take(graph_r, s)) return false;
+        fp::Decoder d(s);
+        for (int i = 0; i < 16; ++i) (void)d.get<std::uint8_t>();
+        if (d.get<std::uint32_t>() != 1u || d.str() != "/" + ns) return false;
+        (void)d.str();
+        reader_gids.assign(d.get<std::uint32_t>(), {});
+        for (auto& g : reader_gids)
+          for (auto& b : g) b = d.get<std::uint8_t>();
+        return true;
+      },
+      kTimeoutS));
+  EXPECT_EQ(reader_gids.size(), 6u + 3u);  // initialpose + 5 service requests + the inputs
+  for (dds_entity_t r : readers) {
+    dds_guid_t g{};
+    ASSERT_EQ(dds_get_guid(r, &g), DDS_RETCODE_OK);
+    bool listed = false;
+    for (const auto& l : reader_gids) listed = listed || std::memcmp(l.data(), g.v, 16) == 0;
+    EXPECT_TRUE(listed) << "input reader " << r << " missing from ros_discovery_info";
+  }
+
+  const std::string rt = "rt/" + ns + "/";
+  auto* static_w = peer.writer(rt + "tf_static", "tf2_msgs::msg::dds_::TFMessage_", {true, true, 1});
+  auto* scan_w = peer.writer(rt + "scan", "sensor_msgs::msg::dds_::LaserScan_", {false, false, 5});
+  auto* odom_w = peer.writer(rt + "odom", "nav_msgs::msg::dds_::Odometry_", {true, false, 10});
+  for (auto* w : {static_w, scan_w, odom_w}) ASSERT_NE(w, nullptr);
+  {
+    // base_link -> laser: 0.2 m forward, pitched by pi (upside down, facing backwards).
+    fp::Encoder e;
+    e.put(std::uint32_t{1}).put(std::int32_t{1}).put(std::uint32_t{0}).put(std::string("base_link"));
+    e.put(std::string("laser")).put(0.2).put(0.0).put(0.3).put(0.0).put(1.0).put(0.0).put(0.0);
+    fp::RawSample s = e.sample();
+    ASSERT_TRUE(static_w->write(&s));
+  }
+  auto mount = (*scan_r)->wait_for_mount(kTimeoutS);
+  ASSERT_TRUE(mount) << mount.error();
+  EXPECT_TRUE(mount->upside_down);
+  EXPECT_NEAR(mount->base_T_laser.x, 0.2, 1e-12);
+  EXPECT_NEAR(std::abs(mount->base_T_laser.yaw), std::numbers::pi, 1e-9);
+
+  auto scan = std::make_unique<LaserScan>();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        fp::Encoder e;
+        e.put(std::int32_t{7}).put(std::uint32_t{500}).put(std::string("laser"));
+        e.put(-0.5F).put(0.5F).put(0.25F).put(0.0F).put(0.025F).put(0.1F).put(30.0F);
+        e.put(std::uint32_t{5});
+        for (float r : {1.0F, 2.0F, 3.0F, 4.0F, 5.0F}) e.put(r);
+        e.put(std::uint32_t{0});
+        fp::RawSample s = e.sample();
+        scan_w->write(&s);
+        return (*scan_r)->wait(50'000'000) && (*scan_r)->take(*scan);
+      },
+      kTimeoutS));
+  EXPECT_EQ(scan->stamp_ns, 7 * kNsPerSecond + 500);
+  ASSERT_EQ(scan->count, 5);
+  EXPECT_NEAR(scan->angle_min_rad, -0.5, 1e-7);  // mirrored: -(angle_max)
+  EXPECT_FLOAT_EQ(scan->ranges_m[0], 5.0F);      // beam order reversed
+  EXPECT_FLOAT_EQ(scan->ranges_m[4], 1.0F);
+
+  OdometrySample o;
+  ASSERT_TRUE(wait_until(
+      [&] {
+        fp::Encoder e;
+        e.put(std::int32_t{8}).put(std::uint32_t{0}).put(std::string("odom")).put(std::string("base_link"));
+        e.put(1.5).put(-2.0).put(0.0).put(0.0).put(0.0).put(std::sin(0.25)).put(std::cos(0.25));
+        for (int i = 0; i < 36; ++i) e.put(i == 0 ? 0.01 : 0.0);
+        e.put(0.7).put(0.0).put(0.0).put(0.0).put(0.0).put(-0.2);
+        for (int i = 0; i < 36; ++i) e.put(0.0);
+        fp::RawSample s = e.sample();
+        odom_w->write(&s);
+        return (*odom_r)->wait(50'000'000) && (*odom_r)->take(o);
+      },
+      kTimeoutS));
+  EXPECT_EQ(o.stamp_ns, 8 * kNsPerSecond);
+  EXPECT_DOUBLE_EQ(o.odom_T_base.x, 1.5);
+  EXPECT_DOUBLE_EQ(o.odom_T_base.y, -2.0);
+  EXPECT_NEAR(o.odom_T_base.yaw, 0.5, 1e-12);
+  EXPECT_DOUBLE_EQ(o.vx_mps, 0.7);
+  EXPECT_DOUBLE_EQ(o.wz_radps, -0.2);
+  EXPECT_DOUBLE_EQ(o.pose_cov[0], 0.01);
 }
 
 }  // namespace

@@ -95,7 +95,7 @@ TEST(DdsInputAlloc, ScanAndOdometryTakesAllocateNothingAfterStartUp) {
   ASSERT_TRUE(scan_r) << scan_r.error();
   auto odom_r = OdomReader::create(part->get(), p, false);
   ASSERT_TRUE(odom_r) << odom_r.error();
-  auto tf_r = OdomReader::create(part->get(), p, true);
+  auto tf_r = OdomReader::create(part->get(), p, true, true);  // its writer is in this process
   ASSERT_TRUE(tf_r) << tf_r.error();
   {
     static char kBase[] = "base_link", kLaser[] = "laser";

@@ -10,7 +10,9 @@
 //                                                       and reliable writers)
 //   rt/<ns>/<odom_topic>        nav_msgs/Odometry       best effort, volatile, keep last 50
 //   rt/<ns>/tf                  tf2_msgs/TFMessage      reliable, volatile, keep last 100
-//                                                       (tf2_ros listener; dds_tf only)
+//                                                       (tf2_ros listener; dds_tf only; ignores
+//                                                       Cyclone writers of its own process, so
+//                                                       not agrilocd's own map -> odom)
 //   rt/<ns>/tf_static           tf2_msgs/TFMessage      reliable, transient local, keep last 100
 //                                                       (tf2_ros StaticListenerQoS)
 //   rt/<ns>/<map_topic>         nav_msgs/OccupancyGrid  reliable, transient local, keep last 1
@@ -93,6 +95,8 @@ class ScanReader {
   [[nodiscard]] std::uint32_t matched_writers() const noexcept;
   [[nodiscard]] const InputReaderStats& stats() const noexcept { return stats_; }
   [[nodiscard]] const std::string& topic_name() const noexcept { return topic_; }
+  /// The scan and tf_static readers (for ros_discovery_info).
+  void append_readers(std::vector<dds_entity_t>& out) const;
 
  private:
   struct Impl;
@@ -106,10 +110,10 @@ class ScanReader {
 class OdomReader {
  public:
   /// nav_msgs/Odometry on rt/<ns>/<odom_topic> (`from_tf` false) or the odom -> base
-  /// transform on rt/<ns>/tf (`from_tf` true).
-  [[nodiscard]] static tl::expected<std::unique_ptr<OdomReader>, std::string> create(dds_entity_t participant,
-                                                                                     const DdsParams& params,
-                                                                                     bool from_tf);
+  /// transform on rt/<ns>/tf (`from_tf` true; `tf_from_own_process` also reads rt/tf
+  /// writers of this process, which only a test wants).
+  [[nodiscard]] static tl::expected<std::unique_ptr<OdomReader>, std::string> create(
+      dds_entity_t participant, const DdsParams& params, bool from_tf, bool tf_from_own_process = false);
   ~OdomReader();
   OdomReader(const OdomReader&) = delete;
   OdomReader& operator=(const OdomReader&) = delete;
@@ -120,6 +124,8 @@ class OdomReader {
   [[nodiscard]] std::uint32_t matched_writers() const noexcept;
   [[nodiscard]] const InputReaderStats& stats() const noexcept { return stats_; }
   [[nodiscard]] const std::string& topic_name() const noexcept { return topic_; }
+  /// The odometry (or tf) reader (for ros_discovery_info).
+  void append_readers(std::vector<dds_entity_t>& out) const;
 
  private:
   struct Impl;

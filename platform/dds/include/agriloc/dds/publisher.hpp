@@ -34,7 +34,7 @@
 // ros_discovery_info: one ParticipantEntitiesInfo written at create() (transient local,
 // so late joiners get it): the participant GID, node <node_name> in namespace "/<ns>",
 // and the GIDs (DDS GUIDs, zero-padded to 24 bytes for humble) of every reader and writer
-// above, service endpoints included. That is what `ros2 node list` / `ros2 node info` read.
+// above, service endpoints included, and of the daemon's DDS input readers (create()). That is what `ros2 node list` / `ros2 node info` read.
 //
 // THREAD CONTRACT. create() and the destructor run at start-up / shutdown. Every other
 // member is called from ONE thread only, the daemon's publish thread. The estimator never
@@ -74,6 +74,7 @@
 #include "agriloc/dds/initial_pose.hpp"
 #include "agriloc/dds/log_sink.hpp"
 #include "agriloc/dds/ros_node.hpp"
+#include "dds/dds.h"
 
 namespace agriloc::dds {
 
@@ -111,9 +112,11 @@ class Publisher {
   /// rt/<ns>/initialpose reader. `map_bounds` bounds accepted initial poses; `max_particles`
   /// is the particle-cloud capacity (amcl max_particles). `log` (may be null) must outlive
   /// the Publisher. Errors name the parameter or the Cyclone call that failed.
+  /// `input_readers`: readers of this process on other participants (the daemon's DDS
+  /// inputs) listed under the node in ros_discovery_info, so `ros2 node info` shows them.
   [[nodiscard]] static tl::expected<std::unique_ptr<Publisher>, std::string> create(
       const DdsParams& params, const MapBounds& map_bounds, std::size_t max_particles,
-      LogSink* log = nullptr);
+      LogSink* log = nullptr, std::span<const dds_entity_t> input_readers = {});
   ~Publisher();
   Publisher(const Publisher&) = delete;
   Publisher& operator=(const Publisher&) = delete;
