@@ -38,6 +38,8 @@ declare -A CORPUS=(
   [runtime_state_file_fuzz]=tests/platform/runtime/corpus_state
   [dds_input_fuzz]=
   [eval_fuzz]=tests/tools/eval/corpus
+  [bag_fuzz_mcap]=tests/platform/bag/corpus/mcap
+  [bag_fuzz_cdr]=tests/platform/bag/corpus/cdr
 )
 if [ ${#targets[@]} -eq 0 ]; then targets=("${!CORPUS[@]}"); fi
 for t in "${targets[@]}"; do
