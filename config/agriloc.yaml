@@ -25,10 +25,15 @@ laser:
   # rule: range_min_m must be below range_max_m
   # rule: angle_min_rad must be below angle_max_rad
 
-# AMCL particle filter. Names follow nav2_amcl, so Nav2 settings port directly. Defaults: the
-# paper's (section III.E: alpha1..alpha4 = 0.2, update_min_d = 0.2 m, update_min_a = 0.5 rad),
-# nav2_amcl's otherwise.
+# AMCL particle filter. Names follow nav2_amcl, but with semantics agriloc (the default) several
+# mean agriloc's models: pf_z is a probability, laser_model_type likelihood_field is a normalised
+# log-likelihood sum, max_beams counts valid beams, the update trigger is the norm of the motion.
+# Set semantics nav2 for nav2_amcl's maths, or give agrilocd / agriloc replay the Nav2 params file
+# itself (docs/configuration.md, "nav2 params files"). Defaults: the paper's (section III.E:
+# alpha1..alpha4 = 0.2, update_min_d = 0.2 m, update_min_a = 0.5 rad), tuned or nav2_amcl's otherwise.
 amcl:
+  # meaning of the nav2-named keys: agriloc's models, or nav2_amcl's maths (a nav2 params file selects nav2); one of agriloc, nav2
+  semantics: "agriloc"
   # rotation noise from rotation; range [0, 10]
   alpha1: 0.2
   # rotation noise from translation; range [0, 10]
@@ -47,7 +52,7 @@ amcl:
   max_particles: 2000
   # KLD bound: maximum error between true and estimated distribution; range [1e-06, 1]
   pf_err: 0.05
-  # KLD bound: upper standard-normal quantile; range [0.5, 0.999999]
+  # KLD bound: semantics agriloc: the probability of the upper standard-normal quantile; nav2: the quantile z itself; range [0, 10]
   pf_z: 0.99
   # translation before a filter update [m]; range [0, 100]
   update_min_d: 0.2
@@ -115,6 +120,7 @@ amcl:
   tracking_max_std_m: 0.5
   # second-cluster weight that counts as ambiguous; range [0, 1]
   ambiguous_cluster_weight: 0.2
+  # rule: with semantics agriloc pf_z is a probability in [0.5, 0.999999] (semantics nav2 reads it as z)
   # rule: min_particles must not exceed max_particles
   # rule: z_hit + z_short + z_max + z_rand must be > 0 for the beam model
   # rule: z_hit + z_rand must be > 0 for the likelihood-field models

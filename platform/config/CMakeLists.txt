@@ -5,6 +5,7 @@ add_library(agriloc_config STATIC
   src/config.cpp
   src/config_dump.cpp
   src/config_load.cpp
+  src/config_nav2.cpp
   src/config_suggest.cpp
   src/config_validate.cpp)
 target_include_directories(agriloc_config PUBLIC

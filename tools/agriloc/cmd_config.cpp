@@ -49,6 +49,7 @@ int cmd_config(int argc, char** argv) {
   }
   try {
     const config::Config c = config::load_config(*check);
+    for (const auto& n : c.notes) std::fprintf(stderr, "note: %s\n", n.c_str());
     if (print) {
       std::fputs(config::dump_config(c).c_str(), stdout);
     } else {

@@ -152,6 +152,7 @@ int cmd_replay(int argc, char** argv) {
   Settings s;
   if (config_path) {
     const config::Config c = config::load_config(*config_path);
+    for (const auto& n : c.notes) std::fprintf(stderr, "note: %s\n", n.c_str());
     s.laser = c.laser;
     s.amcl = c.amcl;
     s.ndt = c.ndt;

@@ -32,7 +32,10 @@ int cmd_replay_daemon(int argc, char** argv) {
   if (auto p = c.real_list("--initial-pose", 3)) o.initial_pose = std::array<double, 3>{(*p)[0], (*p)[1], (*p)[2]};
   o.speed = c.real("--speed", 1.0);
   if (!(o.speed > 0.0 && o.speed <= 100.0)) throw cli::CliError("--speed: must be in (0, 100]");
-  if (auto cfg = c.optional("--config")) o.config = config::load_config(*cfg);
+  if (auto cfg = c.optional("--config")) {
+    o.config = config::load_config(*cfg);
+    for (const auto& n : o.config->notes) std::fprintf(stderr, "note: %s\n", n.c_str());
+  }
   o.use_pty = c.flag("--pty");
   o.dds = c.flag("--dds");
   o.scan_from_log = c.flag("--direct");

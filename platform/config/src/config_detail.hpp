@@ -191,7 +191,7 @@ class Checker : public ParamVisitor {
     }
     if (!values.empty()) values += ")";
     const int line = line_of_key(paths[at]);
-    add(line, location(source_, line) + ": key '" + paths[at] + "': " + std::string(what) + values);
+    add(line, location(source_, line) + ": key '" + shown_key(paths[at]) + "': " + std::string(what) + values);
   }
 
   /// Throws ConfigError with every problem, ordered by line (stable).
@@ -208,6 +208,8 @@ class Checker : public ParamVisitor {
  protected:
   /// Line of "section.key" in the file (0 if not given or not from a file).
   [[nodiscard]] virtual int line_of_key(const std::string& path) const = 0;
+  /// The name a key path is shown under (a nav2 file shows its own names).
+  [[nodiscard]] virtual std::string shown_key(const std::string& path) const { return path; }
 
   void add(int line, std::string text) { problems_.push_back({line, std::move(text)}); }
   void failed(std::string_view key) { failed_.insert(key_path(path_, key)); }

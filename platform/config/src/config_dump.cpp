@@ -23,9 +23,12 @@ std::string section_comment(std::string_view name) {
   static const std::map<std::string_view, std::string_view> kNotes = {
       {"laser", "Laser scanner geometry. Defaults: Hokuyo UTM-30LX (1081 steps over 270 deg, 0.1..30 m, 40 Hz),\n"
                 "# mounted at the base origin facing forward."},
-      {"amcl", "AMCL particle filter. Names follow nav2_amcl, so Nav2 settings port directly. Defaults: the\n"
-               "# paper's (section III.E: alpha1..alpha4 = 0.2, update_min_d = 0.2 m, update_min_a = 0.5 rad),\n"
-               "# nav2_amcl's otherwise."},
+      {"amcl", "AMCL particle filter. Names follow nav2_amcl, but with semantics agriloc (the default) several\n"
+               "# mean agriloc's models: pf_z is a probability, laser_model_type likelihood_field is a normalised\n"
+               "# log-likelihood sum, max_beams counts valid beams, the update trigger is the norm of the motion.\n"
+               "# Set semantics nav2 for nav2_amcl's maths, or give agrilocd / agriloc replay the Nav2 params file\n"
+               "# itself (docs/configuration.md, \"nav2 params files\"). Defaults: the paper's (section III.E:\n"
+               "# alpha1..alpha4 = 0.2, update_min_d = 0.2 m, update_min_a = 0.5 rad), tuned or nav2_amcl's otherwise."},
       {"ndt", "2D NDT scan-to-map registration. Defaults: the paper's (section III.E: resolution 2.0 m,\n"
               "# step size 0.1, transformation epsilon 0.01, fitness-score threshold 2.0)."},
       {"localizer", "The AMCL+NDT loop."},

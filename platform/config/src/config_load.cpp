@@ -14,6 +14,7 @@
 #include <system_error>
 
 #include "config_detail.hpp"
+#include "config_nav2.hpp"
 
 namespace agriloc::config {
 
@@ -61,7 +62,12 @@ bool is_config_key(const std::string& path) {
 
 class LoadVisitor final : public Checker {
  public:
-  LoadVisitor(const YAML::Node& root, std::string source) : Checker(std::move(source)) {
+  /// `nav2`: the translation of a nav2 params file (its lines and names), or nullptr.
+  LoadVisitor(const YAML::Node& root, std::string source, const Nav2Translation* nav2 = nullptr)
+      : Checker(std::move(source)), nav2_(nav2) {
+    if (nav2_ != nullptr) {
+      for (const auto& f : nav2_->faults) add(f.line, f.text);
+    }
     Frame f;
     f.present = true;
     guard("", [&] { fill(f, root, ""); });
@@ -127,6 +133,17 @@ class LoadVisitor final : public Checker {
     const auto it = lines_.find(path);
     return it == lines_.end() ? 0 : it->second;
   }
+  [[nodiscard]] std::string shown_key(const std::string& path) const override {
+    if (nav2_ == nullptr) return path;
+    const auto it = nav2_->names.find(path);
+    return it != nav2_->names.end() ? it->second : nav2_->passthrough_prefix + path;
+  }
+  /// Line of a key whose YAML key node has none (built by the nav2 translation).
+  [[nodiscard]] int hinted_line(const std::string& path) const {
+    if (nav2_ == nullptr) return 0;
+    const auto it = nav2_->lines.find(path);
+    return it == nav2_->lines.end() ? 0 : it->second;
+  }
 
   template <typename F>
   void guard(std::string_view key, F&& f) noexcept {
@@ -152,7 +169,7 @@ class LoadVisitor final : public Checker {
           fail(e->value, e->line, std::string(name), std::string("expected a map of parameters, got ") + kind_name(e->value));
         }
         f.present = true;
-        fill(f, e->value, std::string(name));
+        fill(f, e->value, key_path(path_, name));
       }
     }
   }
@@ -239,13 +256,14 @@ class LoadVisitor final : public Checker {
       try {
         if (!k.IsScalar()) fail(k, line_of(k), prefix.empty() ? "?" : prefix, "keys must be plain names");
         const std::string name = k.Scalar();
+        const int line = line_of(k) > 0 ? line_of(k) : hinted_line(prefix.empty() ? name : prefix + "." + name);
         for (const auto& other : f.entries) {
           if (other.key == name) {
-            fail(k, line_of(k), prefix.empty() ? name : prefix + "." + name,
+            fail(k, line, prefix.empty() ? name : prefix + "." + name,
                  "duplicate key (first given at line " + std::to_string(other.line) + ")");
           }
         }
-        f.entries.push_back({name, line_of(k), it->second, false});
+        f.entries.push_back({name, line, it->second, false});
       } catch (const Fault& e) {
         add(e.line, e.text);
       }
@@ -272,7 +290,8 @@ class LoadVisitor final : public Checker {
       if (!path_.empty() && path_.back() != "advanced") {
         const std::string moved = key_path(path_, "advanced." + e.key);
         if (is_config_key(moved)) {
-          add(e.line, location(source_, e.line) + ": key '" + key_path(path_, shown(e.key)) + "' is now '" + moved +
+          add(e.line, location(source_, e.line) + ": key '" + shown_key(key_path(path_, shown(e.key))) + "' is now '" +
+                          shown_key(moved) +
                           "' (an internal constant: move it there, or leave it out to keep the measured default)");
           continue;
         }
@@ -280,9 +299,10 @@ class LoadVisitor final : public Checker {
       const std::string suggestion = nearest_name(e.key, f.known);
       const std::string hint = suggestion.empty() ? "" : " (did you mean '" + suggestion + "'?)";
       if (path_.empty()) {
-        add(e.line, location(source_, e.line) + ": unknown section '" + shown(e.key) + "'" + hint);
+        add(e.line, location(source_, e.line) + ": unknown section '" +
+                        (nav2_ != nullptr ? shown_key(shown(e.key)) : shown(e.key)) + "'" + hint);
       } else {
-        add(e.line, location(source_, e.line) + ": unknown key '" + key_path(path_, shown(e.key)) + "'" + hint);
+        add(e.line, location(source_, e.line) + ": unknown key '" + shown_key(key_path(path_, shown(e.key))) + "'" + hint);
       }
     }
   }
@@ -342,9 +362,10 @@ class LoadVisitor final : public Checker {
 
   [[noreturn]] void fail(const YAML::Node& n, int fallback_line, const std::string& key, const std::string& what) {
     const int line = (n.IsDefined() && !n.IsNull() && line_of(n) > 0) ? line_of(n) : fallback_line;
-    throw Fault{line, location(source_, line) + ": key '" + key_path(path_, key) + "': " + what};
+    throw Fault{line, location(source_, line) + ": key '" + shown_key(key_path(path_, key)) + "': " + what};
   }
 
+  const Nav2Translation* nav2_{nullptr};
   std::vector<Frame> frames_;
   std::map<std::string, int> lines_;
 };
@@ -409,7 +430,7 @@ void check_shape(std::string_view text, const std::string& source) {
 
 }  // namespace
 
-Config load_config_text(std::string_view yaml, const std::string& source) {
+Config load_config_text(std::string_view yaml, const std::string& source, std::string_view nav2_node) {
   check_shape(yaml, source);
   YAML::Node root;
   try {
@@ -423,6 +444,14 @@ Config load_config_text(std::string_view yaml, const std::string& source) {
   }
   Config c;
   try {
+    if (is_nav2_params(root)) {
+      const Nav2Translation tr = translate_nav2(root, source, nav2_node);
+      LoadVisitor v(tr.root, source, &tr);
+      c.visit(v);
+      v.finish();
+      c.notes = tr.notes;
+      return c;
+    }
     LoadVisitor v(root, source);
     c.visit(v);
     v.finish();
@@ -432,7 +461,7 @@ Config load_config_text(std::string_view yaml, const std::string& source) {
   return c;
 }
 
-Config load_config(const std::string& path) {
+Config load_config(const std::string& path, std::string_view nav2_node) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": cannot open: is a directory");
   std::FILE* f = std::fopen(path.c_str(), "rb");
@@ -448,7 +477,7 @@ Config load_config(const std::string& path) {
   const int err = errno;
   std::fclose(f);
   if (bad) throw ConfigError(path + ": read error: " + std::strerror(err));
-  return load_config_text(text, path);
+  return load_config_text(text, path, nav2_node);
 }
 
 }  // namespace agriloc::config

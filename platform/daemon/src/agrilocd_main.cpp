@@ -46,6 +46,7 @@ int agrilocd_main(int argc, char** argv) {
     config::Config cfg;
     try {
       cfg = config::load_config(config_path);
+      for (const auto& n : cfg.notes) std::fprintf(stderr, "<5>agrilocd: %s\n", n.c_str());
     } catch (const config::ConfigError& e) {
       for (const auto& p : e.problems()) std::fprintf(stderr, "<3>agrilocd: %s\n", p.c_str());
       std::fprintf(stderr, "<3>agrilocd: start-up failed: %zu configuration problem%s\n", e.problems().size(),

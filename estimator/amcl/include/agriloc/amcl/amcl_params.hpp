@@ -1,5 +1,6 @@
 #pragma once
-// AMCL parameters. Names follow nav2_amcl so Nav2 settings port directly;
+// AMCL parameters. Names follow nav2_amcl; what they mean is set by `semantics`
+// (agriloc's models by default, nav2_amcl's maths with kNav2, see Semantics);
 // defaults are the paper's (§III.E) where it gives them (alpha1..4, update_min_d/a),
 // nav2_amcl's otherwise, except sigma_hit, z_hit, z_rand and max_beams, which were
 // tuned on the simulated plantation (README, section AMCL).

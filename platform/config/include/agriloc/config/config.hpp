@@ -87,6 +87,11 @@ struct Config {
   io::MapParams map{};
   io::LogParams log{};
 
+  /// What the loader noticed without failing, one line each, for the caller
+  /// to print (e.g. a nav2 params file: the node read, the blocks ignored).
+  /// Not a parameter: not visited, not dumped.
+  std::vector<std::string> notes{};
+
   /// Visits every section in file order (begin_section(name) ... end_section()).
   void visit(ParamVisitor& v);
 };
@@ -96,10 +101,21 @@ inline constexpr const char* kDefaultConfigPath = "/etc/agriloc/agriloc.yaml";
 
 /// Load and validate a YAML file. ConfigError with every problem (see above),
 /// including "FILE: cannot open: ..." and "FILE:LINE: YAML syntax error: ...".
-[[nodiscard]] Config load_config(const std::string& path);
+///
+/// A Nav2 params file (node blocks with ros__parameters) is read as nav2
+/// reads it: the `nav2_node` block (also "/NAME" or "NS/NAME") holds
+/// nav2_amcl's parameters, with nav2's names, value formats and defaults, and
+/// sets amcl.semantics nav2; `/**` blocks apply their nav2_amcl parameters
+/// under it; an `agriloc` block holds agriloc sections (as in agriloc.yaml)
+/// for what nav2 has no name for; other nodes' blocks are ignored and named in
+/// one Config::notes line. Messages name the nav2 keys
+/// ("FILE:LINE: key 'amcl.ros__parameters.pf_err': ..."). The mapping is in
+/// docs/configuration.md, "nav2 params files".
+[[nodiscard]] Config load_config(const std::string& path, std::string_view nav2_node = "amcl");
 
 /// The same over YAML text; `source` names it in messages.
-[[nodiscard]] Config load_config_text(std::string_view yaml, const std::string& source);
+[[nodiscard]] Config load_config_text(std::string_view yaml, const std::string& source,
+                                      std::string_view nav2_node = "amcl");
 
 /// Check a programmatically built Config: ranges, choices, NaN and every rule
 /// of the visit() functions. Throws ConfigError "config: key '...': ..." with
