@@ -120,7 +120,7 @@ amcl:
   tracking_max_std_m: 0.5
   # second-cluster weight that counts as ambiguous; range [0, 1]
   ambiguous_cluster_weight: 0.2
-  # rule: with semantics agriloc pf_z is a probability in [0.5, 0.999999] (semantics nav2 reads it as z)
+  # rule: with semantics agriloc pf_z must be a probability in [0.5, 0.999999] (semantics nav2 reads it as z)
   # rule: min_particles must not exceed max_particles
   # rule: z_hit + z_short + z_max + z_rand must be > 0 for the beam model
   # rule: z_hit + z_rand must be > 0 for the likelihood-field models

@@ -186,7 +186,7 @@ struct AmclParams {
     v.real("ambiguous_cluster_weight", ambiguous_cluster_weight, 0.0, 1.0,
            "second-cluster weight that counts as ambiguous");
     v.rule(semantics != Semantics::kAgriloc || (pf_z >= 0.5 && pf_z <= 0.999999), {"pf_z", "semantics"},
-           "with semantics agriloc pf_z is a probability in [0.5, 0.999999] (semantics nav2 reads it as z)");
+           "with semantics agriloc pf_z must be a probability in [0.5, 0.999999] (semantics nav2 reads it as z)");
     v.rule(min_particles <= max_particles, {"min_particles", "max_particles"},
            "min_particles must not exceed max_particles");
     v.rule(laser_model_type != LaserModel::kBeam || z_hit + z_short + z_max + z_rand > 0.0,
