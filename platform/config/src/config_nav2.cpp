@@ -367,6 +367,8 @@ class Translator {
     put("amcl.semantics", YAML::Node("nav2"), 0, "", false);
     put("amcl.lost_ll_drop", YAML::Node("0.0"), 0, "", false);  // nav2 has no lost-belief detector
     put("dds.node_name", YAML::Node(std::string(node_)), 0, "", false);
+    // nav2_amcl's filter alone; the agriloc block may add NDT (localizer: {mode: amcl-ndt}).
+    put("localizer.mode", YAML::Node("amcl"), 0, "", false);
     if (!no_effect.empty()) {
       std::string list_text;
       for (const auto& n : no_effect) list_text += (list_text.empty() ? "" : ", ") + n;

@@ -34,7 +34,7 @@ TEST(Nav2Config, ShippedBringupStyleFileLoadsWithOneNoteOnOtherNodes) {
   EXPECT_EQ(c.amcl.robot_model_type, amcl::RobotModel::kDifferential);
   EXPECT_EQ(c.dds.base_frame_id, "base_link");
   EXPECT_EQ(c.dds.node_name, "amcl");
-  EXPECT_EQ(c.localizer.mode, localizer::Mode::kAmclNdt);  // from the agriloc block
+  EXPECT_EQ(c.localizer.mode, localizer::Mode::kAmcl);  // nav2's filter alone
   std::string notes;
   for (const auto& n : c.notes) notes += n + "\n";
   EXPECT_EQ(count_of(notes, "ignored the blocks of other nodes"), 1) << notes;
@@ -57,8 +57,8 @@ TEST(Nav2Config, LeftOutKeysTakeNav2Defaults) {
   EXPECT_DOUBLE_EQ(c.dds.transform_tolerance_s, 1.0);
   EXPECT_DOUBLE_EQ(c.daemon.save_pose_rate_hz, 0.5);
   EXPECT_TRUE(c.daemon.initialize_at_saved_pose);
-  // Not nav2 keys: agriloc's defaults stay (the NDT refinement runs).
-  EXPECT_EQ(c.localizer.mode, Config{}.localizer.mode);
+  // nav2's filter alone; otherwise agriloc's defaults stay.
+  EXPECT_EQ(c.localizer.mode, localizer::Mode::kAmcl);
   EXPECT_DOUBLE_EQ(c.ndt.resolution_m, Config{}.ndt.resolution_m);
 }
 
@@ -160,8 +160,9 @@ TEST(Nav2Config, NodeNamesAndNamespaces) {
 TEST(Nav2Config, AgrilocBlockOverridesDefaultsButNotGivenNav2Keys) {
   const Config c = load_config_text(
       "amcl:\n  ros__parameters: {}\nagriloc:\n  ros__parameters:\n    dds: {base_frame_id: base_link}\n"
-      "    amcl: {seed: 7}\n",
+      "    amcl: {seed: 7}\n    localizer: {mode: amcl-ndt}\n",
       "n.yaml");
+  EXPECT_EQ(c.localizer.mode, localizer::Mode::kAmclNdt);
   EXPECT_EQ(c.dds.base_frame_id, "base_link");
   EXPECT_EQ(c.amcl.seed, 7);
   EXPECT_EQ(c.amcl.semantics, amcl::Semantics::kNav2);

@@ -4,3 +4,9 @@ target_compile_definitions(replay_e2e_test PRIVATE
   AGRILOC_BIN="$<TARGET_FILE:agriloc>"
   AGRILOC_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/replay_e2e")
 add_dependencies(replay_e2e_test agriloc)
+# agriloc replay of the MIT CSAIL log with a Nav2 params file.
+agriloc_add_test(NAME nav2_replay_test SOURCES nav2_replay_test.cpp TIMEOUT 240)
+target_compile_definitions(nav2_replay_test PRIVATE
+  AGRILOC_BIN="$<TARGET_FILE:agriloc>"
+  AGRILOC_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/nav2_replay")
+add_dependencies(nav2_replay_test agriloc)

@@ -97,7 +97,9 @@ lifecycle_manager_localization:
     node_names: ["map_server", "amcl"]
 
 # agriloc's own sections, as in agriloc.yaml (ROS ignores this block: no such node).
+# A nav2 file runs nav2_amcl's filter alone (localizer.mode amcl); mode amcl-ndt adds
+# agriloc's NDT refinement, best with laser_model_type likelihood_field_prob.
 agriloc:
   ros__parameters:
     localizer:
-      mode: amcl-ndt
+      mode: amcl
