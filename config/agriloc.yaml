@@ -372,9 +372,9 @@ can:
 
 # agrilocd runtime: input sources, deadlines, pose persistence, initial pose, threads.
 daemon:
-  # where scans come from; one of scip, log
+  # where scans come from; one of scip, log, dds
   scan_source: "scip"
-  # where wheel odometry comes from; one of can, candump
+  # where wheel odometry comes from; one of can, candump, dds_odom, dds_tf
   odom_source: "can"
   # candump -l log for odom_source candump
   candump_log: ""
@@ -491,6 +491,18 @@ dds:
   initial_pose_max_std_yaw_rad: 3.141592653589793
   # accepted distance of an initial pose outside the map bounds [m]; range [0, 1000]
   initial_pose_map_margin_m: 0.0
+  # LaserScan topic read by daemon.scan_source dds
+  scan_topic: "scan"
+  # Odometry topic read by daemon.odom_source dds_odom
+  odom_topic: "odom"
+  # OccupancyGrid topic read with map_from_topic
+  map_topic: "map"
+  # wait for the map on map_topic (map_server) instead of map.yaml; true or false
+  map_from_topic: false
+  # start-up: longest wait for the base->laser mount on tf_static and for the map topic [s]; range [0.1, 600]
+  input_wait_s: 10.0
+  # largest laser plane tilt accepted from tf_static (an upside-down mount is level) [rad]; range [0, 0.5]
+  max_laser_tilt_rad: 0.1
 
 # The map_server map (YAML + PGM, ROS conventions). On a robot the map lives at
 # /etc/agriloc/map.yaml with its image next to it.
@@ -509,3 +521,7 @@ log:
 # rule: daemon.scan_source 'log' needs daemon.replay_log (a CARMEN log)
 # rule: daemon.scan_source 'log' needs odometry from a log too (daemon.odom_source 'candump' or can.source 'replay'): logged scans and live wheels share no clock
 # rule: daemon.replay_realtime must equal can.replay_realtime with daemon.scan_source 'log': both logs paced by their stamps, or both as fast as processed
+# rule: daemon.scan_source 'dds' reads rt/scan, which dds.publish_scan would write every scan back onto: set dds.publish_scan: false (the driver already publishes it)
+# rule: daemon.odom_source 'dds_odom' / 'dds_tf' reads the robot's own odometry, which dds.publish_odom would publish a second time (rt/odom and odom->base_link on rt/tf): set dds.publish_odom: false
+# rule: daemon.scan_source 'dds' needs live odometry (daemon.odom_source can with can.source socket, dds_odom or dds_tf): DDS scans and a logged odometry share no clock
+# rule: daemon.odom_source 'dds_odom' / 'dds_tf' needs live scans (daemon.scan_source scip or dds): a logged scan and DDS odometry share no clock

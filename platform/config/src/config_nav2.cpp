@@ -369,6 +369,12 @@ class Translator {
     put("dds.node_name", YAML::Node(std::string(node_)), 0, "", false);
     // nav2_amcl's filter alone; the agriloc block may add NDT (localizer: {mode: amcl-ndt}).
     put("localizer.mode", YAML::Node("amcl"), 0, "", false);
+    // nav2_amcl's inputs: scan_topic, odom -> base on tf, the map from map_topic
+    // (the robot's drivers publish the scan, so agrilocd does not republish it).
+    put("daemon.scan_source", YAML::Node("dds"), 0, "", false);
+    put("daemon.odom_source", YAML::Node("dds_tf"), 0, "", false);
+    put("dds.publish_scan", YAML::Node("false"), 0, "", false);
+    put("dds.map_from_topic", YAML::Node("true"), 0, "", false);
     if (!no_effect.empty()) {
       std::string list_text;
       for (const auto& n : no_effect) list_text += (list_text.empty() ? "" : ", ") + n;

@@ -35,6 +35,12 @@ TEST(Nav2Config, ShippedBringupStyleFileLoadsWithOneNoteOnOtherNodes) {
   EXPECT_EQ(c.dds.base_frame_id, "base_link");
   EXPECT_EQ(c.dds.node_name, "amcl");
   EXPECT_EQ(c.localizer.mode, localizer::Mode::kAmcl);  // nav2's filter alone
+  // nav2_amcl's inputs: the scan topic, odometry from tf, the map topic.
+  EXPECT_EQ(c.daemon.scan_source, runtime::ScanSource::kDds);
+  EXPECT_EQ(c.daemon.odom_source, runtime::OdomSource::kDdsTf);
+  EXPECT_EQ(c.dds.scan_topic, "scan");
+  EXPECT_TRUE(c.dds.map_from_topic);
+  EXPECT_FALSE(c.dds.publish_scan);
   std::string notes;
   for (const auto& n : c.notes) notes += n + "\n";
   EXPECT_EQ(count_of(notes, "ignored the blocks of other nodes"), 1) << notes;
