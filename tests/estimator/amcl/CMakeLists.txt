@@ -4,7 +4,7 @@ agriloc_add_test(NAME amcl_unit_test
     nav2_models_test.cpp
   LIBS agriloc_amcl)
 agriloc_add_test(NAME amcl_filter_test
-  SOURCES filter_test.cpp
+  SOURCES filter_test.cpp nav2_filter_test.cpp
   LIBS agriloc_amcl agriloc_test_alloc)
 agriloc_add_test(NAME amcl_parallel_test
   SOURCES parallel_test.cpp
