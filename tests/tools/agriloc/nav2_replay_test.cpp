@@ -92,4 +92,25 @@ TEST(Nav2Replay, LikelihoodFieldProbWithNdtTracksClosely) {
   EXPECT_LT(a.max, 0.8);
 }
 
+TEST(Nav2ConfigCheck, ReportsOkWithNotesOrEveryProblem) {
+  std::string out;
+  EXPECT_EQ(run("config --check " + std::string(AGRILOC_SOURCE_DIR) + "/config/nav2_params.yaml", &out), 0) << out;
+  EXPECT_NE(out.find("nav2_params.yaml: OK"), std::string::npos) << out;
+  EXPECT_NE(out.find("note: "), std::string::npos) << out;
+  EXPECT_NE(out.find("ignored the blocks of other nodes: bt_navigator"), std::string::npos) << out;
+
+  fs::create_directories(kTmp);
+  const std::string bad = kTmp + "/broken_nav2.yaml";
+  std::ofstream(bad) << "amcl:\n  ros__parameters:\n    pf_err: 2\n    alpah1: 0.1\n    max_beams: many\n"
+                        "map_server:\n  ros__parameters: {yaml_filename: m.yaml}\n";
+  EXPECT_EQ(run("config --check " + bad, &out), 1) << out;
+  EXPECT_NE(out.find("broken_nav2.yaml:3: key 'amcl.ros__parameters.pf_err'"), std::string::npos) << out;
+  EXPECT_NE(out.find("broken_nav2.yaml:4: key 'amcl.ros__parameters.alpah1': not a nav2_amcl parameter (did you "
+                     "mean 'alpha1'?)"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("broken_nav2.yaml:5: key 'amcl.ros__parameters.max_beams'"), std::string::npos) << out;
+  EXPECT_NE(out.find("broken_nav2.yaml: 3 problems"), std::string::npos) << out;
+}
+
 }  // namespace
