@@ -1,10 +1,11 @@
 # platform/: configuration, files, threads, clocks, queues, watchdog, logging, DDS, the daemon.
 add_subdirectory(config)
 add_subdirectory(io)
+add_subdirectory(mapstore)
 add_subdirectory(bag)
 add_subdirectory(runtime)
 add_subdirectory(dds)
 add_subdirectory(daemon)
-foreach(_m config io bag runtime dds daemon)
+foreach(_m config io mapstore bag runtime dds daemon)
   add_library(agriloc::${_m} ALIAS agriloc_${_m})
 endforeach()

@@ -16,10 +16,11 @@ add_executable(agriloc
   cmd_bench_robustness.cpp
   cmd_bench_accuracy.cpp
   cmd_config.cpp
-  cmd_bag.cpp)
+  cmd_bag.cpp
+  cmd_map.cpp)
 # The same libraries as the daemon (replay-daemon runs the daemon wiring in-process).
 # Every one is required: a missing module is a configure error, not a smaller tool.
 target_link_libraries(agriloc PRIVATE agriloc_cli agriloc_warnings Threads::Threads
   agriloc::estimator agriloc::drivers agriloc::config agriloc::io agriloc::bag agriloc::runtime agriloc::dds
-  agriloc::daemon agriloc_sim agriloc_eval agriloc_bench)
+  agriloc::daemon agriloc::mapstore agriloc_sim agriloc_eval agriloc_bench)
 install(TARGETS agriloc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -17,5 +17,6 @@ int cmd_bench_robustness(int argc, char** argv);
 int cmd_bench_accuracy(int argc, char** argv);    // accuracy table on the simulator worlds
 int cmd_config(int argc, char** argv);  // check / print configuration
 int cmd_bag(int argc, char** argv);               // rosbag2: bag info
+int cmd_map(int argc, char** argv);               // compiled maps: compile, info, verify, estate, bench
 
 }  // namespace agriloc::tools

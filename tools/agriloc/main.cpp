@@ -27,6 +27,7 @@ constexpr Command kCommands[] = {
     {"bench-robustness", agriloc::tools::cmd_bench_robustness, "robustness table over seeds and field conditions"},
     {"bench-accuracy", agriloc::tools::cmd_bench_accuracy, "accuracy table over seeds on the simulator's worlds"},
     {"config", agriloc::tools::cmd_config, "validate a configuration file or print the defaults"},
+    {"map", agriloc::tools::cmd_map, "compile a map_server map into a tiled .agrimap; info, verify, estate bench"},
     {"bag", agriloc::tools::cmd_bag, "list a rosbag2 bag's topics, types, counts and duration (MCAP, sqlite3)"},
 };
 

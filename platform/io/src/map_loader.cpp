@@ -244,9 +244,9 @@ GrayImage read_pgm(const std::string& path, std::int64_t max_cells) {
   return parse_pgm(slurp(path), path, max_cells);
 }
 
-OccupancyGrid image_to_grid(const GrayImage& image, const MapMetadata& meta) {
+std::array<std::int8_t, 256> pixel_lut(const MapMetadata& meta) {
   // A 256-entry table: every pixel value maps to one cell value.
-  std::int8_t lut[256];
+  std::array<std::int8_t, 256> lut{};
   for (int v0 = 0; v0 < 256; ++v0) {
     const int v = meta.negate ? 255 - v0 : v0;
     std::int8_t cell = OccupancyGrid::kUnknown;
@@ -263,8 +263,125 @@ OccupancyGrid image_to_grid(const GrayImage& image, const MapMetadata& meta) {
         cell = static_cast<std::int8_t>(1.0 + 98.0 * ratio);
       }
     }
-    lut[v0] = cell;
+    lut[static_cast<std::size_t>(v0)] = cell;
   }
+  return lut;
+}
+
+PgmRowReader::PgmRowReader(const std::string& path, Observer observer)
+    : path_(path), observer_(std::move(observer)), buf_(std::size_t{1} << 20) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) fail("cannot open: is a directory");
+  file_ = std::fopen(path.c_str(), "rb");
+  if (file_ == nullptr) fail(std::string("cannot open: ") + std::strerror(errno));
+  if (peek() == 0x89) fail("PNG images are not supported; convert to PGM (e.g. 'convert map.png map.pgm')");
+  const int p = get();
+  const int kind = get();
+  if (p != 'P' || (kind != '5' && kind != '2')) fail("not a PGM image (expected P5 or P2 header)");
+  binary_ = kind == '5';
+  constexpr std::uint64_t kMaxSide = 1u << 20;
+  width_ = static_cast<int>(header_uint("width", kMaxSide));
+  height_ = static_cast<int>(header_uint("height", kMaxSide));
+  const std::uint64_t maxval = header_uint("maxval", 65535);
+  if (width_ == 0 || height_ == 0) fail("image has zero width or height");
+  if (maxval == 0 || maxval > 255) fail("maxval " + std::to_string(maxval) + " not supported (8-bit PGM only: 1..255)");
+  maxval_ = static_cast<int>(maxval);
+  if (binary_) {
+    const int c = get();
+    if (!(c >= 0 && (detail::is_space(static_cast<char>(c)) || c == '\n'))) fail("bad header: no whitespace after maxval");
+  }
+}
+
+PgmRowReader::~PgmRowReader() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+void PgmRowReader::fail(const std::string& what) const { throw IoError(source_message(path_, 0, what)); }
+
+bool PgmRowReader::fill() {
+  if (file_ == nullptr) return false;
+  len_ = std::fread(buf_.data(), 1, buf_.size(), file_);
+  pos_ = 0;
+  if (len_ == 0 && std::ferror(file_) != 0) fail("read error");
+  if (len_ > 0 && observer_) observer_(std::span<const std::uint8_t>(buf_.data(), len_));
+  return len_ > 0;
+}
+
+int PgmRowReader::peek() {
+  if (pos_ >= len_ && !fill()) return -1;
+  return buf_[pos_];
+}
+
+int PgmRowReader::get() {
+  const int c = peek();
+  if (c >= 0) ++pos_;
+  return c;
+}
+
+std::uint64_t PgmRowReader::header_uint(const char* what, std::uint64_t limit) {
+  for (;;) {
+    int c = peek();
+    while (c >= 0 && (detail::is_space(static_cast<char>(c)) || c == '\n')) {
+      ++pos_;
+      c = peek();
+    }
+    if (c == '#') {
+      while (c >= 0 && c != '\n') {
+        ++pos_;
+        c = peek();
+      }
+      continue;
+    }
+    break;
+  }
+  if (peek() < 0) fail(std::string(binary_ || rows_read_ == 0 ? "truncated header: missing " : "truncated raster: missing ") + what);
+  std::uint64_t v = 0;
+  std::size_t digits = 0;
+  for (int c = peek(); c >= '0' && c <= '9'; c = peek()) {
+    v = v * 10u + static_cast<std::uint64_t>(c - '0');
+    ++pos_;
+    if (++digits > 12 || v > limit) fail(std::string(what) + " out of range (at most " + std::to_string(limit) + ")");
+  }
+  if (digits == 0) fail(std::string("bad header: expected ") + what);
+  return v;
+}
+
+void PgmRowReader::read_row(std::span<std::uint8_t> out) {
+  if (out.size() != static_cast<std::size_t>(width_)) fail("read_row: buffer is not one row wide");
+  if (rows_read_ >= height_) fail("read past the last row");
+  if (binary_) {
+    std::size_t got = 0;
+    while (got < out.size()) {
+      if (pos_ >= len_ && !fill()) {
+        fail("truncated raster: row " + std::to_string(rows_read_) + " of " + std::to_string(height_) + " ends after " +
+             std::to_string(got) + " of " + std::to_string(width_) + " bytes");
+      }
+      const std::size_t n = std::min(out.size() - got, len_ - pos_);
+      std::memcpy(out.data() + got, buf_.data() + pos_, n);
+      pos_ += n;
+      got += n;
+    }
+  } else {
+    for (auto& px : out) {
+      const std::uint64_t v = header_uint("pixel value", 99999);
+      if (v > static_cast<std::uint64_t>(maxval_)) fail("bad pixel value in row " + std::to_string(rows_read_));
+      px = static_cast<std::uint8_t>(v);
+    }
+  }
+  if (maxval_ != 255) {
+    const auto m = static_cast<unsigned>(maxval_);
+    for (auto& px : out) px = static_cast<std::uint8_t>(std::min(255u, (px * 255u + m / 2u) / m));
+  }
+  ++rows_read_;
+}
+
+void PgmRowReader::finish() {
+  pos_ = len_;
+  while (fill()) pos_ = len_;
+}
+
+OccupancyGrid image_to_grid(const GrayImage& image, const MapMetadata& meta) {
+  const std::array<std::int8_t, 256> lut = pixel_lut(meta);
   OccupancyGrid grid(image.width, image.height, meta.resolution_m,
                      Pose2{meta.origin[0], meta.origin[1], meta.origin[2]});
   auto& data = grid.data();

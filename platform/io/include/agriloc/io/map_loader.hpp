@@ -31,6 +31,9 @@
 
 #include <array>
 #include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -77,6 +80,50 @@ struct GrayImage {
 /// The same over bytes in memory; `source` names it in errors.
 [[nodiscard]] GrayImage parse_pgm(std::string_view bytes, const std::string& source,
                                   std::int64_t max_cells);
+
+/// The cell value of every pixel value under the map's thresholds, negate and mode.
+[[nodiscard]] std::array<std::int8_t, 256> pixel_lut(const MapMetadata& meta);
+
+/// Streams a PGM (P5 or P2) row by row in file order (row 0 = top) without
+/// holding the image: memory is one read buffer. For maps larger than any
+/// dense grid (the map compiler). Every byte of the file, header and any
+/// trailing bytes included, is passed to `observer` (if set) in file order.
+/// Throws IoError naming the file on a bad header or truncated raster.
+class PgmRowReader {
+ public:
+  using Observer = std::function<void(std::span<const std::uint8_t>)>;
+  explicit PgmRowReader(const std::string& path, Observer observer = {});
+  ~PgmRowReader();
+  PgmRowReader(const PgmRowReader&) = delete;
+  PgmRowReader& operator=(const PgmRowReader&) = delete;
+
+  [[nodiscard]] int width() const noexcept { return width_; }
+  [[nodiscard]] int height() const noexcept { return height_; }
+  [[nodiscard]] const std::string& path() const noexcept { return path_; }
+  /// The next row (width() pixels, rescaled to 0..255 when maxval < 255).
+  void read_row(std::span<std::uint8_t> out);
+  /// Reads (and observes) the rest of the file; call after the last row.
+  void finish();
+
+ private:
+  bool fill();  ///< refills the buffer; false at end of file
+  int peek();   ///< next byte or -1
+  int get();
+  [[noreturn]] void fail(const std::string& what) const;
+  std::uint64_t header_uint(const char* what, std::uint64_t limit);
+
+  std::string path_;
+  Observer observer_;
+  std::FILE* file_{nullptr};
+  std::vector<std::uint8_t> buf_;
+  std::size_t pos_{0};
+  std::size_t len_{0};
+  int width_{0};
+  int height_{0};
+  int maxval_{255};
+  bool binary_{true};
+  int rows_read_{0};
+};
 
 /// Interpret an image with the map's thresholds (rows flipped, see above).
 [[nodiscard]] OccupancyGrid image_to_grid(const GrayImage& image, const MapMetadata& meta);
