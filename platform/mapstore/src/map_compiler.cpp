@@ -183,7 +183,9 @@ CompileReport compile_map(const std::string& yaml_path, const std::string& out_p
           occ[k] = v;
           keys[2 * k] = static_cast<std::uint8_t>(key);
           keys[2 * k + 1] = static_cast<std::uint8_t>(key >> 8);
-          uniform = uniform && v == first && key == sat && v < kOccupiedValue;
+          // Cells beyond the map's edge do not count: every lookup bounds-checks first.
+          const bool inside = r < band_hi && c < w;
+          uniform = uniform && (!inside || (v == first && key == sat && v < kOccupiedValue));
         }
       }
       IndexEntry& e = index[static_cast<std::size_t>(ty) * tx_n + tx];

@@ -6,6 +6,9 @@
 #include "agriloc/io/io_error.hpp"
 
 namespace agriloc::mapstore {
+namespace {
+constexpr double kNdtCapM = 2.55;  // ndt::NdtMap::kDistanceCapM (outside the map)
+}  // namespace
 TiledLikelihoodField::TiledLikelihoodField(const TileStore& store, const amcl::LikelihoodFieldParams& params)
     : store_(&store) {
   const Header& h = store.header();
@@ -36,6 +39,10 @@ double TiledLikelihoodField::ndt_distance_m(Point2 p) const noexcept {
   int col = 0;
   int row = 0;
   store_->world_to_cell(p, col, row);
+  if (static_cast<unsigned>(col) >= static_cast<unsigned>(store_->width()) ||
+      static_cast<unsigned>(row) >= static_cast<unsigned>(store_->height())) {
+    return kNdtCapM;
+  }
   return 0.01 * static_cast<double>(ndt_cm_of_key_[store_->key(col, row)]);
 }
 

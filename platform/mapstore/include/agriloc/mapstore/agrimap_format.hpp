@@ -20,8 +20,8 @@
 //          WHOLE map, saturated at saturated_key = border^2 + 1 (border =
 //          ceil(distance_cap_m / resolution)); little-endian
 // Cells beyond the map's edge (in the last tile column/row) hold -1 and the
-// saturated key. A tile whose cells are all one non-occupied value with no
-// occupied cell within the cap is stored as nothing (kUniform entry).
+// saturated key. A tile whose cells inside the map are all one non-occupied
+// value with no occupied cell within the cap is stored as nothing (kUniform).
 //
 // Everything here is plain data and pure functions (no I/O).
 
