@@ -20,7 +20,7 @@ add_library(agriloc_daemon STATIC
 target_include_directories(agriloc_daemon PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(agriloc_daemon
-  PUBLIC agriloc_runtime agriloc_config agriloc_localizer agriloc_scip agriloc_can agriloc_dds agriloc_io
+  PUBLIC agriloc_runtime agriloc_config agriloc_localizer agriloc_scip agriloc_can agriloc_dds agriloc_io agriloc_mapstore
   PRIVATE agriloc_warnings)
 
 add_executable(agrilocd src/main.cpp)

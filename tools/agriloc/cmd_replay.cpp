@@ -15,6 +15,7 @@
 #include "agriloc/bag/replay_source.hpp"
 #include "agriloc/io/carmen.hpp"
 #include "agriloc/io/map_loader.hpp"
+#include "agriloc/mapstore/map_source.hpp"
 #include "agriloc/io/tum.hpp"
 #include "agriloc/localizer/localizer.hpp"
 #include "cli.hpp"
@@ -31,7 +32,7 @@ Runs the estimator over a CARMEN log or a rosbag2 bag as fast as it can and
 writes one TUM pose per processed laser scan, stamped with the scan's stamp.
 
 options:
-  --map FILE              map_server YAML
+  --map FILE              map_server YAML, or a compiled .agrimap (agriloc map compile)
   --log FILE              CARMEN log (FLASER / ROBOTLASER1 / RAWLASER + ODOM)
   --bag PATH              rosbag2 bag: a folder with metadata.yaml, or one
                           .mcap (chunks none/lz4/zstd) or .db3 file
@@ -184,7 +185,7 @@ int cmd_replay(int argc, char** argv) {
     if (!start_pose && !global) start_pose = gt.front().pose();
   }
 
-  const OccupancyGrid map = io::load_map(map_path, s.max_cells);
+  const OccupancyGrid map = mapstore::load_occupancy(map_path, s.max_cells);  // YAML or .agrimap
 
   // Pre-pass: ODOM records (for lasers without odometry), the first TRUEPOS,
   // the laser mounting, and the scan count for progress.

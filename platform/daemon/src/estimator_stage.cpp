@@ -7,6 +7,7 @@
 #include <string>
 #include <unistd.h>
 
+#include "agriloc/mapstore/map_source.hpp"
 #include "agriloc/io/map_loader.hpp"
 #include "agriloc/runtime/clock.hpp"
 #include "agriloc/runtime/log.hpp"
@@ -52,7 +53,7 @@ EstimatorStage::EstimatorStage(const config::Config& cfg, const DaemonHooks& hoo
   budget_ns_.store(static_cast<std::int64_t>(cfg.daemon.deadline_ms * 1e6));
   // Map and estimator (every particle buffer is allocated here).
   const std::int64_t rss0 = read_status_kib("VmRSS:");
-  OccupancyGrid map = io::load_map(cfg.map);
+  OccupancyGrid map = mapstore::load_occupancy(cfg.map.yaml, cfg.map.max_cells);  // YAML or .agrimap
   const std::int64_t rss_map = read_status_kib("VmRSS:");
   loc_ = std::make_unique<localizer::Localizer>(map, cfg.amcl, cfg.ndt, cfg.localizer, cfg.laser);
   const std::int64_t rss_loc = read_status_kib("VmRSS:");

@@ -15,7 +15,7 @@ enum class FlaserAngles : std::uint8_t { kGmapping = 0, kCarmen = 1 };
 constexpr std::array<std::string_view, 2> enum_names(FlaserAngles) { return {"gmapping", "carmen"}; }
 
 struct MapParams {
-  std::string yaml{"/etc/agriloc/map.yaml"};  ///< map_server YAML
+  std::string yaml{"/etc/agriloc/map.yaml"};  ///< map_server YAML, or a compiled .agrimap
   std::int64_t max_cells{100'000'000};        ///< refuse larger images
 
   void visit(ParamVisitor& v) {
