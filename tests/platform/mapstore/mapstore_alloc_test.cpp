@@ -35,3 +35,29 @@ TEST(TileStoreAlloc, PrefetchAndLookupsAcrossTheMapDoNotAllocate) {
 
 }  // namespace
 }  // namespace agriloc::mapstore
+
+namespace agriloc::mapstore {
+namespace {
+
+TEST(TileStoreAlloc, RequestCommitAndTheLoaderThreadDoNotAllocate) {
+  test::TempDir dir;
+  const OccupancyGrid g = test::plantation(1300, 900);
+  io::write_map(g, dir.str(), "map");
+  (void)compile_map(dir.file("map.yaml"), dir.file("map.agrimap"), CompileOptions{});
+  TileStore store(AgrimapFile(dir.file("map.agrimap")), TileStore::slots_for(15.0, 0.05, 1), LoadMode::kThread);
+  std::uint64_t loads = 0;
+  const agriloc::test::AllocCounter counter;  // counts every thread, the loader's too
+  for (int i = 0; i < 200; ++i) {
+    const Point2 c[1] = {g.cell_center(6 * i, 450)};
+    (void)store.request(c, 15.0);
+    loads += store.commit().loaded;
+    if (i % 20 == 0) store.wait_idle();
+  }
+  store.wait_idle();
+  EXPECT_EQ(counter.process_allocations(), 0U);
+  EXPECT_LE(loads, store.totals().loads);  // wait_idle() commits too
+  EXPECT_GT(store.totals().loads, 10U);
+}
+
+}  // namespace
+}  // namespace agriloc::mapstore

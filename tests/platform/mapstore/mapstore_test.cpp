@@ -316,3 +316,63 @@ TEST(Cache, UnwritableFolderUsesXdgCacheHome) {
 
 }  // namespace
 }  // namespace agriloc::mapstore
+
+namespace agriloc::mapstore {
+namespace {
+
+TEST(TileStoreThread, TheLoaderFillsThePoolAndCommitPublishes) {
+  test::TempDir dir;
+  const OccupancyGrid g = test::plantation(1300, 900);
+  io::write_map(g, dir.str(), "map");
+  (void)compile_map(dir.file("map.yaml"), dir.file("map.agrimap"), CompileOptions{});
+  TileStore inline_store(AgrimapFile(dir.file("map.agrimap")), 64);
+  TileStore store(AgrimapFile(dir.file("map.agrimap")), 9, LoadMode::kThread);
+  const TiledLikelihoodField field(store, amcl::LikelihoodFieldParams{});
+  const TiledLikelihoodField reference(inline_store, amcl::LikelihoodFieldParams{});
+  const Point2 everything[1] = {g.cell_center(650, 450)};
+  (void)inline_store.prefetch(everything, 1000.0);
+  std::uint64_t published = 0;
+  for (int i = 0; i < 40; ++i) {
+    const Point2 c[1] = {g.cell_center(100 + 28 * i, 300)};
+    (void)store.request(c, 10.0);
+    published += store.commit().loaded;
+    store.wait_idle();  // the test checks the settled pool; the estimator would just go on
+    EXPECT_LE(store.resident(), 9U);
+    int col = 0;
+    int row = 0;
+    store.world_to_cell(c[0], col, row);
+    for (int dr = -150; dr <= 150; dr += 7) {
+      for (int dc = -150; dc <= 150; dc += 7) {
+        ASSERT_TRUE(store.exact(col + dc, row + dr)) << i;
+        ASSERT_EQ(field.log_likelihood(col + dc, row + dr), reference.log_likelihood(col + dc, row + dr));
+      }
+    }
+  }
+  EXPECT_LE(published, store.totals().loads);  // wait_idle() commits too
+  EXPECT_GT(store.totals().loads, 9U);
+  EXPECT_GT(store.totals().evictions, 0U);
+  EXPECT_EQ(store.totals().faults, 0U);
+}
+
+TEST(TileStoreThread, ACorruptTileIsCountedOnceAndNeverRetried) {
+  test::TempDir dir;
+  io::write_map(test::plantation(700, 560), dir.str(), "map");
+  const std::string path = dir.file("map.agrimap");
+  (void)compile_map(dir.file("map.yaml"), path, CompileOptions{});
+  std::string b = test::read_bytes(path);
+  const IndexEntry e = AgrimapFile(path).entry(0);
+  b[static_cast<std::size_t>(e.offset) + 3] ^= 0x01;
+  test::write_bytes(path, b);
+  TileStore store(AgrimapFile(path), 4, LoadMode::kThread);
+  const Point2 c[1] = {Pose2{-3.0, 2.0, 0.0} * Point2{6.4, 6.4}};  // middle of tile (0, 0)
+  for (int i = 0; i < 5; ++i) {
+    (void)store.request(c, 1.0);
+    store.wait_idle();
+  }
+  EXPECT_EQ(store.totals().faults, 1U);
+  EXPECT_FALSE(store.exact(128, 128));
+  EXPECT_EQ(store.key(128, 128), store.saturated_key());
+}
+
+}  // namespace
+}  // namespace agriloc::mapstore

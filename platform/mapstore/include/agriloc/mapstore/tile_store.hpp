@@ -17,14 +17,32 @@
 //
 // prefetch() loads the wanted tiles missing from the pool with pread (the
 // between-scan step: about 0.1-0.3 ms per tile) and never allocates. A tile
-// that fails its checksum or decoding is a counted data fault: it stays out
-// of the pool and reads as unknown.
+// that fails its checksum or decoding is a data fault, counted once: it stays
+// out of the pool for good and reads as unknown.
 //
-// Thread rules: one thread owns the store (prefetch and lookups); lookups are
-// const and may be shared with other readers only while no prefetch runs.
+// Two ways to fill the pool, chosen at construction:
+//   * LoadMode::kInline: prefetch() reads the missing tiles itself (a
+//     between-scan step on the estimator thread; ~0.1-0.3 ms per tile);
+//   * LoadMode::kThread: a loader thread reads them. The estimator thread
+//     calls request(centres, radius) (marks the wanted tiles, no I/O) and
+//     commit() between scans: commit publishes the tiles the loader has
+//     finished and frees the unwanted ones, in O(slots), under a try_lock
+//     (it never waits for the loader: when the loader holds the lock, the
+//     work is left to the next commit). A tile appears one commit after it
+//     was read, so the margin in the radius must cover the travel of a scan
+//     or two.
+//
+// Thread rules: one thread (the estimator's) owns prefetch/request/commit and
+// the lookups. The loader thread only writes slots that are not published,
+// and hands them over through the lock; nothing it does is visible to a
+// lookup until commit(). Lookups are const and may be shared with other
+// readers only while no prefetch/commit runs.
 
+#include <condition_variable>
 #include <cstdint>
+#include <mutex>
 #include <span>
+#include <thread>
 #include <vector>
 
 #include "agriloc/core/se2.hpp"
@@ -47,10 +65,16 @@ struct TileStoreTotals {
   std::uint64_t faults{0};
 };
 
+enum class LoadMode : std::uint8_t { kInline, kThread };
+
 class TileStore {
  public:
-  /// Pool of `slots` tiles (>= 1). Allocates everything; throws on bad sizes.
-  TileStore(AgrimapFile file, std::size_t slots);
+  /// Pool of `slots` tiles (>= 1). Allocates everything (and starts the
+  /// loader thread with kThread); throws on bad sizes.
+  TileStore(AgrimapFile file, std::size_t slots, LoadMode mode = LoadMode::kInline);
+  ~TileStore();
+  TileStore(const TileStore&) = delete;
+  TileStore& operator=(const TileStore&) = delete;
 
   /// Slots that cover `centres` discs of radius_m on any map (a disc of
   /// radius r touches at most (ceil(2 r / tile) + 1)^2 tiles).
@@ -59,7 +83,18 @@ class TileStore {
   /// Make resident the stored tiles within radius_m of each centre (world
   /// frame), earlier centres first when the pool cannot hold them all;
   /// evict the others. Allocation-free; noexcept.
+  /// kInline only (aborts otherwise).
   PrefetchStats prefetch(std::span<const Point2> centres, double radius_m) noexcept;
+
+  /// kThread only: the wanted tiles for the loader (wanted and overflow of
+  /// the result are set; loading happens on the loader thread).
+  PrefetchStats request(std::span<const Point2> centres, double radius_m) noexcept;
+  /// kThread only: publish finished tiles, free unwanted ones (loaded,
+  /// evicted and faults of the result are set). Never blocks.
+  PrefetchStats commit() noexcept;
+  /// Blocks until the loader has no work left for the last request (tests,
+  /// start-up: the first window before the first scan). Not for the estimator loop.
+  void wait_idle();
 
   [[nodiscard]] const AgrimapFile& file() const noexcept { return file_; }
   [[nodiscard]] const Header& header() const noexcept { return file_.header(); }
@@ -114,7 +149,12 @@ class TileStore {
            static_cast<std::size_t>(col & (kTileCells - 1));
   }
 
+  /// Marks the wanted tiles of `centres` (want_[0..n)); returns n.
+  std::size_t plan(std::span<const Point2> centres, double radius_m, PrefetchStats& st) noexcept;
+  void loader_main() noexcept;
+
   AgrimapFile file_;
+  LoadMode mode_{LoadMode::kInline};
   int width_{0};
   int height_{0};
   std::size_t tiles_x_{0};
@@ -128,6 +168,9 @@ class TileStore {
   std::vector<const std::uint16_t*> key_tile_;
   std::vector<std::uint16_t> saturated_tile_;
   std::vector<std::uint32_t> wanted_at_;    ///< epoch a tile was last wanted
+  /// Tiles that failed their checksum or decoding: never retried (the file
+  /// does not change), counted once. Written under mutex_ in kThread mode.
+  std::vector<std::uint8_t> bad_;
   std::vector<std::int64_t> slot_tile_;     ///< tile held by each slot, -1 free
   std::vector<std::uint32_t> want_;         ///< this call's wanted tiles (capacity slots)
   std::vector<std::int32_t> free_;          ///< free slots (capacity slots)
@@ -135,6 +178,24 @@ class TileStore {
   TileDecoder decoder_;
   std::uint32_t epoch_{0};
   TileStoreTotals totals_{};
+
+  // kThread: slot states and the request, guarded by mutex_.
+  enum class SlotState : std::uint8_t { kFree, kLoading, kReady, kLive, kFailed };
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::condition_variable idle_;
+  std::vector<SlotState> state_;       ///< per slot
+  std::vector<std::int32_t> held_;     ///< per tile: slot holding it in any state, -1 none
+  std::vector<std::uint32_t> request_;  ///< the wanted tiles (capacity slots)
+  std::size_t request_n_{0};
+  std::uint64_t request_seq_{0};
+  bool request_pending_{false};  ///< estimator side: a request not yet handed over
+  std::size_t pending_n_{0};
+  bool dirty_{false};  ///< a new request or freed slots for the loader
+  bool loader_busy_{false};
+  bool stop_{false};
+  std::vector<std::uint32_t> loader_want_;  ///< loader's copy of the request
+  std::thread loader_;
 };
 
 }  // namespace agriloc::mapstore
