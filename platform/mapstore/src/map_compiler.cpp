@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <future>
 #include <memory>
 #include <vector>
 
@@ -64,6 +65,95 @@ class Writer {
   std::string path_;
   std::unique_ptr<std::FILE, FileCloser> f_;
   std::uint64_t pos_{0};
+};
+
+
+// One tile row: its cells (grid rows lo_row..hi_row) and the squared
+// distances of the window starting at grid row win_lo.
+struct Band {
+  int ty{0};
+  int lo_row{0};
+  int hi_row{0};
+  int win_lo{0};
+  std::vector<std::int8_t> cells;
+  std::vector<float> sq;
+};
+
+// Builds, compresses and writes the tiles of a band (one band at a time).
+class Encoder {
+ public:
+  Encoder(Writer& out, std::vector<IndexEntry>& index, std::size_t tiles_x, int width, int border,
+          std::uint32_t sat, int level, std::string path)
+      : out_(out), index_(index), tiles_x_(tiles_x), w_(width), sat_(sat), level_(level), path_(std::move(path)),
+        raw_(kTileRawBytes), packed_(ZSTD_compressBound(kTileRawBytes)), cctx_(ZSTD_createCCtx(), &ZSTD_freeCCtx) {
+    (void)border;
+  }
+
+  void encode(const Band& b) {
+    const auto W = static_cast<std::size_t>(w_);
+    for (std::size_t tx = 0; tx < tiles_x_; ++tx) {
+      const int c0 = static_cast<int>(tx) * kTileCells;
+      auto* occ = reinterpret_cast<std::int8_t*>(raw_.data());
+      std::uint8_t* keys = raw_.data() + kTileCellCount;
+      bool uniform = true;
+      const std::int8_t first = b.cells[static_cast<std::size_t>(c0)];
+      for (int j = 0; j < kTileCells; ++j) {
+        const int r = b.lo_row + j;
+        for (int i = 0; i < kTileCells; ++i) {
+          const int c = c0 + i;
+          const std::size_t k = static_cast<std::size_t>(j) * kTileCells + static_cast<std::size_t>(i);
+          std::int8_t v = -1;
+          std::uint32_t key = sat_;
+          // Cells beyond the map's edge do not count: every lookup bounds-checks first.
+          const bool inside = r < b.hi_row && c < w_;
+          if (inside) {
+            v = b.cells[static_cast<std::size_t>(j) * W + static_cast<std::size_t>(c)];
+            const float d2 = b.sq[static_cast<std::size_t>(r - b.win_lo) * W + static_cast<std::size_t>(c)];
+            key = d2 >= static_cast<float>(sat_) ? sat_ : static_cast<std::uint32_t>(d2 + 0.5F);
+          }
+          occ[k] = v;
+          keys[2 * k] = static_cast<std::uint8_t>(key);
+          keys[2 * k + 1] = static_cast<std::uint8_t>(key >> 8);
+          uniform = uniform && (!inside || (v == first && key == sat_ && v < kOccupiedValue));
+        }
+      }
+      IndexEntry& e = index_[static_cast<std::size_t>(b.ty) * tiles_x_ + tx];
+      if (uniform) {
+        e.kind = TileKind::kUniform;
+        e.uniform_value = first;
+        ++uniform_;
+        continue;
+      }
+      const std::size_t n =
+          ZSTD_compressCCtx(cctx_.get(), packed_.data(), packed_.size(), raw_.data(), raw_.size(), level_);
+      if (ZSTD_isError(n) != 0U) throw IoError(source_message(path_, 0, std::string("zstd: ") + ZSTD_getErrorName(n)));
+      e.kind = TileKind::kZstd;
+      e.offset = out_.pos();
+      e.stored_bytes = static_cast<std::uint32_t>(n);
+      e.crc = crc32c(std::span<const std::uint8_t>(packed_.data(), n));
+      out_.write(packed_.data(), n);
+      ++stored_;
+      max_stored_ = std::max(max_stored_, e.stored_bytes);
+    }
+  }
+  [[nodiscard]] std::uint32_t uniform_tiles() const noexcept { return uniform_; }
+  [[nodiscard]] std::uint32_t stored_tiles() const noexcept { return stored_; }
+  [[nodiscard]] std::uint32_t max_stored_bytes() const noexcept { return max_stored_; }
+
+ private:
+  Writer& out_;
+  std::vector<IndexEntry>& index_;
+  std::size_t tiles_x_;
+  int w_;
+  std::uint32_t sat_;
+  int level_;
+  std::string path_;
+  std::vector<std::uint8_t> raw_;
+  std::vector<std::uint8_t> packed_;
+  std::unique_ptr<ZSTD_CCtx, decltype(&ZSTD_freeCCtx)> cctx_;
+  std::uint32_t uniform_{0};
+  std::uint32_t stored_{0};
+  std::uint32_t max_stored_{0};
 };
 
 }  // namespace
@@ -130,83 +220,48 @@ CompileReport compile_map(const std::string& yaml_path, const std::string& out_p
   int next_grid_row = h - 1;  // next row the image delivers
   const auto ring_row = [&](int r) { return ring.data() + static_cast<std::size_t>(r % ring_rows) * W; };
 
-  std::vector<std::uint8_t> sites;
-  std::vector<std::uint8_t> raw(kTileRawBytes);
-  std::vector<std::uint8_t> packed(ZSTD_compressBound(kTileRawBytes));
-  std::unique_ptr<ZSTD_CCtx, decltype(&ZSTD_freeCCtx)> cctx(ZSTD_createCCtx(), &ZSTD_freeCCtx);
   CompileReport rep;
   rep.image_cells = cells;
-
+  Encoder enc(out, index, tx_n, w, border, sat, opt.zstd_level, out_path);
+  std::future<void> pending;  // the previous band, encoded while this one is read and transformed
   for (int ty = static_cast<int>(ty_n) - 1; ty >= 0; --ty) {
-    const int band_lo = ty * kTileCells;
-    const int band_hi = std::min(h, band_lo + kTileCells);
-    const int lo = std::max(0, band_lo - border);
-    const int hi = std::min(h, band_hi + border);
-    while (next_grid_row >= lo) {
+    Band band;
+    band.ty = ty;
+    band.lo_row = ty * kTileCells;
+    band.hi_row = std::min(h, band.lo_row + kTileCells);
+    band.win_lo = std::max(0, band.lo_row - border);
+    const int hi = std::min(h, band.hi_row + border);
+    while (next_grid_row >= band.win_lo) {
       pgm.read_row(pixels);
       std::int8_t* dst = ring_row(next_grid_row);
       for (std::size_t c = 0; c < W; ++c) dst[c] = lut[pixels[c]];
       --next_grid_row;
     }
-    // Clamped exact EDT of the window [lo, hi) (rows in grid order).
-    const int win = hi - lo;
-    sites.assign(static_cast<std::size_t>(win) * W, 0);
-    for (int r = lo; r < hi; ++r) {
+    // The band's cells, and the clamped exact EDT of the window [win_lo, hi).
+    band.cells.resize(static_cast<std::size_t>(band.hi_row - band.lo_row) * W);
+    for (int r = band.lo_row; r < band.hi_row; ++r) {
+      std::memcpy(band.cells.data() + static_cast<std::size_t>(r - band.lo_row) * W, ring_row(r), W);
+    }
+    const int win = hi - band.win_lo;
+    std::vector<std::uint8_t> sites(static_cast<std::size_t>(win) * W);
+    for (int r = band.win_lo; r < hi; ++r) {
       const std::int8_t* src = ring_row(r);
-      std::uint8_t* s = sites.data() + static_cast<std::size_t>(r - lo) * W;
+      std::uint8_t* site = sites.data() + static_cast<std::size_t>(r - band.win_lo) * W;
+      const bool in_band = r >= band.lo_row && r < band.hi_row;
       for (std::size_t c = 0; c < W; ++c) {
-        s[c] = src[c] >= kOccupiedValue ? 1 : 0;
-        rep.header.occupied_cells += (r >= band_lo && r < band_hi && s[c] != 0) ? 1 : 0;
+        site[c] = src[c] >= kOccupiedValue ? 1 : 0;
+        hd.occupied_cells += in_band ? site[c] : 0U;
       }
     }
-    const std::vector<float> sq = amcl::squared_distance_transform(sites, w, win);
+    band.sq = amcl::squared_distance_transform(sites, w, win);
     sites = {};
-
-    for (std::size_t tx = 0; tx < tx_n; ++tx) {
-      const int c0 = static_cast<int>(tx) * kTileCells;
-      auto* occ = reinterpret_cast<std::int8_t*>(raw.data());
-      std::uint8_t* keys = raw.data() + kTileCellCount;
-      bool uniform = true;
-      const std::int8_t first = ring_row(band_lo)[c0];
-      for (int j = 0; j < kTileCells; ++j) {
-        const int r = band_lo + j;
-        for (int i = 0; i < kTileCells; ++i) {
-          const int c = c0 + i;
-          const std::size_t k = static_cast<std::size_t>(j) * kTileCells + static_cast<std::size_t>(i);
-          std::int8_t v = -1;
-          std::uint32_t key = sat;
-          if (r < band_hi && c < w) {
-            v = ring_row(r)[c];
-            const float d2 = sq[static_cast<std::size_t>(r - lo) * W + static_cast<std::size_t>(c)];
-            key = d2 >= static_cast<float>(sat) ? sat : static_cast<std::uint32_t>(d2 + 0.5F);
-          }
-          occ[k] = v;
-          keys[2 * k] = static_cast<std::uint8_t>(key);
-          keys[2 * k + 1] = static_cast<std::uint8_t>(key >> 8);
-          // Cells beyond the map's edge do not count: every lookup bounds-checks first.
-          const bool inside = r < band_hi && c < w;
-          uniform = uniform && (!inside || (v == first && key == sat && v < kOccupiedValue));
-        }
-      }
-      IndexEntry& e = index[static_cast<std::size_t>(ty) * tx_n + tx];
-      if (uniform) {
-        e.kind = TileKind::kUniform;
-        e.uniform_value = first;
-        ++rep.uniform_tiles;
-        continue;
-      }
-      const std::size_t n = ZSTD_compressCCtx(cctx.get(), packed.data(), packed.size(), raw.data(), raw.size(),
-                                              opt.zstd_level);
-      if (ZSTD_isError(n) != 0U) throw IoError(source_message(out_path, 0, std::string("zstd: ") + ZSTD_getErrorName(n)));
-      e.kind = TileKind::kZstd;
-      e.offset = out.pos();
-      e.stored_bytes = static_cast<std::uint32_t>(n);
-      e.crc = crc32c(std::span<const std::uint8_t>(packed.data(), n));
-      out.write(packed.data(), n);
-      ++hd.stored_tiles;
-      hd.max_stored_bytes = std::max(hd.max_stored_bytes, e.stored_bytes);
-    }
+    if (pending.valid()) pending.get();  // rethrows the encoder's error
+    pending = std::async(std::launch::async, [&enc, b = std::move(band)]() mutable { enc.encode(b); });
   }
+  if (pending.valid()) pending.get();
+  rep.uniform_tiles = enc.uniform_tiles();
+  hd.stored_tiles = enc.stored_tiles();
+  hd.max_stored_bytes = enc.max_stored_bytes();
   pgm.finish();
 
   std::vector<std::uint8_t> index_bytes(index.size() * kIndexEntryBytes);
@@ -219,7 +274,6 @@ CompileReport compile_map(const std::string& yaml_path, const std::string& out_p
   hd.index_crc = crc32c(index_bytes);
   out.write(index_bytes.data(), index_bytes.size());
   hd.file_bytes = out.pos();
-  hd.occupied_cells = rep.header.occupied_cells;
   hd.source_hash = hasher.digest();
   hd.source_bytes = hasher.bytes();
   encode_header(hd, head);

@@ -6,9 +6,10 @@
 // (kTileCells grid rows) plus `border` rows on each side, full width, which
 // is all the clamped distance transform needs: a distance up to the cap only
 // sees occupied cells within `border` rows, so the band's transform is exact
-// up to the cap. Peak memory ~ width * (kTileCells + 2 border) * 7 bytes
-// (2.6 MB per 1000 cells of width at 0.05 m with the default cap), whatever
-// the height. The file is written to OUT.tmp and renamed, so a reader never
+// up to the cap. Two bands are in flight: one is read and transformed while
+// a second thread compresses and writes the previous one. Peak memory about
+// width * (kTileCells + 2 border) * 12 bytes (4.3 MB per 1000 cells of width
+// at 0.05 m with the default cap), whatever the height. The file is written to OUT.tmp and renamed, so a reader never
 // sees a half-written map.
 //
 // Start-up / offline only: throws io::IoError naming the file on any failure.
@@ -25,7 +26,7 @@ struct CompileOptions {
   /// laser_likelihood_max_dist and the NDT fitness cap (2.55 m) to serve both.
   double distance_cap_m{2.55};
   int zstd_level{1};
-  std::int64_t max_cells{4'000'000'000};  ///< refuse larger images
+  std::int64_t max_cells{std::int64_t{1} << 40};  ///< refuse larger images
 };
 
 struct CompileReport {
