@@ -1,5 +1,7 @@
 // agriloc map compile|info|verify|estate|bench: compiled, tiled maps (docs/maps.md).
 
+#include <time.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -35,13 +37,20 @@ constexpr const char* kUsage = R"(usage: agriloc map <action> [options]
   estate --paper MAP.yaml --blocks NXxNY --out DIR
         write DIR/estate.yaml + estate.pgm: the map tiled NX x NY times, streamed
   bench --map ESTATE(.yaml|.agrimap) --paper MAP.yaml [--particles N] [--beams N]
-        [--scans N] [--range M] [--margin M] [--at X,Y] [--seed N]
+        [--scans N] [--speed M/S] [--range M] [--margin M] [--at X,Y] [--seed N]
+        [--loader thread|inline]
         start-up, working-set memory and per-scan likelihood-field cost on
         the tiled estate against the dense paper field on the same run
 )";
 
 double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 long vm_hwm_kib() {
@@ -160,7 +169,11 @@ int do_bench(cli::Cli& c) {
   const double margin = c.real("--margin", 12.8);
   const auto at = c.real_list("--at", 2);
   const auto seed = static_cast<std::uint32_t>(c.integer("--seed", 1));
+  const double speed = c.real("--speed", 1.0);
+  const std::string loader = c.string("--loader", "thread");
   c.finish();
+  if (loader != "thread" && loader != "inline") throw cli::CliError("agriloc map bench: --loader thread|inline");
+  const mapstore::LoadMode mode = loader == "thread" ? mapstore::LoadMode::kThread : mapstore::LoadMode::kInline;
   if (particles == 0 || beams == 0 || scans == 0) throw cli::CliError("agriloc map bench: counts must be > 0");
 
   // Tiled start-up: resolve (compile when the cache is stale), open, pool, first prefetch.
@@ -169,7 +182,21 @@ int do_bench(cli::Cli& c) {
   const double t0 = now_s();
   mapstore::AgrimapFile file(resolved.agrimap);
   const double res = file.header().resolution_m;
-  mapstore::TileStore store(std::move(file), mapstore::TileStore::slots_for(range + margin, res, 1));
+  mapstore::TileStore store(std::move(file), mapstore::TileStore::slots_for(range + margin, res, 1), mode);
+  // The between-scan step on the estimator thread, and the same with the tiles settled (not timed).
+  const auto step = [&](Point2 centre) {
+    const Point2 c1[1] = {centre};
+    if (mode == mapstore::LoadMode::kInline) {
+      (void)store.prefetch(c1, range + margin);
+    } else {
+      (void)store.request(c1, range + margin);
+      (void)store.commit();
+    }
+  };
+  const auto settle = [&](Point2 centre) {
+    step(centre);
+    if (mode == mapstore::LoadMode::kThread) store.wait_idle();
+  };
   const amcl::LikelihoodFieldParams lfp{};
   const mapstore::TiledLikelihoodField tiled(store, lfp);
   const io::MapMetadata pmeta = io::read_map_yaml(paper);
@@ -182,8 +209,9 @@ int do_bench(cli::Cli& c) {
   const double mid_y = (std::floor(store.height() * res / block_y / 2.0) + 0.5) * block_y;
   const Point2 start = at ? Point2{(*at)[0], (*at)[1]} : origin * Point2{mid_x, mid_y};
   const Point2 first[1] = {start};
-  const mapstore::PrefetchStats s0 = store.prefetch(first, range + margin);
+  settle(first[0]);
   const double startup_s = now_s() - t0;
+  const std::uint64_t first_loads = store.totals().loads;
 
   std::mt19937 rng(seed);
   std::normal_distribution<double> n01(0.0, 1.0);
@@ -212,21 +240,26 @@ int do_bench(cli::Cli& c) {
     }
     return sum;
   };
-  // The run: 1 m/s along +x at 40 Hz, heading 0.
-  const double step_m = 1.0 / 40.0;
+  // The run: --speed m/s along +x at 40 Hz, heading 0.
+  const double step_m = speed / 40.0;
   const Pose2 grid_T_world = origin.inverse();
   // Phase 1, the tiled run alone (its memory and between-scan prefetch).
   std::vector<double> tiled_sum(scans);
   double prefetch_ms_sum = 0.0;
   double prefetch_ms_max = 0.0;
+  double step_cpu_ms_sum = 0.0;
+  double step_cpu_ms_max = 0.0;
   const auto pose_at = [&](std::size_t i) { return Pose2{start.x + step_m * static_cast<double>(i), start.y, 0.0}; };
   for (std::size_t i = 0; i < scans; ++i) {
     const Pose2 pose = pose_at(i);
     tiled_sum[i] = gather(pose, grid_T_world, [&](int col, int row) { return tiled.log_likelihood(col, row); });
     const double b = now_s();
-    const Point2 centre[1] = {Point2{pose.x, pose.y}};
-    (void)store.prefetch(centre, range + margin);
+    const double b_cpu = thread_cpu_s();
+    step(Point2{pose.x, pose.y});
     const double pf = (now_s() - b) * 1e3;
+    const double pf_cpu = (thread_cpu_s() - b_cpu) * 1e3;
+    step_cpu_ms_sum += pf_cpu;
+    step_cpu_ms_max = std::max(step_cpu_ms_max, pf_cpu);
     prefetch_ms_sum += pf;
     prefetch_ms_max = std::max(prefetch_ms_max, pf);
   }
@@ -234,8 +267,7 @@ int do_bench(cli::Cli& c) {
 
   // Phase 2, the same run on the dense paper field (the estate repeats it with
   // its period), interleaved scan by scan with the tiled one so both see the
-  // same machine load; the tiled window stays at the run's end (its tiles
-  // cover the whole 10 m run).
+  // same machine load (the tiles settled at each pose, untimed).
   const OccupancyGrid pgrid = io::load_map(paper, 100'000'000);
   const amcl::LikelihoodField dense(pgrid, lfp);
   const Point2 local = grid_T_world * start;
@@ -247,6 +279,7 @@ int do_bench(cli::Cli& c) {
   for (std::size_t i = 0; i < scans; ++i) {
     const Pose2 pose = pose_at(i);
     const Pose2 ppose{pose.x - shift.x, pose.y - shift.y, pose.yaw};
+    settle(Point2{pose.x, pose.y});
     double s_dense = 0.0;
     double s_tiled = 0.0;
     for (int k = 0; k < 2; ++k) {
@@ -265,15 +298,17 @@ int do_bench(cli::Cli& c) {
   const double n = static_cast<double>(scans);
   std::printf("map %s%s\n", resolved.agrimap.c_str(), resolved.compiled ? " (compiled now)" : "");
   if (resolved.compiled) std::printf("compile (in the cache) %.2f s\n", t0 - t_resolve);
-  std::printf("start-up %.3f s (open, %zu-slot pool %.1f MiB, first prefetch %u tiles)\n", startup_s, store.slots(),
-              static_cast<double>(store.memory_bytes()) / 1048576.0, s0.loaded);
+  std::printf("start-up %.3f s (open, %zu-slot pool %.1f MiB, first window %llu tiles, loader %s)\n", startup_s,
+              store.slots(), static_cast<double>(store.memory_bytes()) / 1048576.0,
+              static_cast<unsigned long long>(first_loads), loader.c_str());
   std::printf("per scan (%zu particles x %zu beams): tiled %.1f us, dense paper field %.1f us, ratio %.3f\n",
               particles, beams, tiled_ns / n / 1e3, dense_ns / n / 1e3, tiled_ns / dense_ns);
-  std::printf("between-scan prefetch: mean %.3f ms, max %.3f ms, %llu loads, %llu overflow, %llu faults\n",
-              prefetch_ms_sum / n, prefetch_ms_max, static_cast<unsigned long long>(store.totals().loads),
+  std::printf("between-scan step on the estimator thread: wall mean %.3f ms, max %.3f ms; thread CPU mean %.3f ms, "
+              "max %.3f ms; %llu loads, %llu overflow, %llu faults\n",
+              prefetch_ms_sum / n, prefetch_ms_max, step_cpu_ms_sum / n, step_cpu_ms_max, static_cast<unsigned long long>(store.totals().loads),
               static_cast<unsigned long long>(store.totals().overflow),
               static_cast<unsigned long long>(store.totals().faults));
-  std::printf("identical scan scores (tiled = dense): %zu of %zu; peak RSS (VmHWM) after the tiled run %.1f MiB\n", same, scans,
+  std::printf("identical scan scores (tiled, live run = dense): %zu of %zu; peak RSS (VmHWM) after the tiled run %.1f MiB\n", same, scans,
               static_cast<double>(hwm_tiled) / 1024.0);
   return 0;
 }
