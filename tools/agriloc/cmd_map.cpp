@@ -297,7 +297,11 @@ int do_bench(cli::Cli& c) {
   }
   const double n = static_cast<double>(scans);
   std::printf("map %s%s\n", resolved.agrimap.c_str(), resolved.compiled ? " (compiled now)" : "");
-  if (resolved.compiled) std::printf("compile (in the cache) %.2f s\n", t0 - t_resolve);
+  if (resolved.compiled) {
+    std::printf("compile (into the cache) %.2f s\n", t0 - t_resolve);
+  } else if (resolved.from_cache) {
+    std::printf("cache check (source hash) %.2f s\n", t0 - t_resolve);
+  }
   std::printf("start-up %.3f s (open, %zu-slot pool %.1f MiB, first window %llu tiles, loader %s)\n", startup_s,
               store.slots(), static_cast<double>(store.memory_bytes()) / 1048576.0,
               static_cast<unsigned long long>(first_loads), loader.c_str());

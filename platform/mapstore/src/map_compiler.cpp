@@ -68,15 +68,14 @@ class Writer {
 };
 
 
-// One tile row: its cells (grid rows lo_row..hi_row) and the squared
-// distances of the window starting at grid row win_lo.
+// One tile row: its cells and keys (grid rows lo_row..hi_row).
 struct Band {
   int ty{0};
   int lo_row{0};
   int hi_row{0};
   int win_lo{0};
   std::vector<std::int8_t> cells;
-  std::vector<float> sq;
+  std::vector<std::uint16_t> keys;  ///< squared distance, saturated (band rows only)
 };
 
 // Builds, compresses and writes the tiles of a band (one band at a time).
@@ -107,9 +106,9 @@ class Encoder {
           // Cells beyond the map's edge do not count: every lookup bounds-checks first.
           const bool inside = r < b.hi_row && c < w_;
           if (inside) {
-            v = b.cells[static_cast<std::size_t>(j) * W + static_cast<std::size_t>(c)];
-            const float d2 = b.sq[static_cast<std::size_t>(r - b.win_lo) * W + static_cast<std::size_t>(c)];
-            key = d2 >= static_cast<float>(sat_) ? sat_ : static_cast<std::uint32_t>(d2 + 0.5F);
+            const std::size_t at = static_cast<std::size_t>(j) * W + static_cast<std::size_t>(c);
+            v = b.cells[at];
+            key = b.keys[at];
           }
           occ[k] = v;
           keys[2 * k] = static_cast<std::uint8_t>(key);
@@ -253,8 +252,17 @@ CompileReport compile_map(const std::string& yaml_path, const std::string& out_p
         hd.occupied_cells += in_band ? site[c] : 0U;
       }
     }
-    band.sq = amcl::squared_distance_transform(sites, w, win);
-    sites = {};
+    {
+      const std::vector<float> sq = amcl::squared_distance_transform(sites, w, win);
+      sites = {};
+      band.keys.resize(band.cells.size());
+      const auto fsat = static_cast<float>(sat);
+      const std::size_t skip = static_cast<std::size_t>(band.lo_row - band.win_lo) * W;
+      for (std::size_t i = 0; i < band.keys.size(); ++i) {
+        const float d2 = sq[skip + i];
+        band.keys[i] = static_cast<std::uint16_t>(d2 >= fsat ? sat : static_cast<std::uint32_t>(d2 + 0.5F));
+      }
+    }
     if (pending.valid()) pending.get();  // rethrows the encoder's error
     pending = std::async(std::launch::async, [&enc, b = std::move(band)]() mutable { enc.encode(b); });
   }

@@ -7,10 +7,10 @@
 // is all the clamped distance transform needs: a distance up to the cap only
 // sees occupied cells within `border` rows, so the band's transform is exact
 // up to the cap. Two bands are in flight: one is read and transformed while
-// a second thread compresses and writes the previous one. Peak memory about
-// width * (kTileCells + 2 border) * 12 bytes (4.3 MB per 1000 cells of width
-// at 0.05 m with the default cap), whatever the height. The file is written to OUT.tmp and renamed, so a reader never
-// sees a half-written map.
+// a second thread compresses and writes the previous one. Peak memory grows
+// with the width only, about 4.3 KB per cell of width (84 MiB for 20,280
+// cells, 1 km at 0.05 m), whatever the height. The file is written to
+// OUT.tmp and renamed, so a reader never sees a half-written map.
 //
 // Start-up / offline only: throws io::IoError naming the file on any failure.
 
