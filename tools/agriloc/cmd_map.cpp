@@ -284,13 +284,13 @@ int do_bench(cli::Cli& c) {
     double s_tiled = 0.0;
     for (int k = 0; k < 2; ++k) {
       const bool dense_now = (i + static_cast<std::size_t>(k)) % 2 == 0;
-      const double a = now_s();
+      const double a = thread_cpu_s();  // CPU time: robust to other load on the machine
       if (dense_now) {
         s_dense = gather(ppose, paper_T_world, [&](int col, int row) { return dense.log_likelihood(col, row); });
-        dense_ns += (now_s() - a) * 1e9;
+        dense_ns += (thread_cpu_s() - a) * 1e9;
       } else {
         s_tiled = gather(pose, grid_T_world, [&](int col, int row) { return tiled.log_likelihood(col, row); });
-        tiled_ns += (now_s() - a) * 1e9;
+        tiled_ns += (thread_cpu_s() - a) * 1e9;
       }
     }
     same += s_dense == tiled_sum[i] && s_tiled == tiled_sum[i] ? 1U : 0U;
@@ -305,7 +305,7 @@ int do_bench(cli::Cli& c) {
   std::printf("start-up %.3f s (open, %zu-slot pool %.1f MiB, first window %llu tiles, loader %s)\n", startup_s,
               store.slots(), static_cast<double>(store.memory_bytes()) / 1048576.0,
               static_cast<unsigned long long>(first_loads), loader.c_str());
-  std::printf("per scan (%zu particles x %zu beams): tiled %.1f us, dense paper field %.1f us, ratio %.3f\n",
+  std::printf("per scan, thread CPU (%zu particles x %zu beams): tiled %.1f us, dense paper field %.1f us, ratio %.3f\n",
               particles, beams, tiled_ns / n / 1e3, dense_ns / n / 1e3, tiled_ns / dense_ns);
   std::printf("between-scan step on the estimator thread: wall mean %.3f ms, max %.3f ms; thread CPU mean %.3f ms, "
               "max %.3f ms; %llu loads, %llu overflow, %llu faults\n",
