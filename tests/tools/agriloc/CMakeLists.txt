@@ -4,3 +4,10 @@ target_compile_definitions(replay_e2e_test PRIVATE
   AGRILOC_BIN="$<TARGET_FILE:agriloc>"
   AGRILOC_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/replay_e2e")
 add_dependencies(replay_e2e_test agriloc)
+
+# End-to-end tests of `agriloc map` (compiled maps) and replay from an .agrimap.
+agriloc_add_test(NAME map_e2e_test SOURCES map_e2e_test.cpp TIMEOUT 240)
+target_compile_definitions(map_e2e_test PRIVATE
+  AGRILOC_BIN="$<TARGET_FILE:agriloc>"
+  AGRILOC_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/map_e2e")
+add_dependencies(map_e2e_test agriloc)
