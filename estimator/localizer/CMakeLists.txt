@@ -1,6 +1,7 @@
 # agriloc_localizer: the AMCL+NDT loop. No I/O, no threads.
 add_library(agriloc_localizer STATIC
   src/localizer.cpp
+  src/covariance.cpp
   src/surface_probe.cpp
   src/hypothesis_search.cpp)
 target_include_directories(agriloc_localizer PUBLIC

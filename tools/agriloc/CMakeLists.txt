@@ -15,6 +15,7 @@ add_executable(agriloc
   cmd_echo.cpp
   cmd_bench_robustness.cpp
   cmd_bench_accuracy.cpp
+  cmd_bench_coverage.cpp
   cmd_config.cpp
   cmd_bag.cpp)
 # The same libraries as the daemon (replay-daemon runs the daemon wiring in-process).

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "agriloc/bag/replay_source.hpp"
+#include "agriloc/bench/coverage.hpp"
 #include "agriloc/io/carmen.hpp"
 #include "agriloc/io/map_loader.hpp"
 #include "agriloc/io/tum.hpp"
@@ -46,6 +47,9 @@ options:
   --imu-topic T           bag: sensor_msgs/Imu topic; each odometry step takes
                           its heading change from the gyro (angular_velocity.z)
   --out FILE              TUM trajectory to write
+  --cov-out FILE          covariance sidecar: per scan the pose, the upper
+                          triangle of its x, y, yaw covariance and the state
+                          (for agriloc bench-coverage)
   --initial-pose X,Y,YAW  start pose [m, m, rad]
   --initial-std SX,SY,SYAW  its standard deviation (default 0.5,0.5,0.25)
   --global                global localisation instead of an initial pose
@@ -121,6 +125,7 @@ int cmd_replay(int argc, char** argv) {
   bag_options.base_frame = cli.string("--base-frame", "");
   bag_options.imu_topic = cli.string("--imu-topic", "");
   const std::string out_path = cli.required("--out", "EST.tum");
+  const auto cov_out = cli.optional("--cov-out");
   const auto initial_pose = cli.real_list("--initial-pose", 3);
   const auto initial_std = cli.real_list("--initial-std", 3);
   const bool global = cli.flag("--global");
@@ -243,6 +248,13 @@ int cmd_replay(int argc, char** argv) {
   }
 
   io::TumWriter out(out_path);
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> cov_file(nullptr, &std::fclose);
+  if (cov_out) {
+    cov_file.reset(std::fopen(cov_out->c_str(), "w"));
+    if (!cov_file) throw std::runtime_error(*cov_out + ": cannot open for writing");
+    std::fputs("# agriloc covariance sidecar: stamp_s x y yaw var_x cov_xy cov_xyaw var_y cov_yyaw var_yaw state\n",
+               cov_file.get());
+  }
   std::int64_t no_odometry = 0;
   std::optional<io::CarmenReader> reader;
   if (!bag_src) reader.emplace(log_path, s.log);
@@ -297,6 +309,15 @@ int cmd_replay(int argc, char** argv) {
     process_s += dt;
     process_max_s = std::max(process_max_s, dt);
     out.write(scan->stamp_ns, o.pose.estimate.map_T_base);
+    if (cov_file) {
+      const bench::CovRecord r{scan->stamp_ns, o.pose.estimate.map_T_base, o.pose.estimate.cov, o.pose.estimate.state};
+      const localizer::CovarianceInputs& ci = loc.covariance_model().last_inputs();
+      // Trailing columns for calibration work: the model's inputs.
+      std::fprintf(cov_file.get(), "%s %d %.6g %.4f %.6g %.6g %.6g %.6g %.6g %.6g %.6g\n",
+                   bench::format_cov_record(r).c_str(), static_cast<int>(ci.source), ci.fitness_m2,
+                   ci.inlier_fraction, ci.ndt_cov[0], ci.ndt_cov[4], ci.ndt_cov[8], ci.amcl_cov[0], ci.amcl_cov[4],
+                   ci.amcl_cov[8], std::hypot(ci.published.x - ci.amcl_pose.x, ci.published.y - ci.amcl_pose.y));
+    }
     ++scans;
     if (tty && std::chrono::steady_clock::now() - last_progress > std::chrono::milliseconds(250)) {
       last_progress = std::chrono::steady_clock::now();
@@ -306,6 +327,7 @@ int cmd_replay(int argc, char** argv) {
     }
   }
   out.close();
+  if (cov_file && std::fclose(cov_file.release()) != 0) throw std::runtime_error(*cov_out + ": write failed");
   if (bag_src) no_odometry = bag_src->stats().skipped_no_odometry;
   // What the reader skipped and why, always (also with --quiet): a log that
   // lost lines must never look clean.

@@ -14,7 +14,8 @@ int cmd_can(int argc, char** argv);
 int cmd_replay_daemon(int argc, char** argv);
 int cmd_echo(int argc, char** argv);
 int cmd_bench_robustness(int argc, char** argv);
-int cmd_bench_accuracy(int argc, char** argv);    // accuracy table on the simulator worlds
+int cmd_bench_accuracy(int argc, char** argv);
+int cmd_bench_coverage(int argc, char** argv);    // covariance calibration (NEES, coverage)    // accuracy table on the simulator worlds
 int cmd_config(int argc, char** argv);  // check / print configuration
 int cmd_bag(int argc, char** argv);               // rosbag2: bag info
 

@@ -26,6 +26,7 @@ constexpr Command kCommands[] = {
     {"echo", agriloc::tools::cmd_echo, "subscribe to agriloc's ROS 2 topics over DDS and print what arrives"},
     {"bench-robustness", agriloc::tools::cmd_bench_robustness, "robustness table over seeds and field conditions"},
     {"bench-accuracy", agriloc::tools::cmd_bench_accuracy, "accuracy table over seeds on the simulator's worlds"},
+    {"bench-coverage", agriloc::tools::cmd_bench_coverage, "covariance calibration: NEES and 95/99 % coverage"},
     {"config", agriloc::tools::cmd_config, "validate a configuration file or print the defaults"},
     {"bag", agriloc::tools::cmd_bag, "list a rosbag2 bag's topics, types, counts and duration (MCAP, sqlite3)"},
 };

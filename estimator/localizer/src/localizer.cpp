@@ -48,7 +48,7 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
                      const LaserParams& laser)
     : params_(params), ndt_params_(ndt_params), laser_(laser), fusion_(params.fusion),
       early_matcher_(std::make_unique<global::GlobalMatcher>(map, params.search.matcher)),
-      amcl_(map, amcl_params, laser) {
+      amcl_(map, amcl_params, laser), cov_model_(params.covariance, map.resolution()) {
   assert_params(params, "localizer");  // validated by the configuration loader
   ndt_enabled_ = params.mode == Mode::kAmclNdt;
   guess_tracking_ = params.ndt_guess == NdtGuess::kTracking;
@@ -68,10 +68,15 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
 
 Localizer::~Localizer() = default;
 
+void Localizer::set_covariance_params(const CovarianceParams& p) noexcept {
+  cov_model_.set_params(p);
+}
+
 void Localizer::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
   pending_ = false;  // a scan process_pose() left open is dropped
   early_blocked_ = false;
   amcl_.init_gaussian(mean, cov);
+  cov_model_.reset(cov);
   tracker_.drop();
   search_->cancel();
   ndt_misses_in_row_ = 0;
@@ -88,6 +93,7 @@ void Localizer::init_global() noexcept {
   pending_ = false;  // a scan process_pose() left open is dropped
   early_blocked_ = false;
   amcl_.init_global();
+  cov_model_.reset(Cov3{1e4, 0, 0, 0, 1e4, 0, 0, 0, 10.0});
   tracker_.drop();
   search_->cancel();
   ndt_misses_in_row_ = 0;
@@ -125,6 +131,7 @@ void Localizer::publish_search_pose(const PoseEstimate& pub) noexcept {
 // kGlobal until AMCL has updated (then tracking is reported).
 void Localizer::start_tracking_at(const PoseEstimate& decision, StampNs stamp_ns) noexcept {
   amcl_.init_gaussian(decision.map_T_base, decision.cov);
+  cov_model_.reset(decision.cov);
   tracker_.drop();
   publish_search_pose({stamp_ns, decision.map_T_base, decision.cov, LocalizationState::kGlobal});
 }
@@ -201,14 +208,29 @@ void Localizer::copy_registration(const ndt::NdtResult& r, const Pose2& guess, b
   o.diag.ndt_correction = guess.between(r.map_T_base);
 }
 
-// Covariance floors, then the published estimate and its derived fields.
-void Localizer::set_published(PoseEstimate pub) noexcept {
+// The covariance model (covariance.cpp), then the published estimate and
+// its derived fields.
+void Localizer::set_published(PoseEstimate pub, const OdometrySample& odom) noexcept {
   LocalizerOutput& o = out_;
-  const double fm = params_.min_std_m * params_.min_std_m;
-  const double fr = params_.min_std_rad * params_.min_std_rad;
-  pub.cov[0] = std::max(pub.cov[0], fm);
-  pub.cov[4] = std::max(pub.cov[4], fm);
-  pub.cov[8] = std::max(pub.cov[8], fr);
+  const amcl::AmclEstimate& e = amcl_.estimate();
+  CovarianceInputs in;
+  in.stamp_ns = pub.stamp_ns;
+  in.odom_T_base = odom.odom_T_base;
+  in.published = pub.map_T_base;
+  in.amcl_pose = e.map_T_base;
+  in.amcl_cov = e.cov;
+  if (o.diag.ndt_accepted) {
+    in.source = PoseSource::kRegistered;
+    in.ndt_cov = pub.cov;
+    in.fitness_m2 = o.diag.ndt_fitness_m2;
+    in.inlier_fraction = o.diag.ndt_inlier_fraction;
+  } else if (ndt_enabled_ && !identical(pub.map_T_base, e.map_T_base)) {
+    in.source = PoseSource::kPropagated;
+    in.registration_failed = o.diag.ndt_ran || o.diag.ndt_skipped;
+  } else {
+    in.source = PoseSource::kAmcl;
+  }
+  pub.cov = cov_model_.publish(in);  // its own floors (covariance.floor_*); min_std_* floor the injection only
   o.pose.estimate = pub;
   o.pose.std_dev = std_of(pub.cov);
   const double c = std::cos(o.diag.weak_axis_yaw_rad);
@@ -240,7 +262,7 @@ bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) 
   o.diag.candidate_count = 0;
   clear_scan_fields(o);
   copy_registration(x.result, x.guess, true);
-  set_published({scan.stamp_ns, x.result.map_T_base, x.result.cov, amcl_.estimate().state});
+  set_published({scan.stamp_ns, x.result.map_T_base, x.result.cov, amcl_.estimate().state}, odom);
   pending_odom_ = odom;
   pending_scan_ = &scan;
   pending_ = true;
@@ -284,7 +306,7 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
   PoseEstimate pub = amcl_.estimate().to_pose_estimate();
   pub.stamp_ns = scan.stamp_ns;
   if (ndt_enabled_ && amcl_.initialized()) track(odom, scan, early, updated, pub);
-  set_published(pub);
+  set_published(pub, odom);
   copy_amcl_fields(o, amcl_.estimate());
   if (o.diag.ndt_ran) {
     const bool miss = !o.diag.ndt_accepted && o.diag.ndt_inlier_fraction < params_.lost_max_inlier_fraction;

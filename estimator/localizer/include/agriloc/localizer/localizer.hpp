@@ -35,6 +35,7 @@
 #include "agriloc/core/laser_params.hpp"
 #include "agriloc/core/occupancy_grid.hpp"
 #include "agriloc/core/types.hpp"
+#include "agriloc/localizer/covariance.hpp"
 #include "agriloc/localizer/hypothesis_search.hpp"
 #include "agriloc/localizer/localizer_params.hpp"
 #include "agriloc/localizer/surface_probe.hpp"
@@ -183,6 +184,10 @@ class Localizer {
     return params_.publish_before_update && ndt_enabled_ && guess_tracking_;
   }
   [[nodiscard]] const HypothesisSearch& search() const noexcept { return *search_; }
+  /// The published covariance's calibration (covariance.hpp); replaces the
+  /// defaults, takes effect from the next reset or scan.
+  void set_covariance_params(const CovarianceParams& p) noexcept;
+  [[nodiscard]] const CovarianceModel& covariance_model() const noexcept { return cov_model_; }
   /// map_points "auto" found the scans ending inside the occupied cells and
   /// registers against the "surface" reading (false: "edges", or not decided yet).
   [[nodiscard]] bool surface_convention() const noexcept { return surface_convention_; }
@@ -257,7 +262,8 @@ class Localizer {
   [[nodiscard]] bool accept_registration(const ndt::NdtResult& r, const Pose2& guess, bool reseed,
                                          const OdometrySample& odom) const noexcept;
   void copy_registration(const ndt::NdtResult& r, const Pose2& guess, bool accepted) noexcept;
-  void set_published(PoseEstimate pub) noexcept;
+  void set_published(PoseEstimate pub, const OdometrySample& odom) noexcept;
+  CovarianceModel cov_model_;
   EarlyRegistration early_{};
   OdometrySample pending_odom_{};
   const LaserScan* pending_scan_{nullptr};

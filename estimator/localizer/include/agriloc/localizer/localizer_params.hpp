@@ -8,6 +8,7 @@
 
 #include "agriloc/core/params.hpp"
 #include "agriloc/global/global_params.hpp"
+#include "agriloc/localizer/covariance.hpp"
 
 namespace agriloc::localizer {
 
@@ -189,6 +190,8 @@ struct LocalizerParams {
   double lost_max_inlier_fraction{0.3};
   double lost_cooldown_m{10.0};
   SearchParams search{};
+  /// The published covariance's calibration (covariance.hpp).
+  CovarianceParams covariance{};
 
   void visit(ParamVisitor& v) {
     v.choice("mode", mode, "estimator pipeline");
@@ -229,6 +232,10 @@ struct LocalizerParams {
       v.real("cluster_sigmas", cluster_sigmas, 0.1, 100.0, "cluster radius for the feedback shift [std]");
       v.real("cluster_min_radius_m", cluster_min_radius_m, 0.0, 100.0, "minimum cluster radius [m]");
       v.real("inject_cov_scale", inject_cov_scale, 1.0, 1e6, "fusion inject: NDT covariance inflation");
+    }
+    {
+      ParamSection c(v, "covariance");
+      covariance.visit(v);
     }
     ParamSection s(v, "search");
     search.visit(v);
