@@ -2,6 +2,7 @@
 add_library(agriloc_localizer STATIC
   src/localizer.cpp
   src/surface_probe.cpp
+  src/scan_prep.cpp
   src/hypothesis_search.cpp)
 target_include_directories(agriloc_localizer PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

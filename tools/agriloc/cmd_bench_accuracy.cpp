@@ -29,11 +29,14 @@
 // Runs are deterministic (fixed seeds); --jobs runs several at once.
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -65,6 +68,10 @@ constexpr int kSustainScans = 40;  // 1 s at 40 Hz
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 enum class Kind { kTrack, kFault, kKidnap };
+
+/// --oracle-beams: drop the beams the simulator knows ended on the ground,
+/// undergrowth or a random short return (the bound a beam classifier can reach).
+bool g_oracle_beams = false;  // set once before the worker threads start
 
 struct Case {
   std::string group;
@@ -133,15 +140,36 @@ Metrics localise(const sim::SimRun& run, const OccupancyGrid& map, config::Confi
   double sse = 0.0, max_e = 0.0, sse_yaw = 0.0, d = 0.0;
   std::int64_t n = 0;
   Pose2 prev = run.scans.front().map_T_base;
+  std::array<std::int64_t, 5> kind_seen{};
+  std::array<std::int64_t, 5> kind_removed{};
   for (std::size_t i = 0; i < run.scans.size(); ++i) {
     const sim::ScanRecord& rec = run.scans[i];
     run.fill_scan(i, *scan);
+    if (g_oracle_beams && !run.beam_kinds.empty()) {
+      const std::size_t nb = run.beams();
+      for (std::size_t b = 0; b < nb; ++b) {
+        const auto k = static_cast<sim::BeamKind>(run.beam_kinds[i * nb + b]);
+        if (k == sim::BeamKind::kGround || k == sim::BeamKind::kLow || k == sim::BeamKind::kClutter) {
+          scan->ranges_m[b] = std::numeric_limits<float>::quiet_NaN();
+        }
+      }
+    }
     OdometrySample odom;
     odom.stamp_ns = rec.stamp_ns;
     odom.odom_T_base = rec.odom_T_base;
     odom.vx_mps = rec.v_mps;
     odom.wz_radps = rec.w_radps;
     const localizer::LocalizerOutput& out = loc.process(odom, *scan);
+    if (!run.beam_kinds.empty()) {
+      const LaserScan& ps = loc.prepared_scan();
+      const std::size_t nb = run.beams();
+      for (std::size_t b = 0; b < nb; ++b) {
+        if (!std::isfinite(scan->ranges_m[b])) continue;
+        const auto k = std::min<std::size_t>(run.beam_kinds[i * nb + b], 4);
+        ++kind_seen[k];
+        if (!std::isfinite(ps.ranges_m[b])) ++kind_removed[k];
+      }
+    }
     const Pose2& e = out.pose.estimate.map_T_base;
     const double ex = std::hypot(e.x - rec.map_T_base.x, e.y - rec.map_T_base.y);
     const double step = std::hypot(rec.map_T_base.x - prev.x, rec.map_T_base.y - prev.y);
@@ -176,6 +204,14 @@ Metrics localise(const sim::SimRun& run, const OccupancyGrid& map, config::Confi
       if (alarm[i]) ++flagged;
     }
     if (judged_scans > 0) m.alarmed = static_cast<double>(flagged) / static_cast<double>(judged_scans);
+  }
+  if (!run.beam_kinds.empty() && std::getenv("AGRILOC_BEAM_STATS") != nullptr) {
+    std::fprintf(stderr, "seed %llu %s removed: trunk %.1f %% ground %.1f %% low %.1f %% clutter %.1f %%\n",
+                 static_cast<unsigned long long>(run.options.seed), mode.c_str(),
+                 100.0 * static_cast<double>(kind_removed[1]) / static_cast<double>(std::max<std::int64_t>(1, kind_seen[1])),
+                 100.0 * static_cast<double>(kind_removed[2]) / static_cast<double>(std::max<std::int64_t>(1, kind_seen[2])),
+                 100.0 * static_cast<double>(kind_removed[3]) / static_cast<double>(std::max<std::int64_t>(1, kind_seen[3])),
+                 100.0 * static_cast<double>(kind_removed[4]) / static_cast<double>(std::max<std::int64_t>(1, kind_seen[4])));
   }
   const localizer::LocalizerOutput& last = loc.output();
   const auto judged = static_cast<double>(last.totals.ndt_accepted_total + last.totals.ndt_rejected_total);
@@ -333,6 +369,8 @@ options:
   --map-style S        map of the realistic, fault and kidnap groups (default slam)
   --trace OUT.csv      per-scan error of the first run (t, error, state, NDT accepted), both modes
   --config FILE        agriloc.yaml for the estimator (default: built-in defaults)
+  --oracle-beams       drop the beams the simulator knows ended on the ground, undergrowth or a
+                       random short return (the bound a beam classifier can reach)
   --jobs J             runs in parallel (default 2)
   --markdown OUT.md    write the tables
   --json OUT.json      write every run's metrics
@@ -361,6 +399,7 @@ int cmd_bench_accuracy(int argc, char** argv) {
   const auto markdown = cli.optional("--markdown");
   const auto json = cli.optional("--json");
   const auto trace_path = cli.optional("--trace");
+  g_oracle_beams = cli.flag("--oracle-beams");
   cli.finish();
   const auto bad = [](const std::string& what) { throw cli::CliError("agriloc bench-accuracy: " + what); };
   if (seeds < 1 || seeds > 1000 || style_seeds < 1 || style_seeds > 1000 || event_seeds < 1 || event_seeds > 1000) {

@@ -331,6 +331,10 @@ int cmd_replay(int argc, char** argv) {
                  static_cast<unsigned long long>(o.totals.reseeds_total),
                  static_cast<unsigned long long>(o.totals.early_poses_total),
                  static_cast<unsigned long long>(o.totals.late_corrections_total));
+    std::fprintf(stderr, "replay: scan filter removed %.2f %% of the beams (extended surfaces not in the map)\n",
+                 loc.beams_total() > 0 ? 100.0 * static_cast<double>(loc.removed_beams_total()) /
+                                             static_cast<double>(loc.beams_total())
+                                       : 0.0);
     if (bag_src && (bag_src->stats().bad_scans > 0 || bag_src->stats().bad_odometry > 0)) {
       std::fprintf(stderr, "replay: %lld scan and %lld odometry messages could not be decoded (first: %s)\n",
                    static_cast<long long>(bag_src->stats().bad_scans),

@@ -64,6 +64,7 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
   }
   search_ = std::make_unique<HypothesisSearch>(std::move(early_matcher_), map, params.search, amcl_.likelihood_field(),
                                                matcher_.get(), laser, amcl_params.update_min_d, amcl_params.update_min_a);
+  prep_ = std::make_unique<ScanPrep>(params.scan, amcl_.likelihood_field(), map, laser.base_T_laser_pose());
 }
 
 Localizer::~Localizer() = default;
@@ -218,7 +219,53 @@ void Localizer::set_published(PoseEstimate pub) noexcept {
   o.pose.cross_std_m = std::sqrt(std::max(0.0, sn * sn * sxx - 2.0 * c * sn * sxy + c * c * syy));
 }
 
-bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) noexcept {
+void Localizer::odometry_twist(const OdometrySample& odom, double& vx, double& wz) noexcept {
+  vx = odom.vx_mps;
+  wz = odom.wz_radps;
+  constexpr double kMaxTwistGapS = 0.5;
+  if (have_raw_prev_ && odom.stamp_ns > raw_prev_odom_.stamp_ns) {
+    const double dt = ns_to_seconds(odom.stamp_ns - raw_prev_odom_.stamp_ns);
+    if (dt <= kMaxTwistGapS) {
+      const Pose2 d = raw_prev_odom_.odom_T_base.between(odom.odom_T_base);
+      vx = d.x / dt;
+      wz = d.yaw / dt;
+    }
+  }
+  raw_prev_odom_ = odom;
+  have_raw_prev_ = true;
+  if (!std::isfinite(vx) || !std::isfinite(wz)) vx = wz = 0.0;
+}
+
+bool Localizer::filter_prior(const OdometrySample& odom, Pose2& prior, double& std_m) const noexcept {
+  if (search_->active() && !search_->lost_mode()) return false;
+  if (ndt_enabled_ && tracker_.tracking()) {
+    prior = tracked_at(odom);
+    std_m = std::max(out_.pose.std_dev[0], out_.pose.std_dev[1]);
+    return true;
+  }
+  if (!amcl_.initialized() || !have_last_odom_) return false;
+  const amcl::AmclEstimate& e = amcl_.estimate();
+  if (e.state != LocalizationState::kTracking) return false;
+  prior = e.map_T_base * last_odom_.between(odom.odom_T_base);
+  std_m = std::max(e.std_dev[0], e.std_dev[1]);
+  return true;
+}
+
+bool Localizer::process_pose(const OdometrySample& raw_odom, const LaserScan& raw_scan) noexcept {
+  double vx = 0.0;
+  double wz = 0.0;
+  odometry_twist(raw_odom, vx, wz);
+  const OdometrySample odom = delayed_odometry(raw_odom, vx, wz, params_.scan.odom_delay_s);
+  Pose2 prior{};
+  double prior_std = 0.0;
+  const bool have_prior = filter_prior(odom, prior, prior_std);
+  const LaserScan& scan = prep_->prepare(raw_scan, vx, wz, have_prior, prior, prior_std);
+  removed_beams_total_ += static_cast<std::uint64_t>(prep_->stats().removed_beams);
+  beams_total_ += static_cast<std::uint64_t>(std::clamp(raw_scan.count, 0, kMaxBeams));
+  return process_prepared(odom, scan);
+}
+
+bool Localizer::process_prepared(const OdometrySample& odom, const LaserScan& scan) noexcept {
   pending_ = false;
   const bool early_ok = can_publish_early(odom);
   early_blocked_ = false;  // a late correction holds back one scan only

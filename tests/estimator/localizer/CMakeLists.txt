@@ -15,3 +15,5 @@ target_include_directories(localizer_search_test PRIVATE ${PROJECT_SOURCE_DIR}/t
 
 agriloc_add_test(NAME localizer_tracker_test SOURCES tracker_test.cpp LIBS agriloc_localizer)
 agriloc_add_test(NAME localizer_surface_probe_test SOURCES surface_probe_test.cpp LIBS agriloc_localizer)
+agriloc_add_test(NAME localizer_scan_prep_test SOURCES scan_prep_test.cpp
+  LIBS agriloc_localizer agriloc_test_alloc)

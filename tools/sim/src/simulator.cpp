@@ -559,6 +559,9 @@ SimRun simulate(const SimOptions& o) {
   const std::size_t n_scans_max = run.truth.size() / scan_ticks + 1;
   run.scans.reserve(n_scans_max);
   run.ranges_m.reserve(n_scans_max * beams);
+  static_assert(static_cast<int>(BeamKind::kGround) == static_cast<int>(HitKind::kGround) &&
+                static_cast<int>(BeamKind::kLow) == static_cast<int>(HitKind::kLow));
+  if (world.realistic) run.beam_kinds.reserve(n_scans_max * beams);
 
   std::uint32_t seq = 0;
   for (std::size_t ti = offset_ticks; ti < run.truth.size(); ti += scan_ticks, ++seq) {
@@ -665,6 +668,9 @@ SimRun simulate(const SimOptions& o) {
       if (std::isfinite(r) && r < o.laser.range_min_m) r = -kInf;
       if (std::isfinite(r) && r > o.laser.range_max_m) r = kInf;
       run.ranges_m.push_back(static_cast<float>(r));
+      if (world.realistic) {
+        run.beam_kinds.push_back(clutter ? static_cast<std::uint8_t>(BeamKind::kClutter) : kinds[i]);
+      }
     }
     run.beam_stats.beams += static_cast<std::int64_t>(beams);
     run.scans.push_back(rec);
@@ -679,7 +685,8 @@ void SimRun::fill_scan(std::size_t i, LaserScan& out) const noexcept {
   out.angle_min_rad = l.angle_min_rad;
   out.angle_increment_rad = (l.angle_max_rad - l.angle_min_rad) / static_cast<double>(n - 1);
   out.scan_time_s = 1.0 / l.scan_rate_hz;
-  out.time_increment_s = out.scan_time_s / kUtmStepsPerRev;
+  // Beams from one pose (no motion skew) are an instantaneous scan.
+  out.time_increment_s = options.laser_noise.motion_skew ? out.scan_time_s / kUtmStepsPerRev : 0.0;
   out.range_min_m = l.range_min_m;
   out.range_max_m = l.range_max_m;
   out.count = static_cast<std::int32_t>(n);

@@ -37,6 +37,7 @@
 #include "agriloc/core/types.hpp"
 #include "agriloc/localizer/hypothesis_search.hpp"
 #include "agriloc/localizer/localizer_params.hpp"
+#include "agriloc/localizer/scan_prep.hpp"
 #include "agriloc/localizer/surface_probe.hpp"
 #include "agriloc/localizer/tracker.hpp"
 #include "agriloc/ndt/ndt_matcher.hpp"
@@ -188,9 +189,21 @@ class Localizer {
   [[nodiscard]] bool surface_convention() const noexcept { return surface_convention_; }
   /// map_points "auto": mean residual of the probe so far [m] (0 once decided or unused).
   [[nodiscard]] double surface_offset_m() const noexcept { return probe_ ? probe_->mean_offset_m() : 0.0; }
+  /// What scan preparation (de-skew, extended-surface filter) did to the last scan.
+  [[nodiscard]] const ScanPrepStats& scan_prep_stats() const noexcept { return prep_->stats(); }
+  /// The last scan as AMCL and NDT saw it (de-skewed, filtered).
+  [[nodiscard]] const LaserScan& prepared_scan() const noexcept { return prep_->prepared(); }
+  /// Beams removed by the extended-surface filter over the lifetime, and beams seen.
+  [[nodiscard]] std::uint64_t removed_beams_total() const noexcept { return removed_beams_total_; }
+  [[nodiscard]] std::uint64_t beams_total() const noexcept { return beams_total_; }
 
  private:
   void feed_back(const Pose2& refined, const ndt::NdtResult& r) noexcept;
+  bool process_prepared(const OdometrySample& odom, const LaserScan& scan) noexcept;
+  /// The odometry twist for this scan (from consecutive samples, else the sample's own).
+  void odometry_twist(const OdometrySample& odom, double& vx, double& wz) noexcept;
+  /// The pose the scan filter tests the map at, and its position std; false without a confident one.
+  bool filter_prior(const OdometrySample& odom, Pose2& prior, double& std_m) const noexcept;
 
   LocalizerParams params_;
   ndt::NdtParams ndt_params_;
@@ -271,6 +284,11 @@ class Localizer {
   bool have_last_odom_{false};
   double travelled_m_{0.0};          ///< odometry distance since construction
   double false_alarm_at_m_{-1e300};  ///< travelled_m_ when a lost search last found the belief right
+  std::unique_ptr<ScanPrep> prep_;
+  OdometrySample raw_prev_odom_{};   ///< the previous scan's odometry as given (twist estimate)
+  bool have_raw_prev_{false};
+  std::uint64_t removed_beams_total_{0};
+  std::uint64_t beams_total_{0};
 };
 
 }  // namespace agriloc::localizer

@@ -103,6 +103,43 @@ struct SearchParams {
   }
 };
 
+/// Scan preparation before AMCL and NDT (scan_prep.hpp): section localizer.scan.
+struct ScanParams {
+  /// De-skew every scan with the odometry twist over its sweep.
+  bool deskew{true};
+  /// Time between beams when the scan does not carry it (CARMEN logs) [s];
+  /// 0 = such scans are taken as instantaneous. UTM-30LX: 1 / (40 Hz * 1440).
+  double time_increment_s{0.0};
+  /// Wheel odometry arrives this long after the motion it measures [s]
+  /// (Husky: about 10 ms); the odometry paired with a scan is moved forward
+  /// by its twist over it.
+  double odom_delay_s{0.010};
+  /// Remove extended surfaces not in the map (ground strikes of a tilted scan
+  /// plane, fallen fronds, unmapped walls) before AMCL and NDT.
+  bool extended_filter{true};
+  /// A nearly straight piece of a segment at least this long is an extended surface [m].
+  double extended_m{1.0};
+  /// ... kept when this share of its points lies within the map tolerance of an occupied cell.
+  double min_consistent{0.5};
+  /// Map tolerance [m], plus twice the prior's position std.
+  double map_tolerance_m{0.3};
+  /// The filter runs only with a prior this confident (position std) [m].
+  double max_prior_std_m{0.5};
+
+  void visit(ParamVisitor& v) {
+    v.boolean("deskew", deskew, "de-skew each scan with the odometry twist over its sweep");
+    v.real("time_increment_s", time_increment_s, 0.0, 0.01,
+           "time between beams for scans that do not carry it [s], 0 = instantaneous");
+    v.real("odom_delay_s", odom_delay_s, 0.0, 0.5, "odometry latency behind the motion it measures [s]");
+    v.boolean("extended_filter", extended_filter,
+              "remove extended surfaces not in the map (ground strikes, fallen fronds) before AMCL and NDT");
+    v.real("extended_m", extended_m, 0.2, 100.0, "length of a straight scan piece that counts as extended [m]");
+    v.real("min_consistent", min_consistent, 0.0, 1.0, "share of an extended piece that must match the map");
+    v.real("map_tolerance_m", map_tolerance_m, 0.0, 10.0, "map distance a matching point may have [m]");
+    v.real("max_prior_std_m", max_prior_std_m, 0.0, 100.0, "the filter runs with a prior at most this uncertain [m]");
+  }
+};
+
 struct LocalizerParams {
   Mode mode{Mode::kAmclNdt};
   /// How an accepted NDT pose is fed back into the particle filter (only on
@@ -189,6 +226,7 @@ struct LocalizerParams {
   double lost_max_inlier_fraction{0.3};
   double lost_cooldown_m{10.0};
   SearchParams search{};
+  ScanParams scan{};
 
   void visit(ParamVisitor& v) {
     v.choice("mode", mode, "estimator pipeline");
@@ -229,6 +267,10 @@ struct LocalizerParams {
       v.real("cluster_sigmas", cluster_sigmas, 0.1, 100.0, "cluster radius for the feedback shift [std]");
       v.real("cluster_min_radius_m", cluster_min_radius_m, 0.0, 100.0, "minimum cluster radius [m]");
       v.real("inject_cov_scale", inject_cov_scale, 1.0, 1e6, "fusion inject: NDT covariance inflation");
+    }
+    {
+      ParamSection sc(v, "scan");
+      scan.visit(v);
     }
     ParamSection s(v, "search");
     search.visit(v);

@@ -77,6 +77,10 @@ struct ImuSample {
   std::array<double, 3> gyro_radps{};
 };
 
+/// What a beam of the realistic world ended on: HitKind's values plus a random
+/// short return.
+enum class BeamKind : std::uint8_t { kNone = 0, kTrunk = 1, kGround = 2, kLow = 3, kClutter = 4 };
+
 /// Beam counters over all logged scans.
 struct BeamStats {
   std::int64_t beams{0};
@@ -100,6 +104,9 @@ struct SimRun {
   std::vector<OdometrySample> odometry;          ///< 50 Hz, integrated from `wheels`
   std::vector<ScanRecord> scans;                 ///< logged scans only
   std::vector<float> ranges_m;                   ///< scans.size() x beams, REP 117 (+inf no return)
+  /// Realistic world: what each beam of `ranges_m` ended on (a BeamKind), for
+  /// scoring beam classifiers; empty on the ideal world.
+  std::vector<std::uint8_t> beam_kinds;
   std::int64_t dropped_scans{0};
   BeamStats beam_stats{};
   bool kidnapped{false};
