@@ -13,8 +13,10 @@
 #include <vector>
 
 #include "agriloc/bag/replay_source.hpp"
+#include "agriloc/bench/coverage.hpp"
 #include "agriloc/io/carmen.hpp"
 #include "agriloc/io/map_loader.hpp"
+#include "agriloc/mapstore/map_source.hpp"
 #include "agriloc/io/tum.hpp"
 #include "agriloc/localizer/localizer.hpp"
 #include "cli.hpp"
@@ -31,7 +33,7 @@ Runs the estimator over a CARMEN log or a rosbag2 bag as fast as it can and
 writes one TUM pose per processed laser scan, stamped with the scan's stamp.
 
 options:
-  --map FILE              map_server YAML
+  --map FILE              map_server YAML, or a compiled .agrimap (agriloc map compile)
   --log FILE              CARMEN log (FLASER / ROBOTLASER1 / RAWLASER + ODOM)
   --bag PATH              rosbag2 bag: a folder with metadata.yaml, or one
                           .mcap (chunks none/lz4/zstd) or .db3 file
@@ -46,6 +48,9 @@ options:
   --imu-topic T           bag: sensor_msgs/Imu topic; each odometry step takes
                           its heading change from the gyro (angular_velocity.z)
   --out FILE              TUM trajectory to write
+  --cov-out FILE          covariance sidecar: per scan the pose, the upper
+                          triangle of its x, y, yaw covariance and the state
+                          (for agriloc bench-coverage)
   --initial-pose X,Y,YAW  start pose [m, m, rad]
   --initial-std SX,SY,SYAW  its standard deviation (default 0.5,0.5,0.25)
   --global                global localisation instead of an initial pose
@@ -121,6 +126,7 @@ int cmd_replay(int argc, char** argv) {
   bag_options.base_frame = cli.string("--base-frame", "");
   bag_options.imu_topic = cli.string("--imu-topic", "");
   const std::string out_path = cli.required("--out", "EST.tum");
+  const auto cov_out = cli.optional("--cov-out");
   const auto initial_pose = cli.real_list("--initial-pose", 3);
   const auto initial_std = cli.real_list("--initial-std", 3);
   const bool global = cli.flag("--global");
@@ -152,6 +158,7 @@ int cmd_replay(int argc, char** argv) {
   Settings s;
   if (config_path) {
     const config::Config c = config::load_config(*config_path);
+    for (const auto& n : c.notes) std::fprintf(stderr, "note: %s\n", n.c_str());
     s.laser = c.laser;
     s.amcl = c.amcl;
     s.ndt = c.ndt;
@@ -184,7 +191,7 @@ int cmd_replay(int argc, char** argv) {
     if (!start_pose && !global) start_pose = gt.front().pose();
   }
 
-  const OccupancyGrid map = io::load_map(map_path, s.max_cells);
+  const OccupancyGrid map = mapstore::load_occupancy(map_path, s.max_cells);  // YAML or .agrimap
 
   // Pre-pass: ODOM records (for lasers without odometry), the first TRUEPOS,
   // the laser mounting, and the scan count for progress.
@@ -243,6 +250,13 @@ int cmd_replay(int argc, char** argv) {
   }
 
   io::TumWriter out(out_path);
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> cov_file(nullptr, &std::fclose);
+  if (cov_out) {
+    cov_file.reset(std::fopen(cov_out->c_str(), "w"));
+    if (!cov_file) throw std::runtime_error(*cov_out + ": cannot open for writing");
+    std::fputs("# agriloc covariance sidecar: stamp_s x y yaw var_x cov_xy cov_xyaw var_y cov_yyaw var_yaw state\n",
+               cov_file.get());
+  }
   std::int64_t no_odometry = 0;
   std::optional<io::CarmenReader> reader;
   if (!bag_src) reader.emplace(log_path, s.log);
@@ -297,6 +311,15 @@ int cmd_replay(int argc, char** argv) {
     process_s += dt;
     process_max_s = std::max(process_max_s, dt);
     out.write(scan->stamp_ns, o.pose.estimate.map_T_base);
+    if (cov_file) {
+      const bench::CovRecord r{scan->stamp_ns, o.pose.estimate.map_T_base, o.pose.estimate.cov, o.pose.estimate.state};
+      const localizer::CovarianceInputs& ci = loc.covariance_model().last_inputs();
+      // Trailing columns for calibration work: the model's inputs.
+      std::fprintf(cov_file.get(), "%s %d %.6g %.4f %.6g %.6g %.6g %.6g %.6g %.6g %.6g\n",
+                   bench::format_cov_record(r).c_str(), static_cast<int>(ci.source), ci.fitness_m2,
+                   ci.inlier_fraction, ci.ndt_cov[0], ci.ndt_cov[4], ci.ndt_cov[8], ci.amcl_cov[0], ci.amcl_cov[4],
+                   ci.amcl_cov[8], std::hypot(ci.published.x - ci.amcl_pose.x, ci.published.y - ci.amcl_pose.y));
+    }
     ++scans;
     if (tty && std::chrono::steady_clock::now() - last_progress > std::chrono::milliseconds(250)) {
       last_progress = std::chrono::steady_clock::now();
@@ -306,6 +329,7 @@ int cmd_replay(int argc, char** argv) {
     }
   }
   out.close();
+  if (cov_file && std::fclose(cov_file.release()) != 0) throw std::runtime_error(*cov_out + ": write failed");
   if (bag_src) no_odometry = bag_src->stats().skipped_no_odometry;
   // What the reader skipped and why, always (also with --quiet): a log that
   // lost lines must never look clean.
@@ -331,6 +355,10 @@ int cmd_replay(int argc, char** argv) {
                  static_cast<unsigned long long>(o.totals.reseeds_total),
                  static_cast<unsigned long long>(o.totals.early_poses_total),
                  static_cast<unsigned long long>(o.totals.late_corrections_total));
+    std::fprintf(stderr, "replay: scan filter removed %.2f %% of the beams (extended surfaces not in the map)\n",
+                 loc.beams_total() > 0 ? 100.0 * static_cast<double>(loc.removed_beams_total()) /
+                                             static_cast<double>(loc.beams_total())
+                                       : 0.0);
     if (bag_src && (bag_src->stats().bad_scans > 0 || bag_src->stats().bad_odometry > 0)) {
       std::fprintf(stderr, "replay: %lld scan and %lld odometry messages could not be decoded (first: %s)\n",
                    static_cast<long long>(bag_src->stats().bad_scans),
