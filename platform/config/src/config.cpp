@@ -44,6 +44,8 @@ void Config::visit(ParamVisitor& v) {
          {"daemon.odom_source", "dds.publish_odom"},
          "daemon.odom_source 'dds_odom' / 'dds_tf' reads the robot's own odometry, which dds.publish_odom would "
          "publish a second time (rt/odom and odom->base_link on rt/tf): set dds.publish_odom: false");
+  v.rule(scan_dds || !dds.laser_frame_id.empty(), {"dds.laser_frame_id", "daemon.scan_source"},
+         "dds.laser_frame_id may be empty (the frame of the first scan) only with daemon.scan_source 'dds'");
   v.rule(!(scan_dds && odom_log), {"daemon.scan_source", "daemon.odom_source", "can.source"},
          "daemon.scan_source 'dds' needs live odometry (daemon.odom_source can with can.source socket, dds_odom "
          "or dds_tf): DDS scans and a logged odometry share no clock");

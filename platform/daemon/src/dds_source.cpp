@@ -78,6 +78,10 @@ std::unique_ptr<DdsInputSet> open_dds_inputs(config::Config& cfg) {
   if (set->scan) {
     auto mount = set->scan->wait_for_mount(p.input_wait_s);
     if (!mount) throw std::runtime_error(mount.error());
+    if (cfg.dds.laser_frame_id.empty()) {
+      cfg.dds.laser_frame_id = set->scan->laser_frame();  // rt/scan republished, diagnostics
+      runtime::log(LogLevel::kInfo, "dds: laser frame '%s' from the first scan", cfg.dds.laser_frame_id.c_str());
+    }
     const Pose2& m = mount->base_T_laser;
     const auto& old = cfg.laser.base_T_laser;
     if (std::abs(old[0] - m.x) + std::abs(old[1] - m.y) + std::abs(angle_diff(old[2], m.yaw)) > 1e-9)

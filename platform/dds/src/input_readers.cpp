@@ -152,6 +152,29 @@ tl::expected<std::unique_ptr<ScanReader>, std::string> ScanReader::create(dds_en
 
 tl::expected<LaserMount, std::string> ScanReader::wait_for_mount(double timeout_s) {
   Impl& m = *impl_;
+  const std::int64_t deadline = steady_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  char secs[32];
+  std::snprintf(secs, sizeof secs, "%.1f", timeout_s);
+  if (m.params.laser_frame_id.empty()) {
+    // The frame of the first scan that decodes (nav2_amcl takes the scan's frame).
+    std::span<const std::uint8_t> payload;
+    while (m.params.laser_frame_id.empty()) {
+      const Took k = take_serialized(m.scan.reader, m.buf, payload);
+      if (k == Took::kSample && cdr::decode(payload, *m.msg) == cdr::DecodeError::kOk &&
+          !m.msg->header.frame_id.view().empty()) {
+        m.params.laser_frame_id = std::string(m.msg->header.frame_id.view());
+        break;
+      }
+      if (k != Took::kNone) continue;
+      const std::int64_t now = steady_ns();
+      if (now >= deadline)
+        return tl::make_unexpected("dds: no LaserScan on " + topic_ + " within " + secs + " s (" +
+                                   std::to_string(matched(m.scan.reader)) +
+                                   " publishers matched) to learn the laser frame from (dds.laser_frame_id is "
+                                   "empty): is the laser driver running? Or set dds.laser_frame_id");
+      (void)waitset_wait(m.scan.waitset, std::min<std::int64_t>(deadline - now, kStartupSliceNs));
+    }
+  }
   const std::string& base = m.params.base_frame_id;
   const std::string& laser = m.params.laser_frame_id;
   const std::string topic = topic_of(m.params, "tf_static");
@@ -170,7 +193,6 @@ tl::expected<LaserMount, std::string> ScanReader::wait_for_mount(double timeout_
     }
     return std::nullopt;
   };
-  const std::int64_t deadline = steady_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
   for (;;) {
     std::span<const std::uint8_t> payload;
     bool any = false;
@@ -204,14 +226,14 @@ tl::expected<LaserMount, std::string> ScanReader::wait_for_mount(double timeout_
   }
   std::string seen;
   for (const auto& s : statics) seen += (seen.empty() ? "" : ", ") + s.second.first + " -> " + s.first;
-  char secs[32];
-  std::snprintf(secs, sizeof secs, "%.1f", timeout_s);
   return tl::make_unexpected("dds: no " + base + " -> " + laser + " transform on " + topic + " within " + secs +
                              " s (" + std::to_string(matched(m.tf_static.reader)) + " publishers matched; " +
                              (seen.empty() ? std::string("nothing received") : "received " + seen) +
                              "): start robot_state_publisher or a static_transform_publisher for the laser, or "
                              "set dds.base_frame_id / dds.laser_frame_id to the frames your robot uses");
 }
+
+const std::string& ScanReader::laser_frame() const noexcept { return impl_->params.laser_frame_id; }
 
 void ScanReader::check_tf_static() noexcept {
   Impl& m = *impl_;

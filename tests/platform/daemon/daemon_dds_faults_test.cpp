@@ -1,7 +1,8 @@
 // agrilocd with DDS sources when things go wrong: start-up errors name the topic and what is
 // missing (no map, no mount, a tilted mount, no CAN bus with the default odometry source,
 // a feedback loop in the configuration), and an input that goes silent is reported on
-// rt/diagnostics through the same supervision as SCIP and CAN, and recovers when it returns.
+// rt/diagnostics through the same supervision as SCIP and CAN, and recovers when it returns
+// (with the laser frame learned from the first scan, as nav2_amcl does).
 // A tiny hand-built map comes over rt/map. Loopback only, domain 48, a namespace with the
 // process id. Waits are hang bounds only.
 #include <gtest/gtest.h>
@@ -214,9 +215,7 @@ TEST(DaemonDdsFaults, SilentInputsAreReportedOnDiagnosticsAndRecover) {
   peer.mount(0.0);
   config::Config c = dds_config(ns);
   c.dds.input_wait_s = 20.0;
-  daemon::Daemon d(c, quiet_hooks());
-  daemon::DaemonReport report;
-  std::thread t([&] { report = d.run(); });
+  c.dds.laser_frame_id = "";  // as nav2_amcl: the frame of the first scan
 
   std::atomic<bool> stop{false}, send_odom{true}, send_scan{true};
   std::thread feed([&] {
@@ -228,6 +227,10 @@ TEST(DaemonDdsFaults, SilentInputsAreReportedOnDiagnosticsAndRecover) {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
   });
+  daemon::Daemon d(c, quiet_hooks());  // learns the laser frame from the scans already flowing
+  daemon::DaemonReport report;
+  std::thread t([&] { report = d.run(); });
+  EXPECT_TRUE(wait_until([&] { return d.scans_processed() > 0; }, kHangS)) << "scans in frame 'laser' not taken";
   const std::string node = ns + "/amcl: ";
   auto wait_level = [&](const std::string& task, int level) {
     int last = -1;

@@ -37,7 +37,7 @@ struct DdsParams {
   std::string global_frame_id{"map"};
   std::string odom_frame_id{"odom"};
   std::string base_frame_id{"base_link"};
-  std::string laser_frame_id{"laser"};
+  std::string laser_frame_id{"laser"};    ///< "" with scan_source dds: the first scan's frame (as nav2_amcl)
   double transform_tolerance_s{1.0};     ///< map->odom is stamped scan stamp + this (nav2_amcl)
   double particle_cloud_rate_hz{2.0};
   bool tf_broadcast{true};               ///< publish map->odom on rt/tf (nav2_amcl tf_broadcast)
@@ -78,7 +78,8 @@ struct DdsParams {
     v.text("global_frame_id", global_frame_id, "map frame");
     v.text("odom_frame_id", odom_frame_id, "odometry frame");
     v.text("base_frame_id", base_frame_id, "robot base frame");
-    v.text("laser_frame_id", laser_frame_id, "laser frame of rt/scan");
+    v.text("laser_frame_id", laser_frame_id,
+           "laser frame of rt/scan; empty with daemon.scan_source dds: the frame of the first scan received");
     v.real("transform_tolerance_s", transform_tolerance_s, 0.0, 10.0, "map->odom post-dating [s]");
     v.real("particle_cloud_rate_hz", particle_cloud_rate_hz, 0.0, 40.0, "particle cloud rate [Hz], 0 = off");
     v.boolean("tf_broadcast", tf_broadcast, "publish map->odom on rt/tf");

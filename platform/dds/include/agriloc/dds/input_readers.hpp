@@ -19,7 +19,9 @@
 //                                                       (as map_server publishes it)
 //
 // MOUNT. At start-up ScanReader::wait_for_mount() collects tf_static until base_frame_id is
-// linked to laser_frame_id, through any chain of static frames, composed in 3D. A laser plane
+// linked to laser_frame_id, through any chain of static frames, composed in 3D. An empty
+// laser_frame_id is the frame of the first scan received (what nav2_amcl does); that scan
+// is dropped. A laser plane
 // within dds.max_laser_tilt_rad of level is accepted, upside down included (laser z axis
 // pointing down: its beams are mirrored, so the estimator sees the scan a level laser with
 // the mount's yaw would see); a more tilted mount is refused with the tilt named. The
@@ -86,6 +88,8 @@ class ScanReader {
   /// Start-up: the base -> laser mount from tf_static, waiting at most `timeout_s`. The error
   /// names the frames, the topic and what tf_static did carry (or that nothing came).
   [[nodiscard]] tl::expected<LaserMount, std::string> wait_for_mount(double timeout_s);
+  /// The laser frame scans must carry (learned from the first scan when configured empty).
+  [[nodiscard]] const std::string& laser_frame() const noexcept;
   /// Blocks until a scan is waiting or `timeout_ns` passed; true if one is waiting.
   bool wait(std::int64_t timeout_ns) noexcept;
   /// Takes the next waiting scan and converts it (mirrored for an upside-down mount); false
