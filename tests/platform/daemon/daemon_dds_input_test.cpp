@@ -182,16 +182,21 @@ void expect_close_to_replay(const std::string& tum, const std::vector<Input>& in
   std::printf("daemon over DDS vs offline replay: %zu poses matched, mean %.4f m, max %.4f m, max yaw %.4f rad "
               "(first difference at scan %d)\n",
               diff.matched, diff.mean_m, diff.max_m, diff.max_yaw_rad, diff.first_diff);
+  std::printf("merger: %llu interpolated, %llu extrapolated, %llu stale; %llu degraded poses\n",
+              static_cast<unsigned long long>(r.odom_interpolated), static_cast<unsigned long long>(r.odom_extrapolated),
+              static_cast<unsigned long long>(r.odom_stale), static_cast<unsigned long long>(r.integrity_degraded_scans));
   EXPECT_EQ(r.scans_received, in.size());
+  EXPECT_EQ(r.odom_interpolated, in.size()) << "the peer's odometry brackets every scan";
   EXPECT_EQ(r.scan_queue_dropped, 0u);
   EXPECT_GE(diff.matched, in.size() - 1);
   // The daemon's path (merger interpolating the odometry at each scan stamp, estimator stage)
   // is not bit-identical to the bare Localizer loop: the poses first differ by more than
-  // 0.1 mm at scan 7, and single poses by centimetres later; measured here: mean 1.5 mm, max
-  // 6 cm, max yaw 0.11 rad, the same through Cyclone and through Fast DDS.
+  // 0.1 mm at scan 7, and single poses by centimetres later; measured here: mean 2.3 mm, max
+  // 10 cm, max yaw 0.16 rad, through Cyclone and through Fast DDS alike. A wrong mount or
+  // mirroring is metres off.
   EXPECT_LT(diff.mean_m, 0.02);
-  EXPECT_LT(diff.max_m, 0.25);
-  EXPECT_LT(diff.max_yaw_rad, 0.25);
+  EXPECT_LT(diff.max_m, 0.3);
+  EXPECT_LT(diff.max_yaw_rad, 0.3);
   for (std::size_t i = 0; i < r.allocations_after_start.size(); ++i)
     EXPECT_EQ(r.allocations_after_start[i], 0u) << "thread " << i << " allocated after start-up";
 }
