@@ -164,6 +164,11 @@ class Translator {
       params[p.name] = p;
     }
     translate(params);
+    // "robot1/amcl" (a namespace level or "/robot1/amcl"): the node runs in that namespace.
+    std::string ns = amcl->name.substr(0, amcl->name.size() - node_.size());
+    while (!ns.empty() && ns.front() == '/') ns.erase(0, 1);
+    while (!ns.empty() && ns.back() == '/') ns.pop_back();
+    if (!ns.empty()) put("dds.ros_namespace", YAML::Node(ns), amcl->line, "", false);
     if (agriloc != nullptr) merge_agriloc(*agriloc);
 
     std::string note = source_ + ": nav2 params file: read node '" + amcl->name + "' with nav2_amcl's semantics";

@@ -152,7 +152,11 @@ TEST(Nav2Config, WildcardBlocksApplyUnderTheNodeBlock) {
 
 TEST(Nav2Config, NodeNamesAndNamespaces) {
   EXPECT_EQ(error_of("/amcl:\n  ros__parameters: {z_hit: 0.6}\n"), "");
-  EXPECT_EQ(load_config_text("robot1:\n  amcl:\n    ros__parameters: {z_hit: 0.6}\n", "n.yaml").amcl.z_hit, 0.6);
+  const Config ns = load_config_text("robot1:\n  amcl:\n    ros__parameters: {z_hit: 0.6}\n", "n.yaml");
+  EXPECT_DOUBLE_EQ(ns.amcl.z_hit, 0.6);
+  EXPECT_EQ(ns.dds.ros_namespace, "robot1");
+  EXPECT_EQ(load_config_text("/robot2/amcl:\n  ros__parameters: {}\n", "n.yaml").dds.ros_namespace, "robot2");
+  EXPECT_EQ(load_config_text("/amcl:\n  ros__parameters: {}\n", "n.yaml").dds.ros_namespace, "");
   const Config c = load_config_text("localizer:\n  ros__parameters: {z_hit: 0.6}\n", "n.yaml", "localizer");
   EXPECT_DOUBLE_EQ(c.amcl.z_hit, 0.6);
   EXPECT_EQ(c.dds.node_name, "localizer");
