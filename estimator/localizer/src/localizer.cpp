@@ -48,7 +48,7 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
                      const LaserParams& laser)
     : params_(params), ndt_params_(ndt_params), laser_(laser), fusion_(params.fusion),
       early_matcher_(std::make_unique<global::GlobalMatcher>(map, params.search.matcher)),
-      amcl_(map, amcl_params, laser) {
+      amcl_(map, amcl_params, laser), cov_model_(params.covariance, map.resolution()) {
   assert_params(params, "localizer");  // validated by the configuration loader
   ndt_enabled_ = params.mode == Mode::kAmclNdt;
   guess_tracking_ = params.ndt_guess == NdtGuess::kTracking;
@@ -64,14 +64,20 @@ Localizer::Localizer(const OccupancyGrid& map, const amcl::AmclParams& amcl_para
   }
   search_ = std::make_unique<HypothesisSearch>(std::move(early_matcher_), map, params.search, amcl_.likelihood_field(),
                                                matcher_.get(), laser, amcl_params.update_min_d, amcl_params.update_min_a);
+  prep_ = std::make_unique<ScanPrep>(params.scan, amcl_.likelihood_field(), map, laser.base_T_laser_pose());
 }
 
 Localizer::~Localizer() = default;
+
+void Localizer::set_covariance_params(const CovarianceParams& p) noexcept {
+  cov_model_.set_params(p);
+}
 
 void Localizer::init_gaussian(const Pose2& mean, const Cov3& cov) noexcept {
   pending_ = false;  // a scan process_pose() left open is dropped
   early_blocked_ = false;
   amcl_.init_gaussian(mean, cov);
+  cov_model_.reset(cov);
   tracker_.drop();
   search_->cancel();
   ndt_misses_in_row_ = 0;
@@ -88,6 +94,7 @@ void Localizer::init_global() noexcept {
   pending_ = false;  // a scan process_pose() left open is dropped
   early_blocked_ = false;
   amcl_.init_global();
+  cov_model_.reset(Cov3{1e4, 0, 0, 0, 1e4, 0, 0, 0, 10.0});
   tracker_.drop();
   search_->cancel();
   ndt_misses_in_row_ = 0;
@@ -125,6 +132,7 @@ void Localizer::publish_search_pose(const PoseEstimate& pub) noexcept {
 // kGlobal until AMCL has updated (then tracking is reported).
 void Localizer::start_tracking_at(const PoseEstimate& decision, StampNs stamp_ns) noexcept {
   amcl_.init_gaussian(decision.map_T_base, decision.cov);
+  cov_model_.reset(decision.cov);
   tracker_.drop();
   publish_search_pose({stamp_ns, decision.map_T_base, decision.cov, LocalizationState::kGlobal});
 }
@@ -201,14 +209,29 @@ void Localizer::copy_registration(const ndt::NdtResult& r, const Pose2& guess, b
   o.diag.ndt_correction = guess.between(r.map_T_base);
 }
 
-// Covariance floors, then the published estimate and its derived fields.
-void Localizer::set_published(PoseEstimate pub) noexcept {
+// The covariance model (covariance.cpp), then the published estimate and
+// its derived fields.
+void Localizer::set_published(PoseEstimate pub, const OdometrySample& odom) noexcept {
   LocalizerOutput& o = out_;
-  const double fm = params_.min_std_m * params_.min_std_m;
-  const double fr = params_.min_std_rad * params_.min_std_rad;
-  pub.cov[0] = std::max(pub.cov[0], fm);
-  pub.cov[4] = std::max(pub.cov[4], fm);
-  pub.cov[8] = std::max(pub.cov[8], fr);
+  const amcl::AmclEstimate& e = amcl_.estimate();
+  CovarianceInputs in;
+  in.stamp_ns = pub.stamp_ns;
+  in.odom_T_base = odom.odom_T_base;
+  in.published = pub.map_T_base;
+  in.amcl_pose = e.map_T_base;
+  in.amcl_cov = e.cov;
+  if (o.diag.ndt_accepted) {
+    in.source = PoseSource::kRegistered;
+    in.ndt_cov = pub.cov;
+    in.fitness_m2 = o.diag.ndt_fitness_m2;
+    in.inlier_fraction = o.diag.ndt_inlier_fraction;
+  } else if (ndt_enabled_ && !identical(pub.map_T_base, e.map_T_base)) {
+    in.source = PoseSource::kPropagated;
+    in.registration_failed = o.diag.ndt_ran || o.diag.ndt_skipped;
+  } else {
+    in.source = PoseSource::kAmcl;
+  }
+  pub.cov = cov_model_.publish(in);  // its own floors (covariance.floor_*); min_std_* floor the injection only
   o.pose.estimate = pub;
   o.pose.std_dev = std_of(pub.cov);
   const double c = std::cos(o.diag.weak_axis_yaw_rad);
@@ -218,7 +241,53 @@ void Localizer::set_published(PoseEstimate pub) noexcept {
   o.pose.cross_std_m = std::sqrt(std::max(0.0, sn * sn * sxx - 2.0 * c * sn * sxy + c * c * syy));
 }
 
-bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) noexcept {
+void Localizer::odometry_twist(const OdometrySample& odom, double& vx, double& wz) noexcept {
+  vx = odom.vx_mps;
+  wz = odom.wz_radps;
+  constexpr double kMaxTwistGapS = 0.5;
+  if (have_raw_prev_ && odom.stamp_ns > raw_prev_odom_.stamp_ns) {
+    const double dt = ns_to_seconds(odom.stamp_ns - raw_prev_odom_.stamp_ns);
+    if (dt <= kMaxTwistGapS) {
+      const Pose2 d = raw_prev_odom_.odom_T_base.between(odom.odom_T_base);
+      vx = d.x / dt;
+      wz = d.yaw / dt;
+    }
+  }
+  raw_prev_odom_ = odom;
+  have_raw_prev_ = true;
+  if (!std::isfinite(vx) || !std::isfinite(wz)) vx = wz = 0.0;
+}
+
+bool Localizer::filter_prior(const OdometrySample& odom, Pose2& prior, double& std_m) const noexcept {
+  if (search_->active() && !search_->lost_mode()) return false;
+  if (ndt_enabled_ && tracker_.tracking()) {
+    prior = tracked_at(odom);
+    std_m = std::max(out_.pose.std_dev[0], out_.pose.std_dev[1]);
+    return true;
+  }
+  if (!amcl_.initialized() || !have_last_odom_) return false;
+  const amcl::AmclEstimate& e = amcl_.estimate();
+  if (e.state != LocalizationState::kTracking) return false;
+  prior = e.map_T_base * last_odom_.between(odom.odom_T_base);
+  std_m = std::max(e.std_dev[0], e.std_dev[1]);
+  return true;
+}
+
+bool Localizer::process_pose(const OdometrySample& raw_odom, const LaserScan& raw_scan) noexcept {
+  double vx = 0.0;
+  double wz = 0.0;
+  odometry_twist(raw_odom, vx, wz);
+  const OdometrySample odom = delayed_odometry(raw_odom, vx, wz, params_.scan.odom_delay_s);
+  Pose2 prior{};
+  double prior_std = 0.0;
+  const bool have_prior = filter_prior(odom, prior, prior_std);
+  const LaserScan& scan = prep_->prepare(raw_scan, vx, wz, have_prior, prior, prior_std);
+  removed_beams_total_ += static_cast<std::uint64_t>(prep_->stats().removed_beams);
+  beams_total_ += static_cast<std::uint64_t>(std::clamp(raw_scan.count, 0, kMaxBeams));
+  return process_prepared(odom, scan);
+}
+
+bool Localizer::process_prepared(const OdometrySample& odom, const LaserScan& scan) noexcept {
   pending_ = false;
   const bool early_ok = can_publish_early(odom);
   early_blocked_ = false;  // a late correction holds back one scan only
@@ -240,7 +309,7 @@ bool Localizer::process_pose(const OdometrySample& odom, const LaserScan& scan) 
   o.diag.candidate_count = 0;
   clear_scan_fields(o);
   copy_registration(x.result, x.guess, true);
-  set_published({scan.stamp_ns, x.result.map_T_base, x.result.cov, amcl_.estimate().state});
+  set_published({scan.stamp_ns, x.result.map_T_base, x.result.cov, amcl_.estimate().state}, odom);
   pending_odom_ = odom;
   pending_scan_ = &scan;
   pending_ = true;
@@ -284,7 +353,7 @@ const LocalizerOutput& Localizer::run_scan(const OdometrySample& odom, const Las
   PoseEstimate pub = amcl_.estimate().to_pose_estimate();
   pub.stamp_ns = scan.stamp_ns;
   if (ndt_enabled_ && amcl_.initialized()) track(odom, scan, early, updated, pub);
-  set_published(pub);
+  set_published(pub, odom);
   copy_amcl_fields(o, amcl_.estimate());
   if (o.diag.ndt_ran) {
     const bool miss = !o.diag.ndt_accepted && o.diag.ndt_inlier_fraction < params_.lost_max_inlier_fraction;
