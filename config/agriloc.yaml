@@ -228,6 +228,54 @@ localizer:
     # fusion inject: NDT covariance inflation; range [1, 1e+06]
     inject_cov_scale: 4.0
 
+  covariance:
+    # scale of the registration's inverse information matrix; range [0, 1e+09]
+    hessian_scale: 6.0
+    # position std floor in map cells; range [0, 100]
+    floor_cells: 0.04
+    # map-error position std per unit NDT fitness [m/m^2]; range [0, 100]
+    k_fitness: 0.022
+    # yaw std floor [rad]; range [0, 3.1416]
+    floor_rad: 0.002
+    # map-error yaw std per unit NDT fitness [rad/m^2]; range [0, 100]
+    k_fitness_rad: 0.01
+    # registration covariance inflation right after a (re)initialisation; range [0, 1e+06]
+    reinit_gain: 4.0
+    # propagated position variance per metre driven [m^2/m]; range [0, 100]
+    q_m2_per_m: 1e-04
+    # propagated position std per metre driven [m/m]; range [0, 10]
+    q_frac: 0.02
+    # propagated yaw variance per radian turned [rad]; range [0, 100]
+    q_rad2_per_rad: 0.00025
+    # propagated yaw variance per metre driven [rad^2/m]; range [0, 100]
+    q_rad2_per_m: 1e-04
+    # position std growth without a confirming registration [m/s]; range [0, 100]
+    unconfirmed_mps: 1.0
+    # yaw std growth without a confirming registration [rad/s]; range [0, 100]
+    unconfirmed_radps: 0.5
+    # weight of AMCL's disagreement beyond 3 sigma; range [0, 100]
+    disagreement_weight: 1.0
+    # cap of the position std [m]; range [0.01, 1e+06]
+    max_std_m: 50.0
+
+  scan:
+    # de-skew each scan with the odometry twist over its sweep; true or false
+    deskew: true
+    # time between beams for scans that do not carry it [s], 0 = instantaneous; range [0, 0.01]
+    time_increment_s: 0.0
+    # odometry latency behind the motion it measures [s]; range [0, 0.5]
+    odom_delay_s: 0.01
+    # remove extended surfaces not in the map (ground strikes, fallen fronds) before AMCL and NDT; true or false
+    extended_filter: true
+    # length of a straight scan piece that counts as extended [m]; range [0.2, 100]
+    extended_m: 1.0
+    # share of an extended piece that must match the map; range [0, 1]
+    min_consistent: 0.5
+    # map distance a matching point may have [m]; range [0, 10]
+    map_tolerance_m: 0.3
+    # the filter runs with a prior at most this uncertain [m]; range [0, 100]
+    max_prior_std_m: 0.5
+
   search:
     # global localisation by multi-hypothesis search (else uniform particles); true or false
     global: true
