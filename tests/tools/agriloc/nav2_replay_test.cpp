@@ -63,7 +63,7 @@ Ape replay(const std::string& config, const std::string& name) {
 TEST(Nav2Replay, BringupDefaultsTrackTheMitCsailLog) {
   if (!have_mit()) GTEST_SKIP() << "no MIT CSAIL data at " << kData;
   // nav2's likelihood_field (1 + sum pz^3, z_hit 0.5, sigma_hit 0.2) is a flat
-  // model: it tracks, loosely (measured: mean 0.40-0.42 m, max 1.9-2.2 m over seeds).
+  // model: it tracks, loosely (measured: mean 0.40-0.42 m, max 1.9-2.3 m over seeds).
   const Ape a = replay(kNav2File, "nav2-likelihood-field");
   RecordProperty("ape_mean", std::to_string(a.mean));
   EXPECT_LT(a.mean, 0.7);
@@ -73,7 +73,7 @@ TEST(Nav2Replay, BringupDefaultsTrackTheMitCsailLog) {
 TEST(Nav2Replay, LikelihoodFieldProbWithNdtTracksClosely) {
   if (!have_mit()) GTEST_SKIP() << "no MIT CSAIL data at " << kData;
   // The same file with nav2's product model and agriloc's NDT refinement added
-  // in the agriloc block (measured: mean 0.029 m, max 0.38 m).
+  // in the agriloc block (measured: mean 0.03 m, max 0.38-0.51 m).
   fs::create_directories(kTmp);
   const std::string cfg = kTmp + "/mit-csail-nav2-prob.yaml";
   {
