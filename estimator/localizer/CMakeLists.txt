@@ -1,7 +1,9 @@
 # agriloc_localizer: the AMCL+NDT loop. No I/O, no threads.
 add_library(agriloc_localizer STATIC
   src/localizer.cpp
+  src/covariance.cpp
   src/surface_probe.cpp
+  src/scan_prep.cpp
   src/hypothesis_search.cpp)
 target_include_directories(agriloc_localizer PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
