@@ -380,6 +380,10 @@ class Translator {
     put("daemon.odom_source", YAML::Node("dds_tf"), 0, "", false);
     put("dds.publish_scan", YAML::Node("false"), 0, "", false);
     put("dds.map_from_topic", YAML::Node("true"), 0, "", false);
+    // As nav2_amcl: a lifecycle node that nav2's lifecycle manager brings up,
+    // and the laser frame taken from the scans' header.
+    put("dds.lifecycle", YAML::Node("managed"), 0, "", false);
+    put("dds.laser_frame_id", YAML::Node(""), 0, "", false);
     if (!no_effect.empty()) {
       std::string list_text;
       for (const auto& n : no_effect) list_text += (list_text.empty() ? "" : ", ") + n;

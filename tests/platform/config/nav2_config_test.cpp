@@ -41,6 +41,9 @@ TEST(Nav2Config, ShippedBringupStyleFileLoadsWithOneNoteOnOtherNodes) {
   EXPECT_EQ(c.dds.scan_topic, "scan");
   EXPECT_TRUE(c.dds.map_from_topic);
   EXPECT_FALSE(c.dds.publish_scan);
+  // A lifecycle node that nav2's lifecycle manager brings up; the laser frame from the scans.
+  EXPECT_EQ(c.dds.lifecycle, dds::LifecycleMode::kManaged);
+  EXPECT_EQ(c.dds.laser_frame_id, "");
   std::string notes;
   for (const auto& n : c.notes) notes += n + "\n";
   EXPECT_EQ(count_of(notes, "ignored the blocks of other nodes"), 1) << notes;
