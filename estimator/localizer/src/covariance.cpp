@@ -138,9 +138,12 @@ Cov3 CovarianceModel::publish(const CovarianceInputs& in) noexcept {
       const double m = std::sqrt(std::max(0.0, m2));
       if (m > kDisagreementSigmas) {
         const double f = params_.disagreement_weight * (1.0 - kDisagreementSigmas / m) * (1.0 - kDisagreementSigmas / m);
-        for (std::size_t r = 0; r < 3; ++r) {
-          for (std::size_t c = 0; c < 3; ++c) out[r * 3 + c] += f * dv[r] * dv[c];
-        }
+        // Isotropic: which of the two is wrong, and where the truth lies,
+        // is not known (measured: the error is not along the disagreement).
+        const double d2 = f * (dv[0] * dv[0] + dv[1] * dv[1]);
+        out[0] += d2;
+        out[4] += d2;
+        out[8] += f * dv[2] * dv[2];
       }
     }
   }

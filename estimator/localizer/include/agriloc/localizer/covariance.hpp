@@ -26,7 +26,7 @@
 //               covariance plus B.
 // In every case the disagreement between the published pose and AMCL's own
 // estimate, beyond what both covariances explain, is added (a second
-// hypothesis or a drift that the particles see): P += w * d d^T for the part
+// hypothesis or a drift that the particles see): P += w * |d|^2 (isotropic in position) for the part
 // of d outside 3 sigma.
 //
 // Time without odometry is not modelled here (the estimator sees no clock):
@@ -47,11 +47,11 @@ namespace agriloc::localizer {
 
 /// Calibration constants of the covariance model (measured, see docs/integrity.md).
 struct CovarianceParams {
-  double hessian_scale{6.0};        ///< k_h: scale of the matcher's H^-1
-  double floor_cells{0.04};         ///< position std floor in map cells
-  double k_fitness{0.022};          ///< map-error position std per unit fitness [m/m^2]
-  double floor_rad{0.002};          ///< yaw std floor [rad]
-  double k_fitness_rad{0.01};       ///< map-error yaw std per unit fitness [rad/m^2]
+  double hessian_scale{3.0};        ///< k_h: scale of the matcher's H^-1
+  double floor_cells{0.02};         ///< position std floor in map cells
+  double k_fitness{0.02};          ///< map-error position std per unit fitness [m/m^2]
+  double floor_rad{0.001};          ///< yaw std floor [rad]
+  double k_fitness_rad{0.004};       ///< map-error yaw std per unit fitness [rad/m^2]
   double reinit_gain{4.0};          ///< R inflation right after a (re)initialisation
   double q_m2_per_m{1.0e-4};        ///< odometry random walk [m^2 per m driven]
   double q_frac{0.02};              ///< odometry scale error [m per m driven]
@@ -59,7 +59,7 @@ struct CovarianceParams {
   double q_rad2_per_m{1.0e-4};      ///< heading random walk [rad^2 per m driven]
   double unconfirmed_mps{1.0};      ///< position std growth without a confirming registration [m/s]
   double unconfirmed_radps{0.5};    ///< yaw std growth without a confirming registration [rad/s]
-  double disagreement_weight{1.0};  ///< w: weight of the AMCL disagreement beyond 3 sigma
+  double disagreement_weight{0.25};  ///< w: weight of the AMCL disagreement beyond 3 sigma
   double max_std_m{50.0};           ///< cap of the position std [m]
 
   void visit(ParamVisitor& v) {
