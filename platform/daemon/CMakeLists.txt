@@ -5,6 +5,7 @@ add_library(agriloc_daemon STATIC
   src/scip_source.cpp
   src/scan_log_source.cpp
   src/can_source.cpp
+  src/dds_source.cpp
   src/merge_stage.cpp
   src/estimator_stage.cpp
   src/degradation_ladder.cpp
@@ -20,7 +21,7 @@ add_library(agriloc_daemon STATIC
 target_include_directories(agriloc_daemon PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(agriloc_daemon
-  PUBLIC agriloc_runtime agriloc_config agriloc_localizer agriloc_scip agriloc_can agriloc_dds agriloc_io
+  PUBLIC agriloc_runtime agriloc_config agriloc_localizer agriloc_scip agriloc_can agriloc_dds agriloc_io agriloc_mapstore
   PRIVATE agriloc_warnings)
 
 add_executable(agrilocd src/main.cpp)

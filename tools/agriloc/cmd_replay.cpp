@@ -16,6 +16,7 @@
 #include "agriloc/bench/coverage.hpp"
 #include "agriloc/io/carmen.hpp"
 #include "agriloc/io/map_loader.hpp"
+#include "agriloc/mapstore/map_source.hpp"
 #include "agriloc/io/tum.hpp"
 #include "agriloc/localizer/localizer.hpp"
 #include "cli.hpp"
@@ -32,7 +33,7 @@ Runs the estimator over a CARMEN log or a rosbag2 bag as fast as it can and
 writes one TUM pose per processed laser scan, stamped with the scan's stamp.
 
 options:
-  --map FILE              map_server YAML
+  --map FILE              map_server YAML, or a compiled .agrimap (agriloc map compile)
   --log FILE              CARMEN log (FLASER / ROBOTLASER1 / RAWLASER + ODOM)
   --bag PATH              rosbag2 bag: a folder with metadata.yaml, or one
                           .mcap (chunks none/lz4/zstd) or .db3 file
@@ -157,6 +158,7 @@ int cmd_replay(int argc, char** argv) {
   Settings s;
   if (config_path) {
     const config::Config c = config::load_config(*config_path);
+    for (const auto& n : c.notes) std::fprintf(stderr, "note: %s\n", n.c_str());
     s.laser = c.laser;
     s.amcl = c.amcl;
     s.ndt = c.ndt;
@@ -189,7 +191,7 @@ int cmd_replay(int argc, char** argv) {
     if (!start_pose && !global) start_pose = gt.front().pose();
   }
 
-  const OccupancyGrid map = io::load_map(map_path, s.max_cells);
+  const OccupancyGrid map = mapstore::load_occupancy(map_path, s.max_cells);  // YAML or .agrimap
 
   // Pre-pass: ODOM records (for lasers without odometry), the first TRUEPOS,
   // the laser mounting, and the scan count for progress.
@@ -353,6 +355,10 @@ int cmd_replay(int argc, char** argv) {
                  static_cast<unsigned long long>(o.totals.reseeds_total),
                  static_cast<unsigned long long>(o.totals.early_poses_total),
                  static_cast<unsigned long long>(o.totals.late_corrections_total));
+    std::fprintf(stderr, "replay: scan filter removed %.2f %% of the beams (extended surfaces not in the map)\n",
+                 loc.beams_total() > 0 ? 100.0 * static_cast<double>(loc.removed_beams_total()) /
+                                             static_cast<double>(loc.beams_total())
+                                       : 0.0);
     if (bag_src && (bag_src->stats().bad_scans > 0 || bag_src->stats().bad_odometry > 0)) {
       std::fprintf(stderr, "replay: %lld scan and %lld odometry messages could not be decoded (first: %s)\n",
                    static_cast<long long>(bag_src->stats().bad_scans),

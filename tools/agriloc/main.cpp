@@ -28,6 +28,7 @@ constexpr Command kCommands[] = {
     {"bench-accuracy", agriloc::tools::cmd_bench_accuracy, "accuracy table over seeds on the simulator's worlds"},
     {"bench-coverage", agriloc::tools::cmd_bench_coverage, "covariance calibration: NEES and 95/99 % coverage"},
     {"config", agriloc::tools::cmd_config, "validate a configuration file or print the defaults"},
+    {"map", agriloc::tools::cmd_map, "compile a map_server map into a tiled .agrimap; info, verify, estate bench"},
     {"bag", agriloc::tools::cmd_bag, "list a rosbag2 bag's topics, types, counts and duration (MCAP, sqlite3)"},
 };
 

@@ -15,6 +15,8 @@ agriloc_add_test(NAME dds_initial_pose_test SOURCES dds_initial_pose_test.cpp LI
 if(AGRILOC_SANITIZE STREQUAL "" AND NOT AGRILOC_FUZZ)
   agriloc_add_test(NAME dds_alloc_test SOURCES dds_alloc_test.cpp
     LIBS agriloc_dds agriloc_test_alloc TIMEOUT 60 LABELS dds)
+  agriloc_add_test(NAME dds_input_alloc_test SOURCES dds_input_alloc_test.cpp
+    LIBS agriloc_dds agriloc_test_alloc TIMEOUT 120 LABELS dds)
 endif()
 add_executable(dds_test_peer dds_test_peer.cpp)
 target_link_libraries(dds_test_peer PRIVATE agriloc_dds agriloc_warnings)
@@ -49,6 +51,11 @@ find_package(fastcdr QUIET)
 if(fastrtps_FOUND AND fastcdr_FOUND)
   agriloc_add_test(NAME dds_fastdds_interop_test SOURCES dds_fastdds_interop_test.cpp
     LIBS agriloc_dds fastrtps fastcdr TIMEOUT 180 LABELS dds)
+  if(AGRILOC_SANITIZE STREQUAL "address")
+    # libfastrtps 2.9 (Debian, uninstrumented) frees objects with a sized delete of the wrong size.
+    set_tests_properties(dds_fastdds_interop_test PROPERTIES
+      ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=string_append::new_delete_type_mismatch=0")
+  endif()
 else()
   message(STATUS "Fast DDS (libfastrtps-dev) not found: dds_fastdds_interop_test not built")
 endif()
