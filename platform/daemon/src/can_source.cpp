@@ -50,7 +50,10 @@ void CanSource::run(runtime::Heartbeat& h) noexcept {
       if (live_) {
         StampNs stamp = 0;
         const runtime::StampVerdict v = stamps_.check(s.stamp_ns, runtime::monotonic_ns(), stamp);
-        if (v != runtime::StampVerdict::kOk) log_stamp_verdict("can", v, stamps_);
+        if (v != runtime::StampVerdict::kOk) {
+          log_stamp_verdict("can", v, stamps_);
+          out_.clock_fault();
+        }
         if (v == runtime::StampVerdict::kOutlier) {
           h.beat();
           continue;

@@ -251,7 +251,18 @@ void EstimatorStage::process(const runtime::MergedInput& in) noexcept {
     ii.now_ns = scan.stamp_ns;
     ii.estimator = out.pose.estimate.state;
     ii.last_odom_ns = merge_.last_odom_stamp_ns();
-    ii.last_scan_ns = scan.stamp_ns;
+    // Laser: the gap since the previous processed scan (a scan that arrives
+    // after the laser was silent for longer than the limit is degraded).
+    ii.last_scan_ns = prev_scan_stamp_ns_ > 0 ? prev_scan_stamp_ns_ : scan.stamp_ns;
+    prev_scan_stamp_ns_ = scan.stamp_ns;
+    // Clock: a stamp jump or outlier reported by a live source since the
+    // previous scan holds "clock" for clock_hold_ns from this scan.
+    const std::uint64_t faults = in_.clock_faults.load(std::memory_order_relaxed);
+    if (faults != clock_faults_seen_) {
+      clock_faults_seen_ = faults;
+      last_clock_fault_stamp_ns_ = scan.stamp_ns;
+    }
+    ii.last_clock_fault_ns = last_clock_fault_stamp_ns_;
     const runtime::Integrity before = integrity_.status().state;
     const runtime::IntegrityStatus& is = integrity_.update(ii);
     if (is.state == runtime::Integrity::kDegraded) {
@@ -260,9 +271,15 @@ void EstimatorStage::process(const runtime::MergedInput& in) noexcept {
       ++integrity_degraded_scans_;
     }
     if (is.state != before && is.transitions > 0) {
-      char why[64] = "";
-      if ((is.degraded & runtime::kDegradedOdometry) != 0)
+      char why[96] = "";
+      if ((is.degraded & runtime::kDegradedOdometry) != 0) {
         std::snprintf(why, sizeof why, " (odometry %.3f s old at the scan)", static_cast<double>(is.odom_age_ns) * 1e-9);
+      } else if ((is.degraded & runtime::kDegradedLaser) != 0) {
+        std::snprintf(why, sizeof why, " (laser silent %.3f s before this scan)",
+                      static_cast<double>(scan.stamp_ns - ii.last_scan_ns) * 1e-9);
+      } else if ((is.degraded & runtime::kDegradedClock) != 0) {
+        std::snprintf(why, sizeof why, " (clock: a sensor stamp jumped or was out of line)");
+      }
       runtime::log(is.state == runtime::Integrity::kTracking ? LogLevel::kNotice : LogLevel::kWarning,
                    "integrity: %s -> %s%s", runtime::to_string(before), runtime::to_string(is.state), why);
     }

@@ -105,6 +105,9 @@ class EstimatorStage {
   std::uint64_t map_hash_{0};
   /// On the sensor time base: a scan's stamp against the newest odometry stamp.
   runtime::IntegrityMonitor integrity_{};
+  StampNs prev_scan_stamp_ns_{0};          ///< stamp of the previous processed scan (laser gaps)
+  std::uint64_t clock_faults_seen_{0};     ///< EstimatorInbox::clock_faults at the last scan
+  StampNs last_clock_fault_stamp_ns_{0};   ///< scan stamp at which the last clock fault was seen
   std::uint64_t integrity_degraded_scans_{0};
   std::array<std::uint64_t, 4> integrity_scans_{};
   StampNs last_tracking_stamp_ns_{0};

@@ -124,6 +124,9 @@ struct EstimatorInbox {
   /// Written by the estimator: a scan waits in the merger, so odometry rings
   /// the doorbell (else it only pokes it and is merged with the next scan).
   std::atomic<bool> wants_odom{true};
+  /// Written by the live sources: stamps the StampGuard found jumping or
+  /// out of line (the estimator degrades integrity to "clock" for a while).
+  std::atomic<std::uint64_t> clock_faults{0};
 };
 
 /// Everything the publish thread consumes.

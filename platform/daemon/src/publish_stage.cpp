@@ -130,6 +130,9 @@ void PublishStage::publish_diagnostics(std::int64_t now, const PoseMsg* last) no
   diag_odom0_ = n_odom;
   if (last != nullptr) {
     dds::set_pose_fields(diag, last->estimate);
+    diag.integrity = last->integrity;
+    diag.degraded_inputs = last->degraded_inputs;
+    diag.integrity_age_s = static_cast<float>(static_cast<double>(last->estimate.stamp_ns - last->integrity_since_ns) * 1e-9);
     dds::set_candidates(diag, std::span(last->candidates.data(), static_cast<std::size_t>(last->candidate_count)),
                         last->search_active, last->search_lead_nats);
   } else {

@@ -75,7 +75,10 @@ void ScipSource::run(runtime::Heartbeat& h) noexcept {
       } else {
         StampNs stamp = 0;
         const runtime::StampVerdict v = stamps_.check(m.scan.stamp_ns, m.arrival_ns, stamp);
-        if (v != runtime::StampVerdict::kOk) log_stamp_verdict("scip", v, stamps_);
+        if (v != runtime::StampVerdict::kOk) {
+          log_stamp_verdict("scip", v, stamps_);
+          out_.clock_fault();
+        }
         if (v == runtime::StampVerdict::kOutlier) {
           h.beat();
           continue;

@@ -71,6 +71,8 @@ class ScanOutlet {
     estimator_.bell.ring();
   }
   [[nodiscard]] const runtime::SpscQueue<ScanMsg>& queue() const noexcept { return estimator_.scans; }
+  /// A stamp jump or outlier seen by this source's StampGuard.
+  void clock_fault() noexcept { estimator_.clock_faults.fetch_add(1, std::memory_order_relaxed); }
   [[nodiscard]] const InputCounters& counters() const noexcept { return counters_; }
 
  private:
@@ -103,6 +105,8 @@ class OdomOutlet {
     else estimator_.bell.poke();
   }
   [[nodiscard]] const runtime::SpscQueue<OdometrySample>& queue() const noexcept { return estimator_.odometry; }
+  /// A stamp jump or outlier seen by this source's StampGuard.
+  void clock_fault() noexcept { estimator_.clock_faults.fetch_add(1, std::memory_order_relaxed); }
 
  private:
   EstimatorInbox& estimator_;

@@ -22,4 +22,7 @@ float32[8] candidate_yaw_rad  # (-pi, pi]
 float32[8] candidate_weight   # normalised: sums to 1 over the listed candidates
 bool search_active            # the multi-hypothesis search (not the tracker) handled the last scan
 float32 search_lead_nats      # evidence lead of the best candidate over the runner-up; inf if alone
+uint8 integrity               # 0 tracking, 1 degraded, 2 lost, 3 global search (docs/integrity.md)
+uint8 degraded_inputs         # while degraded, the stale inputs: bit 0 odometry, bit 1 laser, bit 2 clock
+float32 integrity_age_s       # time in the current integrity state, on the sensor time base [s]
 ```

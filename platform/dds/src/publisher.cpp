@@ -302,6 +302,9 @@ void Publisher::publish_diagnostics(const LocalizationDiagnostics& d, const Inpu
   }
   msg.search_active = d.search_active;
   msg.search_lead_nats = d.search_lead_nats;
+  msg.integrity = d.integrity;
+  msg.degraded_inputs = d.degraded_inputs;
+  msg.integrity_age_s = d.integrity_age_s;
   m.write(m.w_diag, &msg, m.stats.diagnostics_written, "agriloc/diagnostics");
 }
 

@@ -164,6 +164,25 @@ void RosDiagnostics::fill(StampNs stamp_ns, const LocalizationDiagnostics& d, co
   set(loc, "search_lead_nats", "%.2f", static_cast<double>(d.search_lead_nats));
   set(loc, "initial_pose_accepted", "%u", static_cast<unsigned>(d.initial_pose_accepted));
   set(loc, "initial_pose_rejected", "%u", static_cast<unsigned>(d.initial_pose_rejected));
+  {
+    // The daemon's integrity state (runtime::Integrity, DegradedInput bits).
+    static constexpr const char* kIntegrity[] = {"tracking", "degraded", "lost", "global search"};
+    const char* label = d.integrity < 4 ? kIntegrity[d.integrity] : "?";
+    if (d.integrity == 1) {
+      char inputs[40] = "";
+      std::snprintf(inputs, sizeof inputs, "%s%s%s", (d.degraded_inputs & 1U) != 0 ? " odometry" : "",
+                    (d.degraded_inputs & 2U) != 0 ? " laser" : "", (d.degraded_inputs & 4U) != 0 ? " clock" : "");
+      set(loc, "integrity", "degraded:%s", inputs);
+      if (level == DiagLevel::kOk) {
+        level = DiagLevel::kWarn;
+        wire_[0].level = static_cast<std::uint8_t>(level);
+        std::snprintf(loc.message.data(), kMessageChars, "degraded (stale:%s): covariance inflated", inputs);
+      }
+    } else {
+      set(loc, "integrity", "%s", label);
+    }
+    set(loc, "integrity_for_s", "%.2f", static_cast<double>(d.integrity_age_s));
+  }
 
   // Laser scans.
   Status& scan = status_[1];

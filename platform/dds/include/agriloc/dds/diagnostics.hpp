@@ -58,6 +58,13 @@ struct LocalizationDiagnostics {
   /// Evidence lead [nats] of the best candidate over the runner-up (log-likelihood ratio);
   /// +inf with a single candidate, 0 when no search runs.
   float search_lead_nats{0.0F};
+  /// The daemon's integrity state (runtime::Integrity: 0 tracking, 1 degraded,
+  /// 2 lost, 3 global search), the stale inputs while degraded
+  /// (runtime::DegradedInput bits: 1 odometry, 2 laser, 4 clock) and the time
+  /// in that state [s]. The pose's covariance is already inflated for them.
+  std::uint8_t integrity{3};
+  std::uint8_t degraded_inputs{0};
+  float integrity_age_s{0.0F};
 };
 static_assert(std::is_trivially_copyable_v<LocalizationDiagnostics>);
 

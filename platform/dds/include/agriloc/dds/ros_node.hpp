@@ -102,11 +102,13 @@ struct InputHealth {
 /// A DiagnosticArray with three statuses, named like diagnostic_updater does
 /// ("<node>: <task>"), hardware_id "agriloc":
 ///   "<node>: localization"   level OK tracking; WARN uninitialised / global / ambiguous /
-///                            lifecycle not active; ERROR lost. Keys: state, lifecycle,
+///                            lifecycle not active / integrity degraded; ERROR lost.
+///                            Keys: state, lifecycle,
 ///                            std_x_m, std_y_m, std_yaw_rad, std_along_m, std_across_m,
 ///                            ndt_score, observability_along, observability_across,
 ///                            candidates, search_lead_nats, initial_pose_accepted,
-///                            initial_pose_rejected
+///                            initial_pose_rejected, integrity ("tracking", "degraded:
+///                            odometry laser clock", "lost", "global search"), integrity_for_s
 ///   "<node>: laser scans"    level OK; ERROR when stale. Keys: rate_hz, age_s,
 ///                            scans_processed, scans_dropped, deadline_misses
 ///   "<node>: odometry"       level OK; WARN when stale or degraded. Keys: rate_hz, age_s
@@ -115,7 +117,7 @@ struct InputHealth {
 class RosDiagnostics {
  public:
   static constexpr std::size_t kStatusCount = 3;
-  static constexpr std::size_t kMaxValues = 14;
+  static constexpr std::size_t kMaxValues = 16;
   static constexpr std::size_t kValueChars = 32;
   static constexpr std::size_t kMessageChars = 96;
 
