@@ -36,6 +36,11 @@ file mode:
   --max-diff S       association tolerance [s] (default 0.01)
   --first-s S        only scans within S seconds of the first one (default: all)
   --skip-s S         ignore the first S seconds (default 0)
+  --fault-at S       a fault row instead (seconds after the first scan): detected
+                     after (first scan not published as tracking, or whose 95 %
+                     ellipse is wider than 0.3 m or holds an error above it), max
+                     error while published as tracking (and outside its 95 %
+                     ellipse), recovered after (tracking within 0.3 m for 1 s)
   --ref-std M        the reference's own position error std per axis [m]
                      (default 0: exact); added to the published covariance
                      when scoring a reference that is not the truth
@@ -73,6 +78,45 @@ void print_row(const std::string& label, const bench::CoverageResult& r, bool md
   }
 }
 
+std::string fmt_s(double s) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f s", s);
+  return b;
+}
+
+// Detection and recovery after a fault (see --fault-at).
+struct FaultRow {
+  static constexpr double kWrongM = 0.3;
+  static constexpr double kRecoveredForS = 1.0;
+  double detected_s{-1.0};
+  double recovered_s{-1.0};
+  double max_tracking_err_m{0.0};
+  double max_outside_m{0.0};  ///< tracking, and the error outside the 95 % ellipse
+  double good_since_s{-1.0};
+  void add(double t, const Pose2& truth, const bench::CovRecord& r) {
+    const double ex = r.map_T_base.x - truth.x;
+    const double ey = r.map_T_base.y - truth.y;
+    const double err = std::hypot(ex, ey);
+    const double a = r.cov[0], b = r.cov[1], d = r.cov[4];
+    const double det = a * d - b * b;
+    const double nees = det > 0.0 ? (d * ex * ex - 2.0 * b * ex * ey + a * ey * ey) / det : 1e9;
+    const bool tracking = r.state == LocalizationState::kTracking;
+    const bool flagged = !tracking || (nees <= bench::kChi2Dof2P95 && err > kWrongM) ||
+                         std::sqrt(0.5 * (a + d)) > kWrongM;
+    if (detected_s < 0.0 && flagged) detected_s = t;
+    if (tracking) max_tracking_err_m = std::max(max_tracking_err_m, err);
+    if (tracking && nees > bench::kChi2Dof2P95) max_outside_m = std::max(max_outside_m, err);
+    if (detected_s >= 0.0 && recovered_s < 0.0) {
+      if (tracking && err <= kWrongM && t > detected_s) {
+        if (good_since_s < 0.0) good_since_s = t;
+        if (t - good_since_s >= kRecoveredForS) recovered_s = good_since_s;
+      } else {
+        good_since_s = -1.0;
+      }
+    }
+  }
+};
+
 }  // namespace
 
 int cmd_bench_coverage(int argc, char** argv) {
@@ -87,6 +131,7 @@ int cmd_bench_coverage(int argc, char** argv) {
   const double first_s = cli.real("--first-s", -1.0);
   const double skip_s = cli.real("--skip-s", 0.0);
   const double ref_std = cli.real("--ref-std", 0.0);
+  const double fault_at = cli.real("--fault-at", -1.0);
   const auto conditions = cli.optional("--conditions");
   const std::int64_t seeds = cli.integer("--seeds", 3);
   const std::int64_t first_seed = cli.integer("--first-seed", 1);
@@ -112,6 +157,7 @@ int cmd_bench_coverage(int argc, char** argv) {
     const std::vector<bench::CovRecord> est = bench::read_cov_records(*cov_path);
     if (gt.empty() || est.empty()) throw std::runtime_error(*cov_path + " / " + *gt_path + ": no poses");
     bench::Coverage cov;
+    FaultRow fault;
     const StampNs tol = static_cast<StampNs>(max_diff * 1e9);
     const StampNs t0 = est.front().stamp_ns;
     for (const bench::CovRecord& r : est) {
@@ -130,6 +176,14 @@ int cmd_bench_coverage(int argc, char** argv) {
       c[0] += ref_std * ref_std;
       c[4] += ref_std * ref_std;
       cov.add(best->pose(), r.map_T_base, c);
+      if (fault_at >= 0.0 && since >= fault_at) fault.add(since - fault_at, best->pose(), r);
+    }
+    if (fault_at >= 0.0) {
+      std::printf("fault at %.1f s: detected after %s; max error while published as tracking %.3f m "
+                  "(outside its 95 %% ellipse: %.3f m); recovered after %s\n",
+                  fault_at, fault.detected_s < 0 ? "never" : (fmt_s(fault.detected_s)).c_str(), fault.max_tracking_err_m,
+                  fault.max_outside_m, fault.recovered_s < 0 ? "never" : (fmt_s(fault.recovered_s)).c_str());
+      return 0;
     }
     if (cov.size() == 0) throw std::runtime_error(*cov_path + ": no scan within --max-diff of a reference pose");
     print_row(label.value_or(*cov_path), cov.result(), md);

@@ -46,10 +46,11 @@ void CovarianceModel::reset(const Cov3& cov) noexcept {
   cur_.stamp_ns = prev_.stamp_ns = -1;  // the next scan advances from the reset state
 }
 
-Cov3 CovarianceModel::bias_cov(double fitness_m2) const noexcept {
+Cov3 CovarianceModel::bias_cov(double fitness_m2, double inlier_fraction) const noexcept {
   const double f = std::max(0.0, fitness_m2);
-  const double bm = std::max(params_.floor_cells * resolution_m_, params_.k_fitness * f);
-  const double br = std::max(params_.floor_rad, params_.k_fitness_rad * f);
+  const double out = std::clamp(1.0 - inlier_fraction, 0.0, 1.0);  // points the map does not explain
+  const double bm = std::max({params_.floor_cells * resolution_m_, params_.k_fitness * f, params_.k_outliers * out});
+  const double br = std::max({params_.floor_rad, params_.k_fitness_rad * f, params_.k_outliers_rad * out});
   return {bm * bm, 0, 0, 0, bm * bm, 0, 0, 0, br * br};
 }
 
@@ -59,7 +60,7 @@ Cov3 CovarianceModel::registration_cov(const CovarianceInputs& in, std::int32_t 
   const double reinit = 1.0 + params_.reinit_gain / (1.0 + static_cast<double>(confirmed));
   Cov3 r{};
   for (std::size_t i = 0; i < r.size(); ++i) r[i] = params_.hessian_scale * in.ndt_cov[i];
-  r = add(r, bias_cov(in.fitness_m2));
+  r = add(r, bias_cov(in.fitness_m2, in.inlier_fraction));
   for (double& v : r) v *= reinit;
   return r;
 }

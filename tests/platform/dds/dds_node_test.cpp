@@ -387,6 +387,60 @@ TEST(DdsNode, DiscoveryInfoListsTheNodeAndItsEndpoints) {
   }
 }
 
+// The daemon's integrity state on the DiagnosticArray: a tracking estimator
+// with stale inputs is WARN and names them.
+TEST(DdsNode, RosDiagnosticsCarryTheIntegrityState) {
+  const std::string ns = unique_ns("rosinteg");
+  auto made = Publisher::create(params_for(ns, LifecycleMode::kAutostart), kBounds, 10);
+  ASSERT_TRUE(made) << made.error();
+  Publisher& pub = **made;
+  Entity pp = std::move(*create_ros_participant(kDomain));
+  const dds_topic_descriptor_t desc = without_type_information(diagnostic_msgs_msg_dds__DiagnosticArray__desc);
+  const dds_entity_t topic = dds_create_topic(pp.get(), &desc, "rt/diagnostics", nullptr, nullptr);
+  Qos q;
+  fill_ros_qos(q.get(), QosProfile{true, false, 10}, DDS_INFINITY);
+  const dds_entity_t reader = dds_create_reader(pp.get(), topic, q.get(), nullptr);
+  ASSERT_TRUE(wait_until([&] { return reader_matches(reader) > 0; }));
+
+  LocalizationDiagnostics d;
+  d.stamp_ns = 9'000'000'000;
+  d.state = LocalizationState::kTracking;
+  d.integrity = 1;        // degraded
+  d.degraded_inputs = 5;  // odometry and clock
+  d.integrity_age_s = 1.5F;
+  InputHealth in;
+  in.scan_age_s = 0.02;
+  in.odom_age_s = 0.3;
+  pub.publish_diagnostics(d, in);
+
+  std::uint8_t level = 0;
+  std::string message, integrity, age;
+  ASSERT_TRUE(wait_until([&] {
+    void* s[1] = {};
+    dds_sample_info_t info{};
+    const dds_return_t n = dds_take(reader, s, &info, 1, 1);
+    if (n <= 0) return false;
+    const auto& m = *static_cast<const diagnostic_msgs_msg_dds__DiagnosticArray_*>(s[0]);
+    bool got = false;
+    if (info.valid_data && m.status._length > 0 && std::string(m.status._buffer[0].name).find(ns) != std::string::npos) {
+      const auto& st = m.status._buffer[0];
+      level = st.level;
+      message = st.message;
+      for (std::uint32_t k = 0; k < st.values._length; ++k) {
+        if (std::string(st.values._buffer[k].key) == "integrity") integrity = st.values._buffer[k].value;
+        if (std::string(st.values._buffer[k].key) == "integrity_for_s") age = st.values._buffer[k].value;
+      }
+      got = true;
+    }
+    dds_return_loan(reader, s, n);
+    return got;
+  }));
+  EXPECT_EQ(level, 1) << "degraded is a warning";
+  EXPECT_NE(message.find("degraded"), std::string::npos) << message;
+  EXPECT_EQ(integrity, "degraded: odometry clock");
+  EXPECT_EQ(age, "1.50");
+}
+
 TEST(DdsNode, RosDiagnosticsCarryLevelsMessagesAndValues) {
   const std::string ns = unique_ns("rosdiag");
   auto made = Publisher::create(params_for(ns, LifecycleMode::kAutostart), kBounds, 10);

@@ -52,9 +52,9 @@ TEST(CovarianceModel, RegistrationReplacesTheStartAndTightensOnceConfirmed) {
   for (int i = 2; i < 40; ++i) later = m.publish(registered(i * kScanNs, 0.0));
   EXPECT_LT(later[0], 0.5 * first[0]);  // the (re)initialisation inflation has decayed
   EXPECT_GT(later[4], later[0]);        // the weak axis of the registration stays weak
-  // fitness raises it: the residual-based term
+  // scan points the map does not explain raise it: the residual-based term
   CovarianceInputs worse = registered(40 * kScanNs, 0.0);
-  worse.fitness_m2 = 2.0;
+  worse.inlier_fraction = 0.5;
   EXPECT_GT(m.publish(worse)[0], later[0]);
 }
 

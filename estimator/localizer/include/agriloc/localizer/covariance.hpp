@@ -7,15 +7,15 @@
 // its covariance P (x, y, yaw; row-major 3x3):
 //
 //   registered  NDT accepted the scan: P = R, the registration's error model
-//                 R = k_h * max(1, fitness / fitness_ref) * H^-1 / inliers
-//                     + B,  B = diag(b_m^2, b_m^2, b_rad^2)
+//                 R = k_h * H^-1 + B,  B = diag(b_m^2, b_m^2, b_rad^2)
 //               H^-1 is the matcher's inverse information matrix (its weak
-//               eigen-directions along a row stay large), the factor is the
-//               residual evidence (mean squared distance to the map, share of
-//               inliers), B the part that does not average out over scans: the
-//               map's own error, b_m = max(floor_cells * resolution,
-//               k_residual * sqrt(fitness)). A registration shortly after a
-//               (re)initialisation has not yet been confirmed by a second one:
+//               eigen-directions along a row stay large); B the part that does
+//               not average out over scans, seen through the residuals: the
+//               map's own error and what the map does not hold, b_m =
+//               max(floor_cells * resolution, k_fitness * fitness,
+//               k_outliers * (1 - inlier fraction)). A registration shortly
+//               after a (re)initialisation has not yet been confirmed by a
+//               second one:
 //               R is inflated by reinit_gain / (1 + confirmed registrations)
 //               until the track has been consistent for a few scans.
 //   propagated  the tracked pose moved by odometry (NDT rejected, skipped or
@@ -49,9 +49,11 @@ namespace agriloc::localizer {
 struct CovarianceParams {
   double hessian_scale{3.0};        ///< k_h: scale of the matcher's H^-1
   double floor_cells{0.02};         ///< position std floor in map cells
-  double k_fitness{0.02};          ///< map-error position std per unit fitness [m/m^2]
+  double k_fitness{0.0};            ///< map-error position std per unit fitness [m/m^2]
+  double k_outliers{0.1};           ///< map-error position std per unit outlier share [m]
+  double k_outliers_rad{0.01};      ///< map-error yaw std per unit outlier share [rad]
   double floor_rad{0.001};          ///< yaw std floor [rad]
-  double k_fitness_rad{0.004};       ///< map-error yaw std per unit fitness [rad/m^2]
+  double k_fitness_rad{0.0};       ///< map-error yaw std per unit fitness [rad/m^2]
   double reinit_gain{4.0};          ///< R inflation right after a (re)initialisation
   double q_m2_per_m{1.0e-4};        ///< odometry random walk [m^2 per m driven]
   double q_frac{0.02};              ///< odometry scale error [m per m driven]
@@ -67,6 +69,8 @@ struct CovarianceParams {
     v.real("floor_cells", floor_cells, 0.0, 100.0, "position std floor in map cells");
     v.real("k_fitness", k_fitness, 0.0, 100.0, "map-error position std per unit NDT fitness [m/m^2]");
     v.real("floor_rad", floor_rad, 0.0, 3.1416, "yaw std floor [rad]");
+    v.real("k_outliers", k_outliers, 0.0, 100.0, "map-error position std per unit share of unexplained scan points [m]");
+    v.real("k_outliers_rad", k_outliers_rad, 0.0, 100.0, "map-error yaw std per unit share of unexplained scan points [rad]");
     v.real("k_fitness_rad", k_fitness_rad, 0.0, 100.0, "map-error yaw std per unit NDT fitness [rad/m^2]");
     v.real("reinit_gain", reinit_gain, 0.0, 1e6, "registration covariance inflation right after a (re)initialisation");
     v.real("q_m2_per_m", q_m2_per_m, 0.0, 100.0, "propagated position variance per metre driven [m^2/m]");
@@ -129,7 +133,7 @@ class CovarianceModel {
     bool valid{false};
   };
   [[nodiscard]] Cov3 registration_cov(const CovarianceInputs& in, std::int32_t confirmed) const noexcept;
-  [[nodiscard]] Cov3 bias_cov(double fitness_m2) const noexcept;
+  [[nodiscard]] Cov3 bias_cov(double fitness_m2, double inlier_fraction) const noexcept;
 
   CovarianceParams params_{};
   double resolution_m_{0.05};
