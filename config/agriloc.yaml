@@ -228,6 +228,40 @@ localizer:
     # fusion inject: NDT covariance inflation; range [1, 1e+06]
     inject_cov_scale: 4.0
 
+  covariance:
+    # scale of the registration's inverse information matrix; range [0, 1e+09]
+    hessian_scale: 3.0
+    # position std floor in map cells; range [0, 100]
+    floor_cells: 0.02
+    # map-error position std per unit NDT fitness [m/m^2]; range [0, 100]
+    k_fitness: 0.0
+    # yaw std floor [rad]; range [0, 3.1416]
+    floor_rad: 0.001
+    # map-error position std per unit share of unexplained scan points [m]; range [0, 100]
+    k_outliers: 0.1
+    # map-error yaw std per unit share of unexplained scan points [rad]; range [0, 100]
+    k_outliers_rad: 0.01
+    # map-error yaw std per unit NDT fitness [rad/m^2]; range [0, 100]
+    k_fitness_rad: 0.0
+    # registration covariance inflation right after a (re)initialisation; range [0, 1e+06]
+    reinit_gain: 4.0
+    # propagated position variance per metre driven [m^2/m]; range [0, 100]
+    q_m2_per_m: 1e-04
+    # propagated position std per metre driven [m/m]; range [0, 10]
+    q_frac: 0.02
+    # propagated yaw variance per radian turned [rad]; range [0, 100]
+    q_rad2_per_rad: 0.00025
+    # propagated yaw variance per metre driven [rad^2/m]; range [0, 100]
+    q_rad2_per_m: 1e-04
+    # position std growth without a confirming registration [m/s]; range [0, 100]
+    unconfirmed_mps: 1.0
+    # yaw std growth without a confirming registration [rad/s]; range [0, 100]
+    unconfirmed_radps: 0.5
+    # weight of AMCL's disagreement beyond 3 sigma; range [0, 100]
+    disagreement_weight: 0.25
+    # cap of the position std [m]; range [0.01, 1e+06]
+    max_std_m: 50.0
+
   search:
     # global localisation by multi-hypothesis search (else uniform particles); true or false
     global: true

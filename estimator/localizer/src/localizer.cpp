@@ -331,10 +331,14 @@ void Localizer::finish() noexcept {
   // from the next scan on, in the paper order.
   early_blocked_ = !identical(o.pose.estimate.map_T_base, published.map_T_base) || o.pose.estimate.state != published.state;
   if (early_blocked_) ++o.totals.late_corrections_total;
-  o.pose.estimate = published;
-  o.pose.std_dev = std_dev;
-  o.pose.along_std_m = along;
-  o.pose.cross_std_m = cross;
+  // Same pose: the paper order's covariance (it saw AMCL's update) is kept,
+  // so the output equals the paper order's; else the early pose stays whole.
+  if (early_blocked_) {
+    o.pose.estimate = published;
+    o.pose.std_dev = std_dev;
+    o.pose.along_std_m = along;
+    o.pose.cross_std_m = cross;
+  }
   pending_scan_ = nullptr;
 }
 

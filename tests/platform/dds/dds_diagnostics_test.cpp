@@ -201,10 +201,13 @@ TEST(DdsDiagnostics, Xcdr1LayoutOfTheCandidateFields) {
   }
   m.search_active = true;
   m.search_lead_nats = 6.25F;
+  m.integrity = 1;
+  m.degraded_inputs = 5;
+  m.integrity_age_s = 1.5F;
   dds_ostream_t os;
   dds_ostream_init(&os, 0, kXcdr1);
   dds_stream_write(&os, reinterpret_cast<const char*>(&m), agriloc_msgs_msg_dds__LocalizationDiagnostics__desc.m_ops);
-  ASSERT_EQ(os.m_index, 220U);
+  ASSERT_EQ(os.m_index, 228U);  // + uint8 integrity, uint8 degraded_inputs, 2 pad, float32 integrity_age_s
   const auto f32 = [&](std::size_t off) {
     float v = 0.0F;
     std::memcpy(&v, os.m_buffer + off, sizeof v);
@@ -222,6 +225,9 @@ TEST(DdsDiagnostics, Xcdr1LayoutOfTheCandidateFields) {
   EXPECT_EQ(f32(180 + 7 * 4), 0.125F);
   EXPECT_EQ(os.m_buffer[212], 1U);
   EXPECT_EQ(f32(216), 6.25F);
+  EXPECT_EQ(os.m_buffer[220], 1U);  // integrity
+  EXPECT_EQ(os.m_buffer[221], 5U);  // degraded_inputs
+  EXPECT_EQ(f32(224), 1.5F);        // integrity_age_s
 
   // And back through Cyclone's reader ops: every field survives.
   dds_istream_t is;
@@ -233,6 +239,8 @@ TEST(DdsDiagnostics, Xcdr1LayoutOfTheCandidateFields) {
   EXPECT_EQ(std::memcmp(back.candidate_yaw_rad, m.candidate_yaw_rad, sizeof m.candidate_yaw_rad), 0);
   EXPECT_TRUE(back.search_active);
   EXPECT_EQ(back.search_lead_nats, 6.25F);
+  EXPECT_EQ(back.integrity, 1U);
+  EXPECT_EQ(back.integrity_age_s, 1.5F);
   dds_free(back.header.frame_id);
   dds_istream_fini(&is);
   dds_ostream_fini(&os);
@@ -293,8 +301,9 @@ std::vector<Field> msg_file_fields(const std::string& text) {
 TEST(DdsDiagnostics, MsgFileDeclaresTheIdlFieldsInOrder) {
   const std::vector<Field> idl = idl_fields(slurp(AGRILOC_DIAG_IDL));
   const std::vector<Field> msg = msg_file_fields(slurp(AGRILOC_DIAG_MSG));
-  ASSERT_EQ(idl.size(), 24U);  // 17 fields before the search, 7 for it
-  EXPECT_EQ(idl.back(), (Field{"float32", "search_lead_nats"}));
+  ASSERT_EQ(idl.size(), 27U);  // 17 fields before the search, 7 for it, 3 for integrity
+  EXPECT_EQ(idl[23], (Field{"float32", "search_lead_nats"}));
+  EXPECT_EQ(idl.back(), (Field{"float32", "integrity_age_s"}));
   EXPECT_EQ(idl[17], (Field{"uint8", "candidate_count"}));
   EXPECT_EQ(idl[18], (Field{"float32[8]", "candidate_x_m"}));
   ASSERT_EQ(msg.size(), idl.size());

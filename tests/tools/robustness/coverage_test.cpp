@@ -145,9 +145,9 @@ TEST(CovarianceCalibration, SimulatedPlantationRun) {
   expect_calibrated(r);
 }
 
-// The MIT CSAIL log from its first reference pose; the reference is itself
-// about 5 cm accurate (data README), read as a 2-sigma bound: 2.5 cm per axis
-// added when scoring (agriloc bench-coverage --ref-std 0.025).
+// The MIT CSAIL log from its first reference pose. The reference is itself
+// "about 5 cm accurate" (data README), read as a 2-sigma bound: 2.5 cm per
+// axis is added when scoring (agriloc bench-coverage --ref-std 0.025).
 TEST(CovarianceCalibration, MitCsailRun) {
   const std::string dir = AGRILOC_SHARED_DIR "/data/mit-csail/";
   const std::string cfg_path = AGRILOC_SOURCE_DIR "/tests/tools/agriloc/mit-csail.yaml";
