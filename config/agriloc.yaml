@@ -262,6 +262,24 @@ localizer:
     # cap of the position std [m]; range [0.01, 1e+06]
     max_std_m: 50.0
 
+  scan:
+    # de-skew each scan with the odometry twist over its sweep; true or false
+    deskew: true
+    # time between beams for scans that do not carry it [s], 0 = instantaneous; range [0, 0.01]
+    time_increment_s: 0.0
+    # odometry latency behind the motion it measures [s]; range [0, 0.5]
+    odom_delay_s: 0.01
+    # remove extended surfaces not in the map (ground strikes, fallen fronds) before AMCL and NDT; true or false
+    extended_filter: true
+    # length of a straight scan piece that counts as extended [m]; range [0.2, 100]
+    extended_m: 1.0
+    # share of an extended piece that must match the map; range [0, 1]
+    min_consistent: 0.5
+    # map distance a matching point may have [m]; range [0, 10]
+    map_tolerance_m: 0.3
+    # the filter runs with a prior at most this uncertain [m]; range [0, 100]
+    max_prior_std_m: 0.5
+
   search:
     # global localisation by multi-hypothesis search (else uniform particles); true or false
     global: true
@@ -493,7 +511,7 @@ dds:
   odom_frame_id: "odom"
   # robot base frame
   base_frame_id: "base_link"
-  # laser frame of rt/scan
+  # laser frame of rt/scan; empty with daemon.scan_source dds: the frame of the first scan received
   laser_frame_id: "laser"
   # map->odom post-dating [s]; range [0, 10]
   transform_tolerance_s: 1.0
@@ -557,5 +575,6 @@ log:
 # rule: daemon.replay_realtime must equal can.replay_realtime with daemon.scan_source 'log': both logs paced by their stamps, or both as fast as processed
 # rule: daemon.scan_source 'dds' reads rt/scan, which dds.publish_scan would write every scan back onto: set dds.publish_scan: false (the driver already publishes it)
 # rule: daemon.odom_source 'dds_odom' / 'dds_tf' reads the robot's own odometry, which dds.publish_odom would publish a second time (rt/odom and odom->base_link on rt/tf): set dds.publish_odom: false
+# rule: dds.laser_frame_id may be empty (the frame of the first scan) only with daemon.scan_source 'dds'
 # rule: daemon.scan_source 'dds' needs live odometry (daemon.odom_source can with can.source socket, dds_odom or dds_tf): DDS scans and a logged odometry share no clock
 # rule: daemon.odom_source 'dds_odom' / 'dds_tf' needs live scans (daemon.scan_source scip or dds): a logged scan and DDS odometry share no clock

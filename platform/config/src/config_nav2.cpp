@@ -164,6 +164,11 @@ class Translator {
       params[p.name] = p;
     }
     translate(params);
+    // "robot1/amcl" (a namespace level or "/robot1/amcl"): the node runs in that namespace.
+    std::string ns = amcl->name.substr(0, amcl->name.size() - node_.size());
+    while (!ns.empty() && ns.front() == '/') ns.erase(0, 1);
+    while (!ns.empty() && ns.back() == '/') ns.pop_back();
+    if (!ns.empty()) put("dds.ros_namespace", YAML::Node(ns), amcl->line, "", false);
     if (agriloc != nullptr) merge_agriloc(*agriloc);
 
     std::string note = source_ + ": nav2 params file: read node '" + amcl->name + "' with nav2_amcl's semantics";
@@ -375,6 +380,10 @@ class Translator {
     put("daemon.odom_source", YAML::Node("dds_tf"), 0, "", false);
     put("dds.publish_scan", YAML::Node("false"), 0, "", false);
     put("dds.map_from_topic", YAML::Node("true"), 0, "", false);
+    // As nav2_amcl: a lifecycle node that nav2's lifecycle manager brings up,
+    // and the laser frame taken from the scans' header.
+    put("dds.lifecycle", YAML::Node("managed"), 0, "", false);
+    put("dds.laser_frame_id", YAML::Node(""), 0, "", false);
     if (!no_effect.empty()) {
       std::string list_text;
       for (const auto& n : no_effect) list_text += (list_text.empty() ? "" : ", ") + n;
