@@ -230,15 +230,19 @@ localizer:
 
   covariance:
     # scale of the registration's inverse information matrix; range [0, 1e+09]
-    hessian_scale: 6.0
+    hessian_scale: 3.0
     # position std floor in map cells; range [0, 100]
-    floor_cells: 0.04
+    floor_cells: 0.02
     # map-error position std per unit NDT fitness [m/m^2]; range [0, 100]
-    k_fitness: 0.022
+    k_fitness: 0.0
     # yaw std floor [rad]; range [0, 3.1416]
-    floor_rad: 0.002
+    floor_rad: 0.001
+    # map-error position std per unit share of unexplained scan points [m]; range [0, 100]
+    k_outliers: 0.1
+    # map-error yaw std per unit share of unexplained scan points [rad]; range [0, 100]
+    k_outliers_rad: 0.01
     # map-error yaw std per unit NDT fitness [rad/m^2]; range [0, 100]
-    k_fitness_rad: 0.01
+    k_fitness_rad: 0.0
     # registration covariance inflation right after a (re)initialisation; range [0, 1e+06]
     reinit_gain: 4.0
     # propagated position variance per metre driven [m^2/m]; range [0, 100]
@@ -254,7 +258,7 @@ localizer:
     # yaw std growth without a confirming registration [rad/s]; range [0, 100]
     unconfirmed_radps: 0.5
     # weight of AMCL's disagreement beyond 3 sigma; range [0, 100]
-    disagreement_weight: 1.0
+    disagreement_weight: 0.25
     # cap of the position std [m]; range [0.01, 1e+06]
     max_std_m: 50.0
 
