@@ -236,11 +236,15 @@ void Localizer::odometry_twist(const OdometrySample& odom, double& vx, double& w
   if (!std::isfinite(vx) || !std::isfinite(wz)) vx = wz = 0.0;
 }
 
-bool Localizer::filter_prior(const OdometrySample& odom, Pose2& prior, double& std_m) const noexcept {
+bool Localizer::filter_prior(const OdometrySample& odom, Pose2& prior, double& std_m, double& yaw_tol) const noexcept {
   if (search_->active() && !search_->lost_mode()) return false;
+  // Odometry turns since the last scan leave the prior's yaw that uncertain (in
+  // part): the tolerance for far points grows with it.
+  const double turn = have_last_odom_ ? std::abs(last_odom_.between(odom.odom_T_base).yaw) : 0.0;
   if (ndt_enabled_ && tracker_.tracking()) {
     prior = tracked_at(odom);
     std_m = std::max(out_.pose.std_dev[0], out_.pose.std_dev[1]);
+    yaw_tol = 2.0 * out_.pose.std_dev[2] + 0.5 * turn;
     return true;
   }
   if (!amcl_.initialized() || !have_last_odom_) return false;
@@ -248,6 +252,7 @@ bool Localizer::filter_prior(const OdometrySample& odom, Pose2& prior, double& s
   if (e.state != LocalizationState::kTracking) return false;
   prior = e.map_T_base * last_odom_.between(odom.odom_T_base);
   std_m = std::max(e.std_dev[0], e.std_dev[1]);
+  yaw_tol = 2.0 * e.std_dev[2] + 0.5 * turn;
   return true;
 }
 
@@ -258,8 +263,9 @@ bool Localizer::process_pose(const OdometrySample& raw_odom, const LaserScan& ra
   const OdometrySample odom = delayed_odometry(raw_odom, vx, wz, params_.scan.odom_delay_s);
   Pose2 prior{};
   double prior_std = 0.0;
-  const bool have_prior = filter_prior(odom, prior, prior_std);
-  const LaserScan& scan = prep_->prepare(raw_scan, vx, wz, have_prior, prior, prior_std);
+  double yaw_tol = 0.0;
+  const bool have_prior = filter_prior(odom, prior, prior_std, yaw_tol);
+  const LaserScan& scan = prep_->prepare(raw_scan, vx, wz, have_prior, prior, prior_std, yaw_tol);
   removed_beams_total_ += static_cast<std::uint64_t>(prep_->stats().removed_beams);
   beams_total_ += static_cast<std::uint64_t>(std::clamp(raw_scan.count, 0, kMaxBeams));
   return process_prepared(odom, scan);

@@ -105,7 +105,7 @@ bool ScanPrep::near_map(const Pose2& map_T_laser, double lx, double ly, double t
   return field_->distance_m(col, row) <= tol_m;
 }
 
-void ScanPrep::filter(LaserScan& s, const Pose2& map_T_base, double tol_m) noexcept {
+void ScanPrep::filter(LaserScan& s, const Pose2& map_T_base, double tol_m, double tol_rad) noexcept {
   const int n = std::clamp(s.count, 0, kMaxBeams);
   const double lo = std::max(s.range_min_m, 0.01);
   const double hi = s.range_max_m > 0.0 ? s.range_max_m : std::numeric_limits<double>::infinity();
@@ -178,7 +178,7 @@ void ScanPrep::filter(LaserScan& s, const Pose2& map_T_base, double tol_m) noexc
         int near = 0;
         for (int k = f; k <= e; ++k) {
           const Point2 q = P(k);
-          if (near_map(map_T_laser, q.x, q.y, tol_m)) ++near;
+          if (near_map(map_T_laser, q.x, q.y, tol_m + tol_rad * std::hypot(q.x, q.y))) ++near;
         }
         if (static_cast<double>(near) >= params_.min_consistent * static_cast<double>(e - f + 1)) continue;
         ++stats_.removed_pieces;
@@ -196,7 +196,7 @@ void ScanPrep::filter(LaserScan& s, const Pose2& map_T_base, double tol_m) noexc
 }
 
 const LaserScan& ScanPrep::prepare(const LaserScan& scan, double vx_mps, double wz_radps, bool have_prior,
-                                   const Pose2& prior, double prior_std_m) noexcept {
+                                   const Pose2& prior, double prior_std_m, double prior_yaw_tol_rad) noexcept {
   stats_ = ScanPrepStats{};
   const double dt = scan.time_increment_s > 0.0 ? scan.time_increment_s : params_.time_increment_s;
   if (params_.deskew && dt > 0.0) {
@@ -206,7 +206,8 @@ const LaserScan& ScanPrep::prepare(const LaserScan& scan, double vx_mps, double 
   }
   if (params_.extended_filter && have_prior && std::isfinite(prior_std_m) && prior_std_m <= params_.max_prior_std_m) {
     stats_.filtered = true;
-    filter(out_, prior, params_.map_tolerance_m + 2.0 * prior_std_m);
+    filter(out_, prior, params_.map_tolerance_m + 2.0 * prior_std_m,
+           std::isfinite(prior_yaw_tol_rad) ? std::max(0.0, prior_yaw_tol_rad) : 0.0);
   }
   return out_;
 }

@@ -191,6 +191,11 @@ TEST(ScanPrep, FilterRemovesAnUnmappedLineAndKeepsTrunksAndMappedWalls) {
   // The same line drawn in the map (a wall) is kept.
   ScanPrep prep_wall(p, *mapped.field, mapped.map, Pose2{});
   EXPECT_EQ(finite_beams(prep_wall.prepare(scan, 0.0, 0.0, true, base, 0.02)), finite_beams(scan));
+  // A prior turned by 0.08 rad moves the far wall by up to 2 m: removed at a
+  // fixed tolerance, kept once the tolerance grows with the yaw uncertainty.
+  const Pose2 turned{0.0, 0.0, 0.08};
+  EXPECT_LT(finite_beams(prep_wall.prepare(scan, 0.0, 0.0, true, turned, 0.02, 0.0)), finite_beams(scan));
+  EXPECT_EQ(finite_beams(prep_wall.prepare(scan, 0.0, 0.0, true, turned, 0.02, 0.16)), finite_beams(scan));
   // No confident prior: nothing removed.
   ScanPrep prep2(p, *unmapped.field, unmapped.map, Pose2{});
   EXPECT_EQ(finite_beams(prep2.prepare(scan, 0.0, 0.0, false, base, 0.02)), finite_beams(scan));

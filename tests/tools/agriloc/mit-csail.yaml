@@ -1,7 +1,5 @@
 # agriloc replay on the MIT CSAIL log (../shared/data/mit-csail/), see README "replay".
-# The map was built by SLAM (cells holding beam end points): NDT cells from
-# surface cell centres, not occupied/free edges.
-ndt:
-  map_points: surface
+# The map needs no setting of its own: NDT measures where its surfaces lie
+# (ndt.map_points auto, see docs/estimator.md).
 log:
   flaser_angles: gmapping

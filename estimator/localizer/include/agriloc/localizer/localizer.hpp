@@ -203,7 +203,7 @@ class Localizer {
   /// The odometry twist for this scan (from consecutive samples, else the sample's own).
   void odometry_twist(const OdometrySample& odom, double& vx, double& wz) noexcept;
   /// The pose the scan filter tests the map at, and its position std; false without a confident one.
-  bool filter_prior(const OdometrySample& odom, Pose2& prior, double& std_m) const noexcept;
+  bool filter_prior(const OdometrySample& odom, Pose2& prior, double& std_m, double& yaw_tol) const noexcept;
 
   LocalizerParams params_;
   ndt::NdtParams ndt_params_;

@@ -112,17 +112,20 @@ struct ScanParams {
   double time_increment_s{0.0};
   /// Wheel odometry arrives this long after the motion it measures [s]
   /// (Husky: about 10 ms); the odometry paired with a scan is moved forward
-  /// by its twist over it.
-  double odom_delay_s{0.010};
+  /// by its twist over it. Default 0: measured on the realistic simulated
+  /// world (10 ms late odometry) 10 ms changes nothing beyond run-to-run
+  /// chaos, and on MIT CSAIL (odometry recorded at the laser stamp) it costs
+  /// 4 mm of median APE (docs/estimator.md).
+  double odom_delay_s{0.0};
   /// Remove extended surfaces not in the map (ground strikes of a tilted scan
   /// plane, fallen fronds, unmapped walls) before AMCL and NDT.
   bool extended_filter{true};
   /// A nearly straight piece of a segment at least this long is an extended surface [m].
   double extended_m{1.0};
   /// ... kept when this share of its points lies within the map tolerance of an occupied cell.
-  double min_consistent{0.5};
+  double min_consistent{0.3};
   /// Map tolerance [m], plus twice the prior's position std.
-  double map_tolerance_m{0.3};
+  double map_tolerance_m{0.5};
   /// The filter runs only with a prior this confident (position std) [m].
   double max_prior_std_m{0.5};
 

@@ -21,7 +21,8 @@
 //    extended piece is kept only if at least `min_consistent` of its points
 //    lie within the tolerance of an occupied map cell (a wall of a mapped
 //    building passes, a ground arc or an unmapped object does not); the beams
-//    of the others become NaN (invalid). Trunks (a convex arc under 2 m wide)
+//    of the others become NaN (invalid). The tolerance grows with the prior's
+//    position std and, times the range, with its yaw uncertainty. Trunks (a convex arc under 2 m wide)
 //    split into short pieces and are never tested. Without a confident prior
 //    nothing is removed (the global search and lost-belief recovery see the
 //    raw scan).
@@ -66,15 +67,16 @@ class ScanPrep {
 
   /// Prepares `scan` (de-skew with the twist, then the extended-surface
   /// filter at `prior` when `have_prior`) into an internal buffer and returns it.
-  /// `prior_std_m` widens the map tolerance.
+  /// `prior_std_m` widens the map tolerance, and `prior_yaw_tol_rad` widens it
+  /// by that angle times the range (a yaw error moves far points more).
   const LaserScan& prepare(const LaserScan& scan, double vx_mps, double wz_radps, bool have_prior,
-                           const Pose2& prior, double prior_std_m) noexcept;
+                           const Pose2& prior, double prior_std_m, double prior_yaw_tol_rad = 0.0) noexcept;
   [[nodiscard]] const ScanPrepStats& stats() const noexcept { return stats_; }
   [[nodiscard]] const ScanParams& params() const noexcept { return params_; }
   [[nodiscard]] const LaserScan& prepared() const noexcept { return out_; }
 
  private:
-  void filter(LaserScan& s, const Pose2& map_T_base, double tol_m) noexcept;
+  void filter(LaserScan& s, const Pose2& map_T_base, double tol_m, double tol_rad) noexcept;
   [[nodiscard]] bool near_map(const Pose2& map_T_laser, double lx, double ly, double tol_m) const noexcept;
 
   ScanParams params_;
