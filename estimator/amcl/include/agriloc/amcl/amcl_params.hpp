@@ -1,5 +1,6 @@
 #pragma once
-// AMCL parameters. Names follow nav2_amcl so Nav2 settings port directly;
+// AMCL parameters. Names follow nav2_amcl; what they mean is set by `semantics`
+// (agriloc's models by default, nav2_amcl's maths with kNav2, see Semantics);
 // defaults are the paper's (§III.E) where it gives them (alpha1..4, update_min_d/a),
 // nav2_amcl's otherwise, except sigma_hit, z_hit, z_rand and max_beams, which were
 // tuned on the simulated plantation (README, section AMCL).
@@ -185,7 +186,7 @@ struct AmclParams {
     v.real("ambiguous_cluster_weight", ambiguous_cluster_weight, 0.0, 1.0,
            "second-cluster weight that counts as ambiguous");
     v.rule(semantics != Semantics::kAgriloc || (pf_z >= 0.5 && pf_z <= 0.999999), {"pf_z", "semantics"},
-           "with semantics agriloc pf_z is a probability in [0.5, 0.999999] (semantics nav2 reads it as z)");
+           "with semantics agriloc pf_z must be a probability in [0.5, 0.999999] (semantics nav2 reads it as z)");
     v.rule(min_particles <= max_particles, {"min_particles", "max_particles"},
            "min_particles must not exceed max_particles");
     v.rule(laser_model_type != LaserModel::kBeam || z_hit + z_short + z_max + z_rand > 0.0,

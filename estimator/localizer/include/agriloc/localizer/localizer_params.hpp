@@ -8,6 +8,7 @@
 
 #include "agriloc/core/params.hpp"
 #include "agriloc/global/global_params.hpp"
+#include "agriloc/localizer/covariance.hpp"
 
 namespace agriloc::localizer {
 
@@ -229,6 +230,8 @@ struct LocalizerParams {
   double lost_max_inlier_fraction{0.3};
   double lost_cooldown_m{10.0};
   SearchParams search{};
+  /// The published covariance's calibration (covariance.hpp).
+  CovarianceParams covariance{};
   ScanParams scan{};
 
   void visit(ParamVisitor& v) {
@@ -270,6 +273,10 @@ struct LocalizerParams {
       v.real("cluster_sigmas", cluster_sigmas, 0.1, 100.0, "cluster radius for the feedback shift [std]");
       v.real("cluster_min_radius_m", cluster_min_radius_m, 0.0, 100.0, "minimum cluster radius [m]");
       v.real("inject_cov_scale", inject_cov_scale, 1.0, 1e6, "fusion inject: NDT covariance inflation");
+    }
+    {
+      ParamSection c(v, "covariance");
+      covariance.visit(v);
     }
     {
       ParamSection sc(v, "scan");
