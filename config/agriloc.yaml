@@ -264,15 +264,17 @@ localizer:
     # time between beams for scans that do not carry it [s], 0 = instantaneous; range [0, 0.01]
     time_increment_s: 0.0
     # odometry latency behind the motion it measures [s]; range [0, 0.5]
-    odom_delay_s: 0.01
+    odom_delay_s: 0.0
     # remove extended surfaces not in the map (ground strikes, fallen fronds) before AMCL and NDT; true or false
     extended_filter: true
     # length of a straight scan piece that counts as extended [m]; range [0.2, 100]
     extended_m: 1.0
     # share of an extended piece that must match the map; range [0, 1]
-    min_consistent: 0.5
+    min_consistent: 0.3
     # map distance a matching point may have [m]; range [0, 10]
-    map_tolerance_m: 0.3
+    map_tolerance_m: 0.5
+    # also remove short scan segments that do not lie on the map; true or false
+    short_segments: false
     # the filter runs with a prior at most this uncertain [m]; range [0, 100]
     max_prior_std_m: 0.5
 

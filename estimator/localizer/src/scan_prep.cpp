@@ -14,6 +14,7 @@ constexpr double kJoinSpacing = 8.0;   // ... plus this many beam spacings (a su
 constexpr double kSplitBaseM = 0.04;   // Douglas-Peucker tolerance ...
 constexpr double kSplitPerM = 0.005;   // ... plus this share of the range
 constexpr int kMinPieceBeams = 6;
+constexpr int kMinShortBeams = 2;   // single beams are left to the sensor models
 
 bool valid_range(float r, double lo, double hi) noexcept { return std::isfinite(r) && r >= lo && r < hi; }
 
@@ -137,6 +138,25 @@ void ScanPrep::filter(LaserScan& s, const Pose2& map_T_base, double tol_m, doubl
       if (gap > kMaxGapBeams + 1 || d > kJoinBaseM + kJoinSpacing * rq * inc * gap) break;
       path += d;
       ++b;
+    }
+    if (params_.short_segments && (b - a + 1 < kMinPieceBeams || path < ext) && b - a + 1 >= kMinShortBeams) {
+      // A short segment (undergrowth, a piece of a ground arc between gaps)
+      // with too few points near the map: removed as a whole.
+      int near = 0;
+      for (int k = a; k <= b; ++k) {
+        const Point2 q = P(k);
+        if (near_map(map_T_laser, q.x, q.y, tol_m + tol_rad * std::hypot(q.x, q.y))) ++near;
+      }
+      if (static_cast<double>(near) < params_.min_consistent * static_cast<double>(b - a + 1)) {
+        ++stats_.removed_pieces;
+        for (int k = a; k <= b; ++k) {
+          float& r = s.ranges_m[static_cast<std::size_t>(idx_[static_cast<std::size_t>(k)])];
+          if (std::isfinite(r)) {
+            r = kNaN;
+            ++stats_.removed_beams;
+          }
+        }
+      }
     }
     if (b - a + 1 >= kMinPieceBeams && path >= ext) {
       // Douglas-Peucker into nearly straight pieces; test the long ones.

@@ -127,6 +127,9 @@ struct ScanParams {
   double min_consistent{0.3};
   /// Map tolerance [m], plus twice the prior's position std.
   double map_tolerance_m{0.5};
+  /// Also remove short segments (from 2 beams) with too few points near the
+  /// map (undergrowth, pieces of ground arcs cut by gaps).
+  bool short_segments{false};
   /// The filter runs only with a prior this confident (position std) [m].
   double max_prior_std_m{0.5};
 
@@ -140,6 +143,7 @@ struct ScanParams {
     v.real("extended_m", extended_m, 0.2, 100.0, "length of a straight scan piece that counts as extended [m]");
     v.real("min_consistent", min_consistent, 0.0, 1.0, "share of an extended piece that must match the map");
     v.real("map_tolerance_m", map_tolerance_m, 0.0, 10.0, "map distance a matching point may have [m]");
+    v.boolean("short_segments", short_segments, "also remove short scan segments that do not lie on the map");
     v.real("max_prior_std_m", max_prior_std_m, 0.0, 100.0, "the filter runs with a prior at most this uncertain [m]");
   }
 };
