@@ -509,7 +509,7 @@ dds:
   odom_frame_id: "odom"
   # robot base frame
   base_frame_id: "base_link"
-  # laser frame of rt/scan
+  # laser frame of rt/scan; empty with daemon.scan_source dds: the frame of the first scan received
   laser_frame_id: "laser"
   # map->odom post-dating [s]; range [0, 10]
   transform_tolerance_s: 1.0
@@ -573,5 +573,6 @@ log:
 # rule: daemon.replay_realtime must equal can.replay_realtime with daemon.scan_source 'log': both logs paced by their stamps, or both as fast as processed
 # rule: daemon.scan_source 'dds' reads rt/scan, which dds.publish_scan would write every scan back onto: set dds.publish_scan: false (the driver already publishes it)
 # rule: daemon.odom_source 'dds_odom' / 'dds_tf' reads the robot's own odometry, which dds.publish_odom would publish a second time (rt/odom and odom->base_link on rt/tf): set dds.publish_odom: false
+# rule: dds.laser_frame_id may be empty (the frame of the first scan) only with daemon.scan_source 'dds'
 # rule: daemon.scan_source 'dds' needs live odometry (daemon.odom_source can with can.source socket, dds_odom or dds_tf): DDS scans and a logged odometry share no clock
 # rule: daemon.odom_source 'dds_odom' / 'dds_tf' needs live scans (daemon.scan_source scip or dds): a logged scan and DDS odometry share no clock

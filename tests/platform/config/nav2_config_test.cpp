@@ -41,6 +41,9 @@ TEST(Nav2Config, ShippedBringupStyleFileLoadsWithOneNoteOnOtherNodes) {
   EXPECT_EQ(c.dds.scan_topic, "scan");
   EXPECT_TRUE(c.dds.map_from_topic);
   EXPECT_FALSE(c.dds.publish_scan);
+  // A lifecycle node that nav2's lifecycle manager brings up; the laser frame from the scans.
+  EXPECT_EQ(c.dds.lifecycle, dds::LifecycleMode::kManaged);
+  EXPECT_EQ(c.dds.laser_frame_id, "");
   std::string notes;
   for (const auto& n : c.notes) notes += n + "\n";
   EXPECT_EQ(count_of(notes, "ignored the blocks of other nodes"), 1) << notes;
@@ -152,7 +155,11 @@ TEST(Nav2Config, WildcardBlocksApplyUnderTheNodeBlock) {
 
 TEST(Nav2Config, NodeNamesAndNamespaces) {
   EXPECT_EQ(error_of("/amcl:\n  ros__parameters: {z_hit: 0.6}\n"), "");
-  EXPECT_EQ(load_config_text("robot1:\n  amcl:\n    ros__parameters: {z_hit: 0.6}\n", "n.yaml").amcl.z_hit, 0.6);
+  const Config ns = load_config_text("robot1:\n  amcl:\n    ros__parameters: {z_hit: 0.6}\n", "n.yaml");
+  EXPECT_DOUBLE_EQ(ns.amcl.z_hit, 0.6);
+  EXPECT_EQ(ns.dds.ros_namespace, "robot1");
+  EXPECT_EQ(load_config_text("/robot2/amcl:\n  ros__parameters: {}\n", "n.yaml").dds.ros_namespace, "robot2");
+  EXPECT_EQ(load_config_text("/amcl:\n  ros__parameters: {}\n", "n.yaml").dds.ros_namespace, "");
   const Config c = load_config_text("localizer:\n  ros__parameters: {z_hit: 0.6}\n", "n.yaml", "localizer");
   EXPECT_DOUBLE_EQ(c.amcl.z_hit, 0.6);
   EXPECT_EQ(c.dds.node_name, "localizer");
