@@ -14,6 +14,7 @@ constexpr double kJoinSpacing = 8.0;   // ... plus this many beam spacings (a su
 constexpr double kSplitBaseM = 0.04;   // Douglas-Peucker tolerance ...
 constexpr double kSplitPerM = 0.005;   // ... plus this share of the range
 constexpr int kMinPieceBeams = 6;
+constexpr int kMinShortBeams = 2;   // single beams are left to the sensor models
 
 bool valid_range(float r, double lo, double hi) noexcept { return std::isfinite(r) && r >= lo && r < hi; }
 
@@ -105,7 +106,7 @@ bool ScanPrep::near_map(const Pose2& map_T_laser, double lx, double ly, double t
   return field_->distance_m(col, row) <= tol_m;
 }
 
-void ScanPrep::filter(LaserScan& s, const Pose2& map_T_base, double tol_m) noexcept {
+void ScanPrep::filter(LaserScan& s, const Pose2& map_T_base, double tol_m, double tol_rad) noexcept {
   const int n = std::clamp(s.count, 0, kMaxBeams);
   const double lo = std::max(s.range_min_m, 0.01);
   const double hi = s.range_max_m > 0.0 ? s.range_max_m : std::numeric_limits<double>::infinity();
@@ -137,6 +138,25 @@ void ScanPrep::filter(LaserScan& s, const Pose2& map_T_base, double tol_m) noexc
       if (gap > kMaxGapBeams + 1 || d > kJoinBaseM + kJoinSpacing * rq * inc * gap) break;
       path += d;
       ++b;
+    }
+    if (params_.short_segments && (b - a + 1 < kMinPieceBeams || path < ext) && b - a + 1 >= kMinShortBeams) {
+      // A short segment (undergrowth, a piece of a ground arc between gaps)
+      // with too few points near the map: removed as a whole.
+      int near = 0;
+      for (int k = a; k <= b; ++k) {
+        const Point2 q = P(k);
+        if (near_map(map_T_laser, q.x, q.y, tol_m + tol_rad * std::hypot(q.x, q.y))) ++near;
+      }
+      if (static_cast<double>(near) < params_.min_consistent * static_cast<double>(b - a + 1)) {
+        ++stats_.removed_pieces;
+        for (int k = a; k <= b; ++k) {
+          float& r = s.ranges_m[static_cast<std::size_t>(idx_[static_cast<std::size_t>(k)])];
+          if (std::isfinite(r)) {
+            r = kNaN;
+            ++stats_.removed_beams;
+          }
+        }
+      }
     }
     if (b - a + 1 >= kMinPieceBeams && path >= ext) {
       // Douglas-Peucker into nearly straight pieces; test the long ones.
@@ -178,7 +198,7 @@ void ScanPrep::filter(LaserScan& s, const Pose2& map_T_base, double tol_m) noexc
         int near = 0;
         for (int k = f; k <= e; ++k) {
           const Point2 q = P(k);
-          if (near_map(map_T_laser, q.x, q.y, tol_m)) ++near;
+          if (near_map(map_T_laser, q.x, q.y, tol_m + tol_rad * std::hypot(q.x, q.y))) ++near;
         }
         if (static_cast<double>(near) >= params_.min_consistent * static_cast<double>(e - f + 1)) continue;
         ++stats_.removed_pieces;
@@ -196,7 +216,7 @@ void ScanPrep::filter(LaserScan& s, const Pose2& map_T_base, double tol_m) noexc
 }
 
 const LaserScan& ScanPrep::prepare(const LaserScan& scan, double vx_mps, double wz_radps, bool have_prior,
-                                   const Pose2& prior, double prior_std_m) noexcept {
+                                   const Pose2& prior, double prior_std_m, double prior_yaw_tol_rad) noexcept {
   stats_ = ScanPrepStats{};
   const double dt = scan.time_increment_s > 0.0 ? scan.time_increment_s : params_.time_increment_s;
   if (params_.deskew && dt > 0.0) {
@@ -206,7 +226,8 @@ const LaserScan& ScanPrep::prepare(const LaserScan& scan, double vx_mps, double 
   }
   if (params_.extended_filter && have_prior && std::isfinite(prior_std_m) && prior_std_m <= params_.max_prior_std_m) {
     stats_.filtered = true;
-    filter(out_, prior, params_.map_tolerance_m + 2.0 * prior_std_m);
+    filter(out_, prior, params_.map_tolerance_m + 2.0 * prior_std_m,
+           std::isfinite(prior_yaw_tol_rad) ? std::max(0.0, prior_yaw_tol_rad) : 0.0);
   }
   return out_;
 }

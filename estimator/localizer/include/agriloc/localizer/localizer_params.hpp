@@ -113,17 +113,23 @@ struct ScanParams {
   double time_increment_s{0.0};
   /// Wheel odometry arrives this long after the motion it measures [s]
   /// (Husky: about 10 ms); the odometry paired with a scan is moved forward
-  /// by its twist over it.
-  double odom_delay_s{0.010};
+  /// by its twist over it. Default 0: measured on the realistic simulated
+  /// world (10 ms late odometry) 10 ms changes nothing beyond run-to-run
+  /// chaos, and on MIT CSAIL (odometry recorded at the laser stamp) it costs
+  /// 4 mm of median APE (docs/estimator.md).
+  double odom_delay_s{0.0};
   /// Remove extended surfaces not in the map (ground strikes of a tilted scan
   /// plane, fallen fronds, unmapped walls) before AMCL and NDT.
   bool extended_filter{true};
   /// A nearly straight piece of a segment at least this long is an extended surface [m].
   double extended_m{1.0};
   /// ... kept when this share of its points lies within the map tolerance of an occupied cell.
-  double min_consistent{0.5};
+  double min_consistent{0.3};
   /// Map tolerance [m], plus twice the prior's position std.
-  double map_tolerance_m{0.3};
+  double map_tolerance_m{0.5};
+  /// Also remove short segments (from 2 beams) with too few points near the
+  /// map (undergrowth, pieces of ground arcs cut by gaps).
+  bool short_segments{false};
   /// The filter runs only with a prior this confident (position std) [m].
   double max_prior_std_m{0.5};
 
@@ -137,6 +143,7 @@ struct ScanParams {
     v.real("extended_m", extended_m, 0.2, 100.0, "length of a straight scan piece that counts as extended [m]");
     v.real("min_consistent", min_consistent, 0.0, 1.0, "share of an extended piece that must match the map");
     v.real("map_tolerance_m", map_tolerance_m, 0.0, 10.0, "map distance a matching point may have [m]");
+    v.boolean("short_segments", short_segments, "also remove short scan segments that do not lie on the map");
     v.real("max_prior_std_m", max_prior_std_m, 0.0, 100.0, "the filter runs with a prior at most this uncertain [m]");
   }
 };
