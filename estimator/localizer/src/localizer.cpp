@@ -263,14 +263,17 @@ bool Localizer::filter_prior(const OdometrySample& odom, Pose2& prior, double& s
   // Odometry turns since the last scan leave the prior's yaw that uncertain (in
   // part): the tolerance for far points grows with it.
   const double turn = have_last_odom_ ? std::abs(last_odom_.between(odom.odom_T_base).yaw) : 0.0;
+  // The doubt is AMCL's (the published covariance is a calibrated model for
+  // consumers, not the tracker's own spread).
+  if (!amcl_.initialized()) return false;
+  const amcl::AmclEstimate& e = amcl_.estimate();
   if (ndt_enabled_ && tracker_.tracking()) {
     prior = tracked_at(odom);
-    std_m = std::max(out_.pose.std_dev[0], out_.pose.std_dev[1]);
-    yaw_tol = 2.0 * out_.pose.std_dev[2] + 0.5 * turn;
+    std_m = std::max(e.std_dev[0], e.std_dev[1]);
+    yaw_tol = 2.0 * e.std_dev[2] + 0.5 * turn;
     return true;
   }
-  if (!amcl_.initialized() || !have_last_odom_) return false;
-  const amcl::AmclEstimate& e = amcl_.estimate();
+  if (!have_last_odom_) return false;
   if (e.state != LocalizationState::kTracking) return false;
   prior = e.map_T_base * last_odom_.between(odom.odom_T_base);
   std_m = std::max(e.std_dev[0], e.std_dev[1]);
