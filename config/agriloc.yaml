@@ -268,7 +268,7 @@ localizer:
     # time between beams for scans that do not carry it [s], 0 = instantaneous; range [0, 0.01]
     time_increment_s: 0.0
     # odometry latency behind the motion it measures [s]; range [0, 0.5]
-    odom_delay_s: 0.0
+    odom_delay_s: 0.01
     # remove extended surfaces not in the map (ground strikes, fallen fronds) before AMCL and NDT; true or false
     extended_filter: true
     # length of a straight scan piece that counts as extended [m]; range [0.2, 100]

@@ -113,11 +113,11 @@ struct ScanParams {
   double time_increment_s{0.0};
   /// Wheel odometry arrives this long after the motion it measures [s]
   /// (Husky: about 10 ms); the odometry paired with a scan is moved forward
-  /// by its twist over it. Default 0: measured on the realistic simulated
-  /// world (10 ms late odometry) 10 ms changes nothing beyond run-to-run
-  /// chaos, and on MIT CSAIL (odometry recorded at the laser stamp) it costs
-  /// 4 mm of median APE (docs/estimator.md).
-  double odom_delay_s{0.0};
+  /// by its twist over it. Default: the Husky's lag. With 0 the daemon's
+  /// end-to-end replay through sensor gaps diverged (2 m against 0.21 m); on
+  /// MIT CSAIL (odometry recorded at the laser stamp) 10 ms costs 4 mm of
+  /// median APE (docs/estimator.md).
+  double odom_delay_s{0.010};
   /// Remove extended surfaces not in the map (ground strikes of a tilted scan
   /// plane, fallen fronds, unmapped walls) before AMCL and NDT.
   bool extended_filter{true};
