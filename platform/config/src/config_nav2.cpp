@@ -203,7 +203,7 @@ class Translator {
         continue;
       }
       const std::string name = ns.empty() ? it->first.Scalar() : ns + "/" + it->first.Scalar();
-      const YAML::Node& v = it->second;
+      const YAML::Node v = it->second;  // a copy: it-> yields a temporary
       if (has_params(v)) {
         blocks_.push_back({name, line_of(it->first), v[std::string(kParams)]});
         for (auto jt = v.begin(); jt != v.end(); ++jt) {
@@ -436,7 +436,7 @@ class Translator {
 bool is_nav2_params(const YAML::Node& root) {
   if (!root.IsMap()) return false;
   for (auto it = root.begin(); it != root.end(); ++it) {
-    const YAML::Node& v = it->second;
+    const YAML::Node v = it->second;  // a copy: it-> yields a temporary
     if (has_params(v)) return true;
     if (!v.IsMap()) continue;
     for (auto jt = v.begin(); jt != v.end(); ++jt) {
