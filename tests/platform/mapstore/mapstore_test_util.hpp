@@ -12,26 +12,14 @@
 
 #include "agriloc/core/occupancy_grid.hpp"
 #include "agriloc/io/map_loader.hpp"
+#include "temp_dir.hpp"
 
 namespace agriloc::mapstore::test {
 
-class TempDir {
+/// A fresh folder under the system temp dir, removed at destruction.
+class TempDir : public agriloc::test::TempDir {
  public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = std::filesystem::temp_directory_path() /
-            ("agriloc_mapstore_" + std::string(info->test_suite_name()) + "_" + info->name());
-    std::filesystem::remove_all(path_);
-    std::filesystem::create_directories(path_);
-  }
-  ~TempDir() { std::filesystem::remove_all(path_); }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  [[nodiscard]] std::string file(const std::string& name) const { return (path_ / name).string(); }
-  [[nodiscard]] std::string str() const { return path_.string(); }
-
- private:
-  std::filesystem::path path_;
+  TempDir() : agriloc::test::TempDir("agriloc_mapstore_") {}
 };
 
 /// A width x height map: free, an unknown band on the left, trunks (3x3
